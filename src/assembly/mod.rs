@@ -1,0 +1,192 @@
+//! Global assembly: the sparsity pattern and each element's scatter map are built once;
+//! every Newton iteration recomputes values only.
+//!
+//! For pressure multiplier p the assembled quantities are
+//!   Π(x), ∇Π(x), V(x), ∇V(x), and the lower triangle of K̃ = ∇²Π − p ∇²V,
+//! restricted to the free degrees of freedom. Element kernels run in parallel (rayon)
+//! into element-owned buffers; the scatter into the global arrays is one serial pass.
+
+use crate::constraint::volume::{quad_volume_derivatives, triangle_volume, triangle_volume_derivatives};
+use crate::element::QuadOut;
+use crate::model::Model;
+use crate::solve::linear::LowerPattern;
+use rayon::prelude::*;
+
+const SKIP: usize = usize::MAX;
+
+/// Per-quad work buffers.
+#[derive(Clone)]
+struct QuadWork {
+    membrane: QuadOut,
+    volume: f64,
+    volume_grad: [f64; 12],
+    volume_hess: [[f64; 12]; 12],
+}
+
+/// Global arrays of one assembly (free degrees of freedom only).
+#[derive(Debug, Clone)]
+pub struct Assembled {
+    pub energy: f64,
+    pub volume: f64,
+    pub grad_energy: Vec<f64>,
+    pub grad_volume: Vec<f64>,
+    /// Lower-triangle values of ∇²Π − p∇²V in the pattern's order.
+    pub matrix: Vec<f64>,
+}
+
+/// Sparsity pattern, scatter maps and element buffers of one model.
+pub struct Assembler {
+    pattern: LowerPattern,
+    /// For each quad, 144 positions (row-major over local dofs) into the matrix values.
+    quad_maps: Vec<usize>,
+    quad_dofs: Vec<[Option<usize>; 12]>,
+    /// Cap triangles that touch free dofs, with their local 6×6 maps.
+    caps: Vec<([f64; 3], usize, usize)>,
+    cap_maps: Vec<usize>,
+    cap_dofs: Vec<[Option<usize>; 6]>,
+    /// Volume of caps whose ring is held (constant).
+    held_cap_volume: f64,
+    work: Vec<QuadWork>,
+}
+
+fn local_dofs<const N: usize>(model: &Model, nodes: &[usize]) -> [Option<usize>; N] {
+    std::array::from_fn(|k| model.dofs.equation[3 * nodes[k / 3] + k % 3])
+}
+
+fn lower_entries(dofs: &[Option<usize>], entries: &mut Vec<(usize, usize)>) {
+    for gi in dofs.iter().flatten() {
+        for gj in dofs.iter().flatten() {
+            if gi >= gj {
+                entries.push((*gi, *gj));
+            }
+        }
+    }
+}
+
+fn scatter_map(pattern: &LowerPattern, dofs: &[Option<usize>], map: &mut Vec<usize>) {
+    for p in dofs {
+        for q in dofs {
+            map.push(match (p, q) {
+                (Some(i), Some(j)) if i >= j => pattern.position(*i, *j).expect("entry in pattern"),
+                _ => SKIP,
+            });
+        }
+    }
+}
+
+impl Assembler {
+    /// Build the pattern and scatter maps of `model`.
+    pub fn new(model: &Model) -> Assembler {
+        let quad_dofs: Vec<[Option<usize>; 12]> =
+            model.elements.iter().map(|e| local_dofs::<12>(model, &e.nodes)).collect();
+        let mut caps = Vec::new();
+        let mut held_cap_volume = 0.0;
+        for (apex, a, b) in model.mesh.cap_triangles() {
+            let dofs = local_dofs::<6>(model, &[a, b]);
+            if dofs.iter().any(Option::is_some) {
+                caps.push((apex, a, b));
+            } else {
+                let x = &model.mesh.nodes;
+                held_cap_volume += triangle_volume(&[apex, x[a], x[b]]);
+            }
+        }
+        let cap_dofs: Vec<[Option<usize>; 6]> = caps.iter().map(|&(_, a, b)| local_dofs::<6>(model, &[a, b])).collect();
+        let mut entries = Vec::new();
+        quad_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
+        cap_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
+        let pattern = LowerPattern::from_entries(model.dofs.n_free, entries);
+        let mut quad_maps = Vec::with_capacity(144 * quad_dofs.len());
+        quad_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut quad_maps));
+        let mut cap_maps = Vec::with_capacity(36 * cap_dofs.len());
+        cap_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut cap_maps));
+        let blank = QuadWork {
+            membrane: QuadOut::default(),
+            volume: 0.0,
+            volume_grad: [0.0; 12],
+            volume_hess: [[0.0; 12]; 12],
+        };
+        Assembler {
+            pattern,
+            quad_maps,
+            quad_dofs,
+            caps,
+            cap_maps,
+            cap_dofs,
+            held_cap_volume,
+            work: vec![blank; model.elements.len()],
+        }
+    }
+
+    pub fn pattern(&self) -> &LowerPattern {
+        &self.pattern
+    }
+
+    /// A zeroed output of the right sizes.
+    pub fn new_output(&self) -> Assembled {
+        let n = self.pattern.n;
+        Assembled {
+            energy: 0.0,
+            volume: 0.0,
+            grad_energy: vec![0.0; n],
+            grad_volume: vec![0.0; n],
+            matrix: vec![0.0; self.pattern.row_idx.len()],
+        }
+    }
+
+    /// Assemble everything at positions `x` and multiplier `pressure` into `out`.
+    pub fn assemble(&mut self, model: &Model, x: &[[f64; 3]], pressure: f64, out: &mut Assembled) {
+        let thickness = model.thickness;
+        let law = &model.law;
+        self.work.par_iter_mut().zip(model.elements.par_iter()).for_each(|(w, e)| {
+            let xe = e.nodes.map(|n| x[n]);
+            e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
+            (w.volume, w.volume_grad, w.volume_hess) = quad_volume_derivatives(&xe);
+        });
+        out.energy = 0.0;
+        out.volume = self.held_cap_volume;
+        out.grad_energy.fill(0.0);
+        out.grad_volume.fill(0.0);
+        out.matrix.fill(0.0);
+        for (k, w) in self.work.iter().enumerate() {
+            out.energy += w.membrane.energy;
+            out.volume += w.volume;
+            let map = &self.quad_maps[144 * k..144 * (k + 1)];
+            for (p, dof) in self.quad_dofs[k].iter().enumerate() {
+                let Some(i) = dof else { continue };
+                out.grad_energy[*i] += w.membrane.grad[p];
+                out.grad_volume[*i] += w.volume_grad[p];
+                for q in 0..12 {
+                    let pos = map[12 * p + q];
+                    if pos != SKIP {
+                        out.matrix[pos] += w.membrane.hess[p][q] - pressure * w.volume_hess[p][q];
+                    }
+                }
+            }
+        }
+        for (k, &(apex, a, b)) in self.caps.iter().enumerate() {
+            let (v, g, h) = triangle_volume_derivatives(&[apex, x[a], x[b]]);
+            out.volume += v;
+            let map = &self.cap_maps[36 * k..36 * (k + 1)];
+            for (p, dof) in self.cap_dofs[k].iter().enumerate() {
+                let Some(i) = dof else { continue };
+                out.grad_volume[*i] += g[3 + p];
+                for q in 0..6 {
+                    let pos = map[6 * p + q];
+                    if pos != SKIP {
+                        out.matrix[pos] -= pressure * h[3 + p][3 + q];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Energy and volume only (cheap, for line searches).
+    pub fn energy_and_volume(&self, model: &Model, x: &[[f64; 3]]) -> (f64, f64) {
+        let energy: f64 = model
+            .elements
+            .par_iter()
+            .map(|e| e.energy(&e.nodes.map(|n| x[n]), model.thickness, &model.law))
+            .sum();
+        (energy, model.enclosed_volume(x))
+    }
+}

@@ -1,0 +1,36 @@
+//! `sizing`: finite-element simulation of a compliant sizing balloon inflated in the
+//! right ventricular outflow tract, and the inverse problem of the implantation site.
+//!
+//! Data flow (one direction, see `DESIGN.md`):
+//! `problem` (plain serde data) → `model::Model` (mesh, elements, law, supports, built
+//! once) → `solve` (implicit, volume-controlled Newton) → `solve::Curve` → `report`.
+//!
+//! Module map:
+//! - `units`: ml ↔ mm³, mmHg ↔ MPa; the only place they are converted.
+//! - `problem`: schema, loading with `--set` overrides, validation, parameter paths.
+//! - `mesh`: balloon surface from an axisymmetric profile, verification surfaces, checks.
+//! - `material`: energy densities over num-dual scalars (Ogden in the Abaqus form, plane
+//!   stress, tension-field relaxation).
+//! - `element`: membrane quad kinematics into caller-owned buffers.
+//! - `constraint`: enclosed volume with gradient and Hessian.
+//! - `assembly`: sparsity pattern once, parallel element loops per iteration.
+//! - `solve`: implicit Newton on the bordered KKT system with faer's sparse Cholesky.
+//! - `observe`: pressure, volume and section diameters.
+//! - `report`: CSV/JSON writers and VTK for ParaView.
+
+pub mod assembly;
+pub mod closed_form;
+pub mod constraint;
+pub mod element;
+pub mod material;
+pub mod mesh;
+pub mod model;
+pub mod observe;
+pub mod problem;
+pub mod report;
+pub mod solve;
+pub mod units;
+
+pub use model::Model;
+pub use problem::Problem;
+pub use solve::{solve_implicit, Curve, CurvePoint, ImplicitSettings};

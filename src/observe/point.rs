@@ -1,0 +1,24 @@
+//! Observables of a converged state, as the contracts define them: absolute volume
+//! (V0 plus what the pump delivered, ml), pressure (the volume multiplier, mmHg), and
+//! the central-section diameters in the AP (extent along x) and LAT (extent along y)
+//! views with their mean.
+
+use super::section::section_extent;
+use crate::model::Model;
+use crate::solve::CurvePoint;
+use crate::units::{mm3_to_ml, mpa_to_mmhg};
+
+/// Observe positions `x` at pressure `pressure_mpa`.
+pub fn observe_point(model: &Model, x: &[[f64; 3]], pressure_mpa: f64, newton_iterations: usize) -> CurvePoint {
+    let volume = model.enclosed_volume(x);
+    let extent = section_extent(x, &model.edges, model.section_z);
+    let (ap, lat) = extent.map_or((f64::NAN, f64::NAN), |e| (e.ap(), e.lat()));
+    CurvePoint {
+        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+        pressure_mmhg: mpa_to_mmhg(pressure_mpa),
+        diameter_mm: 0.5 * (ap + lat),
+        diameter_ap_mm: ap,
+        diameter_lat_mm: lat,
+        newton_iterations,
+    }
+}

@@ -1,0 +1,196 @@
+//! Problem files: the serde schema, loading with overrides, validation, parameter paths.
+//!
+//! A problem is read in three passes, so that every error names its place: TOML syntax
+//! (line and column), schema (the unknown or mistyped field), then physical validity
+//! (the field and the range expected). `--set PATH=VALUE` overrides act on the full tree,
+//! defaults included, before the schema pass.
+
+pub mod params;
+pub mod schema;
+
+pub use params::{param_entries, set_param, split_assignment, ParamEntry};
+pub use schema::*;
+
+use std::path::Path;
+
+/// Bad input in a problem file or an override.
+#[derive(Debug, thiserror::Error)]
+pub enum ProblemError {
+    #[error("{file}: cannot read: {message}")]
+    Io { file: String, message: String },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: field `{field}`: expected {expected}, found {found}")]
+    Invalid {
+        file: String,
+        field: String,
+        expected: String,
+        found: String,
+    },
+    #[error("unknown parameter path `{path}`; valid paths: {valid}")]
+    UnknownPath { path: String, valid: String },
+    #[error("parameter `{path}`: cannot set to `{value}`: expected {expected}")]
+    BadValue {
+        path: String,
+        value: String,
+        expected: String,
+    },
+    #[error("override `{text}`: expected PATH=VALUE")]
+    BadAssignment { text: String },
+}
+
+impl Problem {
+    /// Read a problem file and apply `PATH=VALUE` overrides.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Problem, ProblemError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ProblemError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Problem::from_toml(&text, &file, overrides)
+    }
+
+    /// Parse problem text (`file` names it in errors) and apply overrides.
+    pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Problem, ProblemError> {
+        let parse_err = |e: toml::de::Error| ProblemError::Parse {
+            file: file.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        };
+        let problem: Problem = toml::from_str(text).map_err(parse_err)?;
+        let problem = problem.with_overrides(overrides, file)?;
+        problem.validate(file)?;
+        Ok(problem)
+    }
+
+    /// The full parameter tree, defaults included.
+    pub fn to_tree(&self) -> toml::Value {
+        toml::Value::try_from(self).expect("a problem always serialises")
+    }
+
+    /// A copy with `PATH=VALUE` overrides applied (types kept, paths checked).
+    pub fn with_overrides(&self, overrides: &[String], file: &str) -> Result<Problem, ProblemError> {
+        if overrides.is_empty() {
+            return Ok(self.clone());
+        }
+        let mut tree = self.to_tree();
+        for text in overrides {
+            let (path, value) = split_assignment(text)?;
+            set_param(&mut tree, path, value)?;
+        }
+        tree.try_into().map_err(|e: toml::de::Error| ProblemError::Parse {
+            file: format!("{file} (after --set)"),
+            message: e.to_string().trim_end().to_string(),
+        })
+    }
+
+    /// Every parameter path with unit and value.
+    pub fn params(&self) -> Vec<ParamEntry> {
+        param_entries(&self.to_tree())
+    }
+
+    /// Physical validity of every field; errors name the field and the range expected.
+    pub fn validate(&self, file: &str) -> Result<(), ProblemError> {
+        let check = |ok: bool, field: &str, expected: &str, found: String| {
+            if ok {
+                Ok(())
+            } else {
+                Err(ProblemError::Invalid {
+                    file: file.to_string(),
+                    field: field.to_string(),
+                    expected: expected.to_string(),
+                    found,
+                })
+            }
+        };
+        let b = &self.balloon;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        check(positive(b.thickness), "balloon.thickness", "a positive length in mm", b.thickness.to_string())?;
+        check(b.profile.len() >= 2, "balloon.profile", "at least two (z, r) points", format!("{} points", b.profile.len()))?;
+        for (i, pair) in b.profile.iter().enumerate() {
+            let [z, r] = *pair;
+            check(z.is_finite() && positive(r), &format!("balloon.profile[{i}]"), "finite z and r > 0 (mm)", format!("({z}, {r})"))?;
+            if i > 0 {
+                let z_prev = b.profile[i - 1][0];
+                check(z > z_prev, &format!("balloon.profile[{i}]"), "z strictly increasing along the meridian", format!("z = {z} after {z_prev}"))?;
+            }
+        }
+        check(
+            (0.0..1.0).contains(&b.compression_stiffness),
+            "balloon.compression_stiffness",
+            "a fraction in [0, 1)",
+            b.compression_stiffness.to_string(),
+        )?;
+        check(b.n_around >= 8, "balloon.n_around", "at least 8 elements around", b.n_around.to_string())?;
+        check(positive(b.element_length), "balloon.element_length", "a positive length in mm", b.element_length.to_string())?;
+        let o = &b.ogden;
+        check(!o.mu.is_empty() && o.mu.len() == o.alpha.len(), "balloon.ogden.alpha", "as many alpha_i as mu_i", format!("{} alpha for {} mu", o.alpha.len(), o.mu.len()))?;
+        check(o.d.len() <= o.mu.len() && !o.d.is_empty(), "balloon.ogden.d", "between 1 and len(mu) values D_i", format!("{} values", o.d.len()))?;
+        let inf = &self.inflation;
+        check(positive(inf.v0_ml), "inflation.v0_ml", "a positive volume in ml", inf.v0_ml.to_string())?;
+        check(inf.v_end_ml.is_finite() && inf.v_end_ml > inf.v0_ml, "inflation.v_end_ml", "a volume in ml above inflation.v0_ml", inf.v_end_ml.to_string())?;
+        check(inf.increments >= 1, "inflation.increments", "at least 1", inf.increments.to_string())?;
+        let s = &self.solver;
+        check(positive(s.newton_tol) && s.newton_tol < 1.0, "solver.newton_tol", "a relative tolerance in (0, 1)", s.newton_tol.to_string())?;
+        check(positive(s.volume_tol) && s.volume_tol < 1.0, "solver.volume_tol", "a relative tolerance in (0, 1)", s.volume_tol.to_string())?;
+        check(s.max_newton >= 1, "solver.max_newton", "at least 1", s.max_newton.to_string())?;
+        check(positive(s.regularisation) && s.regularisation < 1.0, "solver.regularisation", "a relative shift in (0, 1)", s.regularisation.to_string())?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_is_the_default_problem() {
+        let p = Problem::from_toml("", "empty.toml", &[]).unwrap();
+        assert_eq!(p, Problem::default());
+    }
+
+    #[test]
+    fn unknown_field_is_named() {
+        let err = Problem::from_toml("[balloon]\nthicknes = 0.1\n", "p.toml", &[]).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("p.toml") && msg.contains("thicknes"), "{msg}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_line() {
+        let err = Problem::from_toml("[balloon]\nthickness = \"thin\"\n", "p.toml", &[]).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("line 2") || msg.contains("thickness"), "{msg}");
+    }
+
+    #[test]
+    fn invalid_values_name_field_and_expectation() {
+        let err = Problem::from_toml("[balloon]\nthickness = -1.0\n", "p.toml", &[]).unwrap_err();
+        assert!(err.to_string().contains("balloon.thickness"), "{err}");
+        let text = "[balloon]\nprofile = [[0.0, 2.0], [-1.0, 3.0]]\n";
+        let err = Problem::from_toml(text, "p.toml", &[]).unwrap_err();
+        assert!(err.to_string().contains("balloon.profile[1]"), "{err}");
+        let err = Problem::from_toml("[inflation]\nv_end_ml = 10.0\n", "p.toml", &[]).unwrap_err();
+        assert!(err.to_string().contains("inflation.v_end_ml"), "{err}");
+    }
+
+    #[test]
+    fn overrides_apply_and_round_trip() {
+        let sets = vec!["balloon.thickness=0.07".to_string(), "balloon.ogden.mu[1]=400".to_string()];
+        let p = Problem::from_toml("", "p.toml", &sets).unwrap();
+        assert_eq!(p.balloon.thickness, 0.07);
+        assert_eq!(p.balloon.ogden.mu[1], 400.0);
+        let again: Problem = p.to_tree().try_into().unwrap();
+        assert_eq!(again, p);
+        let err = Problem::from_toml("", "p.toml", &["site.wall.Q=1".to_string()]).unwrap_err();
+        assert!(err.to_string().contains("valid paths") && err.to_string().contains("balloon.thickness"));
+    }
+
+    #[test]
+    fn params_list_fixed_paths_with_units() {
+        let entries = Problem::default().params();
+        let thickness = entries.iter().find(|e| e.path == "balloon.thickness").unwrap();
+        assert_eq!(thickness.unit, "mm");
+        assert!(entries.iter().any(|e| e.path == "inflation.v0_ml" && e.unit == "ml"));
+        assert!(entries.iter().any(|e| e.path == "balloon.ogden.mu[2]" && e.unit == "MPa"));
+    }
+}

@@ -1,0 +1,158 @@
+//! The serde schema of a problem file: plain data, no behaviour.
+//!
+//! Lengths in mm, moduli in MPa, volumes in ml (converted at the edge by `units`).
+//! Every field has a default so that a file only states what differs from the study's
+//! PTS-X405 balloon; unknown fields are rejected so that a typo is an error, not a
+//! silently ignored setting.
+
+use serde::{Deserialize, Serialize};
+
+/// A complete problem: balloon, optional site, inflation protocol, solver and output.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Problem {
+    pub title: String,
+    pub balloon: BalloonSpec,
+    pub inflation: InflationSpec,
+    pub solver: SolverSpec,
+    pub output: OutputSpec,
+}
+
+/// How the end rings of the balloon are held.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndCondition {
+    /// Holders fix the end rings axially and radially (the study's set-up).
+    Fixed,
+    /// Only the axial position of the end rings is held (verification cases).
+    Axial,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BalloonSpec {
+    /// Uniform wall thickness in mm.
+    pub thickness: f64,
+    /// Zero-pressure, stress-free meridian as (z, r) points in mm, z increasing.
+    pub profile: Vec<[f64; 2]>,
+    /// Number of elements around the circumference.
+    pub n_around: usize,
+    /// Target element length along the meridian in mm.
+    pub element_length: f64,
+    /// Tension-field (wrinkling) relaxation of the membrane energy.
+    pub relaxed: bool,
+    /// Fraction of the plane-stress energy kept in compression by the relaxed law.
+    pub compression_stiffness: f64,
+    pub ends: EndCondition,
+    pub ogden: OgdenSpec,
+}
+
+/// Compressible Ogden constants in the Abaqus form.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OgdenSpec {
+    /// mu_i in MPa.
+    pub mu: Vec<f64>,
+    /// alpha_i, dimensionless.
+    pub alpha: Vec<f64>,
+    /// D_i in 1/MPa (0 means the term is absent).
+    pub d: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InflationSpec {
+    /// Recorded balloon volume at zero pressure, ml.
+    pub v0_ml: f64,
+    /// Final absolute balloon volume, ml.
+    pub v_end_ml: f64,
+    /// Number of equal volume increments to start with (the solver adapts them).
+    pub increments: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Newton stops when the force residual is below this fraction of the internal force.
+    pub newton_tol: f64,
+    /// ... and the volume error below this fraction of the target volume.
+    pub volume_tol: f64,
+    pub max_newton: usize,
+    /// Halvings of a failed increment before the run stops with a partial curve.
+    pub max_cutbacks: usize,
+    /// Fixed diagonal regularisation, relative to the membrane's stiffness scale.
+    pub regularisation: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write a VTK file every this many converged increments (0: none).
+    pub vtk_every: usize,
+}
+
+impl Default for BalloonSpec {
+    fn default() -> Self {
+        BalloonSpec {
+            thickness: 0.05,
+            profile: vec![[-34.05, 2.0], [-24.05, 20.0], [24.05, 20.0], [34.05, 2.0]],
+            n_around: 64,
+            element_length: 1.55,
+            relaxed: true,
+            compression_stiffness: 1e-3,
+            ends: EndCondition::Fixed,
+            ogden: OgdenSpec::default(),
+        }
+    }
+}
+
+impl Default for OgdenSpec {
+    /// The study's Table 1 for the PTS-X405.
+    fn default() -> Self {
+        OgdenSpec {
+            mu: vec![-1183.29, 470.70, 789.63],
+            alpha: vec![-2.73, -0.74, -4.96],
+            d: vec![0.0056, 0.0, 0.0],
+        }
+    }
+}
+
+impl Default for InflationSpec {
+    fn default() -> Self {
+        InflationSpec {
+            v0_ml: 69.75,
+            v_end_ml: 83.55,
+            increments: 12,
+        }
+    }
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            newton_tol: 1e-9,
+            volume_tol: 1e-11,
+            max_newton: 40,
+            max_cutbacks: 10,
+            regularisation: 1e-8,
+        }
+    }
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec { vtk_every: 1 }
+    }
+}
+
+impl Default for Problem {
+    fn default() -> Self {
+        Problem {
+            title: String::new(),
+            balloon: BalloonSpec::default(),
+            inflation: InflationSpec::default(),
+            solver: SolverSpec::default(),
+            output: OutputSpec::default(),
+        }
+    }
+}

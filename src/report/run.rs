@@ -1,0 +1,144 @@
+//! The files of a run: `curve.csv` (the contract's columns first), `summary.json`
+//! (status, counts, time split) and a VTK series (`.vtu` per saved point, `.pvd` index).
+//! Cell fields: wrinkling regime (0 taut, 1 wrinkled, 2 slack, the majority over Gauss
+//! points) and mean thickness stretch λ3; point field: displacement.
+
+use super::vtk::{write_pvd, write_vtu, CellKind, Field, VtkPiece};
+use super::ReportError;
+use crate::material::{MembraneLaw, Regime};
+use crate::model::Model;
+use crate::solve::{Curve, SolveStats};
+use serde::Serialize;
+use std::io::Write;
+use std::path::Path;
+
+/// What `summary.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    pub status: String,
+    pub solver: String,
+    pub increments: usize,
+    pub newton_iterations: usize,
+    pub factorisations: usize,
+    pub cutbacks: usize,
+    pub wall_s: f64,
+    pub assembly_s: f64,
+    pub factor_s: f64,
+    pub solve_s: f64,
+    pub failure: Option<crate::solve::Failure>,
+    pub title: String,
+    pub elements: usize,
+    pub unknowns: usize,
+    /// Enclosed volume of the reference mesh, ml (the polygonal mesh is slightly smaller
+    /// than the smooth profile).
+    pub mesh_reference_volume_ml: f64,
+    pub v0_ml: f64,
+    pub end_volume_ml: f64,
+    #[serde(rename = "end_pressure_mmHg")]
+    pub end_pressure_mmhg: f64,
+    pub end_diameter_mm: f64,
+}
+
+impl RunSummary {
+    pub fn new(model: &Model, curve: &Curve, solver: &str, title: &str) -> RunSummary {
+        let SolveStats { increments, newton_iterations, factorisations, cutbacks, wall_s, assembly_s, factor_s, solve_s } = curve.stats;
+        let end = curve.points.last().copied().expect("a curve has its start point");
+        RunSummary {
+            status: curve.status().to_string(),
+            solver: solver.to_string(),
+            increments,
+            newton_iterations,
+            factorisations,
+            cutbacks,
+            wall_s,
+            assembly_s,
+            factor_s,
+            solve_s,
+            failure: curve.failure.clone(),
+            title: title.to_string(),
+            elements: model.elements.len(),
+            unknowns: model.dofs.n_free,
+            mesh_reference_volume_ml: model.v_ref / 1000.0,
+            v0_ml: model.v0_ml,
+            end_volume_ml: end.volume_ml,
+            end_pressure_mmhg: end.pressure_mmhg,
+            end_diameter_mm: end.diameter_mm,
+        }
+    }
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+    move |source| ReportError::Io { path: path.to_path_buf(), source }
+}
+
+/// Write `curve.csv`.
+pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
+    let mut text = String::from("volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm,newton_iterations\n");
+    for p in &curve.points {
+        text.push_str(&format!(
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{}\n",
+            p.volume_ml, p.pressure_mmhg, p.diameter_mm, p.diameter_ap_mm, p.diameter_lat_mm, p.newton_iterations
+        ));
+    }
+    std::fs::write(path, text).map_err(io_error(path))
+}
+
+/// Write `summary.json`.
+pub fn write_summary(path: &Path, summary: &RunSummary) -> Result<(), ReportError> {
+    let mut file = std::fs::File::create(path).map_err(io_error(path))?;
+    let text = serde_json::to_string_pretty(summary).expect("summary serialises");
+    file.write_all(text.as_bytes()).map_err(io_error(path))?;
+    file.write_all(b"\n").map_err(io_error(path))
+}
+
+fn regime_code(regime: Regime) -> f64 {
+    match regime {
+        Regime::Taut => 0.0,
+        Regime::Wrinkled => 1.0,
+        Regime::Slack => 2.0,
+    }
+}
+
+/// Write `balloon_NNNN.vtu` for every `every`-th point (and the last) plus `balloon.pvd`;
+/// returns the file names written.
+pub fn write_vtk_series(dir: &Path, model: &Model, curve: &Curve, every: usize) -> Result<Vec<String>, ReportError> {
+    if every == 0 {
+        return Ok(Vec::new());
+    }
+    let cells: Vec<(CellKind, Vec<usize>)> = model.mesh.quads.iter().map(|q| (CellKind::Quad, q.to_vec())).collect();
+    let mut entries = Vec::new();
+    let last = curve.states.len() - 1;
+    for (k, x) in curve.states.iter().enumerate() {
+        if k % every != 0 && k != last {
+            continue;
+        }
+        let displacement: Vec<[f64; 3]> =
+            x.iter().zip(&model.mesh.nodes).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
+        let mut regime = Vec::with_capacity(cells.len());
+        let mut thickness_stretch = Vec::with_capacity(cells.len());
+        for e in &model.elements {
+            let strains = e.gauss_strains(&e.nodes.map(|n| x[n]));
+            let codes: Vec<f64> = strains.iter().map(|c| regime_code(model.law.regime(*c))).collect();
+            let majority = [0.0, 1.0, 2.0]
+                .into_iter()
+                .max_by_key(|v| codes.iter().filter(|c| *c == v).count())
+                .unwrap_or(0.0);
+            regime.push(majority);
+            thickness_stretch.push(strains.iter().map(|c| model.law.thickness_stretch(*c)).sum::<f64>() / 4.0);
+        }
+        let piece = VtkPiece {
+            points: x,
+            cells: &cells,
+            point_data: vec![("displacement".into(), Field::Vectors(displacement))],
+            cell_data: vec![
+                ("wrinkling_regime".into(), Field::Scalars(regime)),
+                ("thickness_stretch".into(), Field::Scalars(thickness_stretch)),
+            ],
+        };
+        let name = format!("balloon_{k:04}.vtu");
+        write_vtu(&dir.join(&name), &piece)?;
+        entries.push((curve.points[k].volume_ml, name));
+    }
+    write_pvd(&dir.join("balloon.pvd"), &entries)?;
+    Ok(entries.into_iter().map(|(_, n)| n).collect())
+}

@@ -1,0 +1,309 @@
+//! Volume-controlled implicit quasi-static solver.
+//!
+//! Each increment solves  min Π(x)  subject to  V(x) = V̄.  The KKT conditions are
+//!   r = ∇Π − p ∇V = 0,   c = V − V̄ = 0,
+//! and the multiplier p is the balloon pressure. Newton on the bordered system
+//!   [ K̃   −∇V ] [δx]   [ −r ]
+//!   [ ∇Vᵀ   0  ] [δp] = [ −c ],     K̃ = ∇²Π − p∇²V + μM,
+//! is solved by two solves with one Cholesky factor of K̃ (the Schur complement):
+//!   K̃a = −r,  K̃b = ∇V,  δp = (−c − ∇Vᵀa)/(∇Vᵀb),  δx = a + δp b.
+//! M is the lumped reference area (mm² per node) and μ a shift: a small fixed floor
+//! that removes the zero-energy modes of slack and wrinkled membrane (it enters the
+//! matrix only, never the residual, so the converged state does not depend on it), and
+//! a Levenberg shift raised when the factorisation meets a non-positive pivot or a step
+//! is rejected, lowered after each accepted step.
+//!
+//! Increments start from a secant predictor in (u, p); a failed increment is halved,
+//! and a run that cannot go on returns the converged part of the curve with a reason.
+
+use super::linear::{NotPositiveDefinite, SparseCholesky};
+use super::{Curve, CurvePoint, Failure, SolveStats};
+use crate::assembly::{Assembled, Assembler};
+use crate::model::Model;
+use crate::observe::observe_point;
+use crate::problem::Problem;
+use crate::units::{ml_to_mm3, mm3_to_ml, mmhg_to_mpa};
+
+/// Force scale floor: the nodal forces of a 1 mmHg pressure. The relaxed membrane has
+/// states of zero energy and zero pressure (slack cones flatten towards the necks at no
+/// cost), where a residual relative to the internal force alone never converges; with
+/// the floor, Newton stops there at forces below newton_tol × (1 mmHg forces).
+const FORCE_FLOOR_MMHG: f64 = 1.0;
+use std::time::Instant;
+
+/// Settings of the implicit solver.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImplicitSettings {
+    /// Absolute target volumes run from V0 to this, ml.
+    pub v_end_ml: f64,
+    pub increments: usize,
+    pub newton_tol: f64,
+    pub volume_tol: f64,
+    pub max_newton: usize,
+    pub max_cutbacks: usize,
+    /// Fixed shift floor relative to μ0 H per unit nodal area.
+    pub regularisation: f64,
+}
+
+impl ImplicitSettings {
+    pub fn from_problem(problem: &Problem) -> ImplicitSettings {
+        let s = &problem.solver;
+        ImplicitSettings {
+            v_end_ml: problem.inflation.v_end_ml,
+            increments: problem.inflation.increments,
+            newton_tol: s.newton_tol,
+            volume_tol: s.volume_tol,
+            max_newton: s.max_newton,
+            max_cutbacks: s.max_cutbacks,
+            regularisation: s.regularisation,
+        }
+    }
+}
+
+/// A point on the equilibrium path: free displacements and pressure (MPa).
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    pub u: Vec<f64>,
+    pub pressure: f64,
+}
+
+/// Residual norms of one Newton iteration (for convergence studies).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationRecord {
+    pub force_residual: f64,
+    pub force_scale: f64,
+    pub volume_residual: f64,
+}
+
+/// The Newton machinery of one model: pattern, factor, buffers.
+pub struct Newton<'m> {
+    model: &'m Model,
+    assembler: Assembler,
+    cholesky: SparseCholesky,
+    assembled: Assembled,
+    shifted: Vec<f64>,
+    diag_positions: Vec<usize>,
+    /// μ0 H × nodal area / mean nodal area, per free dof.
+    shift_weights: Vec<f64>,
+    shift_floor: f64,
+    pub stats: SolveStats,
+    /// Residual history of the last increment.
+    pub history: Vec<IterationRecord>,
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum::<f64>().sqrt()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+impl<'m> Newton<'m> {
+    pub fn new(model: &'m Model, regularisation: f64) -> Newton<'m> {
+        let assembler = Assembler::new(model);
+        let pattern = assembler.pattern().clone();
+        let diag_positions = pattern.diagonal_positions();
+        let areas = model.nodal_areas();
+        let mean_area = areas.iter().sum::<f64>() / areas.len() as f64;
+        let mut shift_weights = vec![0.0; model.dofs.n_free];
+        for (dof, eq) in model.dofs.equation.iter().enumerate() {
+            if let Some(i) = eq {
+                shift_weights[*i] = model.stiffness_scale() * areas[dof / 3] / mean_area;
+            }
+        }
+        let assembled = assembler.new_output();
+        let shifted = assembled.matrix.clone();
+        Newton {
+            model,
+            cholesky: SparseCholesky::new(pattern),
+            assembler,
+            assembled,
+            shifted,
+            diag_positions,
+            shift_weights,
+            shift_floor: regularisation,
+            stats: SolveStats::default(),
+            history: Vec::new(),
+        }
+    }
+
+    fn assemble(&mut self, state: &State) -> [f64; 3] {
+        let t = Instant::now();
+        let x = self.model.positions(&state.u);
+        self.assembler.assemble(self.model, &x, state.pressure, &mut self.assembled);
+        self.stats.assembly_s += t.elapsed().as_secs_f64();
+        let a = &self.assembled;
+        let r: f64 = a
+            .grad_energy
+            .iter()
+            .zip(&a.grad_volume)
+            .map(|(ge, gv)| (ge - state.pressure * gv).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        // The floor makes the test meaningful in slack states, where every force is ~0.
+        let pressure_floor = mmhg_to_mpa(FORCE_FLOOR_MMHG);
+        let scale = norm(&a.grad_energy).max(state.pressure.abs().max(pressure_floor) * norm(&a.grad_volume));
+        [r, scale, a.volume]
+    }
+
+    fn factor(&mut self, shift: f64) -> Result<(), NotPositiveDefinite> {
+        let t = Instant::now();
+        self.shifted.copy_from_slice(&self.assembled.matrix);
+        for (i, &pos) in self.diag_positions.iter().enumerate() {
+            self.shifted[pos] += shift * self.shift_weights[i];
+        }
+        let result = self.cholesky.factor(&self.shifted);
+        self.stats.factorisations += 1;
+        self.stats.factor_s += t.elapsed().as_secs_f64();
+        result
+    }
+
+    /// Newton direction (δu, δp) from the current factor.
+    fn direction(&mut self, pressure: f64, volume_error: f64) -> (Vec<f64>, f64) {
+        let t = Instant::now();
+        let a = &self.assembled;
+        let mut step: Vec<f64> = a.grad_energy.iter().zip(&a.grad_volume).map(|(ge, gv)| -(ge - pressure * gv)).collect();
+        let mut b = a.grad_volume.clone();
+        self.cholesky.solve_in_place(&mut step);
+        self.cholesky.solve_in_place(&mut b);
+        let gv = &self.assembled.grad_volume;
+        let dp = (-volume_error - dot(gv, &step)) / dot(gv, &b);
+        step.iter_mut().zip(&b).for_each(|(s, bi)| *s += dp * bi);
+        self.stats.solve_s += t.elapsed().as_secs_f64();
+        (step, dp)
+    }
+
+    /// Solve one increment to V = `target` (mm³) from `state`; Ok(iterations) on success.
+    pub fn solve_increment(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        increment: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, Failure> {
+        self.history.clear();
+        let mut shift = self.shift_floor;
+        let mut current = self.assemble(state);
+        let volume_scale = target.abs();
+        for iteration in 0..=settings.max_newton {
+            let [r, scale, volume] = current;
+            let c = volume - target;
+            self.history.push(IterationRecord { force_residual: r, force_scale: scale, volume_residual: c });
+            if !r.is_finite() || !c.is_finite() {
+                return Err(Failure::NonFinite { volume_ml: mm3_to_ml(target) });
+            }
+            let force_ok = r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE);
+            if force_ok && c.abs() <= settings.volume_tol * volume_scale {
+                return Ok(iteration);
+            }
+            if iteration == settings.max_newton {
+                break;
+            }
+            // Force residual relative to the internal force, volume error relative to the
+            // increment: both are O(1) at the start of an increment.
+            let merit = |r: f64, scale: f64, c: f64| r / scale.max(f64::MIN_POSITIVE) + c.abs() / increment.abs();
+            let m0 = merit(r, scale, c);
+            let mut accepted = false;
+            for _attempt in 0..6 {
+                while let Err(e) = self.factor(shift) {
+                    if std::env::var_os("SIZING_TRACE").is_some() {
+                        eprintln!("factor failed at shift {shift:.1e}: {e}");
+                    }
+                    shift = (shift * 100.0).max(1e-6);
+                    if shift > 1e3 {
+                        return Err(Failure::IncrementTooSmall { volume_ml: mm3_to_ml(target), increment_ml: 0.0, cutbacks: 0 });
+                    }
+                }
+                let (du, dp) = self.direction(state.pressure, c);
+                let trial = State {
+                    u: state.u.iter().zip(&du).map(|(u, d)| u + d).collect(),
+                    pressure: state.pressure + dp,
+                };
+                let next = self.assemble(&trial);
+                let m1 = merit(next[0], next[1], next[2] - target);
+                if std::env::var_os("SIZING_TRACE").is_some() {
+                    eprintln!("it {iteration} shift {shift:.1e} r {:.3e} scale {:.3e} c {:.3e} -> r {:.3e} scale {:.3e} c {:.3e} m {m0:.3e}->{m1:.3e} p {:.4e}", r, scale, c, next[0], next[1], next[2]-target, trial.pressure);
+                }
+                // The first iteration of an increment may raise the force residual (the
+                // predictor was force-free); later ones must not grow it much.
+                if m1.is_finite() && (iteration == 0 || m1 <= 4.0 * m0) {
+                    *state = trial;
+                    current = next;
+                    shift = (shift * 0.1).max(self.shift_floor);
+                    accepted = true;
+                    break;
+                }
+                shift = (shift * 100.0).max(1e-6);
+                self.assemble(state);
+            }
+            if !accepted {
+                break;
+            }
+            self.stats.newton_iterations += 1;
+        }
+        Err(Failure::IncrementTooSmall { volume_ml: mm3_to_ml(target), increment_ml: 0.0, cutbacks: 0 })
+    }
+}
+
+/// Observed point at `state` (volume reported as V0 plus the delivered volume).
+fn point(model: &Model, state: &State, iterations: usize) -> (CurvePoint, Vec<[f64; 3]>) {
+    let x = model.positions(&state.u);
+    (observe_point(model, &x, state.pressure, iterations), x)
+}
+
+/// Inflate `model` under volume control from its reference state to `settings.v_end_ml`.
+pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut dyn FnMut(f64)) -> Curve {
+    let start = Instant::now();
+    let mut newton = Newton::new(model, settings.regularisation);
+    let mut state = State { u: vec![0.0; model.dofs.n_free], pressure: 0.0 };
+    let (p0, x0) = point(model, &state, 0);
+    let mut curve = Curve { points: vec![p0], states: vec![x0], failure: None, stats: SolveStats::default() };
+    let delivered_end = ml_to_mm3(settings.v_end_ml - model.v0_ml);
+    let full_step = delivered_end / settings.increments as f64;
+    let mut step = full_step;
+    let mut delivered = 0.0;
+    let mut previous: Option<(State, f64)> = None;
+    let mut cutbacks = 0;
+    while delivered < delivered_end * (1.0 - 1e-12) {
+        let this_step = step.min(delivered_end - delivered);
+        let saved = state.clone();
+        if let Some((prev, prev_step)) = &previous {
+            let ratio = this_step / prev_step;
+            state.u.iter_mut().zip(&prev.u).for_each(|(u, p)| *u += ratio * (*u - p));
+            state.pressure += ratio * (state.pressure - prev.pressure);
+        }
+        match newton.solve_increment(&mut state, model.v_ref + delivered + this_step, this_step, settings) {
+            Ok(iterations) => {
+                delivered += this_step;
+                previous = Some((saved, this_step));
+                newton.stats.increments += 1;
+                let (p, x) = point(model, &state, iterations);
+                curve.points.push(p);
+                curve.states.push(x);
+                progress(delivered / delivered_end);
+                cutbacks = 0;
+                if iterations <= 6 {
+                    step = (step * 1.5).min(full_step);
+                }
+            }
+            Err(failure) => {
+                state = saved;
+                cutbacks += 1;
+                newton.stats.cutbacks += 1;
+                step *= 0.5;
+                if cutbacks > settings.max_cutbacks || matches!(failure, Failure::NonFinite { .. }) && cutbacks > settings.max_cutbacks / 2 {
+                    curve.failure = Some(Failure::IncrementTooSmall {
+                        volume_ml: model.v0_ml + mm3_to_ml(delivered + this_step),
+                        increment_ml: mm3_to_ml(this_step),
+                        cutbacks: cutbacks - 1,
+                    });
+                    break;
+                }
+            }
+        }
+    }
+    newton.stats.wall_s = start.elapsed().as_secs_f64();
+    curve.stats = newton.stats;
+    curve
+}

@@ -1,0 +1,73 @@
+//! Behaviour of the free inflation of the PTS-X405 balloon on coarse meshes.
+//!
+//! Source: study test 1 (free inflation, ends held). Goal: properties the solver must
+//! have whatever the resolution: reproducibility, the exact scaling of pressure with
+//! wall thickness, a monotone pressure–volume curve, and the contract's observables.
+
+use sizing::problem::Problem;
+use sizing::solve::ImplicitSettings;
+use sizing::{solve_implicit, Curve, Model};
+
+fn coarse(overrides: &[&str]) -> Problem {
+    let mut sets: Vec<String> = vec!["balloon.n_around=24".into(), "balloon.element_length=4.0".into()];
+    sets.extend(overrides.iter().map(|s| s.to_string()));
+    Problem::from_toml(include_str!("../problems/ptsx405_free.toml"), "ptsx405_free.toml", &sets).unwrap()
+}
+
+fn run(problem: &Problem) -> (Model, Curve) {
+    let model = Model::from_problem(problem).unwrap();
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    (model, curve)
+}
+
+/// The same inputs give the same curve, bit for bit (parallel assembly scatters serially).
+#[test]
+fn same_inputs_give_the_same_curve_twice() {
+    let problem = coarse(&[]);
+    let (_, a) = run(&problem);
+    let (_, b) = run(&problem);
+    assert_eq!(a.points, b.points);
+}
+
+/// A membrane's energy is linear in its thickness H while the volume constraint does not
+/// involve H, so the equilibrium shape is independent of H and p ∝ H exactly. This is
+/// what makes the thickness calibration a single run (notes/thickness.md).
+#[test]
+fn pressure_scales_linearly_with_thickness() {
+    let (_, thin) = run(&coarse(&["balloon.thickness=0.04"]));
+    let (_, thick) = run(&coarse(&["balloon.thickness=0.08"]));
+    let p_thin = thin.points.last().unwrap().pressure_mmhg;
+    let p_thick = thick.points.last().unwrap().pressure_mmhg;
+    // Both solves stop at a relative residual of 1e-9.
+    assert!((p_thick / p_thin - 2.0).abs() < 1e-6, "{p_thin} {p_thick}");
+    let d_thin = thin.points.last().unwrap().diameter_mm;
+    let d_thick = thick.points.last().unwrap().diameter_mm;
+    assert!((d_thin - d_thick).abs() < 1e-6);
+}
+
+/// The curve starts at the recorded V0 at zero pressure, ends at the requested volume,
+/// rises monotonically, and its diameters obey the contract (mean of AP and LAT; the
+/// axisymmetric balloon has AP = LAT).
+#[test]
+fn curve_observables_follow_the_contract() {
+    let problem = coarse(&[]);
+    let (_, curve) = run(&problem);
+    let first = curve.points[0];
+    assert_eq!(first.pressure_mmhg, 0.0);
+    assert!((first.volume_ml - problem.inflation.v0_ml).abs() < 1e-12);
+    let last = curve.points.last().unwrap();
+    // The volume constraint is met to 1e-11 relative (solver.volume_tol).
+    assert!((last.volume_ml - problem.inflation.v_end_ml).abs() < 1e-6);
+    for w in curve.points.windows(2) {
+        assert!(w[1].volume_ml > w[0].volume_ml && w[1].pressure_mmhg > w[0].pressure_mmhg);
+        assert!(w[1].diameter_mm >= w[0].diameter_mm);
+    }
+    for p in &curve.points {
+        assert!((p.diameter_mm - 0.5 * (p.diameter_ap_mm + p.diameter_lat_mm)).abs() < 1e-12);
+        // 24 nodes around: nodes at 0° and 90° exist, so AP and LAT see the same ring.
+        assert!((p.diameter_ap_mm - p.diameter_lat_mm).abs() < 1e-6);
+    }
+    // Unloaded diameter is the 40 mm body.
+    assert!((first.diameter_mm - 40.0).abs() < 1e-9);
+}
