@@ -94,7 +94,7 @@ pub struct OutputSpec {
 impl Default for BalloonSpec {
     fn default() -> Self {
         BalloonSpec {
-            thickness: 0.05,
+            thickness: 0.039857,
             profile: vec![[-34.05, 2.0], [-24.05, 20.0], [24.05, 20.0], [34.05, 2.0]],
             n_around: 64,
             element_length: 1.55,
@@ -122,7 +122,7 @@ impl Default for InflationSpec {
         InflationSpec {
             v0_ml: 69.75,
             v_end_ml: 83.55,
-            increments: 12,
+            increments: 6,
         }
     }
 }

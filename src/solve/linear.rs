@@ -96,7 +96,7 @@ impl SparseCholesky {
             Default::default(),
         )
         .expect("symbolic Cholesky of a valid pattern");
-        let par = Par::rayon(0);
+        let par = Par::Seq;
         let factor_buffer = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
         let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
         let l_values = vec![0.0; symbolic.len_val()];
@@ -122,7 +122,7 @@ impl SparseCholesky {
             matrix,
             Side::Lower,
             LltRegularization::default(),
-            Par::rayon(0),
+            Par::Seq,
             stack,
             Default::default(),
         );
@@ -143,7 +143,7 @@ impl SparseCholesky {
         let n = rhs.len();
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
         let stack = MemStack::new(&mut self.solve_buffer);
-        LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, Par::rayon(0), stack);
+        LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
     }
 }
 

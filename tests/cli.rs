@@ -1,0 +1,88 @@
+//! The command-line contract: files written, exit codes (0 success, 2 partial curve,
+//! 1 bad input), parameter listing, and errors that name the place.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn sizing() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sizing"))
+}
+
+fn problem() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/ptsx405_free.toml")
+}
+
+const COARSE: [&str; 4] = ["--set", "balloon.n_around=16", "--set", "balloon.element_length=6"];
+
+#[test]
+fn run_writes_curve_summary_and_vtk() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = sizing().arg("run").arg(problem()).args(COARSE).arg("--out").arg(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("curve.csv")).unwrap();
+    assert!(csv.starts_with("volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "converged");
+    assert_eq!(summary["solver"], "implicit");
+    for key in ["increments", "newton_iterations", "wall_s", "assembly_s", "factor_s", "solve_s"] {
+        assert!(summary[key].is_number(), "summary.json lacks {key}");
+    }
+    let pvd = std::fs::read_to_string(dir.path().join("balloon.pvd")).unwrap();
+    let points = csv.lines().count() - 1;
+    assert_eq!(pvd.matches("<DataSet").count(), points);
+    assert!(dir.path().join("balloon_0000.vtu").exists());
+}
+
+#[test]
+fn a_partial_curve_exits_with_code_2_and_keeps_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    // One Newton iteration and no cut-back cannot converge the slack start.
+    let out = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(COARSE)
+        .args(["--set", "solver.max_newton=1", "--set", "solver.max_cutbacks=0"])
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
+    assert!(summary.contains("increment_too_small"));
+    assert!(dir.path().join("curve.csv").exists());
+}
+
+#[test]
+fn bad_input_exits_with_code_1_and_names_the_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[balloon]\nthickness = -0.1\n").unwrap();
+    let out = sizing().arg("run").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml") && err.contains("balloon.thickness"), "{err}");
+
+    let out = sizing().arg("run").arg(problem()).args(["--set", "site.wall.Q=1"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("valid paths"));
+
+    std::fs::write(&bad, "[balloon\n").unwrap();
+    let out = sizing().arg("params").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 1"));
+
+    let out = sizing().arg("run").arg(dir.path().join("missing.toml")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+}
+
+#[test]
+fn params_lists_paths_with_units_and_values() {
+    let out = sizing().arg("params").arg(problem()).args(["--set", "balloon.thickness=0.07"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find(|l| l.starts_with("balloon.thickness ")).expect("thickness listed");
+    assert!(line.contains("mm") && line.contains("0.07"), "{line}");
+    assert!(text.lines().any(|l| l.starts_with("inflation.v0_ml ") && l.contains("ml")));
+    assert!(text.lines().any(|l| l.starts_with("balloon.ogden.mu[0] ") && l.contains("MPa")));
+}

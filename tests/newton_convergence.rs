@@ -1,0 +1,56 @@
+//! Newton's method converges quadratically near a solution on a case that stays taut.
+//!
+//! Source: the relaxed membrane energy is C¹ but not C², so quadratic convergence can
+//! only be expected where no Gauss point changes regime: an inflated sphere is taut
+//! everywhere. Goal: the tangent assembled from element, material and volume Hessians
+//! is the exact Jacobian of the bordered KKT residual. Set-up: cube-sphere R = 10 mm,
+//! n = 8, inflated to λ = 1.04, then a fresh 2 % volume step with no predictor.
+//! Expected: once the normalised residual e_k is below 1e-2, e_{k+1} ≤ C e_k² with C
+//! of order one, i.e. the number of correct digits doubles.
+
+use sizing::material::MembraneOgden;
+use sizing::mesh::sphere::cube_sphere;
+use sizing::problem::Problem;
+use sizing::solve::implicit::{Newton, State};
+use sizing::solve::ImplicitSettings;
+use sizing::Model;
+
+fn sphere_model() -> Model {
+    let r = 10.0;
+    let mesh = cube_sphere(r, 8);
+    let find = |p: [f64; 3]| mesh.nodes.iter().position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9)).unwrap();
+    let (bottom, top, side) = (find([0.0, 0.0, -r]), find([0.0, 0.0, r]), find([r, 0.0, 0.0]));
+    let mut held = vec![false; 3 * mesh.nodes.len()];
+    held[3 * bottom..3 * bottom + 3].fill(true);
+    held[3 * top] = true;
+    held[3 * top + 1] = true;
+    held[3 * side + 1] = true;
+    Model::new(mesh, &held, MembraneOgden::ptsx405(), 0.05, 4.0).unwrap()
+}
+
+#[test]
+fn newton_residuals_converge_quadratically_on_a_taut_sphere() {
+    let model = sphere_model();
+    let mut settings = ImplicitSettings::from_problem(&Problem::default());
+    // Push to the rounding floor so that several quadratic steps are visible.
+    settings.newton_tol = 1e-13;
+    settings.volume_tol = 1e-14;
+    let mut newton = Newton::new(&model, settings.regularisation);
+    let mut state = State { u: vec![0.0; model.dofs.n_free], pressure: 0.0 };
+    let v1 = model.v_ref * 1.04f64.powi(3);
+    // The first increment leaves the slack reference; its history is not asymptotic.
+    let _ = newton.solve_increment(&mut state, v1, v1 - model.v_ref, &settings);
+    let v2 = v1 * 1.02;
+    let _ = newton.solve_increment(&mut state, v2, v2 - v1, &settings);
+    let e: Vec<f64> = newton.history.iter().map(|h| h.force_residual / h.force_scale).collect();
+    eprintln!("normalised residuals {e:?}");
+    // e[0] is the previous equilibrium (only the volume is off); skip it.
+    let pairs: Vec<(f64, f64)> = e[1..].windows(2).filter(|w| w[0] < 1e-2).map(|w| (w[0], w[1])).collect();
+    assert!(pairs.len() >= 2, "too few iterations in the asymptotic range: {e:?}");
+    assert!(e.len() <= 6, "converged in {} iterations: {e:?}", e.len() - 1);
+    for (a, b) in pairs {
+        // C = 10 allows for the fixed 1e-8 shift and the volume row without hiding a
+        // linear rate (which would give b ≈ ρ a with ρ ≫ a).
+        assert!(b <= 10.0 * a * a, "not quadratic: {a:e} -> {b:e} in {e:?}");
+    }
+}
