@@ -18,14 +18,24 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let runs: usize = std::env::var("SIZING_BENCH_RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(7);
+    let runs: usize = std::env::var("SIZING_BENCH_RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(7);
     let problem = Problem::from_toml(include_str!("../problems/ptsx405_free.toml"), "ptsx405_free.toml", &[]).unwrap();
     let model = Model::from_problem(&problem).unwrap();
     let settings = ImplicitSettings::from_problem(&problem);
-    let curves: Vec<Curve> = (0..runs).map(|_| solve_implicit(&model, &settings, &mut |_| {})).collect();
+    let curves: Vec<Curve> = (0..runs)
+        .map(|_| solve_implicit(&model, &settings, &mut |_| {}))
+        .collect();
     let stat = |f: fn(&Curve) -> f64| median(curves.iter().map(f).collect());
     let first = &curves[0];
-    println!("free inflation, {} quads, {} unknowns, {runs} runs, rayon threads {}", model.elements.len(), model.dofs.n_free, rayon::current_num_threads());
+    println!(
+        "free inflation, {} quads, {} unknowns, {runs} runs, rayon threads {}",
+        model.elements.len(),
+        model.dofs.n_free,
+        rayon::current_num_threads()
+    );
     println!("status {}", first.status());
     println!("| quantity | median |");
     println!("|---|---|");
@@ -41,6 +51,9 @@ fn main() {
     println!("\n| volume ml | pressure mmHg | diameter mm | Newton iterations |");
     println!("|---|---|---|---|");
     for p in &first.points {
-        println!("| {:.3} | {:.3} | {:.3} | {} |", p.volume_ml, p.pressure_mmhg, p.diameter_mm, p.newton_iterations);
+        println!(
+            "| {:.3} | {:.3} | {:.3} | {} |",
+            p.volume_ml, p.pressure_mmhg, p.diameter_mm, p.newton_iterations
+        );
     }
 }

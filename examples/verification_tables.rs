@@ -14,7 +14,12 @@ use sizing::{solve_implicit, Model};
 fn sphere(n: usize) -> Model {
     let r = 10.0;
     let mesh = cube_sphere(r, n);
-    let find = |p: [f64; 3]| mesh.nodes.iter().position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9)).unwrap();
+    let find = |p: [f64; 3]| {
+        mesh.nodes
+            .iter()
+            .position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9))
+            .unwrap()
+    };
     let (b, t, s) = (find([0.0, 0.0, -r]), find([0.0, 0.0, r]), find([r, 0.0, 0.0]));
     let mut held = vec![false; 3 * mesh.nodes.len()];
     held[3 * b..3 * b + 3].fill(true);
@@ -27,7 +32,11 @@ fn sphere(n: usize) -> Model {
 
 fn settings(v0_ml: f64, v_end_ml: f64, increments: usize) -> ImplicitSettings {
     ImplicitSettings::from_problem(&Problem {
-        inflation: InflationSpec { v0_ml, v_end_ml, increments },
+        inflation: InflationSpec {
+            v0_ml,
+            v_end_ml,
+            increments,
+        },
         ..Problem::default()
     })
 }
@@ -62,14 +71,23 @@ fn main() {
     problem.balloon.ends = EndCondition::Axial;
     problem.balloon.thickness = 0.05;
     let v_ref = Model::from_problem(&problem).unwrap().v_ref / 1000.0;
-    problem.inflation = InflationSpec { v0_ml: v_ref, v_end_ml: v_ref * 1.15f64.powi(2), increments: 5 };
+    problem.inflation = InflationSpec {
+        v0_ml: v_ref,
+        v_end_ml: v_ref * 1.15f64.powi(2),
+        increments: 5,
+    };
     let model = Model::from_problem(&problem).unwrap();
     let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&problem), &mut |_| {});
     let apothem = 10.0 * (std::f64::consts::PI / 24.0).cos();
     for p in &curve.points[1..] {
         let hoop = (p.volume_ml / v_ref).sqrt();
         let exact = cylinder_pressure(&law, 0.05, apothem, hoop, 1.0);
-        println!("| {hoop:.4} | {:.6} | {:.6} | {:.1e} |", p.pressure_mmhg, mpa_to_mmhg(exact), mmhg_to_mpa(p.pressure_mmhg) / exact - 1.0);
+        println!(
+            "| {hoop:.4} | {:.6} | {:.6} | {:.1e} |",
+            p.pressure_mmhg,
+            mpa_to_mmhg(exact),
+            mmhg_to_mpa(p.pressure_mmhg) / exact - 1.0
+        );
     }
     println!("\n## Free inflation, mesh convergence of the pressure at 83.55 ml\n");
     println!("| around x along | quads | p(83.55 ml) mmHg | diameter mm | wall s |");
@@ -79,7 +97,10 @@ fn main() {
     // Refinement ratio 1.5 in both directions; the default mesh is 64 x 60.
     let ratio: f64 = 1.5;
     for (n_around, length) in [(48, 2.0667), (72, 2.0667 / 1.5), (108, 2.0667 / 2.25), (64, 1.55)] {
-        let sets = [format!("balloon.n_around={n_around}"), format!("balloon.element_length={length}")];
+        let sets = [
+            format!("balloon.n_around={n_around}"),
+            format!("balloon.element_length={length}"),
+        ];
         let p = base.with_overrides(&sets, "ptsx405_free.toml").unwrap();
         let model = Model::from_problem(&p).unwrap();
         let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&p), &mut |_| {});
@@ -101,5 +122,8 @@ fn main() {
     println!("\nobserved order {order:.2}; Richardson extrapolation {extrapolated:.3} mmHg; default-mesh (64 x 60) error {:.2e}", p_default / extrapolated - 1.0);
     let (d1, d2, d3) = (results[0].1, results[1].1, results[2].1);
     let order_d = ((d1 - d2) / (d2 - d3)).abs().ln() / ratio.ln();
-    println!("diameter: observed order {order_d:.2}; statuses {:?}", results.iter().map(|r| r.2).collect::<Vec<_>>());
+    println!(
+        "diameter: observed order {order_d:.2}; statuses {:?}",
+        results.iter().map(|r| r.2).collect::<Vec<_>>()
+    );
 }

@@ -18,6 +18,10 @@
 //! - `observe`: pressure, volume and section diameters.
 //! - `report`: CSV/JSON writers and VTK for ParaView.
 
+// Element and material kernels index several small arrays with one loop variable;
+// iterator chains would hide the tensor index notation of the module docs.
+#![allow(clippy::needless_range_loop)]
+
 pub mod assembly;
 pub mod closed_form;
 pub mod constraint;

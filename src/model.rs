@@ -69,7 +69,11 @@ impl Model {
         let b = &problem.balloon;
         let surface = mesh::revolve_profile(&b.profile, b.n_around, b.element_length)?;
         let ogden = Ogden::new(b.ogden.mu.clone(), b.ogden.alpha.clone(), b.ogden.d.clone())?;
-        let law = MembraneOgden { ogden, relaxed: b.relaxed, compression_stiffness: b.compression_stiffness };
+        let law = MembraneOgden {
+            ogden,
+            relaxed: b.relaxed,
+            compression_stiffness: b.compression_stiffness,
+        };
         let mut held = vec![false; 3 * surface.nodes.len()];
         for ring in &surface.rings {
             for &node in ring {
@@ -100,7 +104,9 @@ impl Model {
         let (z_min, z_max) = mesh
             .nodes
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[2]), hi.max(p[2])));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[2]), hi.max(p[2]))
+            });
         let edges = quad_edges(&mesh.quads);
         let mut model = Model {
             elements,

@@ -17,7 +17,14 @@ const COARSE: [&str; 4] = ["--set", "balloon.n_around=16", "--set", "balloon.ele
 #[test]
 fn run_writes_curve_summary_and_vtk() {
     let dir = tempfile::tempdir().unwrap();
-    let out = sizing().arg("run").arg(problem()).args(COARSE).arg("--out").arg(dir.path()).output().unwrap();
+    let out = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(COARSE)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let csv = std::fs::read_to_string(dir.path().join("curve.csv")).unwrap();
     assert!(csv.starts_with("volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm"));
@@ -25,7 +32,14 @@ fn run_writes_curve_summary_and_vtk() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "converged");
     assert_eq!(summary["solver"], "implicit");
-    for key in ["increments", "newton_iterations", "wall_s", "assembly_s", "factor_s", "solve_s"] {
+    for key in [
+        "increments",
+        "newton_iterations",
+        "wall_s",
+        "assembly_s",
+        "factor_s",
+        "solve_s",
+    ] {
         assert!(summary[key].is_number(), "summary.json lacks {key}");
     }
     let pvd = std::fs::read_to_string(dir.path().join("balloon.pvd")).unwrap();
@@ -63,7 +77,12 @@ fn bad_input_exits_with_code_1_and_names_the_place() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.toml") && err.contains("balloon.thickness"), "{err}");
 
-    let out = sizing().arg("run").arg(problem()).args(["--set", "site.wall.Q=1"]).output().unwrap();
+    let out = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(["--set", "site.wall.Q=1"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("valid paths"));
 
@@ -72,17 +91,33 @@ fn bad_input_exits_with_code_1_and_names_the_place() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 1"));
 
-    let out = sizing().arg("run").arg(dir.path().join("missing.toml")).output().unwrap();
+    let out = sizing()
+        .arg("run")
+        .arg(dir.path().join("missing.toml"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
 }
 
 #[test]
 fn params_lists_paths_with_units_and_values() {
-    let out = sizing().arg("params").arg(problem()).args(["--set", "balloon.thickness=0.07"]).output().unwrap();
+    let out = sizing()
+        .arg("params")
+        .arg(problem())
+        .args(["--set", "balloon.thickness=0.07"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    let line = text.lines().find(|l| l.starts_with("balloon.thickness ")).expect("thickness listed");
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("balloon.thickness "))
+        .expect("thickness listed");
     assert!(line.contains("mm") && line.contains("0.07"), "{line}");
-    assert!(text.lines().any(|l| l.starts_with("inflation.v0_ml ") && l.contains("ml")));
-    assert!(text.lines().any(|l| l.starts_with("balloon.ogden.mu[0] ") && l.contains("MPa")));
+    assert!(text
+        .lines()
+        .any(|l| l.starts_with("inflation.v0_ml ") && l.contains("ml")));
+    assert!(text
+        .lines()
+        .any(|l| l.starts_with("balloon.ogden.mu[0] ") && l.contains("MPa")));
 }

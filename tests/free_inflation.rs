@@ -11,7 +11,12 @@ use sizing::{solve_implicit, Curve, Model};
 fn coarse(overrides: &[&str]) -> Problem {
     let mut sets: Vec<String> = vec!["balloon.n_around=24".into(), "balloon.element_length=4.0".into()];
     sets.extend(overrides.iter().map(|s| s.to_string()));
-    Problem::from_toml(include_str!("../problems/ptsx405_free.toml"), "ptsx405_free.toml", &sets).unwrap()
+    Problem::from_toml(
+        include_str!("../problems/ptsx405_free.toml"),
+        "ptsx405_free.toml",
+        &sets,
+    )
+    .unwrap()
 }
 
 fn run(problem: &Problem) -> (Model, Curve) {

@@ -16,7 +16,11 @@ const H: f64 = 0.05;
 
 fn settings(v_end_ml: f64, increments: usize) -> ImplicitSettings {
     ImplicitSettings::from_problem(&Problem {
-        inflation: sizing::problem::InflationSpec { v0_ml: 1.0, v_end_ml, increments },
+        inflation: sizing::problem::InflationSpec {
+            v0_ml: 1.0,
+            v_end_ml,
+            increments,
+        },
         ..Problem::default()
     })
 }
@@ -24,7 +28,7 @@ fn settings(v_end_ml: f64, increments: usize) -> ImplicitSettings {
 /// Cube-sphere of radius `r` held against rigid motion only (3-2-1 supports at the
 /// poles and the +x point, all compatible with a uniform expansion plus a translation).
 fn sphere_model(r: f64, n: usize) -> Model {
-    assert!(n % 2 == 0, "the supports need nodes at the face centres");
+    assert!(n.is_multiple_of(2), "the supports need nodes at the face centres");
     let mesh = cube_sphere(r, n);
     let find = |p: [f64; 3]| {
         mesh.nodes
@@ -117,7 +121,9 @@ fn cylinder_with_axially_held_ends_matches_closed_form() {
         assert!((p / exact - 1.0).abs() < 1e-7, "p = {p}, exact {exact} at λ = {hoop}");
         // Uniform expansion: every node at the same radius.
         let radii: Vec<f64> = x.iter().map(|q| q[0].hypot(q[1])).collect();
-        let (lo, hi) = radii.iter().fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(*r), b.max(*r)));
+        let (lo, hi) = radii
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(*r), b.max(*r)));
         assert!((hi - lo) / hi < 1e-7, "radii spread {lo}..{hi}");
     }
 }

@@ -18,7 +18,12 @@ use sizing::Model;
 fn sphere_model() -> Model {
     let r = 10.0;
     let mesh = cube_sphere(r, 8);
-    let find = |p: [f64; 3]| mesh.nodes.iter().position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9)).unwrap();
+    let find = |p: [f64; 3]| {
+        mesh.nodes
+            .iter()
+            .position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9))
+            .unwrap()
+    };
     let (bottom, top, side) = (find([0.0, 0.0, -r]), find([0.0, 0.0, r]), find([r, 0.0, 0.0]));
     let mut held = vec![false; 3 * mesh.nodes.len()];
     held[3 * bottom..3 * bottom + 3].fill(true);
@@ -36,16 +41,27 @@ fn newton_residuals_converge_quadratically_on_a_taut_sphere() {
     settings.newton_tol = 1e-13;
     settings.volume_tol = 1e-14;
     let mut newton = Newton::new(&model, settings.regularisation);
-    let mut state = State { u: vec![0.0; model.dofs.n_free], pressure: 0.0 };
+    let mut state = State {
+        u: vec![0.0; model.dofs.n_free],
+        pressure: 0.0,
+    };
     let v1 = model.v_ref * 1.04f64.powi(3);
     // The first increment leaves the slack reference; its history is not asymptotic.
     let _ = newton.solve_increment(&mut state, v1, v1 - model.v_ref, &settings);
     let v2 = v1 * 1.02;
     let _ = newton.solve_increment(&mut state, v2, v2 - v1, &settings);
-    let e: Vec<f64> = newton.history.iter().map(|h| h.force_residual / h.force_scale).collect();
+    let e: Vec<f64> = newton
+        .history
+        .iter()
+        .map(|h| h.force_residual / h.force_scale)
+        .collect();
     eprintln!("normalised residuals {e:?}");
     // e[0] is the previous equilibrium (only the volume is off); skip it.
-    let pairs: Vec<(f64, f64)> = e[1..].windows(2).filter(|w| w[0] < 1e-2).map(|w| (w[0], w[1])).collect();
+    let pairs: Vec<(f64, f64)> = e[1..]
+        .windows(2)
+        .filter(|w| w[0] < 1e-2)
+        .map(|w| (w[0], w[1]))
+        .collect();
     assert!(pairs.len() >= 2, "too few iterations in the asymptotic range: {e:?}");
     assert!(e.len() <= 6, "converged in {} iterations: {e:?}", e.len() - 1);
     for (a, b) in pairs {

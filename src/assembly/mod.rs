@@ -77,8 +77,11 @@ fn scatter_map(pattern: &LowerPattern, dofs: &[Option<usize>], map: &mut Vec<usi
 impl Assembler {
     /// Build the pattern and scatter maps of `model`.
     pub fn new(model: &Model) -> Assembler {
-        let quad_dofs: Vec<[Option<usize>; 12]> =
-            model.elements.iter().map(|e| local_dofs::<12>(model, &e.nodes)).collect();
+        let quad_dofs: Vec<[Option<usize>; 12]> = model
+            .elements
+            .iter()
+            .map(|e| local_dofs::<12>(model, &e.nodes))
+            .collect();
         let mut caps = Vec::new();
         let mut held_cap_volume = 0.0;
         for (apex, a, b) in model.mesh.cap_triangles() {
@@ -137,11 +140,14 @@ impl Assembler {
     pub fn assemble(&mut self, model: &Model, x: &[[f64; 3]], pressure: f64, out: &mut Assembled) {
         let thickness = model.thickness;
         let law = &model.law;
-        self.work.par_iter_mut().zip(model.elements.par_iter()).for_each(|(w, e)| {
-            let xe = e.nodes.map(|n| x[n]);
-            e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
-            (w.volume, w.volume_grad, w.volume_hess) = quad_volume_derivatives(&xe);
-        });
+        self.work
+            .par_iter_mut()
+            .zip(model.elements.par_iter())
+            .for_each(|(w, e)| {
+                let xe = e.nodes.map(|n| x[n]);
+                e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
+                (w.volume, w.volume_grad, w.volume_hess) = quad_volume_derivatives(&xe);
+            });
         out.energy = 0.0;
         out.volume = self.held_cap_volume;
         out.grad_energy.fill(0.0);

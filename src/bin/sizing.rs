@@ -13,7 +13,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "sizing", version, about = "Sizing-balloon inflation: simulation and site stiffness")]
+#[command(
+    name = "sizing",
+    version,
+    about = "Sizing-balloon inflation: simulation and site stiffness"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -51,7 +55,12 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { problem, set, solver, out } => load(&problem, &set).and_then(|p| run(&p, &solver, &out)),
+        Command::Run {
+            problem,
+            set,
+            solver,
+            out,
+        } => load(&problem, &set).and_then(|p| run(&p, &solver, &out)),
         Command::Params { problem, set } => load(&problem, &set).map(|p| {
             print_params(&p);
             ExitCode::SUCCESS
@@ -85,7 +94,9 @@ fn print_params(problem: &Problem) {
 fn progress_bar() -> ProgressBar {
     let bar = ProgressBar::new(1000);
     if std::io::stderr().is_terminal() {
-        bar.set_style(ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} {msg}").expect("valid template"));
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} {msg}").expect("valid template"),
+        );
     } else {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
@@ -100,7 +111,11 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
     let settings = ImplicitSettings::from_problem(problem);
     eprintln!(
         "{}: {} membrane elements, {} unknowns; reference volume {:.3} ml (profile {:.3} ml, recorded V0 {:.2} ml)",
-        if problem.title.is_empty() { "problem" } else { &problem.title },
+        if problem.title.is_empty() {
+            "problem"
+        } else {
+            &problem.title
+        },
         model.elements.len(),
         model.dofs.n_free,
         model.v_ref / 1000.0,
@@ -134,7 +149,10 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
 fn write_outputs(problem: &Problem, model: &Model, curve: &Curve, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     write_curve_csv(&out.join("curve.csv"), curve)?;
-    write_summary(&out.join("summary.json"), &RunSummary::new(model, curve, "implicit", &problem.title))?;
+    write_summary(
+        &out.join("summary.json"),
+        &RunSummary::new(model, curve, "implicit", &problem.title),
+    )?;
     write_vtk_series(out, model, curve, problem.output.vtk_every)?;
     Ok(())
 }

@@ -199,11 +199,7 @@ mod tests {
 
         fn volume(&self) -> f64 {
             let vq: f64 = self.quads.iter().map(|f| quad_volume(&self.quad(f))).sum();
-            let vt: f64 = self
-                .tris
-                .iter()
-                .map(|f| triangle_volume(&self.tri(f)))
-                .sum();
+            let vt: f64 = self.tris.iter().map(|f| triangle_volume(&self.tri(f))).sum();
             vq + vt
         }
 
@@ -351,18 +347,13 @@ mod tests {
             // The faces of a trilinear hex are exactly bilinear patches and
             // both sides are exact: only rounding (~1e-15 × the node offset³,
             // offsets ≤ 5× the size) separates them.
-            assert!(
-                (v_surf - v_hex).abs() <= 1e-12 * v_hex.abs(),
-                "{v_surf} {v_hex}"
-            );
+            assert!((v_surf - v_hex).abs() <= 1e-12 * v_hex.abs(), "{v_surf} {v_hex}");
         }
     }
 
     #[test]
     fn unit_cube_of_quads_has_unit_volume() {
-        let cube = hex_surface(std::array::from_fn(|a| {
-            reference_corner(a).map(|r| 0.5 * (r + 1.0))
-        }));
+        let cube = hex_surface(std::array::from_fn(|a| reference_corner(a).map(|r| 0.5 * (r + 1.0))));
         // Exact binary arithmetic on 0, 1 and small integers: no rounding.
         assert_eq!(cube.volume(), 1.0);
     }
@@ -445,8 +436,7 @@ mod tests {
             m.tris.push([0, id(0, k), id(0, k + 1)]);
             m.tris.push([south, id(n_lat - 1, k + 1), id(n_lat - 1, k)]);
             for i in 0..n_lat - 1 {
-                m.quads
-                    .push([id(i, k), id(i + 1, k), id(i + 1, k + 1), id(i, k + 1)]);
+                m.quads.push([id(i, k), id(i + 1, k), id(i + 1, k + 1), id(i, k + 1)]);
             }
         }
         m
@@ -494,10 +484,7 @@ mod tests {
             xp[k] += h;
             xm[k] -= h;
             let ((vp, gp, _), (vm, gm, _)) = (eval(&xp), eval(&xm));
-            assert!(
-                ((vp - vm) / (2.0 * h) - g[k]).abs() < 1e-12,
-                "grad {k} at v={v}"
-            );
+            assert!(((vp - vm) / (2.0 * h) - g[k]).abs() < 1e-12, "grad {k} at v={v}");
             for j in 0..N {
                 let fd = (gp[j] - gm[j]) / (2.0 * h);
                 assert!((fd - hess[j][k]).abs() < 1e-12, "hess {j},{k}");

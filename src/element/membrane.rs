@@ -44,7 +44,11 @@ pub struct QuadOut {
 
 impl Default for QuadOut {
     fn default() -> Self {
-        QuadOut { energy: 0.0, grad: [0.0; 12], hess: [[0.0; 12]; 12] }
+        QuadOut {
+            energy: 0.0,
+            grad: [0.0; 12],
+            hess: [[0.0; 12]; 12],
+        }
     }
 }
 
@@ -61,7 +65,11 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
@@ -71,7 +79,10 @@ impl MembraneQuad {
     /// Reference data from the reference node positions; `element` names it in errors.
     pub fn new(element: usize, nodes: [usize; 4], reference: &[[f64; 3]]) -> Result<Self, MeshError> {
         let x: [[f64; 3]; 4] = nodes.map(|n| reference[n]);
-        let mut gauss = [MembraneGauss { dn: [[0.0; 2]; 4], area: 0.0 }; 4];
+        let mut gauss = [MembraneGauss {
+            dn: [[0.0; 2]; 4],
+            area: 0.0,
+        }; 4];
         let points = [(-GAUSS, -GAUSS), (GAUSS, -GAUSS), (GAUSS, GAUSS), (-GAUSS, GAUSS)];
         for (g, &(xi, eta)) in points.iter().enumerate() {
             let dnr = shape_derivatives(xi, eta);
@@ -86,7 +97,7 @@ impl MembraneQuad {
             let normal = cross(g_xi, g_eta);
             let area = norm(normal);
             let scale = norm(g_xi).max(norm(g_eta));
-            if !(area > 1e-12 * scale * scale) {
+            if area.is_nan() || area <= 1e-12 * scale * scale {
                 return Err(MeshError::Degenerate { element, area });
             }
             let e1 = g_xi.map(|c| c / norm(g_xi));
@@ -156,20 +167,19 @@ impl MembraneQuad {
                     out.grad[3 * a + i] += scale * (g[0] * d[a][0][i] + g[1] * d[a][1][i] + g[2] * d[a][2][i]);
                 }
             }
+            // hd[b][k] = Σ_l h_kl D_bl (3-vectors), so the material block is D_ak · hd_bk.
+            let hd: [[[f64; 3]; 3]; 4] = std::array::from_fn(|bb| {
+                std::array::from_fn(|k| std::array::from_fn(|j| (0..3).map(|l| h[k][l] * d[bb][l][j]).sum()))
+            });
             for a in 0..4 {
-                // h·D_b for each b, contracted with D_a below.
                 for bb in 0..4 {
                     let geo = 2.0 * g[0] * b[a][0] * b[bb][0]
                         + 2.0 * g[1] * b[a][1] * b[bb][1]
                         + g[2] * (b[a][0] * b[bb][1] + b[a][1] * b[bb][0]);
                     for i in 0..3 {
                         for j in 0..3 {
-                            let mut m = 0.0;
-                            for k in 0..3 {
-                                for l in 0..3 {
-                                    m += h[k][l] * d[a][k][i] * d[bb][l][j];
-                                }
-                            }
+                            let mut m =
+                                d[a][0][i] * hd[bb][0][j] + d[a][1][i] * hd[bb][1][j] + d[a][2][i] * hd[bb][2][j];
                             if i == j {
                                 m += geo;
                             }
@@ -220,14 +230,22 @@ mod tests {
             xm[k / 3][k % 3] -= h;
             let fd = (quad.energy(&xp, 0.05, &law) - quad.energy(&xm, 0.05, &law)) / (2.0 * h);
             let scale = out.grad.iter().map(|g| g.abs()).fold(0.0, f64::max);
-            assert!((fd - out.grad[k]).abs() < 1e-6 * scale, "grad {k}: {fd} vs {}", out.grad[k]);
+            assert!(
+                (fd - out.grad[k]).abs() < 1e-6 * scale,
+                "grad {k}: {fd} vs {}",
+                out.grad[k]
+            );
             let (mut op, mut om) = (QuadOut::default(), QuadOut::default());
             quad.energy_grad_hess(&xp, 0.05, &law, &mut op);
             quad.energy_grad_hess(&xm, 0.05, &law, &mut om);
             let hscale = out.hess.iter().flatten().map(|g| g.abs()).fold(0.0, f64::max);
             for j in 0..12 {
                 let fd = (op.grad[j] - om.grad[j]) / (2.0 * h);
-                assert!((fd - out.hess[j][k]).abs() < 1e-6 * hscale, "hess {j},{k}: {fd} vs {}", out.hess[j][k]);
+                assert!(
+                    (fd - out.hess[j][k]).abs() < 1e-6 * hscale,
+                    "hess {j},{k}: {fd} vs {}",
+                    out.hess[j][k]
+                );
             }
         }
     }
@@ -249,6 +267,9 @@ mod tests {
     #[test]
     fn degenerate_quad_is_an_error() {
         let flat = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]];
-        assert!(matches!(MembraneQuad::new(7, [0, 1, 2, 3], &flat), Err(MeshError::Degenerate { element: 7, .. })));
+        assert!(matches!(
+            MembraneQuad::new(7, [0, 1, 2, 3], &flat),
+            Err(MeshError::Degenerate { element: 7, .. })
+        ));
     }
 }

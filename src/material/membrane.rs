@@ -104,7 +104,11 @@ impl From<Ogden> for MembraneOgden {
 impl MembraneOgden {
     /// Relaxed membrane.
     pub fn new(ogden: Ogden) -> Self {
-        MembraneOgden { ogden, relaxed: true, compression_stiffness: 0.0 }
+        MembraneOgden {
+            ogden,
+            relaxed: true,
+            compression_stiffness: 0.0,
+        }
     }
 
     /// Relaxed PTS-X405 membrane.

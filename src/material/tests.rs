@@ -577,21 +577,33 @@ fn timing_energy_grad_hess() {
 #[test]
 fn compression_stiffness_law_in_each_regime() {
     let eps = 1e-3;
-    let law = MembraneOgden { compression_stiffness: eps, ..relaxed() };
+    let law = MembraneOgden {
+        compression_stiffness: eps,
+        ..relaxed()
+    };
     let (rel, unrel) = (relaxed(), unrelaxed());
     let taut = c_from(1.1, 1.05, 0.4);
     let wrinkled = c_from(1.1, 0.9 * rel.natural_width(1.1), -0.7);
     let slack = c_from(0.95, 0.9, 0.2);
     assert_eq!(law.regime(taut), Regime::Taut);
     assert_eq!(law.energy(taut), rel.energy(taut));
-    for (c, regime) in [(taut, Regime::Taut), (wrinkled, Regime::Wrinkled), (slack, Regime::Slack)] {
+    for (c, regime) in [
+        (taut, Regime::Taut),
+        (wrinkled, Regime::Wrinkled),
+        (slack, Regime::Slack),
+    ] {
         assert_eq!(law.regime(c), regime);
         assert_fd(&law, c);
         let (w, _, h) = law.energy_grad_hess(c);
         // W_rel ≤ W_ε ≤ W_ps; the dual evaluation refines λ3 by two more Newton steps
         // than the f64 one, so values agree to ~1e-13 relative, not to the last ulp.
         let tol = 1e-12 * unrel.energy(c).abs();
-        assert!(rel.energy(c) <= w + tol && w <= unrel.energy(c) + tol, "{regime:?} {} {w} {}", rel.energy(c), unrel.energy(c));
+        assert!(
+            rel.energy(c) <= w + tol && w <= unrel.energy(c) + tol,
+            "{regime:?} {} {w} {}",
+            rel.energy(c),
+            unrel.energy(c)
+        );
         let min_eig = nalgebra::Matrix3::from(h).symmetric_eigen().eigenvalues.min();
         assert!(min_eig > 0.0, "{regime:?}: tangent not positive definite ({min_eig})");
     }

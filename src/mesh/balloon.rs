@@ -25,17 +25,15 @@ pub fn meridian_stations(profile: &[[f64; 2]], element_length: f64) -> Vec<[f64;
 }
 
 /// Revolve a meridian into a quad surface with capped ends.
-pub fn revolve_profile(
-    profile: &[[f64; 2]],
-    n_around: usize,
-    element_length: f64,
-) -> Result<SurfaceMesh, MeshError> {
+pub fn revolve_profile(profile: &[[f64; 2]], n_around: usize, element_length: f64) -> Result<SurfaceMesh, MeshError> {
     if profile.len() < 2 || n_around < 3 || element_length.is_nan() || element_length <= 0.0 {
         return Err(MeshError::BadProfile {
             reason: "need at least two profile points, 3 elements around and a positive element length".into(),
         });
     }
-    if let Some(i) = (0..profile.len()).find(|&i| !(profile[i][1] > 0.0) || !profile[i][0].is_finite()) {
+    if let Some(i) =
+        (0..profile.len()).find(|&i| profile[i][1].is_nan() || profile[i][1] <= 0.0 || !profile[i][0].is_finite())
+    {
         return Err(MeshError::BadProfile {
             reason: format!("profile point {i} must have finite z and radius > 0 (an axis crossing has no ring)"),
         });
@@ -61,10 +59,21 @@ pub fn revolve_profile(
     // Seen from outside (below), the bottom ring runs clockwise in θ: reverse it.
     let bottom_cap: Vec<usize> = bottom.iter().rev().copied().collect();
     let caps = vec![
-        CapFan { apex: [0.0, 0.0, stations[0][0]], ring: bottom_cap },
-        CapFan { apex: [0.0, 0.0, stations[last][0]], ring: top.clone() },
+        CapFan {
+            apex: [0.0, 0.0, stations[0][0]],
+            ring: bottom_cap,
+        },
+        CapFan {
+            apex: [0.0, 0.0, stations[last][0]],
+            ring: top.clone(),
+        },
     ];
-    Ok(SurfaceMesh { nodes, quads, caps, rings: vec![bottom, top] })
+    Ok(SurfaceMesh {
+        nodes,
+        quads,
+        caps,
+        rings: vec![bottom, top],
+    })
 }
 
 /// Volume of the solid of revolution of the profile (exact, frustum by frustum), mm³.

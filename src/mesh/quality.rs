@@ -22,7 +22,9 @@ pub enum MeshError {
         node: usize,
         n_nodes: usize,
     },
-    #[error("element {element} is degenerate (reference area {area:.3e} mm² at a Gauss point); expected a positive area")]
+    #[error(
+        "element {element} is degenerate (reference area {area:.3e} mm² at a Gauss point); expected a positive area"
+    )]
     Degenerate { element: usize, area: f64 },
 }
 
@@ -33,7 +35,11 @@ pub fn check_closed(mesh: &SurfaceMesh) -> Result<(), MeshError> {
     for (e, quad) in mesh.quads.iter().enumerate() {
         for &node in quad {
             if node >= n_nodes {
-                return Err(MeshError::NodeOutOfRange { element: e, node, n_nodes });
+                return Err(MeshError::NodeOutOfRange {
+                    element: e,
+                    node,
+                    n_nodes,
+                });
             }
         }
         for i in 0..4 {

@@ -38,7 +38,12 @@ pub fn cube_sphere(radius: f64, n: usize) -> SurfaceMesh {
             }
         }
     }
-    SurfaceMesh { nodes, quads, caps: Vec::new(), rings: Vec::new() }
+    SurfaceMesh {
+        nodes,
+        quads,
+        caps: Vec::new(),
+        rings: Vec::new(),
+    }
 }
 
 #[cfg(test)]

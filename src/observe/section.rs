@@ -87,11 +87,7 @@ fn sub(a: Vec3, b: Vec3) -> Vec3 {
 /// `tol` is [`SECTION_REL_TOL`] times the mesh's bounding-box size (see the
 /// module doc); nodes within it are on the plane, and their edges are not
 /// crossing ones.
-pub fn section_extent(
-    positions: &[[f64; 3]],
-    edges: &[[usize; 2]],
-    z0: f64,
-) -> Option<SectionExtent> {
+pub fn section_extent(positions: &[[f64; 3]], edges: &[[usize; 2]], z0: f64) -> Option<SectionExtent> {
     let (ex, ey, ez) = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
     // With these axes (x − o)·e_x is exactly x, so the extents are the
     // spatial coordinates without rounding.
@@ -161,10 +157,7 @@ fn unit_normal(normal: Vec3) -> Vec3 {
 
 fn check_axis(axis: Vec3, n: Vec3) {
     let ok = (dot(axis, axis) - 1.0).abs() < 1e-9 && dot(axis, n).abs() < 1e-9;
-    assert!(
-        ok,
-        "section axis {axis:?} is not a unit vector in the plane"
-    );
+    assert!(ok, "section axis {axis:?} is not a unit vector in the plane");
 }
 
 /// Largest bounding-box side of the nodes the edges use: the length scale
@@ -213,9 +206,7 @@ mod tests {
         }
         let id = |k: usize, i: usize| k * n + i % n;
         let quads: Vec<[usize; 4]> = (0..rings.len() - 1)
-            .flat_map(|k| {
-                (0..n).map(move |i| [id(k, i), id(k, i + 1), id(k + 1, i + 1), id(k + 1, i)])
-            })
+            .flat_map(|k| (0..n).map(move |i| [id(k, i), id(k, i + 1), id(k + 1, i + 1), id(k + 1, i)]))
             .collect();
         (positions, quad_edges(&quads))
     }
@@ -307,10 +298,7 @@ mod tests {
         let rings = [(0.0, 12.0, 8.0), (3.0, 11.0, 9.0), (7.0, 10.0, 7.0)];
         let (p, e) = revolved(&rings, 16);
         let t = [3.5, -2.0, 40.0];
-        let moved: Vec<Vec3> = p
-            .iter()
-            .map(|x| [x[0] + t[0], x[1] + t[1], x[2] + t[2]])
-            .collect();
+        let moved: Vec<Vec3> = p.iter().map(|x| [x[0] + t[0], x[1] + t[1], x[2] + t[2]]).collect();
         let (s, m) = (
             section_extent(&p, &e, 5.0).unwrap(),
             section_extent(&moved, &e, 45.0).unwrap(),
@@ -371,9 +359,7 @@ mod tests {
         };
         let rot = |x: Vec3| rotate(k, 0.7, x);
         let moved: Vec<Vec3> = p.iter().map(|&x| rot(x)).collect();
-        let r =
-            section_extent_in_plane(&moved, &e, rot([0.0, 0.0, 5.0]), rot(ez), rot(ex), rot(ey))
-                .unwrap();
+        let r = section_extent_in_plane(&moved, &e, rot([0.0, 0.0, 5.0]), rot(ez), rot(ex), rot(ey)).unwrap();
         // Rotation rounds each coordinate by ~1 ulp of 12 mm: ≪ 1e-12.
         assert_eq!(r.points, s.points);
         for (a, b) in [
@@ -390,15 +376,7 @@ mod tests {
     fn longitudinal_plane_through_the_axis() {
         // Plane x = 0: nodes at 90° and 270° have x ≈ 6e-16 r, inside tol.
         let (p, e) = cylinder(10.0, &[0.0, 5.0, 10.0], 16);
-        let s = section_extent_in_plane(
-            &p,
-            &e,
-            [0.0; 3],
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-        )
-        .unwrap();
+        let s = section_extent_in_plane(&p, &e, [0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]).unwrap();
         assert_eq!(s.points, 6);
         assert!((s.ap() - 20.0).abs() < EPS && (s.lat() - 10.0).abs() < EPS);
     }
@@ -407,13 +385,6 @@ mod tests {
     #[should_panic(expected = "not a unit vector in the plane")]
     fn axis_out_of_plane_panics() {
         let (p, e) = cylinder(10.0, &[0.0, 5.0], 8);
-        section_extent_in_plane(
-            &p,
-            &e,
-            [0.0; 3],
-            [0.0, 0.0, 1.0],
-            [1.0, 0.0, 0.0],
-            [0.0, 0.6, 0.8],
-        );
+        section_extent_in_plane(&p, &e, [0.0; 3], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.6, 0.8]);
     }
 }

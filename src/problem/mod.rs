@@ -104,14 +104,34 @@ impl Problem {
         };
         let b = &self.balloon;
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        check(positive(b.thickness), "balloon.thickness", "a positive length in mm", b.thickness.to_string())?;
-        check(b.profile.len() >= 2, "balloon.profile", "at least two (z, r) points", format!("{} points", b.profile.len()))?;
+        check(
+            positive(b.thickness),
+            "balloon.thickness",
+            "a positive length in mm",
+            b.thickness.to_string(),
+        )?;
+        check(
+            b.profile.len() >= 2,
+            "balloon.profile",
+            "at least two (z, r) points",
+            format!("{} points", b.profile.len()),
+        )?;
         for (i, pair) in b.profile.iter().enumerate() {
             let [z, r] = *pair;
-            check(z.is_finite() && positive(r), &format!("balloon.profile[{i}]"), "finite z and r > 0 (mm)", format!("({z}, {r})"))?;
+            check(
+                z.is_finite() && positive(r),
+                &format!("balloon.profile[{i}]"),
+                "finite z and r > 0 (mm)",
+                format!("({z}, {r})"),
+            )?;
             if i > 0 {
                 let z_prev = b.profile[i - 1][0];
-                check(z > z_prev, &format!("balloon.profile[{i}]"), "z strictly increasing along the meridian", format!("z = {z} after {z_prev}"))?;
+                check(
+                    z > z_prev,
+                    &format!("balloon.profile[{i}]"),
+                    "z strictly increasing along the meridian",
+                    format!("z = {z} after {z_prev}"),
+                )?;
             }
         }
         check(
@@ -120,20 +140,75 @@ impl Problem {
             "a fraction in [0, 1)",
             b.compression_stiffness.to_string(),
         )?;
-        check(b.n_around >= 8, "balloon.n_around", "at least 8 elements around", b.n_around.to_string())?;
-        check(positive(b.element_length), "balloon.element_length", "a positive length in mm", b.element_length.to_string())?;
+        check(
+            b.n_around >= 8,
+            "balloon.n_around",
+            "at least 8 elements around",
+            b.n_around.to_string(),
+        )?;
+        check(
+            positive(b.element_length),
+            "balloon.element_length",
+            "a positive length in mm",
+            b.element_length.to_string(),
+        )?;
         let o = &b.ogden;
-        check(!o.mu.is_empty() && o.mu.len() == o.alpha.len(), "balloon.ogden.alpha", "as many alpha_i as mu_i", format!("{} alpha for {} mu", o.alpha.len(), o.mu.len()))?;
-        check(o.d.len() <= o.mu.len() && !o.d.is_empty(), "balloon.ogden.d", "between 1 and len(mu) values D_i", format!("{} values", o.d.len()))?;
+        check(
+            !o.mu.is_empty() && o.mu.len() == o.alpha.len(),
+            "balloon.ogden.alpha",
+            "as many alpha_i as mu_i",
+            format!("{} alpha for {} mu", o.alpha.len(), o.mu.len()),
+        )?;
+        check(
+            o.d.len() <= o.mu.len() && !o.d.is_empty(),
+            "balloon.ogden.d",
+            "between 1 and len(mu) values D_i",
+            format!("{} values", o.d.len()),
+        )?;
         let inf = &self.inflation;
-        check(positive(inf.v0_ml), "inflation.v0_ml", "a positive volume in ml", inf.v0_ml.to_string())?;
-        check(inf.v_end_ml.is_finite() && inf.v_end_ml > inf.v0_ml, "inflation.v_end_ml", "a volume in ml above inflation.v0_ml", inf.v_end_ml.to_string())?;
-        check(inf.increments >= 1, "inflation.increments", "at least 1", inf.increments.to_string())?;
+        check(
+            positive(inf.v0_ml),
+            "inflation.v0_ml",
+            "a positive volume in ml",
+            inf.v0_ml.to_string(),
+        )?;
+        check(
+            inf.v_end_ml.is_finite() && inf.v_end_ml > inf.v0_ml,
+            "inflation.v_end_ml",
+            "a volume in ml above inflation.v0_ml",
+            inf.v_end_ml.to_string(),
+        )?;
+        check(
+            inf.increments >= 1,
+            "inflation.increments",
+            "at least 1",
+            inf.increments.to_string(),
+        )?;
         let s = &self.solver;
-        check(positive(s.newton_tol) && s.newton_tol < 1.0, "solver.newton_tol", "a relative tolerance in (0, 1)", s.newton_tol.to_string())?;
-        check(positive(s.volume_tol) && s.volume_tol < 1.0, "solver.volume_tol", "a relative tolerance in (0, 1)", s.volume_tol.to_string())?;
-        check(s.max_newton >= 1, "solver.max_newton", "at least 1", s.max_newton.to_string())?;
-        check(positive(s.regularisation) && s.regularisation < 1.0, "solver.regularisation", "a relative shift in (0, 1)", s.regularisation.to_string())?;
+        check(
+            positive(s.newton_tol) && s.newton_tol < 1.0,
+            "solver.newton_tol",
+            "a relative tolerance in (0, 1)",
+            s.newton_tol.to_string(),
+        )?;
+        check(
+            positive(s.volume_tol) && s.volume_tol < 1.0,
+            "solver.volume_tol",
+            "a relative tolerance in (0, 1)",
+            s.volume_tol.to_string(),
+        )?;
+        check(
+            s.max_newton >= 1,
+            "solver.max_newton",
+            "at least 1",
+            s.max_newton.to_string(),
+        )?;
+        check(
+            positive(s.regularisation) && s.regularisation < 1.0,
+            "solver.regularisation",
+            "a relative shift in (0, 1)",
+            s.regularisation.to_string(),
+        )?;
         Ok(())
     }
 }
@@ -175,7 +250,10 @@ mod tests {
 
     #[test]
     fn overrides_apply_and_round_trip() {
-        let sets = vec!["balloon.thickness=0.07".to_string(), "balloon.ogden.mu[1]=400".to_string()];
+        let sets = vec![
+            "balloon.thickness=0.07".to_string(),
+            "balloon.ogden.mu[1]=400".to_string(),
+        ];
         let p = Problem::from_toml("", "p.toml", &sets).unwrap();
         assert_eq!(p.balloon.thickness, 0.07);
         assert_eq!(p.balloon.ogden.mu[1], 400.0);
@@ -191,6 +269,8 @@ mod tests {
         let thickness = entries.iter().find(|e| e.path == "balloon.thickness").unwrap();
         assert_eq!(thickness.unit, "mm");
         assert!(entries.iter().any(|e| e.path == "inflation.v0_ml" && e.unit == "ml"));
-        assert!(entries.iter().any(|e| e.path == "balloon.ogden.mu[2]" && e.unit == "MPa"));
+        assert!(entries
+            .iter()
+            .any(|e| e.path == "balloon.ogden.mu[2]" && e.unit == "MPa"));
     }
 }

@@ -136,13 +136,7 @@ fn leaf_mut<'a>(tree: &'a mut toml::Value, path: &str) -> Option<&'a mut toml::V
 
 /// Set the leaf at `path` from text, keeping its type (a float leaf accepts integers).
 pub fn set_param(tree: &mut toml::Value, path: &str, text: &str) -> Result<(), ProblemError> {
-    let valid = || {
-        leaves(tree)
-            .into_iter()
-            .map(|(p, _)| p)
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let valid = || leaves(tree).into_iter().map(|(p, _)| p).collect::<Vec<_>>().join(", ");
     let valid_list = valid();
     let Some(leaf) = leaf_mut(tree, path) else {
         return Err(ProblemError::UnknownPath {
@@ -160,16 +154,8 @@ pub fn set_param(tree: &mut toml::Value, path: &str, text: &str) -> Result<(), P
             Ok(v) if v.is_finite() => toml::Value::Float(v),
             _ => return Err(bad("a finite number")),
         },
-        toml::Value::Integer(_) => toml::Value::Integer(
-            text.trim()
-                .parse::<i64>()
-                .map_err(|_| bad("an integer"))?,
-        ),
-        toml::Value::Boolean(_) => toml::Value::Boolean(
-            text.trim()
-                .parse::<bool>()
-                .map_err(|_| bad("true or false"))?,
-        ),
+        toml::Value::Integer(_) => toml::Value::Integer(text.trim().parse::<i64>().map_err(|_| bad("an integer"))?),
+        toml::Value::Boolean(_) => toml::Value::Boolean(text.trim().parse::<bool>().map_err(|_| bad("true or false"))?),
         _ => toml::Value::String(text.to_string()),
     };
     *leaf = new;
@@ -180,9 +166,7 @@ pub fn set_param(tree: &mut toml::Value, path: &str, text: &str) -> Result<(), P
 pub fn split_assignment(text: &str) -> Result<(&str, &str), ProblemError> {
     match text.split_once('=') {
         Some((path, value)) if !path.trim().is_empty() => Ok((path.trim(), value.trim())),
-        _ => Err(ProblemError::BadAssignment {
-            text: text.to_string(),
-        }),
+        _ => Err(ProblemError::BadAssignment { text: text.to_string() }),
     }
 }
 

@@ -7,8 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
-/// A complete problem: balloon, optional site, inflation protocol, solver and output.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A complete problem: balloon, inflation protocol, solver and output.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Problem {
     pub title: String,
@@ -142,17 +142,5 @@ impl Default for SolverSpec {
 impl Default for OutputSpec {
     fn default() -> Self {
         OutputSpec { vtk_every: 1 }
-    }
-}
-
-impl Default for Problem {
-    fn default() -> Self {
-        Problem {
-            title: String::new(),
-            balloon: BalloonSpec::default(),
-            inflation: InflationSpec::default(),
-            solver: SolverSpec::default(),
-            output: OutputSpec::default(),
-        }
     }
 }

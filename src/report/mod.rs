@@ -48,10 +48,7 @@ pub enum ReportError {
     },
 
     #[error("field name `{field}`: {problem}")]
-    FieldName {
-        field: String,
-        problem: &'static str,
-    },
+    FieldName { field: String, problem: &'static str },
 
     #[error("cell {cell} ({kind:?}): expected {expected} node indices, got {found}")]
     NodeCount {

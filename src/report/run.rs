@@ -41,7 +41,16 @@ pub struct RunSummary {
 
 impl RunSummary {
     pub fn new(model: &Model, curve: &Curve, solver: &str, title: &str) -> RunSummary {
-        let SolveStats { increments, newton_iterations, factorisations, cutbacks, wall_s, assembly_s, factor_s, solve_s } = curve.stats;
+        let SolveStats {
+            increments,
+            newton_iterations,
+            factorisations,
+            cutbacks,
+            wall_s,
+            assembly_s,
+            factor_s,
+            solve_s,
+        } = curve.stats;
         let end = curve.points.last().copied().expect("a curve has its start point");
         RunSummary {
             status: curve.status().to_string(),
@@ -68,12 +77,16 @@ impl RunSummary {
 }
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
-    move |source| ReportError::Io { path: path.to_path_buf(), source }
+    move |source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// Write `curve.csv`.
 pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
-    let mut text = String::from("volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm,newton_iterations\n");
+    let mut text =
+        String::from("volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm,newton_iterations\n");
     for p in &curve.points {
         text.push_str(&format!(
             "{:.6},{:.6},{:.6},{:.6},{:.6},{}\n",
@@ -112,8 +125,11 @@ pub fn write_vtk_series(dir: &Path, model: &Model, curve: &Curve, every: usize) 
         if k % every != 0 && k != last {
             continue;
         }
-        let displacement: Vec<[f64; 3]> =
-            x.iter().zip(&model.mesh.nodes).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
+        let displacement: Vec<[f64; 3]> = x
+            .iter()
+            .zip(&model.mesh.nodes)
+            .map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]])
+            .collect();
         let mut regime = Vec::with_capacity(cells.len());
         let mut thickness_stretch = Vec::with_capacity(cells.len());
         for e in &model.elements {

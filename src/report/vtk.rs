@@ -21,8 +21,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use vtkio::model::{
-    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version,
-    VertexNumbers, Vtk,
+    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version, VertexNumbers, Vtk,
 };
 
 use super::ReportError;
@@ -103,11 +102,10 @@ pub fn write_vtu(path: &Path, piece: &VtkPiece) -> Result<(), ReportError> {
                 path: path.to_path_buf(),
                 source,
             })?;
-        vtk.write_xml(&mut *out)
-            .map_err(|source| ReportError::Vtk {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        vtk.write_xml(&mut *out).map_err(|source| ReportError::Vtk {
+            path: path.to_path_buf(),
+            source,
+        })?;
         out.write_all(b"\n").map_err(|source| ReportError::Io {
             path: path.to_path_buf(),
             source,
@@ -158,11 +156,10 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> Result<(), ReportErr
     xml.push_str("  </Collection>\n</VTKFile>\n");
 
     write_replacing(path, |out| {
-        out.write_all(xml.as_bytes())
-            .map_err(|source| ReportError::Io {
-                path: path.to_path_buf(),
-                source,
-            })
+        out.write_all(xml.as_bytes()).map_err(|source| ReportError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
     })
 }
 
@@ -203,11 +200,7 @@ fn validate(piece: &VtkPiece) -> Result<(), ReportError> {
             });
         }
         if let Some(&node) = nodes.iter().find(|&&n| n >= num_points) {
-            return Err(ReportError::NodeOutOfRange {
-                cell,
-                node,
-                num_points,
-            });
+            return Err(ReportError::NodeOutOfRange { cell, node, num_points });
         }
     }
 
@@ -215,11 +208,7 @@ fn validate(piece: &VtkPiece) -> Result<(), ReportError> {
     check_fields(&piece.cell_data, "cell", piece.cells.len())
 }
 
-fn check_fields(
-    fields: &[(String, Field)],
-    location: &'static str,
-    expected: usize,
-) -> Result<(), ReportError> {
+fn check_fields(fields: &[(String, Field)], location: &'static str, expected: usize) -> Result<(), ReportError> {
     for (i, (name, field)) in fields.iter().enumerate() {
         if name.is_empty() {
             return Err(ReportError::FieldName {
@@ -244,9 +233,7 @@ fn check_fields(
         }
         match field {
             Field::Scalars(values) => {
-                if let Some((index, &value)) =
-                    values.iter().enumerate().find(|(_, v)| !v.is_finite())
-                {
+                if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                     return Err(ReportError::NonFinite {
                         field: name.clone(),
                         index,
@@ -295,10 +282,7 @@ fn to_model(piece: &VtkPiece) -> Vtk {
         data: DataSet::inline(UnstructuredGridPiece {
             points: points.into(),
             cells: Cells {
-                cell_verts: VertexNumbers::XML {
-                    connectivity,
-                    offsets,
-                },
+                cell_verts: VertexNumbers::XML { connectivity, offsets },
                 types,
             },
             data: Attributes {
@@ -313,11 +297,10 @@ fn to_attributes(fields: &[(String, Field)]) -> Vec<Attribute> {
     fields
         .iter()
         .map(|(name, field)| match field {
-            Field::Scalars(values) => {
-                Attribute::scalars(name.as_str(), 1).with_data(values.clone())
+            Field::Scalars(values) => Attribute::scalars(name.as_str(), 1).with_data(values.clone()),
+            Field::Vectors(values) => {
+                Attribute::vectors(name.as_str()).with_data(values.iter().flatten().copied().collect::<Vec<f64>>())
             }
-            Field::Vectors(values) => Attribute::vectors(name.as_str())
-                .with_data(values.iter().flatten().copied().collect::<Vec<f64>>()),
         })
         .collect()
 }
@@ -405,10 +388,7 @@ mod tests {
             points,
             cells,
             point_data: vec![
-                (
-                    "displacement".to_string(),
-                    Field::Vectors(displacement(points)),
-                ),
+                ("displacement".to_string(), Field::Vectors(displacement(points))),
                 (
                     "contact".to_string(),
                     Field::Scalars((0..points.len()).map(|i| i as f64).collect()),
@@ -419,10 +399,7 @@ mod tests {
                     "pressure".to_string(),
                     Field::Scalars(vec![0.05, -0.25, 1.0 / 7.0, 3.5e-9]),
                 ),
-                (
-                    "stretch".to_string(),
-                    Field::Vectors(vec![[1.0, 2.0, 3.0]; 4]),
-                ),
+                ("stretch".to_string(), Field::Vectors(vec![[1.0, 2.0, 3.0]; 4])),
             ],
         }
     }
@@ -469,20 +446,12 @@ mod tests {
         assert_eq!(read_points, expected_points);
 
         let (connectivity, offsets) = grid.cells.cell_verts.into_xml();
-        let expected_connectivity: Vec<u64> = cells
-            .iter()
-            .flat_map(|(_, n)| n.iter().map(|&i| i as u64))
-            .collect();
+        let expected_connectivity: Vec<u64> = cells.iter().flat_map(|(_, n)| n.iter().map(|&i| i as u64)).collect();
         assert_eq!(connectivity, expected_connectivity);
         assert_eq!(offsets, vec![4, 8, 11, 19]);
         assert_eq!(
             grid.cells.types,
-            vec![
-                CellType::Quad,
-                CellType::Quad,
-                CellType::Triangle,
-                CellType::Hexahedron
-            ]
+            vec![CellType::Quad, CellType::Quad, CellType::Triangle, CellType::Hexahedron]
         );
 
         for (name, field) in written.point_data.iter().chain(&written.cell_data) {
@@ -695,10 +664,7 @@ mod tests {
 
         assert!(text.starts_with("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\""));
         assert!(text.contains("<Collection>") && text.trim_end().ends_with("</VTKFile>"));
-        let tags: Vec<&str> = text
-            .split('<')
-            .filter(|t| t.starts_with("DataSet "))
-            .collect();
+        let tags: Vec<&str> = text.split('<').filter(|t| t.starts_with("DataSet ")).collect();
         assert_eq!(tags.len(), entries.len());
         for (tag, (time, file)) in tags.iter().zip(&entries) {
             assert!(tag.trim_end().ends_with("/>"));
@@ -707,10 +673,7 @@ mod tests {
             let written = attribute(tag, "file");
             assert!(!written.starts_with('/'));
             assert!(!written.contains(&*dir.path().to_string_lossy()));
-            let unescaped = written
-                .replace("&lt;", "<")
-                .replace("&gt;", ">")
-                .replace("&amp;", "&");
+            let unescaped = written.replace("&lt;", "<").replace("&gt;", ">").replace("&amp;", "&");
             assert_eq!(&unescaped, file);
         }
         assert_eq!(attribute(tags[2], "file"), "a&amp;b &lt;c&gt;.vtu");

@@ -131,7 +131,8 @@ impl<'m> Newton<'m> {
     fn assemble(&mut self, state: &State) -> [f64; 3] {
         let t = Instant::now();
         let x = self.model.positions(&state.u);
-        self.assembler.assemble(self.model, &x, state.pressure, &mut self.assembled);
+        self.assembler
+            .assemble(self.model, &x, state.pressure, &mut self.assembled);
         self.stats.assembly_s += t.elapsed().as_secs_f64();
         let a = &self.assembled;
         let r: f64 = a
@@ -163,7 +164,12 @@ impl<'m> Newton<'m> {
     fn direction(&mut self, pressure: f64, volume_error: f64) -> (Vec<f64>, f64) {
         let t = Instant::now();
         let a = &self.assembled;
-        let mut step: Vec<f64> = a.grad_energy.iter().zip(&a.grad_volume).map(|(ge, gv)| -(ge - pressure * gv)).collect();
+        let mut step: Vec<f64> = a
+            .grad_energy
+            .iter()
+            .zip(&a.grad_volume)
+            .map(|(ge, gv)| -(ge - pressure * gv))
+            .collect();
         let mut b = a.grad_volume.clone();
         self.cholesky.solve_in_place(&mut step);
         self.cholesky.solve_in_place(&mut b);
@@ -189,9 +195,15 @@ impl<'m> Newton<'m> {
         for iteration in 0..=settings.max_newton {
             let [r, scale, volume] = current;
             let c = volume - target;
-            self.history.push(IterationRecord { force_residual: r, force_scale: scale, volume_residual: c });
+            self.history.push(IterationRecord {
+                force_residual: r,
+                force_scale: scale,
+                volume_residual: c,
+            });
             if !r.is_finite() || !c.is_finite() {
-                return Err(Failure::NonFinite { volume_ml: mm3_to_ml(target) });
+                return Err(Failure::NonFinite {
+                    volume_ml: mm3_to_ml(target),
+                });
             }
             let force_ok = r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE);
             if force_ok && c.abs() <= settings.volume_tol * volume_scale {
@@ -212,7 +224,11 @@ impl<'m> Newton<'m> {
                     }
                     shift = (shift * 100.0).max(1e-6);
                     if shift > 1e3 {
-                        return Err(Failure::IncrementTooSmall { volume_ml: mm3_to_ml(target), increment_ml: 0.0, cutbacks: 0 });
+                        return Err(Failure::IncrementTooSmall {
+                            volume_ml: mm3_to_ml(target),
+                            increment_ml: 0.0,
+                            cutbacks: 0,
+                        });
                     }
                 }
                 let (du, dp) = self.direction(state.pressure, c);
@@ -242,7 +258,11 @@ impl<'m> Newton<'m> {
             }
             self.stats.newton_iterations += 1;
         }
-        Err(Failure::IncrementTooSmall { volume_ml: mm3_to_ml(target), increment_ml: 0.0, cutbacks: 0 })
+        Err(Failure::IncrementTooSmall {
+            volume_ml: mm3_to_ml(target),
+            increment_ml: 0.0,
+            cutbacks: 0,
+        })
     }
 }
 
@@ -256,9 +276,17 @@ fn point(model: &Model, state: &State, iterations: usize) -> (CurvePoint, Vec<[f
 pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut dyn FnMut(f64)) -> Curve {
     let start = Instant::now();
     let mut newton = Newton::new(model, settings.regularisation);
-    let mut state = State { u: vec![0.0; model.dofs.n_free], pressure: 0.0 };
+    let mut state = State {
+        u: vec![0.0; model.dofs.n_free],
+        pressure: 0.0,
+    };
     let (p0, x0) = point(model, &state, 0);
-    let mut curve = Curve { points: vec![p0], states: vec![x0], failure: None, stats: SolveStats::default() };
+    let mut curve = Curve {
+        points: vec![p0],
+        states: vec![x0],
+        failure: None,
+        stats: SolveStats::default(),
+    };
     let delivered_end = ml_to_mm3(settings.v_end_ml - model.v0_ml);
     let full_step = delivered_end / settings.increments as f64;
     let mut step = full_step;
@@ -270,7 +298,11 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
         let saved = state.clone();
         if let Some((prev, prev_step)) = &previous {
             let ratio = this_step / prev_step;
-            state.u.iter_mut().zip(&prev.u).for_each(|(u, p)| *u += ratio * (*u - p));
+            state
+                .u
+                .iter_mut()
+                .zip(&prev.u)
+                .for_each(|(u, p)| *u += ratio * (*u - p));
             state.pressure += ratio * (state.pressure - prev.pressure);
         }
         match newton.solve_increment(&mut state, model.v_ref + delivered + this_step, this_step, settings) {
@@ -292,7 +324,9 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                 cutbacks += 1;
                 newton.stats.cutbacks += 1;
                 step *= 0.5;
-                if cutbacks > settings.max_cutbacks || matches!(failure, Failure::NonFinite { .. }) && cutbacks > settings.max_cutbacks / 2 {
+                if cutbacks > settings.max_cutbacks
+                    || matches!(failure, Failure::NonFinite { .. }) && cutbacks > settings.max_cutbacks / 2
+                {
                     curve.failure = Some(Failure::IncrementTooSmall {
                         volume_ml: model.v0_ml + mm3_to_ml(delivered + this_step),
                         increment_ml: mm3_to_ml(this_step),

@@ -47,7 +47,9 @@ impl LowerPattern {
 
     /// Positions of the diagonal entries.
     pub fn diagonal_positions(&self) -> Vec<usize> {
-        (0..self.n).map(|i| self.position(i, i).expect("diagonal is in the pattern")).collect()
+        (0..self.n)
+            .map(|i| self.position(i, i).expect("diagonal is in the pattern"))
+            .collect()
     }
 
     fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
@@ -89,18 +91,21 @@ pub struct SparseCholesky {
 impl SparseCholesky {
     /// Symbolic analysis of the pattern (done once).
     pub fn new(pattern: LowerPattern) -> SparseCholesky {
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.symbolic(),
-            Side::Lower,
-            Default::default(),
-            Default::default(),
-        )
-        .expect("symbolic Cholesky of a valid pattern");
+        let symbolic =
+            factorize_symbolic_cholesky(pattern.symbolic(), Side::Lower, Default::default(), Default::default())
+                .expect("symbolic Cholesky of a valid pattern");
         let par = Par::Seq;
         let factor_buffer = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
         let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
         let l_values = vec![0.0; symbolic.len_val()];
-        SparseCholesky { pattern, symbolic, l_values, factor_buffer, solve_buffer, factored: false }
+        SparseCholesky {
+            pattern,
+            symbolic,
+            l_values,
+            factor_buffer,
+            solve_buffer,
+            factored: false,
+        }
     }
 
     pub fn pattern(&self) -> &LowerPattern {
