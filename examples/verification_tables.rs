@@ -5,7 +5,7 @@
 
 use sizing::closed_form::{cylinder_pressure, sphere_pressure};
 use sizing::material::{MembraneOgden, Ogden};
-use sizing::mesh::sphere::cube_sphere;
+use sizing::mesh::sphere::{cube_sphere, rigid_body_supports};
 use sizing::problem::{EndCondition, InflationSpec, Problem};
 use sizing::solve::ImplicitSettings;
 use sizing::units::{mmhg_to_mpa, mpa_to_mmhg};
@@ -14,18 +14,7 @@ use sizing::{solve_implicit, Model};
 fn sphere(n: usize) -> Model {
     let r = 10.0;
     let mesh = cube_sphere(r, n);
-    let find = |p: [f64; 3]| {
-        mesh.nodes
-            .iter()
-            .position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9))
-            .unwrap()
-    };
-    let (b, t, s) = (find([0.0, 0.0, -r]), find([0.0, 0.0, r]), find([r, 0.0, 0.0]));
-    let mut held = vec![false; 3 * mesh.nodes.len()];
-    held[3 * b..3 * b + 3].fill(true);
-    held[3 * t] = true;
-    held[3 * t + 1] = true;
-    held[3 * s + 1] = true;
+    let held = rigid_body_supports(&mesh, r);
     let v_ref_ml = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / 1000.0;
     Model::new(mesh, &held, MembraneOgden::ptsx405(), 0.05, v_ref_ml).unwrap()
 }

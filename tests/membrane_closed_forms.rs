@@ -6,7 +6,7 @@
 
 use sizing::closed_form::{cylinder_pressure, sphere_pressure};
 use sizing::material::{MembraneOgden, Ogden};
-use sizing::mesh::sphere::cube_sphere;
+use sizing::mesh::sphere::{cube_sphere, rigid_body_supports};
 use sizing::problem::{EndCondition, Problem};
 use sizing::solve::ImplicitSettings;
 use sizing::units::mmhg_to_mpa;
@@ -30,18 +30,7 @@ fn settings(v_end_ml: f64, increments: usize) -> ImplicitSettings {
 fn sphere_model(r: f64, n: usize) -> Model {
     assert!(n.is_multiple_of(2), "the supports need nodes at the face centres");
     let mesh = cube_sphere(r, n);
-    let find = |p: [f64; 3]| {
-        mesh.nodes
-            .iter()
-            .position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9 * r))
-            .expect("support node")
-    };
-    let (bottom, top, side) = (find([0.0, 0.0, -r]), find([0.0, 0.0, r]), find([r, 0.0, 0.0]));
-    let mut held = vec![false; 3 * mesh.nodes.len()];
-    held[3 * bottom..3 * bottom + 3].fill(true);
-    held[3 * top] = true;
-    held[3 * top + 1] = true;
-    held[3 * side + 1] = true;
+    let held = rigid_body_supports(&mesh, r);
     let law = MembraneOgden::ptsx405();
     let v_ref_ml = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / 1000.0;
     Model::new(mesh, &held, law, H, v_ref_ml).unwrap()

@@ -9,7 +9,7 @@
 //! of order one, i.e. the number of correct digits doubles.
 
 use sizing::material::MembraneOgden;
-use sizing::mesh::sphere::cube_sphere;
+use sizing::mesh::sphere::{cube_sphere, rigid_body_supports};
 use sizing::problem::Problem;
 use sizing::solve::implicit::{Newton, State};
 use sizing::solve::ImplicitSettings;
@@ -18,18 +18,7 @@ use sizing::Model;
 fn sphere_model() -> Model {
     let r = 10.0;
     let mesh = cube_sphere(r, 8);
-    let find = |p: [f64; 3]| {
-        mesh.nodes
-            .iter()
-            .position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9))
-            .unwrap()
-    };
-    let (bottom, top, side) = (find([0.0, 0.0, -r]), find([0.0, 0.0, r]), find([r, 0.0, 0.0]));
-    let mut held = vec![false; 3 * mesh.nodes.len()];
-    held[3 * bottom..3 * bottom + 3].fill(true);
-    held[3 * top] = true;
-    held[3 * top + 1] = true;
-    held[3 * side + 1] = true;
+    let held = rigid_body_supports(&mesh, r);
     Model::new(mesh, &held, MembraneOgden::ptsx405(), 0.05, 4.0).unwrap()
 }
 

@@ -108,7 +108,10 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
         anyhow::bail!("--solver {solver}: expected `implicit` (the explicit solver is not built yet)");
     }
     let model = Model::from_problem(problem).context("building the model")?;
-    let settings = ImplicitSettings::from_problem(problem);
+    let settings = ImplicitSettings {
+        trace: std::env::var_os("SIZING_TRACE").is_some(),
+        ..ImplicitSettings::from_problem(problem)
+    };
     eprintln!(
         "{}: {} membrane elements, {} unknowns; reference volume {:.3} ml (profile {:.3} ml, recorded V0 {:.2} ml)",
         if problem.title.is_empty() {

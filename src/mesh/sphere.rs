@@ -46,6 +46,30 @@ pub fn cube_sphere(radius: f64, n: usize) -> SurfaceMesh {
     }
 }
 
+/// Held-dof flags that remove the rigid motions of a cube-sphere (3-2-1 supports):
+/// the south pole fully, the north pole in x and y, the +x point in y. All are compatible
+/// with a uniform expansion plus a translation, so they add no reaction to an inflation.
+/// Needs an even `n` (nodes at the face centres).
+pub fn rigid_body_supports(mesh: &SurfaceMesh, radius: f64) -> Vec<bool> {
+    let find = |p: [f64; 3]| {
+        mesh.nodes
+            .iter()
+            .position(|q| (0..3).all(|c| (q[c] - p[c]).abs() < 1e-9 * radius))
+            .expect("cube-sphere with an even number of quads per edge")
+    };
+    let (bottom, top, side) = (
+        find([0.0, 0.0, -radius]),
+        find([0.0, 0.0, radius]),
+        find([radius, 0.0, 0.0]),
+    );
+    let mut held = vec![false; 3 * mesh.nodes.len()];
+    held[3 * bottom..3 * bottom + 3].fill(true);
+    held[3 * top] = true;
+    held[3 * top + 1] = true;
+    held[3 * side + 1] = true;
+    held
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -31,6 +31,18 @@ use crate::units::{ml_to_mm3, mm3_to_ml, mmhg_to_mpa};
 const FORCE_FLOOR_MMHG: f64 = 1.0;
 use std::time::Instant;
 
+/// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
+const MAX_SHIFT: f64 = 1e3;
+
+/// Why one increment did not converge (the driver then cuts it back).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IncrementError {
+    /// Residual or volume became NaN or infinite.
+    NonFinite,
+    /// No acceptable step, or `max_newton` iterations without convergence.
+    NoConvergence,
+}
+
 /// Settings of the implicit solver.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImplicitSettings {
@@ -43,6 +55,8 @@ pub struct ImplicitSettings {
     pub max_cutbacks: usize,
     /// Fixed shift floor relative to μ0 H per unit nodal area.
     pub regularisation: f64,
+    /// Print every Newton step to stderr (the CLI sets it from SIZING_TRACE).
+    pub trace: bool,
 }
 
 impl ImplicitSettings {
@@ -56,6 +70,7 @@ impl ImplicitSettings {
             max_newton: s.max_newton,
             max_cutbacks: s.max_cutbacks,
             regularisation: s.regularisation,
+            trace: false,
         }
     }
 }
@@ -187,7 +202,7 @@ impl<'m> Newton<'m> {
         target: f64,
         increment: f64,
         settings: &ImplicitSettings,
-    ) -> Result<usize, Failure> {
+    ) -> Result<usize, IncrementError> {
         self.history.clear();
         let mut shift = self.shift_floor;
         let mut current = self.assemble(state);
@@ -201,9 +216,7 @@ impl<'m> Newton<'m> {
                 volume_residual: c,
             });
             if !r.is_finite() || !c.is_finite() {
-                return Err(Failure::NonFinite {
-                    volume_ml: mm3_to_ml(target),
-                });
+                return Err(IncrementError::NonFinite);
             }
             let force_ok = r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE);
             if force_ok && c.abs() <= settings.volume_tol * volume_scale {
@@ -219,16 +232,12 @@ impl<'m> Newton<'m> {
             let mut accepted = false;
             for _attempt in 0..6 {
                 while let Err(e) = self.factor(shift) {
-                    if std::env::var_os("SIZING_TRACE").is_some() {
-                        eprintln!("factor failed at shift {shift:.1e}: {e}");
+                    if settings.trace {
+                        eprintln!("factorisation failed at shift {shift:.1e}: {e}");
                     }
                     shift = (shift * 100.0).max(1e-6);
-                    if shift > 1e3 {
-                        return Err(Failure::IncrementTooSmall {
-                            volume_ml: mm3_to_ml(target),
-                            increment_ml: 0.0,
-                            cutbacks: 0,
-                        });
+                    if shift > MAX_SHIFT {
+                        return Err(IncrementError::NoConvergence);
                     }
                 }
                 let (du, dp) = self.direction(state.pressure, c);
@@ -238,8 +247,13 @@ impl<'m> Newton<'m> {
                 };
                 let next = self.assemble(&trial);
                 let m1 = merit(next[0], next[1], next[2] - target);
-                if std::env::var_os("SIZING_TRACE").is_some() {
-                    eprintln!("it {iteration} shift {shift:.1e} r {:.3e} scale {:.3e} c {:.3e} -> r {:.3e} scale {:.3e} c {:.3e} m {m0:.3e}->{m1:.3e} p {:.4e}", r, scale, c, next[0], next[1], next[2]-target, trial.pressure);
+                if settings.trace {
+                    eprintln!(
+                        "iteration {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e}, volume error {c:.3e} -> {:.3e}, merit {m0:.3e} -> {m1:.3e}, p {:.4e} MPa",
+                        next[0],
+                        next[2] - target,
+                        trial.pressure
+                    );
                 }
                 // The first iteration of an increment may raise the force residual (the
                 // predictor was force-free); later ones must not grow it much.
@@ -258,11 +272,7 @@ impl<'m> Newton<'m> {
             }
             self.stats.newton_iterations += 1;
         }
-        Err(Failure::IncrementTooSmall {
-            volume_ml: mm3_to_ml(target),
-            increment_ml: 0.0,
-            cutbacks: 0,
-        })
+        Err(IncrementError::NoConvergence)
     }
 }
 
@@ -319,18 +329,20 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                     step = (step * 1.5).min(full_step);
                 }
             }
-            Err(failure) => {
+            Err(error) => {
                 state = saved;
                 cutbacks += 1;
                 newton.stats.cutbacks += 1;
                 step *= 0.5;
-                if cutbacks > settings.max_cutbacks
-                    || matches!(failure, Failure::NonFinite { .. }) && cutbacks > settings.max_cutbacks / 2
-                {
-                    curve.failure = Some(Failure::IncrementTooSmall {
-                        volume_ml: model.v0_ml + mm3_to_ml(delivered + this_step),
-                        increment_ml: mm3_to_ml(this_step),
-                        cutbacks: cutbacks - 1,
+                if cutbacks > settings.max_cutbacks {
+                    let volume_ml = model.v0_ml + mm3_to_ml(delivered + this_step);
+                    curve.failure = Some(match error {
+                        IncrementError::NonFinite => Failure::NonFinite { volume_ml },
+                        IncrementError::NoConvergence => Failure::IncrementTooSmall {
+                            volume_ml,
+                            increment_ml: mm3_to_ml(this_step),
+                            cutbacks: cutbacks - 1,
+                        },
                     });
                     break;
                 }
