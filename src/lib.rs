@@ -26,6 +26,7 @@ pub mod assembly;
 pub mod closed_form;
 pub mod constraint;
 pub mod element;
+pub mod inverse;
 pub mod material;
 pub mod mesh;
 pub mod model;

@@ -162,7 +162,7 @@ fn check_axis(axis: Vec3, n: Vec3) {
 
 /// Largest bounding-box side of the nodes the edges use: the length scale
 /// for `tol`, insensitive to unused nodes in `positions`.
-fn mesh_size(positions: &[[f64; 3]], edges: &[[usize; 2]]) -> f64 {
+pub fn mesh_size(positions: &[[f64; 3]], edges: &[[usize; 2]]) -> f64 {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for &i in edges.iter().flatten() {
         for (k, &c) in positions[i].iter().enumerate() {

@@ -31,6 +31,9 @@ use crate::units::{ml_to_mm3, mm3_to_ml, mmhg_to_mpa};
 const FORCE_FLOOR_MMHG: f64 = 1.0;
 use std::time::Instant;
 
+/// Iterations of an increment in which the merit may grow (up to 4×).
+const LENIENT_ITERATIONS: usize = 3;
+
 /// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
 const MAX_SHIFT: f64 = 1e3;
 
@@ -241,27 +244,38 @@ impl<'m> Newton<'m> {
                     }
                 }
                 let (du, dp) = self.direction(state.pressure, c);
-                let trial = State {
-                    u: state.u.iter().zip(&du).map(|(u, d)| u + d).collect(),
-                    pressure: state.pressure + dp,
-                };
-                let next = self.assemble(&trial);
-                let m1 = merit(next[0], next[1], next[2] - target);
-                if settings.trace {
-                    eprintln!(
-                        "iteration {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e}, volume error {c:.3e} -> {:.3e}, merit {m0:.3e} -> {m1:.3e}, p {:.4e} MPa",
-                        next[0],
-                        next[2] - target,
-                        trial.pressure
-                    );
+                // Early iterations may raise the merit (the predictor is force-free);
+                // later ones must decrease it (Armijo with halving), which stops the
+                // cycling that the tangent's jumps at regime boundaries can cause.
+                for step in [1.0, 0.5, 0.25] {
+                    let trial = State {
+                        u: state.u.iter().zip(&du).map(|(u, d)| u + step * d).collect(),
+                        pressure: state.pressure + step * dp,
+                    };
+                    let next = self.assemble(&trial);
+                    let m1 = merit(next[0], next[1], next[2] - target);
+                    if settings.trace {
+                        eprintln!(
+                            "iteration {iteration}: shift {shift:.1e}, step {step}, |r| {r:.3e} -> {:.3e}, volume error {c:.3e} -> {:.3e}, merit {m0:.3e} -> {m1:.3e}, p {:.4e} MPa",
+                            next[0],
+                            next[2] - target,
+                            trial.pressure
+                        );
+                    }
+                    let acceptable = if iteration < LENIENT_ITERATIONS {
+                        iteration == 0 || m1 <= 4.0 * m0
+                    } else {
+                        m1 < (1.0 - 1e-4 * step) * m0
+                    };
+                    if m1.is_finite() && acceptable {
+                        *state = trial;
+                        current = next;
+                        shift = (shift * 0.1).max(self.shift_floor);
+                        accepted = true;
+                        break;
+                    }
                 }
-                // The first iteration of an increment may raise the force residual (the
-                // predictor was force-free); later ones must not grow it much.
-                if m1.is_finite() && (iteration == 0 || m1 <= 4.0 * m0) {
-                    *state = trial;
-                    current = next;
-                    shift = (shift * 0.1).max(self.shift_floor);
-                    accepted = true;
+                if accepted {
                     break;
                 }
                 shift = (shift * 100.0).max(1e-6);
@@ -273,6 +287,49 @@ impl<'m> Newton<'m> {
             self.stats.newton_iterations += 1;
         }
         Err(IncrementError::NoConvergence)
+    }
+}
+
+impl Newton<'_> {
+    /// Assemble and factor K̃ at a (converged) state for sensitivity solves; the shift is
+    /// the fixed floor only, raised ×100 while the factorisation meets non-positive
+    /// pivots. Returns the shift used.
+    pub fn factor_at(&mut self, state: &State) -> Result<f64, NotPositiveDefinite> {
+        self.assemble(state);
+        let mut shift = self.shift_floor;
+        loop {
+            match self.factor(shift) {
+                Ok(()) => return Ok(shift),
+                Err(e) if shift * 100.0 > MAX_SHIFT => return Err(e),
+                Err(_) => shift *= 100.0,
+            }
+        }
+    }
+
+    /// Solve K̃ y = rhs in place with the last factor.
+    pub fn solve_factored(&mut self, rhs: &mut [f64]) {
+        let t = Instant::now();
+        self.cholesky.solve_in_place(rhs);
+        self.stats.solve_s += t.elapsed().as_secs_f64();
+    }
+
+    /// Arrays of the last assembly (∇Π, ∇V, K̃ values).
+    pub fn assembled(&self) -> &Assembled {
+        &self.assembled
+    }
+}
+
+/// State (free displacements, pressure in MPa) of a curve point from its positions.
+pub fn state_from_positions(model: &Model, x: &[[f64; 3]], pressure_mpa: f64) -> State {
+    let mut u = vec![0.0; model.dofs.n_free];
+    for (dof, eq) in model.dofs.equation.iter().enumerate() {
+        if let Some(i) = eq {
+            u[*i] = x[dof / 3][dof % 3] - model.mesh.nodes[dof / 3][dof % 3];
+        }
+    }
+    State {
+        u,
+        pressure: pressure_mpa,
     }
 }
 
@@ -304,7 +361,13 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
     let mut previous: Option<(State, f64)> = None;
     let mut cutbacks = 0;
     while delivered < delivered_end * (1.0 - 1e-12) {
-        let this_step = step.min(delivered_end - delivered);
+        let remaining = delivered_end - delivered;
+        // A remainder far below the increment would be a step at the rounding floor of V.
+        let this_step = if remaining - step < 1e-3 * full_step {
+            remaining
+        } else {
+            step
+        };
         let saved = state.clone();
         if let Some((prev, prev_step)) = &previous {
             let ratio = this_step / prev_step;

@@ -1,0 +1,8 @@
+//! The inverse problem: recordings, sensitivities of the simulated curve with respect to
+//! named parameters, and (to come) comparison metrics and identification.
+
+pub mod recording;
+pub mod sensitivity;
+
+pub use recording::{Recording, RecordingError, Sample};
+pub use sensitivity::{curve_sensitivities, CurveSensitivities, ParamSensitivity, SensitivityError};

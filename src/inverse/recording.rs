@@ -1,0 +1,226 @@
+//! Recordings: what the cardiologist's equipment wrote, as CSV with header
+//! `time_s,volume_ml,pressure_mmHg,diameter_mm` (`diameter_mm` may be empty; extra
+//! columns such as `diameter_ap_mm` are allowed and kept when known).
+//!
+//! Validation names the file, the line and what was expected: missing columns, values
+//! that are not numbers, NaN, volumes that do not increase (the pump only pushes),
+//! pressures and diameters outside physical ranges. Inside, volumes are ml and
+//! pressures mmHg as recorded; conversion happens where model and recording meet.
+
+use std::path::Path;
+
+/// One recorded sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub time_s: f64,
+    pub volume_ml: f64,
+    pub pressure_mmhg: f64,
+    pub diameter_mm: Option<f64>,
+    pub diameter_ap_mm: Option<f64>,
+    pub diameter_lat_mm: Option<f64>,
+}
+
+/// A validated recording, samples in increasing volume.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    pub source: String,
+    pub samples: Vec<Sample>,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum RecordingError {
+    #[error("{file}: cannot read: {message}")]
+    Io { file: String, message: String },
+    #[error("{file}: missing column `{column}` in the header (expected time_s,volume_ml,pressure_mmHg,diameter_mm)")]
+    MissingColumn { file: String, column: String },
+    #[error("{file}, line {line}: column `{column}`: {message}")]
+    BadValue {
+        file: String,
+        line: usize,
+        column: String,
+        message: String,
+    },
+    #[error("{file}, line {line}: volume {volume} ml does not increase (previous {previous} ml); a recording must be monotone in volume")]
+    NotIncreasing {
+        file: String,
+        line: usize,
+        volume: f64,
+        previous: f64,
+    },
+    #[error("{file}: no samples")]
+    Empty { file: String },
+}
+
+/// Physical ranges: a sizing balloon holds 0–500 ml, bursts near 380 mmHg and
+/// measures 0–100 mm; values beyond these are unit mistakes, not data.
+const VOLUME_RANGE_ML: (f64, f64) = (0.0, 500.0);
+const PRESSURE_RANGE_MMHG: (f64, f64) = (-50.0, 1000.0);
+const DIAMETER_RANGE_MM: (f64, f64) = (0.0, 100.0);
+
+impl Recording {
+    /// Read and validate a recording file.
+    pub fn load(path: &Path) -> Result<Recording, RecordingError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| RecordingError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Recording::parse(&text, &file)
+    }
+
+    /// Parse recording text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Recording, RecordingError> {
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let headers = reader
+            .headers()
+            .map_err(|e| RecordingError::Io {
+                file: file.into(),
+                message: e.to_string(),
+            })?
+            .clone();
+        let column = |name: &str| headers.iter().position(|h| h == name);
+        let required = |name: &str| {
+            column(name).ok_or_else(|| RecordingError::MissingColumn {
+                file: file.into(),
+                column: name.into(),
+            })
+        };
+        let (t_col, v_col, p_col, d_col) = (
+            required("time_s")?,
+            required("volume_ml")?,
+            required("pressure_mmHg")?,
+            required("diameter_mm")?,
+        );
+        let (ap_col, lat_col) = (column("diameter_ap_mm"), column("diameter_lat_mm"));
+        let mut samples: Vec<Sample> = Vec::new();
+        for (k, record) in reader.records().enumerate() {
+            let line = k + 2;
+            let record = record.map_err(|e| RecordingError::BadValue {
+                file: file.into(),
+                line,
+                column: "-".into(),
+                message: e.to_string(),
+            })?;
+            let value =
+                |col: usize, name: &str, range: (f64, f64), optional: bool| -> Result<Option<f64>, RecordingError> {
+                    let text = record.get(col).unwrap_or("");
+                    let bad = |message: String| RecordingError::BadValue {
+                        file: file.into(),
+                        line,
+                        column: name.into(),
+                        message,
+                    };
+                    if text.is_empty() {
+                        return if optional {
+                            Ok(None)
+                        } else {
+                            Err(bad("empty; a number is expected".into()))
+                        };
+                    }
+                    let v: f64 = text.parse().map_err(|_| bad(format!("`{text}` is not a number")))?;
+                    if !v.is_finite() {
+                        return Err(bad(format!("{v} is not a finite number")));
+                    }
+                    if v < range.0 || v > range.1 {
+                        return Err(bad(format!(
+                            "{v} is outside [{}, {}] (check the units)",
+                            range.0, range.1
+                        )));
+                    }
+                    Ok(Some(v))
+                };
+            let volume_ml = value(v_col, "volume_ml", VOLUME_RANGE_ML, false)?.unwrap_or_default();
+            let sample = Sample {
+                time_s: value(t_col, "time_s", (0.0, f64::MAX), false)?.unwrap_or_default(),
+                volume_ml,
+                pressure_mmhg: value(p_col, "pressure_mmHg", PRESSURE_RANGE_MMHG, false)?.unwrap_or_default(),
+                diameter_mm: value(d_col, "diameter_mm", DIAMETER_RANGE_MM, true)?,
+                diameter_ap_mm: ap_col
+                    .map(|c| value(c, "diameter_ap_mm", DIAMETER_RANGE_MM, true))
+                    .transpose()?
+                    .flatten(),
+                diameter_lat_mm: lat_col
+                    .map(|c| value(c, "diameter_lat_mm", DIAMETER_RANGE_MM, true))
+                    .transpose()?
+                    .flatten(),
+            };
+            if let Some(previous) = samples.last() {
+                if sample.volume_ml <= previous.volume_ml {
+                    return Err(RecordingError::NotIncreasing {
+                        file: file.into(),
+                        line,
+                        volume: sample.volume_ml,
+                        previous: previous.volume_ml,
+                    });
+                }
+            }
+            samples.push(sample);
+        }
+        if samples.is_empty() {
+            return Err(RecordingError::Empty { file: file.into() });
+        }
+        Ok(Recording {
+            source: file.into(),
+            samples,
+        })
+    }
+
+    /// Write in the contract's format (used to make synthetic recordings).
+    pub fn to_csv(&self) -> String {
+        let mut out = String::from("time_s,volume_ml,pressure_mmHg,diameter_mm\n");
+        for s in &self.samples {
+            let d = s.diameter_mm.map_or(String::new(), |d| format!("{d:.6}"));
+            out.push_str(&format!(
+                "{:.6},{:.6},{:.6},{d}\n",
+                s.time_s, s.volume_ml, s.pressure_mmhg
+            ));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = "time_s,volume_ml,pressure_mmHg,diameter_mm\n0,69.75,0,40.0\n10,70.5,12.5,\n20,71.0,30.0,40.6\n";
+
+    #[test]
+    fn parses_and_round_trips() {
+        let rec = Recording::parse(GOOD, "r.csv").unwrap();
+        assert_eq!(rec.samples.len(), 3);
+        assert_eq!(rec.samples[1].diameter_mm, None);
+        assert_eq!(
+            Recording::parse(&rec.to_csv(), "again.csv").unwrap().samples,
+            rec.samples
+        );
+    }
+
+    #[test]
+    fn errors_name_file_line_and_column() {
+        let err = Recording::parse("time_s,volume_ml,diameter_mm\n0,1,2\n", "r.csv").unwrap_err();
+        assert!(err.to_string().contains("pressure_mmHg") && err.to_string().contains("r.csv"));
+        let nan = GOOD.replace("12.5", "NaN");
+        let err = Recording::parse(&nan, "r.csv").unwrap_err().to_string();
+        assert!(err.contains("line 3") && err.contains("pressure_mmHg"), "{err}");
+        let back = GOOD.replace("71.0", "70.0");
+        let err = Recording::parse(&back, "r.csv").unwrap_err();
+        assert!(matches!(err, RecordingError::NotIncreasing { line: 4, .. }), "{err}");
+        let units = GOOD.replace("69.75", "69750");
+        assert!(Recording::parse(&units, "r.csv")
+            .unwrap_err()
+            .to_string()
+            .contains("units"));
+        let text = GOOD.replace("30.0", "thirty");
+        assert!(Recording::parse(&text, "r.csv")
+            .unwrap_err()
+            .to_string()
+            .contains("not a number"));
+        assert!(matches!(
+            Recording::parse("time_s,volume_ml,pressure_mmHg,diameter_mm\n", "r.csv"),
+            Err(RecordingError::Empty { .. })
+        ));
+    }
+}

@@ -1,0 +1,199 @@
+//! Sensitivities of pressure and diameter at every converged curve point with respect to
+//! parameters addressed by path, from the factored KKT system of the final state.
+//!
+//! At an equilibrium r(x, p; θ) = ∇Π − p∇V = 0, V(x) = V̄(θ), differentiating gives
+//!   K̃ dx − ∇V dp = −∂r/∂θ,   ∇Vᵀ dx = dV̄/dθ,
+//! solved with one Cholesky factor of K̃ (the solver's, fixed floor shift) and two solves:
+//! b = K̃⁻¹∇V (shared by all parameters) and a = −K̃⁻¹ ∂r/∂θ, then
+//!   dp/dθ = (dV̄/dθ − ∇Vᵀa)/(∇Vᵀb),  dx/dθ = a + (dp/dθ) b.
+//! The same factor gives dp/dV = 1/(∇Vᵀb) and dx/dV = b/(∇Vᵀb) (for Hermite
+//! interpolation between solved volumes). ∂r/∂θ is the partial derivative at fixed
+//! (x, p): by central differences of the assembled residual in θ (step 1e-6 relative,
+//! truncation ~1e-12 relative; exact for the thickness, on which r is linear).
+//! `inflation.v0_ml` only moves the target: V̄ = V_ref + (V_recorded − V0), so
+//! dV̄/dV0 = −1 ml and ∂r/∂θ = 0. The diameter derivative follows the current extreme
+//! points of the section (`observe::extreme`). At the start point (p = 0, slack) all
+//! sensitivities are reported as zero.
+
+use crate::assembly::Assembler;
+use crate::model::Model;
+use crate::observe::extreme::{diameter_derivatives, extreme_points};
+use crate::observe::section::{mesh_size, SECTION_REL_TOL};
+use crate::problem::{Problem, ProblemError};
+use crate::solve::implicit::{state_from_positions, Newton};
+use crate::solve::Curve;
+use crate::units::{mmhg_to_mpa, mpa_to_mmhg, MM3_PER_ML};
+
+/// Derivatives of one parameter at each curve point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamSensitivity {
+    pub path: String,
+    /// ∂p/∂θ, mmHg per unit of θ.
+    pub pressure_mmhg: Vec<f64>,
+    /// ∂d/∂θ (mean diameter), mm per unit of θ.
+    pub diameter_mm: Vec<f64>,
+}
+
+/// Sensitivities of a curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurveSensitivities {
+    pub params: Vec<ParamSensitivity>,
+    /// dp/dV along the curve, mmHg per ml.
+    pub dp_dv: Vec<f64>,
+    /// dd/dV along the curve, mm per ml.
+    pub dd_dv: Vec<f64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SensitivityError {
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
+    #[error("parameter `{path}` changes the mesh; sensitivities need the same reference geometry")]
+    ChangesMesh { path: String },
+    #[error("parameter `{path}` is not a number")]
+    NotNumeric { path: String },
+    #[error("the tangent is not positive definite at curve point {point}")]
+    Indefinite { point: usize },
+    #[error("building the perturbed model for `{path}`: {message}")]
+    Model { path: String, message: String },
+}
+
+const V0_PATH: &str = "inflation.v0_ml";
+
+/// A parameter's perturbed models for the central difference of the residual.
+struct Perturbed {
+    step: f64,
+    models: Option<(Model, Model, Assembler, Assembler)>,
+}
+
+fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, SensitivityError> {
+    if path == V0_PATH {
+        return Ok(Perturbed {
+            step: 1.0,
+            models: None,
+        });
+    }
+    let entry = problem.params().into_iter().find(|e| e.path == path);
+    let value: f64 = match entry {
+        Some(e) => e
+            .value
+            .parse()
+            .map_err(|_| SensitivityError::NotNumeric { path: path.into() })?,
+        None => {
+            // Let the override report the unknown path with the valid ones.
+            problem.with_overrides(&[format!("{path}=0")], "problem")?;
+            return Err(SensitivityError::NotNumeric { path: path.into() });
+        }
+    };
+    let step = 1e-6 * value.abs().max(1e-3);
+    let build = |v: f64| -> Result<Model, SensitivityError> {
+        let p = problem.with_overrides(&[format!("{path}={v:e}")], "problem")?;
+        Model::from_problem(&p).map_err(|e| SensitivityError::Model {
+            path: path.into(),
+            message: e.to_string(),
+        })
+    };
+    let (plus, minus) = (build(value + step)?, build(value - step)?);
+    if plus.mesh.nodes != base.mesh.nodes || minus.mesh.nodes != base.mesh.nodes {
+        return Err(SensitivityError::ChangesMesh { path: path.into() });
+    }
+    let (ap, am) = (Assembler::new(&plus), Assembler::new(&minus));
+    Ok(Perturbed {
+        step,
+        models: Some((plus, minus, ap, am)),
+    })
+}
+
+/// Residual derivative ∂r/∂θ at fixed positions and pressure (free dofs).
+fn residual_derivative(p: &mut Perturbed, x: &[[f64; 3]], pressure: f64) -> Vec<f64> {
+    let (plus, minus, ap, am) = p.models.as_mut().expect("not the V0 parameter");
+    let mut out_p = ap.new_output();
+    let mut out_m = am.new_output();
+    ap.assemble(plus, x, pressure, &mut out_p);
+    am.assemble(minus, x, pressure, &mut out_m);
+    (0..out_p.grad_energy.len())
+        .map(|i| {
+            let rp = out_p.grad_energy[i] - pressure * out_p.grad_volume[i];
+            let rm = out_m.grad_energy[i] - pressure * out_m.grad_volume[i];
+            (rp - rm) / (2.0 * p.step)
+        })
+        .collect()
+}
+
+fn nodal(model: &Model, free: &[f64]) -> Vec<[f64; 3]> {
+    let mut out = vec![[0.0; 3]; model.mesh.nodes.len()];
+    for (dof, eq) in model.dofs.equation.iter().enumerate() {
+        if let Some(i) = eq {
+            out[dof / 3][dof % 3] = free[*i];
+        }
+    }
+    out
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Sensitivities of every point of `curve` (solved on `model`, built from `problem`).
+pub fn curve_sensitivities(
+    problem: &Problem,
+    model: &Model,
+    curve: &Curve,
+    paths: &[String],
+) -> Result<CurveSensitivities, SensitivityError> {
+    let mut params: Vec<Perturbed> = paths
+        .iter()
+        .map(|p| perturbed(problem, model, p))
+        .collect::<Result<_, _>>()?;
+    let n_points = curve.points.len();
+    let mut result = CurveSensitivities {
+        params: paths
+            .iter()
+            .map(|p| ParamSensitivity {
+                path: p.clone(),
+                pressure_mmhg: vec![0.0; n_points],
+                diameter_mm: vec![0.0; n_points],
+            })
+            .collect(),
+        dp_dv: vec![0.0; n_points],
+        dd_dv: vec![0.0; n_points],
+    };
+    let mut newton = Newton::new(model, problem.solver.regularisation);
+    let tol = SECTION_REL_TOL * mesh_size(&model.mesh.nodes, &model.edges);
+    for k in 1..n_points {
+        let x = &curve.states[k];
+        let pressure = mmhg_to_mpa(curve.points[k].pressure_mmhg);
+        let state = state_from_positions(model, x, pressure);
+        newton
+            .factor_at(&state)
+            .map_err(|_| SensitivityError::Indefinite { point: k })?;
+        let grad_v = newton.assembled().grad_volume.clone();
+        let mut b = grad_v.clone();
+        newton.solve_factored(&mut b);
+        let gb = dot(&grad_v, &b);
+        let extremes = extreme_points(x, &model.edges, model.section_z, tol);
+        let diameter_change = |dx_free: &[f64]| -> f64 {
+            extremes.as_ref().map_or(f64::NAN, |points| {
+                let (ap, lat) = diameter_derivatives(points, x, &nodal(model, dx_free));
+                0.5 * (ap + lat)
+            })
+        };
+        // Per ml of delivered volume.
+        result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / gb);
+        result.dd_dv[k] = diameter_change(&b.iter().map(|v| v * MM3_PER_ML / gb).collect::<Vec<_>>());
+        for (param, out) in params.iter_mut().zip(result.params.iter_mut()) {
+            let (a, target_change) = if param.models.is_none() {
+                (vec![0.0; b.len()], -MM3_PER_ML)
+            } else {
+                let mut a: Vec<f64> = residual_derivative(param, x, pressure).iter().map(|v| -v).collect();
+                newton.solve_factored(&mut a);
+                (a, 0.0)
+            };
+            let dp = (target_change - dot(&grad_v, &a)) / gb;
+            let dx: Vec<f64> = a.iter().zip(&b).map(|(ai, bi)| ai + dp * bi).collect();
+            out.pressure_mmhg[k] = mpa_to_mmhg(dp);
+            out.diameter_mm[k] = diameter_change(&dx);
+        }
+    }
+    Ok(result)
+}

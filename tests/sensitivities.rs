@@ -1,0 +1,134 @@
+//! Sensitivities of pressure and diameter against central finite differences of whole
+//! solves.
+//!
+//! Source: issue 4 (exact sensitivities). Goal: the one-solve-per-parameter derivatives
+//! from the factored KKT system equal d(p, d)/dθ of the converged curve. Set-up: the
+//! free inflation on a coarse mesh (24 around, 4 mm along), parameters balloon
+//! thickness, one Ogden modulus, and the delivered volume (dp/dV, which also gives
+//! d/dV0). Expected: relative agreement 1e-5 where every Gauss point keeps its regime
+//! between θ ± h (the taut part of the curve, above 74 ml).
+
+use sizing::inverse::curve_sensitivities;
+use sizing::material::{MembraneLaw, Regime};
+use sizing::problem::Problem;
+use sizing::solve::ImplicitSettings;
+use sizing::{solve_implicit, Curve, Model};
+
+fn coarse(extra: &[String]) -> Problem {
+    let mut sets: Vec<String> = [
+        "balloon.n_around=24",
+        "balloon.element_length=4.0",
+        "solver.newton_tol=1e-10",
+        "solver.volume_tol=1e-13",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    sets.extend_from_slice(extra);
+    Problem::from_toml(
+        include_str!("../problems/ptsx405_free.toml"),
+        "ptsx405_free.toml",
+        &sets,
+    )
+    .unwrap()
+}
+
+fn solve(problem: &Problem) -> (Model, Curve) {
+    let model = Model::from_problem(problem).unwrap();
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    (model, curve)
+}
+
+/// No Gauss point wrinkled or slack: the relaxed energy is C² there, so finite
+/// differences of the whole solve are smooth in θ.
+fn all_taut(model: &Model, x: &[[f64; 3]]) -> bool {
+    model.elements.iter().all(|e| {
+        e.gauss_strains(&e.nodes.map(|n| x[n]))
+            .iter()
+            .all(|c| model.law.regime(*c) == Regime::Taut)
+    })
+}
+
+fn assert_close(what: &str, analytic: f64, fd: f64, scale: f64) {
+    // Newton stops at 1e-10 relative, so the FD quotient carries ~1e-10/1e-4 = 1e-6 noise;
+    // truncation is O(h²) = 1e-8 relative: 1e-5 leaves a wide margin while catching any
+    // missing term (a dropped ∂r/∂θ or curvature term is an O(1) error).
+    assert!(
+        (analytic - fd).abs() <= 1e-5 * scale,
+        "{what}: analytic {analytic:e}, finite difference {fd:e}"
+    );
+}
+
+#[test]
+fn thickness_and_modulus_sensitivities_match_finite_differences() {
+    let problem = coarse(&[]);
+    let (model, curve) = solve(&problem);
+    let paths = vec!["balloon.thickness".to_string(), "balloon.ogden.mu[1]".to_string()];
+    let sens = curve_sensitivities(&problem, &model, &curve, &paths).unwrap();
+    let mut checked = 0;
+    for (param, value) in [(0, problem.balloon.thickness), (1, problem.balloon.ogden.mu[1])] {
+        let h = 1e-4 * value.abs();
+        let (_, plus) = solve(&coarse(&[format!("{}={}", paths[param], value + h)]));
+        let (_, minus) = solve(&coarse(&[format!("{}={}", paths[param], value - h)]));
+        for k in 1..curve.points.len() {
+            if !all_taut(&model, &curve.states[k]) {
+                continue;
+            }
+            checked += 1;
+            let fd_p = (plus.points[k].pressure_mmhg - minus.points[k].pressure_mmhg) / (2.0 * h);
+            let fd_d = (plus.points[k].diameter_mm - minus.points[k].diameter_mm) / (2.0 * h);
+            let s = &sens.params[param];
+            let p_scale = curve.points[k].pressure_mmhg / value.abs();
+            let d_scale = curve.points[k].diameter_mm / value.abs();
+            assert_close(
+                &format!("dp/d{} at point {k}", paths[param]),
+                s.pressure_mmhg[k],
+                fd_p,
+                p_scale,
+            );
+            assert_close(
+                &format!("dd/d{} at point {k}", paths[param]),
+                s.diameter_mm[k],
+                fd_d,
+                d_scale,
+            );
+        }
+    }
+    assert!(checked >= 2, "too few taut points checked: {checked}");
+    // p ∝ H with the shape independent of H: dp/dH = p/H and dd/dH = 0 exactly.
+    let last = curve.points.len() - 1;
+    let dp_dh = sens.params[0].pressure_mmhg[last];
+    assert!((dp_dh / (curve.points[last].pressure_mmhg / problem.balloon.thickness) - 1.0).abs() < 1e-8);
+    assert!(sens.params[0].diameter_mm[last].abs() < 1e-6 * curve.points[last].diameter_mm / problem.balloon.thickness);
+}
+
+#[test]
+fn volume_slope_and_v0_sensitivity_match_finite_differences() {
+    let problem = coarse(&[]);
+    let (model, curve) = solve(&problem);
+    let sens = curve_sensitivities(&problem, &model, &curve, &["inflation.v0_ml".to_string()]).unwrap();
+    let last = curve.points.len() - 1;
+    let v_end = problem.inflation.v_end_ml;
+    let dv = 1e-3;
+    let (_, plus) = solve(&coarse(&[format!("inflation.v_end_ml={}", v_end + dv)]));
+    let (_, minus) = solve(&coarse(&[format!("inflation.v_end_ml={}", v_end - dv)]));
+    let end = |c: &Curve| *c.points.last().unwrap();
+    let fd_p = (end(&plus).pressure_mmhg - end(&minus).pressure_mmhg) / (2.0 * dv);
+    let fd_d = (end(&plus).diameter_mm - end(&minus).diameter_mm) / (2.0 * dv);
+    assert_close("dp/dV", sens.dp_dv[last], fd_p, sens.dp_dv[last].abs());
+    assert_close("dd/dV", sens.dd_dv[last], fd_d, sens.dd_dv[last].abs());
+    // The recorded V0 only shifts the delivered volume: d/dV0 = −d/dV.
+    assert!((sens.params[0].pressure_mmhg[last] + sens.dp_dv[last]).abs() < 1e-9 * sens.dp_dv[last].abs());
+    assert!((sens.params[0].diameter_mm[last] + sens.dd_dv[last]).abs() < 1e-9 * sens.dd_dv[last].abs());
+}
+
+#[test]
+fn unknown_and_mesh_changing_paths_are_errors() {
+    let problem = coarse(&[]);
+    let (model, curve) = solve(&problem);
+    let err = curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()]).unwrap_err();
+    assert!(err.to_string().contains("valid paths"), "{err}");
+    let err = curve_sensitivities(&problem, &model, &curve, &["balloon.profile[1][1]".to_string()]).unwrap_err();
+    assert!(err.to_string().contains("changes the mesh"), "{err}");
+}
