@@ -9,6 +9,7 @@
 
 pub mod balloon;
 pub mod quality;
+pub mod solid;
 pub mod sphere;
 
 pub use balloon::revolve_profile;

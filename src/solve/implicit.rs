@@ -31,6 +31,10 @@ use crate::units::{ml_to_mm3, mm3_to_ml, mmhg_to_mpa};
 const FORCE_FLOOR_MMHG: f64 = 1.0;
 use std::time::Instant;
 
+/// A Newton iteration that cannot decrease the merit is accepted as converged when its
+/// residuals are within this factor of the tolerances (counted in `stalled_increments`).
+const STALL_FACTOR: f64 = 100.0;
+
 /// Iterations of an increment in which the merit may grow (up to 4×).
 const LENIENT_ITERATIONS: usize = 3;
 
@@ -282,6 +286,15 @@ impl<'m> Newton<'m> {
                 self.assemble(state);
             }
             if !accepted {
+                // No step decreases the merit: the tangent's jumps where Gauss points sit
+                // on a regime boundary (the relaxed energy is only C¹) stall Newton at a
+                // small residual. Accept if it is within STALL_FACTOR of the tolerance.
+                let stalled_ok = r <= STALL_FACTOR * settings.newton_tol * scale.max(f64::MIN_POSITIVE)
+                    && c.abs() <= STALL_FACTOR * settings.volume_tol * volume_scale;
+                if stalled_ok {
+                    self.stats.stalled_increments += 1;
+                    return Ok(iteration);
+                }
                 break;
             }
             self.stats.newton_iterations += 1;

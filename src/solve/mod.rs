@@ -56,6 +56,8 @@ pub struct SolveStats {
     pub newton_iterations: usize,
     pub factorisations: usize,
     pub cutbacks: usize,
+    /// Increments accepted at a stalled residual within 100× the tolerance.
+    pub stalled_increments: usize,
     pub wall_s: f64,
     pub assembly_s: f64,
     pub factor_s: f64,

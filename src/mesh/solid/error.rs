@@ -25,12 +25,12 @@ pub enum SolidMeshError {
     )]
     UnsupportedVersion { path: PathBuf, found: String },
 
-    /// A syntax error found while parsing; `line` counts from 1 (in a binary file the line
-    /// is only a rough position, `byte` is exact).
-    #[error("{}:{line}: {message} (byte {byte})", path.display())]
+    /// A syntax error found while parsing: at a line (from 1) of a text file, or only at a
+    /// byte offset in a binary one, whose lines mean nothing.
+    #[error("{}: {message}", location(path, *line, *byte))]
     MshSyntax {
         path: PathBuf,
-        line: usize,
+        line: Option<usize>,
         byte: usize,
         message: String,
     },
@@ -102,4 +102,11 @@ pub enum SolidMeshError {
 
     #[error("no face set named '{set}'")]
     NoSuchFaceSet { set: String },
+}
+
+fn location(path: &std::path::Path, line: Option<usize>, byte: usize) -> String {
+    match line {
+        Some(line) => format!("{}:{line}", path.display()),
+        None => format!("{}, byte {byte}", path.display()),
+    }
 }

@@ -65,7 +65,7 @@ pub fn parse_msh(bytes: &[u8], path: &Path) -> Result<(HexMesh, MshReport), Soli
             message: format!("the MSH parser failed ({what}); expected a well-formed MSH 4.1 file"),
         }
     })?;
-    let msh = parsed.map_err(|e| syntax_error(path, bytes, &e))?;
+    let msh = parsed.map_err(|e| syntax_error(path, bytes, binary, &e))?;
     build(msh, names, binary, path)
 }
 
@@ -73,7 +73,7 @@ fn line_of(bytes: &[u8], offset: usize) -> usize {
     1 + bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count()
 }
 
-fn syntax(path: &Path, line: usize, byte: usize, message: String) -> SolidMeshError {
+fn syntax(path: &Path, line: Option<usize>, byte: usize, message: String) -> SolidMeshError {
     SolidMeshError::MshSyntax {
         path: path.to_path_buf(),
         line,
@@ -103,7 +103,7 @@ fn check_header(bytes: &[u8], path: &Path) -> Result<bool, SolidMeshError> {
     if fields.len() != 3 {
         return Err(syntax(
             path,
-            2,
+            Some(2),
             byte,
             format!("format line is `{second}`; expected `version file-type data-size`, e.g. `4.1 0 8`"),
         ));
@@ -120,7 +120,7 @@ fn check_header(bytes: &[u8], path: &Path) -> Result<bool, SolidMeshError> {
         other => {
             return Err(syntax(
                 path,
-                2,
+                Some(2),
                 byte,
                 format!("file type `{other}`; expected 0 (ASCII) or 1 (binary)"),
             ))
@@ -129,7 +129,7 @@ fn check_header(bytes: &[u8], path: &Path) -> Result<bool, SolidMeshError> {
     if !matches!(fields[2], "4" | "8") {
         return Err(syntax(
             path,
-            2,
+            Some(2),
             byte,
             format!("data size `{}`; expected 8 (or 4) bytes for size_t", fields[2]),
         ));
@@ -163,13 +163,16 @@ fn physical_names(bytes: &[u8], binary: bool, path: &Path) -> Result<HashMap<(i3
     let mut lines = text[offset..].split(|&b| b == b'\n').map(|l| {
         let at = offset;
         offset += l.len() + 1;
-        (at, String::from_utf8_lossy(l.strip_suffix(b"\r").unwrap_or(l)).into_owned())
+        (
+            at,
+            String::from_utf8_lossy(l.strip_suffix(b"\r").unwrap_or(l)).into_owned(),
+        )
     });
     lines.next();
     let bad = |at: usize, found: &str, expected: &str| {
         syntax(
             path,
-            line_of(bytes, at),
+            Some(line_of(bytes, at)),
             at,
             format!("in $PhysicalNames: found `{found}`; expected {expected}"),
         )
@@ -201,33 +204,43 @@ fn physical_names(bytes: &[u8], binary: bool, path: &Path) -> Result<HashMap<(i3
     Ok(names)
 }
 
+/// Every section ends with `$End<Section>`, so a complete file's last line is one.
+fn ends_with_end_tag(bytes: &[u8]) -> bool {
+    let trimmed = bytes.trim_ascii_end();
+    let last = trimmed.rsplit(|&b| b == b'\n').next().unwrap_or_default();
+    last.starts_with(b"$End")
+}
+
 /// mshio's backtrace (innermost first) as `file:line: outer > … > inner: what`.
-fn syntax_error(path: &Path, bytes: &[u8], e: &MshParserError<&[u8]>) -> SolidMeshError {
+fn syntax_error(path: &Path, bytes: &[u8], binary: bool, e: &MshParserError<&[u8]>) -> SolidMeshError {
+    // Every slice in the trace points into `bytes`; the innermost is where parsing stopped.
+    let offset = e.backtrace.first().map_or(bytes.len(), |(at, _)| {
+        (at.as_ptr() as usize)
+            .saturating_sub(bytes.as_ptr() as usize)
+            .min(bytes.len())
+    });
     let trace = e.filtered_backtrace();
-    let Some((at, kind)) = trace.first() else {
-        return syntax(
-            path,
-            line_of(bytes, bytes.len()),
-            bytes.len(),
-            "unexpected end of file".into(),
-        );
-    };
-    // Every slice in the trace points into `bytes`.
-    let offset = (at.as_ptr() as usize).saturating_sub(bytes.as_ptr() as usize).min(bytes.len());
-    let contexts: Vec<String> = trace[1..]
+    let contexts: Vec<&str> = trace.iter().rev().filter_map(|(_, k)| k.context()).collect();
+    let what = trace
         .iter()
-        .rev()
-        .map(|(_, k)| k.context().map_or_else(|| k.to_string(), str::to_string))
-        .collect();
-    let mut message = contexts.join(" > ");
-    if !message.is_empty() {
-        message.push_str(": ");
+        .find(|(_, k)| k.context().is_none())
+        .map_or_else(|| "unexpected content".to_string(), |(_, k)| k.to_string());
+    let mut message = String::new();
+    if !contexts.is_empty() {
+        message = format!("in {}: ", contexts.join(" > "));
     }
-    message.push_str(&kind.to_string());
-    if offset == bytes.len() {
-        message.push_str(" (at the end of the file: is it truncated?)");
+    message.push_str(&what);
+    if offset == bytes.len() || !ends_with_end_tag(bytes) {
+        message.push_str(" (the file does not end with an `$End…` line: is it truncated?)");
+    } else if !binary {
+        let line = bytes[offset..].split(|&b| b == b'\n').next().unwrap_or_default();
+        let shown = String::from_utf8_lossy(&line[..line.len().min(40)])
+            .trim_end()
+            .to_string();
+        message.push_str(&format!(" (found `{shown}`)"));
     }
-    syntax(path, line_of(bytes, offset), offset, message)
+    let line = (!binary).then(|| line_of(bytes, offset));
+    syntax(path, line, offset, message)
 }
 
 fn group_name(names: &HashMap<(i32, i32), String>, dim: i32, tag: i32) -> String {
@@ -362,10 +375,7 @@ fn build(
                 _ if is_face => {
                     for &g in groups {
                         let face = [resolved[0], resolved[1], resolved[2], resolved[3]];
-                        set_faces
-                            .entry(group_name(&names, dim, g))
-                            .or_default()
-                            .push(face);
+                        set_faces.entry(group_name(&names, dim, g)).or_default().push(face);
                     }
                 }
                 _ => *report.ignored_elements.entry(format!("{ty:?}")).or_default() += 1,
@@ -415,7 +425,12 @@ fn build(
     for (name, faces) in set_faces {
         let mut mapped = Vec::with_capacity(faces.len());
         for f in faces {
-            mapped.push([remap(&name, f[0])?, remap(&name, f[1])?, remap(&name, f[2])?, remap(&name, f[3])?]);
+            mapped.push([
+                remap(&name, f[0])?,
+                remap(&name, f[1])?,
+                remap(&name, f[2])?,
+                remap(&name, f[3])?,
+            ]);
         }
         face_sets.insert(name, mapped);
     }
@@ -588,7 +603,8 @@ $EndElements
 
     fn syntax_line(err: &SolidMeshError) -> usize {
         match err {
-            SolidMeshError::MshSyntax { line, .. } => *line,
+            SolidMeshError::MshSyntax { line: Some(line), .. } => *line,
+            SolidMeshError::MshSyntax { line: None, .. } => 0,
             e => panic!("expected a syntax error, got {e}"),
         }
     }
@@ -602,8 +618,12 @@ $EndElements
                 let err = parse(cut).unwrap_err();
                 let text = err.to_string();
                 assert!(matches!(err, SolidMeshError::MshSyntax { .. }), "{text}");
-                assert!(text.starts_with("tube.msh:"), "{text}");
-                assert!(syntax_line(&err) >= 1);
+                assert!(text.contains("is it truncated?"), "{text}");
+                if binary {
+                    assert!(text.starts_with("tube.msh, byte "), "{text}");
+                } else {
+                    assert!(text.starts_with("tube.msh:") && syntax_line(&err) > 1, "{text}");
+                }
             }
         }
     }
@@ -624,7 +644,10 @@ $EndElements
         assert!(matches!(&err, SolidMeshError::UnsupportedVersion { found, .. } if found == "2.2"));
         assert!(err.to_string().contains("expected 4.1"), "{err}");
         let v4 = ONE_HEX.replace("4.1 0 8", "4 0 8");
-        assert!(matches!(parse(v4.as_bytes()), Err(SolidMeshError::UnsupportedVersion { .. })));
+        assert!(matches!(
+            parse(v4.as_bytes()),
+            Err(SolidMeshError::UnsupportedVersion { .. })
+        ));
         for junk in ["", "solid cube\nfacet normal 0 0 1\n"] {
             let err = parse(junk.as_bytes()).unwrap_err();
             assert!(matches!(err, SolidMeshError::NotMsh { .. }), "{err}");
@@ -646,11 +669,25 @@ $EndElements
         let dangling = ONE_HEX.replace("3 1 2 3 4 5 6 7 8", "3 1 2 3 4 5 6 7 42");
         let err = parse(dangling.as_bytes()).unwrap_err();
         assert!(matches!(err, SolidMeshError::MshContent { .. }), "{err}");
-        assert!(err.to_string().contains("element 3 (Hex8) refers to node tag 42"), "{err}");
+        assert!(
+            err.to_string().contains("element 3 (Hex8) refers to node tag 42"),
+            "{err}"
+        );
         // The tet's group would hold node 9, which belongs to no hex.
         let tet_in_group = ONE_HEX.replace("2 0 0 0 2 2 2 0 0", "2 0 0 0 2 2 2 1 1 0");
         let err = parse(tet_in_group.as_bytes()).unwrap_err();
         assert!(err.to_string().contains("'wall' has node tag 9"), "{err}");
+    }
+
+    #[test]
+    fn an_empty_node_section_is_an_error_not_a_panic() {
+        // mshio computes num_nodes − 1 unchecked: with overflow checks (debug builds) that
+        // panics, without them the elements are left with undefined node tags.
+        let start = ONE_HEX.find("$Nodes").unwrap();
+        let end = ONE_HEX.find("$Elements").unwrap();
+        let empty = format!("{}$Nodes\n0 0 1 1\n$EndNodes\n{}", &ONE_HEX[..start], &ONE_HEX[end..]);
+        let err = parse(empty.as_bytes()).unwrap_err();
+        assert!(matches!(err, SolidMeshError::MshContent { .. }), "{err}");
     }
 
     #[test]

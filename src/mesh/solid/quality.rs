@@ -109,9 +109,10 @@ pub fn boundary_faces(mesh: &HexMesh) -> Result<Vec<BoundaryFace>, SolidMeshErro
 /// that owns each; every face must be a boundary face. Returns how many were flipped.
 pub fn orient_face_set(mesh: &mut HexMesh, name: &str, side: FaceSide) -> Result<usize, SolidMeshError> {
     let uses = face_uses(mesh)?;
-    let faces = mesh.face_sets.get(name).ok_or_else(|| SolidMeshError::NoSuchFaceSet {
-        set: name.to_string(),
-    })?;
+    let faces = mesh
+        .face_sets
+        .get(name)
+        .ok_or_else(|| SolidMeshError::NoSuchFaceSet { set: name.to_string() })?;
     let bad = |index: usize, nodes: [usize; 4], problem| SolidMeshError::BadSetFace {
         set: name.to_string(),
         index,
@@ -125,7 +126,11 @@ pub fn orient_face_set(mesh: &mut HexMesh, name: &str, side: FaceSide) -> Result
             .get(&face_key(f))
             .ok_or_else(|| bad(index, *f, "not a face of any hex"))?;
         if owner.count != 1 {
-            return Err(bad(index, *f, "an interior face (shared by two hexes), so it has no outside"));
+            return Err(bad(
+                index,
+                *f,
+                "an interior face (shared by two hexes), so it has no outside",
+            ));
         }
         let out = outward_face(mesh, owner.hex, owner.local);
         let want = match side {
@@ -219,7 +224,6 @@ pub fn check_hex_mesh(mesh: &HexMesh) -> Result<QualityReport, SolidMeshError> {
             }
         }
         let relative = min_det / (0.5 * h_mean).powi(3);
-        // Also catches NaN from coincident corners (0/0 in the scaled Jacobian is not used here).
         if relative < -DEGENERATE_RELATIVE_DET {
             return Err(SolidMeshError::Inverted {
                 element,
@@ -227,6 +231,7 @@ pub fn check_hex_mesh(mesh: &HexMesh) -> Result<QualityReport, SolidMeshError> {
                 location,
             });
         }
+        // NaN: every corner at one point (h = 0), the flattest element of all.
         if relative.is_nan() || relative <= DEGENERATE_RELATIVE_DET {
             return Err(SolidMeshError::Degenerate {
                 element,
@@ -376,7 +381,10 @@ mod tests {
         for (a, b) in m.face_sets["inner"].iter().zip(&original) {
             assert!(same_cycle(a, b));
         }
-        assert_eq!(orient_face_set(&mut m, "inner", FaceSide::OutOfSolid).unwrap(), original.len());
+        assert_eq!(
+            orient_face_set(&mut m, "inner", FaceSide::OutOfSolid).unwrap(),
+            original.len()
+        );
         assert!(matches!(
             orient_face_set(&mut m, "nope", FaceSide::OutOfSolid),
             Err(SolidMeshError::NoSuchFaceSet { .. })
@@ -414,20 +422,18 @@ mod tests {
     #[test]
     fn concave_element_is_caught_at_its_corner() {
         let mut m = unit_cube();
-        // Corner 6 pushed through the opposite corner's octant.
+        // Corner 6 pulled in past the centre: the element folds over at that corner.
         m.nodes[6] = [0.2, 0.2, 0.2];
-        let x = corner_coords(&m.nodes, &m.hexes[0]);
         let err = check_hex_mesh(&m).unwrap_err();
         assert!(matches!(err, SolidMeshError::Inverted { .. }), "{err}");
         assert!(err.to_string().contains("corner 6"), "{err}");
         // Milder: det J < 0 at corner 6 only, while every Gauss point is still positive.
         m.nodes[6] = [0.55, 0.55, 0.55];
-        let x2 = corner_coords(&m.nodes, &m.hexes[0]);
-        assert!(gauss_points().iter().all(|&p| det(&jacobian_columns(&x2, p)) > 0.0));
-        assert!(det(&jacobian_columns(&x2, CORNERS[6])) < 0.0);
+        let x = corner_coords(&m.nodes, &m.hexes[0]);
+        assert!(gauss_points().iter().all(|&p| det(&jacobian_columns(&x, p)) > 0.0));
+        assert!(det(&jacobian_columns(&x, CORNERS[6])) < 0.0);
         let err = check_hex_mesh(&m).unwrap_err();
         assert!(err.to_string().contains("corner 6"), "{err}");
-        assert_ne!(x, x2);
     }
 
     #[test]
@@ -451,11 +457,18 @@ mod tests {
         m.hexes[0][3] = 8;
         assert!(matches!(
             check_hex_mesh(&m),
-            Err(SolidMeshError::NodeOutOfRange { element: 0, node: 8, .. })
+            Err(SolidMeshError::NodeOutOfRange {
+                element: 0,
+                node: 8,
+                ..
+            })
         ));
         let mut m = unit_cube();
         m.hexes[0][3] = 0;
-        assert!(matches!(check_hex_mesh(&m), Err(SolidMeshError::RepeatedNode { node: 0, .. })));
+        assert!(matches!(
+            check_hex_mesh(&m),
+            Err(SolidMeshError::RepeatedNode { node: 0, .. })
+        ));
         let mut m = unit_cube();
         m.hexes.push([1, 2, 3, 0, 5, 6, 7, 4]);
         assert!(matches!(
@@ -464,10 +477,16 @@ mod tests {
         ));
         let mut m = unit_cube();
         m.nodes[2][1] = f64::NAN;
-        assert!(matches!(check_hex_mesh(&m), Err(SolidMeshError::NonFiniteNode { node: 2, .. })));
+        assert!(matches!(
+            check_hex_mesh(&m),
+            Err(SolidMeshError::NonFiniteNode { node: 2, .. })
+        ));
         let mut m = unit_cube();
         m.node_sets.insert("fixed".into(), vec![0, 9]);
-        assert!(matches!(check_hex_mesh(&m), Err(SolidMeshError::SetNodeOutOfRange { node: 9, .. })));
+        assert!(matches!(
+            check_hex_mesh(&m),
+            Err(SolidMeshError::SetNodeOutOfRange { node: 9, .. })
+        ));
         let mut m = unit_cube();
         m.face_sets.insert("load".into(), vec![[0, 1, 2, 4]]);
         let err = check_hex_mesh(&m).unwrap_err();
@@ -476,7 +495,10 @@ mod tests {
         m.face_sets.insert("load".into(), vec![[4, 6, 5, 7]]);
         let err = check_hex_mesh(&m).unwrap_err();
         assert!(err.to_string().contains("crossed"), "{err}");
-        assert!(matches!(check_hex_mesh(&HexMesh::default()), Err(SolidMeshError::EmptyMesh)));
+        assert!(matches!(
+            check_hex_mesh(&HexMesh::default()),
+            Err(SolidMeshError::EmptyMesh)
+        ));
     }
 
     #[test]
@@ -491,8 +513,10 @@ mod tests {
         let mut m = unit_cube();
         // Two more hexes glued onto the top face, overlapping: the face 4-7 has three users.
         let n = m.nodes.len();
-        m.nodes.extend([[0.0, 0.0, 2.0], [1.0, 0.0, 2.0], [1.0, 1.0, 2.0], [0.0, 1.0, 2.0]]);
-        m.nodes.extend([[0.0, 0.0, 3.0], [1.0, 0.0, 3.0], [1.0, 1.0, 3.0], [0.0, 1.0, 3.0]]);
+        m.nodes
+            .extend([[0.0, 0.0, 2.0], [1.0, 0.0, 2.0], [1.0, 1.0, 2.0], [0.0, 1.0, 2.0]]);
+        m.nodes
+            .extend([[0.0, 0.0, 3.0], [1.0, 0.0, 3.0], [1.0, 1.0, 3.0], [0.0, 1.0, 3.0]]);
         m.hexes.push([4, 5, 6, 7, n, n + 1, n + 2, n + 3]);
         m.hexes.push([4, 5, 6, 7, n + 4, n + 5, n + 6, n + 7]);
         assert!(matches!(

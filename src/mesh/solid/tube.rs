@@ -278,8 +278,12 @@ mod tests {
         let r = |p: [f64; 3]| p[0].hypot(p[1]);
         assert!(m.node_sets["end_bottom"].iter().all(|&n| m.nodes[n][2] == s.z_bottom()));
         assert!(m.node_sets["end_top"].iter().all(|&n| m.nodes[n][2] == s.z_top()));
-        assert!(m.node_sets["inner"].iter().all(|&n| (r(m.nodes[n]) - 10.0).abs() < 1e-12));
-        assert!(m.node_sets["outer"].iter().all(|&n| (r(m.nodes[n]) - 11.5).abs() < 1e-12));
+        assert!(m.node_sets["inner"]
+            .iter()
+            .all(|&n| (r(m.nodes[n]) - 10.0).abs() < 1e-12));
+        assert!(m.node_sets["outer"]
+            .iter()
+            .all(|&n| (r(m.nodes[n]) - 11.5).abs() < 1e-12));
         for (name, set) in &m.node_sets {
             assert!(set.windows(2).all(|w| w[0] < w[1]), "{name} not sorted and unique");
         }
@@ -362,7 +366,10 @@ mod tests {
             assert!((v - exact).abs() < 1e-11 * exact, "n = {n_around}: {v} vs {exact}");
         }
         // And it converges to the circle's π r² L.
-        let s = TubeSpec { n_around: 2000, ..spec() };
+        let s = TubeSpec {
+            n_around: 2000,
+            ..spec()
+        };
         let circle = PI * 100.0 * 40.0;
         assert!((s.lumen_volume_reference() - circle).abs() < 2e-6 * circle);
     }
@@ -371,21 +378,44 @@ mod tests {
     fn lumen_volume_does_not_depend_on_the_z_offset() {
         // (1/3)∮ x·n dA is translation invariant only for a closed, consistently oriented
         // surface, so this checks that caps and faces agree.
-        let a = TubeSpec { z_center: 0.0, ..spec() };
-        let b = TubeSpec { z_center: 123.0, ..spec() };
-        let va = closed_volume(&tube(&a).unwrap().nodes, &tube(&a).unwrap().face_sets["inner"], &a.lumen_caps());
-        let vb = closed_volume(&tube(&b).unwrap().nodes, &tube(&b).unwrap().face_sets["inner"], &b.lumen_caps());
+        let a = TubeSpec {
+            z_center: 0.0,
+            ..spec()
+        };
+        let b = TubeSpec {
+            z_center: 123.0,
+            ..spec()
+        };
+        let va = closed_volume(
+            &tube(&a).unwrap().nodes,
+            &tube(&a).unwrap().face_sets["inner"],
+            &a.lumen_caps(),
+        );
+        let vb = closed_volume(
+            &tube(&b).unwrap().nodes,
+            &tube(&b).unwrap().face_sets["inner"],
+            &b.lumen_caps(),
+        );
         assert!((va - vb).abs() < 1e-9 * va);
     }
 
     #[test]
     fn bad_specs_are_rejected_with_the_field() {
         let cases = [
-            TubeSpec { thickness: 0.0, ..spec() },
-            TubeSpec { inner_diameter: f64::NAN, ..spec() },
+            TubeSpec {
+                thickness: 0.0,
+                ..spec()
+            },
+            TubeSpec {
+                inner_diameter: f64::NAN,
+                ..spec()
+            },
             TubeSpec { n_around: 2, ..spec() },
             TubeSpec { n_radial: 0, ..spec() },
-            TubeSpec { z_center: f64::INFINITY, ..spec() },
+            TubeSpec {
+                z_center: f64::INFINITY,
+                ..spec()
+            },
         ];
         let expected = ["thickness", "inner_diameter", "n_around", "n_radial", "z_center"];
         for (s, field) in cases.iter().zip(expected) {
