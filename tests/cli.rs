@@ -121,3 +121,75 @@ fn params_lists_paths_with_units_and_values() {
         .lines()
         .any(|l| l.starts_with("balloon.ogden.mu[0] ") && l.contains("MPa")));
 }
+
+#[test]
+fn synth_identify_and_sweep_write_their_contract_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.csv");
+    let truth = ["--set", "balloon.thickness=0.042"];
+    let out = sizing()
+        .arg("synth")
+        .arg(problem())
+        .args(COARSE)
+        .args(truth)
+        .args(["--samples", "40"])
+        .arg("--out")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    let out = sizing()
+        .arg("identify")
+        .arg(problem())
+        .args(COARSE)
+        .arg("--recording")
+        .arg(&rec)
+        .args(["--param", "balloon.thickness=0.03"])
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("identify.json")).unwrap()).unwrap();
+    let p = &json["parameters"][0];
+    assert_eq!(p["path"], "balloon.thickness");
+    for key in ["value", "lower95", "upper95"] {
+        assert!(p[key].is_number(), "{key}");
+    }
+    for key in ["err_p_mmHg", "err_d_mm", "forward_solves", "wall_s"] {
+        assert!(json[key].is_number(), "{key}");
+    }
+    assert!(json["curve"].as_array().is_some_and(|c| !c.is_empty()));
+
+    let out = sizing()
+        .arg("sweep")
+        .arg(problem())
+        .args(COARSE)
+        .args(["--grid", "balloon.thickness=0.038:0.046:3", "--recording"])
+        .arg(&rec)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("balloon.thickness,err_p_mmHg,err_d_mm,objective"));
+    assert_eq!(lines.len(), 4);
+    // The grid point at the truth has the smallest pressure error.
+    let err_p: Vec<f64> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(err_p[1] < err_p[0] && err_p[1] < err_p[2], "{err_p:?}");
+
+    let out = sizing()
+        .arg("sweep")
+        .arg(problem())
+        .args(["--grid", "balloon.thickness=1:2"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+}

@@ -5,6 +5,11 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use sizing::inverse::compare::{compare, ModelCurve, Noise};
+use sizing::inverse::identify::{identify_gradient, identify_grid};
+use sizing::inverse::synthetic::synthetic_recording;
+use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
 use sizing::report::run::{write_curve_csv, write_summary, write_vtk_series, RunSummary};
 use sizing::{solve_implicit, Curve, ImplicitSettings, Model, Problem};
@@ -44,6 +49,66 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
     },
+    /// Fit parameters to a recording (identify.json).
+    Identify {
+        problem: PathBuf,
+        #[arg(long)]
+        recording: PathBuf,
+        /// Parameter to fit, optionally with a start value: PATH[=START] (repeatable).
+        #[arg(long = "param", value_name = "PATH[=START]")]
+        params: Vec<String>,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// gradient (Gauss–Newton on exact sensitivities) or grid (the study's search).
+        #[arg(long, default_value = "gradient")]
+        method: String,
+        /// Pressure noise σ in mmHg (default: estimated from the recording).
+        #[arg(long)]
+        noise_p: Option<f64>,
+        /// Diameter noise σ in mm (default: estimated from the recording).
+        #[arg(long)]
+        noise_d: Option<f64>,
+        /// Grid method: first step (default a third of the start value).
+        #[arg(long)]
+        grid_step: Option<f64>,
+        /// Grid method: stop when the step is below this (default start/60).
+        #[arg(long)]
+        grid_precision: Option<f64>,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Forward solves over a grid of parameters, in parallel (sweep.csv).
+    Sweep {
+        problem: PathBuf,
+        /// PATH=FROM:TO:N (repeatable; the grid is their product).
+        #[arg(long = "grid", value_name = "PATH=FROM:TO:N", required = true)]
+        grid: Vec<String>,
+        #[arg(long)]
+        recording: Option<PathBuf>,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Write a synthetic recording of a problem's simulated curve with Gaussian noise.
+    Synth {
+        problem: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        #[arg(long, default_value_t = 100)]
+        samples: usize,
+        /// Pressure noise σ, mmHg.
+        #[arg(long, default_value_t = 1.0)]
+        noise_p: f64,
+        /// Diameter noise σ, mm.
+        #[arg(long, default_value_t = 0.2)]
+        noise_d: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output CSV file.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Run the bundled default problem (PTS-X405 free inflation) into out/demo.
     Demo {
         #[arg(long, default_value = "out/demo")]
@@ -65,6 +130,43 @@ fn main() -> ExitCode {
             print_params(&p);
             ExitCode::SUCCESS
         }),
+        Command::Identify {
+            problem,
+            recording,
+            params,
+            set,
+            method,
+            noise_p,
+            noise_d,
+            grid_step,
+            grid_precision,
+            out,
+        } => load(&problem, &set).and_then(|p| {
+            let options = IdentifyOptions {
+                method,
+                noise_p,
+                noise_d,
+                grid_step,
+                grid_precision,
+            };
+            identify(&p, &recording, &params, &options, &out)
+        }),
+        Command::Sweep {
+            problem,
+            grid,
+            recording,
+            set,
+            out,
+        } => load(&problem, &set).and_then(|p| sweep(&p, &grid, recording.as_deref(), &out)),
+        Command::Synth {
+            problem,
+            set,
+            samples,
+            noise_p,
+            noise_d,
+            seed,
+            out,
+        } => load(&problem, &set).and_then(|p| synth(&p, samples, noise_p, noise_d, seed, &out)),
         Command::Demo { out } => Problem::from_toml(DEMO_PROBLEM, "problems/ptsx405_free.toml (bundled)", &[])
             .map_err(anyhow::Error::from)
             .and_then(|p| run(&p, "implicit", &out)),
@@ -158,4 +260,220 @@ fn write_outputs(problem: &Problem, model: &Model, curve: &Curve, out: &Path) ->
     )?;
     write_vtk_series(out, model, curve, problem.output.vtk_every)?;
     Ok(())
+}
+
+struct IdentifyOptions {
+    method: String,
+    noise_p: Option<f64>,
+    noise_d: Option<f64>,
+    grid_step: Option<f64>,
+    grid_precision: Option<f64>,
+}
+
+/// Current value of a numeric parameter path.
+fn param_value(problem: &Problem, path: &str) -> Result<f64> {
+    let entry = problem.params().into_iter().find(|e| e.path == path);
+    match entry {
+        Some(e) => e
+            .value
+            .parse()
+            .with_context(|| format!("parameter `{path}` is not a number")),
+        None => {
+            problem.with_overrides(&[format!("{path}=0")], "problem")?;
+            anyhow::bail!("parameter `{path}` is not numeric")
+        }
+    }
+}
+
+fn identify(
+    problem: &Problem,
+    recording: &Path,
+    params: &[String],
+    options: &IdentifyOptions,
+    out: &Path,
+) -> Result<ExitCode> {
+    let rec = Recording::load(recording)?;
+    let specs: Vec<String> = if params.is_empty() {
+        vec!["balloon.thickness".into()]
+    } else {
+        params.to_vec()
+    };
+    let mut paths = Vec::new();
+    let mut start = Vec::new();
+    for spec in &specs {
+        let (path, value) = match spec.split_once('=') {
+            Some((p, v)) => (
+                p.trim().to_string(),
+                v.trim()
+                    .parse::<f64>()
+                    .with_context(|| format!("--param {spec}: start value"))?,
+            ),
+            None => (spec.trim().to_string(), param_value(problem, spec.trim())?),
+        };
+        paths.push(path);
+        start.push(value);
+    }
+    let noise = match (options.noise_p, options.noise_d) {
+        (None, None) => None,
+        (p, d) => {
+            let estimated = Noise::estimate(&rec);
+            Some(Noise {
+                pressure_mmhg: p.unwrap_or(estimated.pressure_mmhg),
+                diameter_mm: d.unwrap_or(estimated.diameter_mm),
+            })
+        }
+    };
+    let result = match options.method.as_str() {
+        "gradient" => identify_gradient(problem, &rec, &paths, &start, noise)?,
+        "grid" => {
+            anyhow::ensure!(
+                paths.len() == 1,
+                "--method grid searches one parameter; {} given",
+                paths.len()
+            );
+            let step = options.grid_step.unwrap_or(start[0].abs() / 3.0);
+            let precision = options.grid_precision.unwrap_or(start[0].abs() / 60.0);
+            identify_grid(problem, &rec, &paths[0], start[0], step, precision, noise)?
+        }
+        other => anyhow::bail!("--method {other}: expected `gradient` or `grid`"),
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join("identify.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&result)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    for p in &result.parameters {
+        eprintln!(
+            "{} = {:.6} (95 % {:.6} .. {:.6})",
+            p.path, p.value, p.lower95, p.upper95
+        );
+    }
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "Err_p {:.3} mmHg, Err_d {:.3} mm, {} forward solves, {:.1} s",
+        result.err_p_mmHg, result.err_d_mm, result.forward_solves, result.wall_s
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One axis of a sweep: PATH=FROM:TO:N.
+fn parse_axis(text: &str) -> Result<(String, Vec<f64>)> {
+    let (path, range) = text
+        .split_once('=')
+        .with_context(|| format!("--grid {text}: expected PATH=FROM:TO:N"))?;
+    let parts: Vec<&str> = range.split(':').collect();
+    anyhow::ensure!(parts.len() == 3, "--grid {text}: expected PATH=FROM:TO:N");
+    let from: f64 = parts[0].parse().with_context(|| format!("--grid {text}: FROM"))?;
+    let to: f64 = parts[1].parse().with_context(|| format!("--grid {text}: TO"))?;
+    let n: usize = parts[2].parse().with_context(|| format!("--grid {text}: N"))?;
+    anyhow::ensure!(n >= 1, "--grid {text}: N must be at least 1");
+    let values = (0..n)
+        .map(|i| {
+            if n == 1 {
+                from
+            } else {
+                from + (to - from) * i as f64 / (n - 1) as f64
+            }
+        })
+        .collect();
+    Ok((path.trim().to_string(), values))
+}
+
+fn sweep(problem: &Problem, grid: &[String], recording: Option<&Path>, out: &Path) -> Result<ExitCode> {
+    let axes: Vec<(String, Vec<f64>)> = grid.iter().map(|g| parse_axis(g)).collect::<Result<_>>()?;
+    let rec = recording.map(Recording::load).transpose()?;
+    let mut points: Vec<Vec<f64>> = vec![Vec::new()];
+    for (_, values) in &axes {
+        points = points
+            .iter()
+            .flat_map(|p| values.iter().map(move |v| [p.clone(), vec![*v]].concat()))
+            .collect();
+    }
+    // Check every override before spending time on solves.
+    let problems: Vec<Problem> = points
+        .iter()
+        .map(|values| {
+            let mut sets: Vec<String> = axes
+                .iter()
+                .zip(values)
+                .map(|((p, _), v)| format!("{p}={v:e}"))
+                .collect();
+            if let Some(r) = &rec {
+                sets.push(format!(
+                    "inflation.v_end_ml={:e}",
+                    r.samples.last().map_or(0.0, |s| s.volume_ml)
+                ));
+            }
+            problem.with_overrides(&sets, "problem")
+        })
+        .collect::<Result<_, _>>()?;
+    let bar = progress_bar();
+    bar.set_length(problems.len() as u64);
+    let rows: Vec<String> = problems
+        .par_iter()
+        .zip(&points)
+        .map(|(p, values)| {
+            let row = sweep_point(p, rec.as_ref());
+            bar.inc(1);
+            let values: Vec<String> = values.iter().map(|v| format!("{v}")).collect();
+            format!("{},{row}", values.join(","))
+        })
+        .collect();
+    bar.finish_and_clear();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let header: Vec<&str> = axes.iter().map(|(p, _)| p.as_str()).collect();
+    let mut text = format!(
+        "{},err_p_mmHg,err_d_mm,objective,status,end_pressure_mmHg,end_diameter_mm\n",
+        header.join(",")
+    );
+    for row in rows {
+        text.push_str(&row);
+        text.push('\n');
+    }
+    let path = out.join("sweep.csv");
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("{} grid points written to {}", points.len(), path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Err_p, Err_d, objective (Err_p·Err_d), status and end point of one grid point.
+fn sweep_point(problem: &Problem, rec: Option<&Recording>) -> String {
+    let model = match Model::from_problem(problem) {
+        Ok(m) => m,
+        Err(e) => return format!(",,,model_error: {},,", e.to_string().replace(',', ";")),
+    };
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    let end = *curve.points.last().expect("start point");
+    let (err_p, err_d) = match rec {
+        Some(r) => match curve_sensitivities(problem, &model, &curve, &[]) {
+            Ok(sens) => {
+                let c = compare(&ModelCurve::new(&curve, &sens), r, Noise::estimate(r));
+                (c.err_p_mmhg, c.err_d_mm)
+            }
+            Err(_) => (f64::NAN, f64::NAN),
+        },
+        None => (f64::NAN, f64::NAN),
+    };
+    let objective = if err_d.is_finite() { err_p * err_d } else { err_p };
+    format!(
+        "{err_p},{err_d},{objective},{},{},{}",
+        curve.status(),
+        end.pressure_mmhg,
+        end.diameter_mm
+    )
+}
+
+fn synth(problem: &Problem, samples: usize, noise_p: f64, noise_d: f64, seed: u64, out: &Path) -> Result<ExitCode> {
+    anyhow::ensure!(samples >= 2, "--samples must be at least 2");
+    let model = Model::from_problem(problem).context("building the model")?;
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    if let Some(f) = &curve.failure {
+        anyhow::bail!("the forward solve did not reach the end: {f}");
+    }
+    let sens = curve_sensitivities(problem, &model, &curve, &[])?;
+    let rec = synthetic_recording(&ModelCurve::new(&curve, &sens), samples, noise_p, noise_d, seed);
+    std::fs::write(out, rec.to_csv()).with_context(|| format!("writing {}", out.display()))?;
+    eprintln!("{} samples written to {}", samples, out.display());
+    Ok(ExitCode::SUCCESS)
 }
