@@ -6,11 +6,14 @@
 //! exact (1/3)∮ x·n dA of its facet (`constraint::volume`).
 
 use crate::constraint::volume::{quad_volume, triangle_volume};
+use crate::element::hex8::{Formulation, Hex8, HexError};
 use crate::element::MembraneQuad;
+use crate::material::wall::{WallError, WallLaw, WallMaterial};
 use crate::material::{MembraneOgden, Ogden};
-use crate::mesh::{self, MeshError, SurfaceMesh};
+use crate::mesh::solid::{self, HexMesh, SolidMeshError};
+use crate::mesh::{self, CapFan, MeshError, SurfaceMesh};
 use crate::observe::section::quad_edges;
-use crate::problem::{EndCondition, Problem};
+use crate::problem::{Cavity, EndCondition, Problem, SiteSpec};
 
 /// Bad model input: a mesh or material that cannot be built.
 #[derive(Debug, thiserror::Error)]
@@ -19,6 +22,24 @@ pub enum ModelError {
     Mesh(#[from] MeshError),
     #[error("balloon.ogden: {0}")]
     Material(#[from] crate::material::MaterialError),
+    #[error(transparent)]
+    Wall(#[from] WallError),
+    #[error("site mesh: {0}")]
+    SolidMesh(#[from] SolidMeshError),
+    #[error("site mesh: {0}")]
+    Hex(#[from] HexError),
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// The site's wall: hex8 elements on the global nodes.
+#[derive(Debug, Clone)]
+pub struct Wall {
+    pub mesh: HexMesh,
+    pub hexes: Vec<Hex8>,
+    pub material: WallMaterial,
+    /// Wall thickness (mm), for the regularisation scale.
+    pub thickness: f64,
 }
 
 /// Which degrees of freedom (3 per node) are unknowns, and their equation numbers.
@@ -61,11 +82,86 @@ pub struct Model {
     /// The spatial plane z = section_z where diameters are measured.
     pub section_z: f64,
     pub edges: Vec<[usize; 2]>,
+    /// The site's wall, if any.
+    pub wall: Option<Wall>,
+}
+
+/// The wall of a tube site, with its lumen as a closed surface (the cavity of test 2).
+fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelError> {
+    let t = &site.tube;
+    let spec = solid::TubeSpec {
+        inner_diameter: t.inner_diameter,
+        thickness: t.thickness,
+        length: t.length,
+        n_radial: t.n_radial,
+        n_around: t.n_around,
+        n_along: t.n_along,
+        z_center: 0.0,
+    };
+    let hex_mesh = solid::tube(&spec)?;
+    solid::check_hex_mesh(&hex_mesh)?;
+    let law: WallLaw = site.wall.law.parse()?;
+    let material = WallMaterial::new(law, site.wall.e, site.wall.nu)?;
+    let formulation = Formulation {
+        incompatible_modes: site.wall.incompatible_modes,
+        mean_dilatation: site.wall.mean_dilatation,
+    };
+    let hexes = hex_mesh
+        .hexes
+        .iter()
+        .enumerate()
+        .map(|(e, &nodes)| Hex8::with_formulation(e, nodes, &hex_mesh.nodes, formulation))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut held = vec![false; 3 * hex_mesh.nodes.len()];
+    for set in ["end_bottom", "end_top"] {
+        for &n in &hex_mesh.node_sets[set] {
+            held[3 * n..3 * n + 3].fill(true);
+        }
+    }
+    let lumen = SurfaceMesh {
+        nodes: hex_mesh.nodes.clone(),
+        quads: hex_mesh.face_sets["inner"].clone(),
+        caps: spec
+            .lumen_caps()
+            .into_iter()
+            .map(|c| CapFan {
+                apex: c.apex,
+                ring: c.ring,
+            })
+            .collect(),
+        rings: spec.lumen_rings().to_vec(),
+    };
+    let wall = Wall {
+        mesh: hex_mesh,
+        hexes,
+        material,
+        thickness: t.thickness,
+    };
+    Ok((wall, lumen, held))
 }
 
 impl Model {
     /// Build the balloon model of a problem.
     pub fn from_problem(problem: &Problem) -> Result<Model, ModelError> {
+        match (&problem.site, problem.inflation.cavity) {
+            (None, _) => Model::balloon_alone(problem),
+            (Some(site), Cavity::Lumen) => {
+                let (wall, lumen, held) = tube_site(site)?;
+                let law = MembraneOgden::ptsx405();
+                let mut model = Model::new(lumen, &held, law, problem.balloon.thickness, problem.inflation.v0_ml)?;
+                model.elements.clear();
+                model.wall = Some(wall);
+                Ok(model)
+            }
+            (Some(_), Cavity::Balloon) => Err(ModelError::Unsupported(
+                "a balloon inside a site needs balloon-wall contact, which is not built yet (issue 3); \
+                 set inflation.cavity = \"lumen\" to fill the site alone"
+                    .into(),
+            )),
+        }
+    }
+
+    fn balloon_alone(problem: &Problem) -> Result<Model, ModelError> {
         let b = &problem.balloon;
         let surface = mesh::revolve_profile(&b.profile, b.n_around, b.element_length)?;
         let ogden = Ogden::new(b.ogden.mu.clone(), b.ogden.alpha.clone(), b.ogden.d.clone())?;
@@ -118,6 +214,7 @@ impl Model {
             section_z: 0.5 * (z_min + z_max),
             edges,
             mesh,
+            wall: None,
         };
         model.v_ref = model.enclosed_volume(&model.mesh.nodes);
         Ok(model)
@@ -154,9 +251,50 @@ impl Model {
         areas
     }
 
-    /// Scale of the membrane's in-plane stiffness, μ0 H (N/mm): the unit of regularisation.
+    /// Scale of the structure's in-plane stiffness (N/mm): μ0 H of the balloon, or the
+    /// wall's shear modulus times its thickness when there is no balloon; the unit of
+    /// the regularisation.
     pub fn stiffness_scale(&self) -> f64 {
-        self.law.ogden.initial_shear_modulus() * self.thickness
+        match (&self.wall, self.elements.is_empty()) {
+            (Some(w), true) => w.material.shear_modulus() * w.thickness,
+            _ => self.law.ogden.initial_shear_modulus() * self.thickness,
+        }
+    }
+
+    /// Regularisation weight per node: nodal reference area over the mean for membrane
+    /// nodes, nodal reference volume over the mean for wall nodes (dimensionless).
+    pub fn shift_weights(&self) -> Vec<f64> {
+        let mut area = vec![0.0; self.mesh.nodes.len()];
+        for e in &self.elements {
+            let quarter = 0.25 * e.reference_area();
+            for &n in &e.nodes {
+                area[n] += quarter;
+            }
+        }
+        let mut volume = vec![0.0; self.mesh.nodes.len()];
+        if let Some(w) = &self.wall {
+            for h in &w.hexes {
+                for &n in &h.nodes {
+                    volume[n] += h.volume / 8.0;
+                }
+            }
+        }
+        let mean = |v: &[f64]| {
+            let (sum, count) = v
+                .iter()
+                .filter(|x| **x > 0.0)
+                .fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
+            if count == 0 {
+                1.0
+            } else {
+                sum / count as f64
+            }
+        };
+        let (ma, mv) = (mean(&area), mean(&volume));
+        area.iter()
+            .zip(&volume)
+            .map(|(a, v)| (a / ma + v / mv).max(1e-3))
+            .collect()
     }
 
     /// Positions from the reference plus the free unknowns `u` (displacements).

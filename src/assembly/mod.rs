@@ -7,6 +7,7 @@
 //! into element-owned buffers; the scatter into the global arrays is one serial pass.
 
 use crate::constraint::volume::{quad_volume_derivatives, triangle_volume, triangle_volume_derivatives};
+use crate::element::hex8::{HexError, HexOut, ALPHA};
 use crate::element::QuadOut;
 use crate::model::Model;
 use crate::solve::linear::LowerPattern;
@@ -47,7 +48,17 @@ pub struct Assembler {
     /// Volume of caps whose ring is held (constant).
     held_cap_volume: f64,
     work: Vec<QuadWork>,
+    /// Wall hexes: dofs, 576 scatter positions each, output buffers, and the incompatible
+    /// modes α relaxed at the last assembly (the warm start of the next).
+    hex_dofs: Vec<[Option<usize>; 24]>,
+    hex_maps: Vec<usize>,
+    hex_work: Vec<HexOut>,
+    hex_alpha: Vec<[f64; ALPHA]>,
 }
+
+/// Tolerance of the local relaxation of the incompatible modes, relative to the element
+/// size: far below the global Newton tolerance so that the condensed gradient is exact.
+const ALPHA_TOL: f64 = 1e-12;
 
 fn local_dofs<const N: usize>(model: &Model, nodes: &[usize]) -> [Option<usize>; N] {
     std::array::from_fn(|k| model.dofs.equation[3 * nodes[k / 3] + k % 3])
@@ -77,11 +88,15 @@ fn scatter_map(pattern: &LowerPattern, dofs: &[Option<usize>], map: &mut Vec<usi
 impl Assembler {
     /// Build the pattern and scatter maps of `model`.
     pub fn new(model: &Model) -> Assembler {
-        let quad_dofs: Vec<[Option<usize>; 12]> = model
-            .elements
-            .iter()
-            .map(|e| local_dofs::<12>(model, &e.nodes))
-            .collect();
+        // Cavity quads carry the volume; where the cavity is the balloon, quad k is also
+        // membrane element k (the lumen of a site has no membrane).
+        assert!(
+            model.elements.is_empty()
+                || model.elements.iter().zip(&model.mesh.quads).all(|(e, q)| e.nodes == *q)
+                    && model.elements.len() == model.mesh.quads.len(),
+            "membrane elements must be the cavity quads, in order"
+        );
+        let quad_dofs: Vec<[Option<usize>; 12]> = model.mesh.quads.iter().map(|q| local_dofs::<12>(model, q)).collect();
         let mut caps = Vec::new();
         let mut held_cap_volume = 0.0;
         for (apex, a, b) in model.mesh.cap_triangles() {
@@ -94,12 +109,17 @@ impl Assembler {
             }
         }
         let cap_dofs: Vec<[Option<usize>; 6]> = caps.iter().map(|&(_, a, b)| local_dofs::<6>(model, &[a, b])).collect();
+        let hexes = model.wall.as_ref().map_or(&[][..], |w| &w.hexes[..]);
+        let hex_dofs: Vec<[Option<usize>; 24]> = hexes.iter().map(|h| local_dofs::<24>(model, &h.nodes)).collect();
         let mut entries = Vec::new();
         quad_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
+        hex_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
         cap_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
         let pattern = LowerPattern::from_entries(model.dofs.n_free, entries);
         let mut quad_maps = Vec::with_capacity(144 * quad_dofs.len());
         quad_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut quad_maps));
+        let mut hex_maps = Vec::with_capacity(576 * hex_dofs.len());
+        hex_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut hex_maps));
         let mut cap_maps = Vec::with_capacity(36 * cap_dofs.len());
         cap_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut cap_maps));
         let blank = QuadWork {
@@ -116,7 +136,11 @@ impl Assembler {
             cap_maps,
             cap_dofs,
             held_cap_volume,
-            work: vec![blank; model.elements.len()],
+            work: vec![blank; model.mesh.quads.len()],
+            hex_work: vec![HexOut::default(); hex_dofs.len()],
+            hex_alpha: vec![[0.0; ALPHA]; hex_dofs.len()],
+            hex_dofs,
+            hex_maps,
         }
     }
 
@@ -136,18 +160,40 @@ impl Assembler {
         }
     }
 
-    /// Assemble everything at positions `x` and multiplier `pressure` into `out`.
-    pub fn assemble(&mut self, model: &Model, x: &[[f64; 3]], pressure: f64, out: &mut Assembled) {
+    /// Assemble everything at positions `x` and multiplier `pressure` into `out`. Fails
+    /// when a wall element is inverted (the caller rejects that trial state).
+    pub fn assemble(
+        &mut self,
+        model: &Model,
+        x: &[[f64; 3]],
+        pressure: f64,
+        out: &mut Assembled,
+    ) -> Result<(), HexError> {
         let thickness = model.thickness;
         let law = &model.law;
+        let membranes = &model.elements;
         self.work
             .par_iter_mut()
-            .zip(model.elements.par_iter())
-            .for_each(|(w, e)| {
-                let xe = e.nodes.map(|n| x[n]);
-                e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
+            .zip(model.mesh.quads.par_iter())
+            .enumerate()
+            .for_each(|(k, (w, q))| {
+                let xe = q.map(|n| x[n]);
+                if let Some(e) = membranes.get(k) {
+                    e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
+                }
                 (w.volume, w.volume_grad, w.volume_hess) = quad_volume_derivatives(&xe);
             });
+        if let Some(wall) = &model.wall {
+            self.hex_work
+                .par_iter_mut()
+                .zip(self.hex_alpha.par_iter_mut())
+                .zip(wall.hexes.par_iter())
+                .try_for_each(|((w, alpha), h)| {
+                    let xe = h.nodes.map(|n| x[n]);
+                    h.relax_alpha(&xe, alpha, &wall.material, ALPHA_TOL)?;
+                    h.energy_grad_hess(&xe, alpha, &wall.material, w)
+                })?;
+        }
         out.energy = 0.0;
         out.volume = self.held_cap_volume;
         out.grad_energy.fill(0.0);
@@ -169,6 +215,20 @@ impl Assembler {
                 }
             }
         }
+        for (k, w) in self.hex_work.iter().enumerate() {
+            out.energy += w.energy;
+            let map = &self.hex_maps[576 * k..576 * (k + 1)];
+            for (p, dof) in self.hex_dofs[k].iter().enumerate() {
+                let Some(i) = dof else { continue };
+                out.grad_energy[*i] += w.grad[p];
+                for q in 0..24 {
+                    let pos = map[24 * p + q];
+                    if pos != SKIP {
+                        out.matrix[pos] += w.hess[p][q];
+                    }
+                }
+            }
+        }
         for (k, &(apex, a, b)) in self.caps.iter().enumerate() {
             let (v, g, h) = triangle_volume_derivatives(&[apex, x[a], x[b]]);
             out.volume += v;
@@ -184,15 +244,6 @@ impl Assembler {
                 }
             }
         }
-    }
-
-    /// Energy and volume only (cheap, for line searches).
-    pub fn energy_and_volume(&self, model: &Model, x: &[[f64; 3]]) -> (f64, f64) {
-        let energy: f64 = model
-            .elements
-            .par_iter()
-            .map(|e| e.energy(&e.nodes.map(|n| x[n]), model.thickness, &model.law))
-            .sum();
-        (energy, model.enclosed_volume(x))
+        Ok(())
     }
 }

@@ -105,19 +105,23 @@ fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, S
 }
 
 /// Residual derivative ∂r/∂θ at fixed positions and pressure (free dofs).
-fn residual_derivative(p: &mut Perturbed, x: &[[f64; 3]], pressure: f64) -> Vec<f64> {
+fn residual_derivative(p: &mut Perturbed, x: &[[f64; 3]], pressure: f64) -> Result<Vec<f64>, SensitivityError> {
     let (plus, minus, ap, am) = p.models.as_mut().expect("not the V0 parameter");
     let mut out_p = ap.new_output();
     let mut out_m = am.new_output();
-    ap.assemble(plus, x, pressure, &mut out_p);
-    am.assemble(minus, x, pressure, &mut out_m);
-    (0..out_p.grad_energy.len())
+    let inverted = |e: crate::element::hex8::HexError| SensitivityError::Model {
+        path: "-".into(),
+        message: e.to_string(),
+    };
+    ap.assemble(plus, x, pressure, &mut out_p).map_err(inverted)?;
+    am.assemble(minus, x, pressure, &mut out_m).map_err(inverted)?;
+    Ok((0..out_p.grad_energy.len())
         .map(|i| {
             let rp = out_p.grad_energy[i] - pressure * out_p.grad_volume[i];
             let rm = out_m.grad_energy[i] - pressure * out_m.grad_volume[i];
             (rp - rm) / (2.0 * p.step)
         })
-        .collect()
+        .collect())
 }
 
 fn nodal(model: &Model, free: &[f64]) -> Vec<[f64; 3]> {
@@ -185,7 +189,7 @@ pub fn curve_sensitivities(
             let (a, target_change) = if param.models.is_none() {
                 (vec![0.0; b.len()], -MM3_PER_ML)
             } else {
-                let mut a: Vec<f64> = residual_derivative(param, x, pressure).iter().map(|v| -v).collect();
+                let mut a: Vec<f64> = residual_derivative(param, x, pressure)?.iter().map(|v| -v).collect();
                 newton.solve_factored(&mut a);
                 (a, 0.0)
             };

@@ -26,6 +26,7 @@ pub mod membrane;
 pub mod ogden;
 pub mod reduced;
 pub mod spectral;
+pub mod wall;
 
 #[cfg(test)]
 mod tests;

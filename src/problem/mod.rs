@@ -184,6 +184,64 @@ impl Problem {
             "at least 1",
             inf.increments.to_string(),
         )?;
+        if let Some(site) = &self.site {
+            let w = &site.wall;
+            check(
+                positive(w.e),
+                "site.wall.E",
+                "a positive modulus in MPa",
+                w.e.to_string(),
+            )?;
+            check(
+                w.nu > -1.0 && w.nu < 0.5,
+                "site.wall.nu",
+                "a Poisson ratio in (-1, 0.5)",
+                w.nu.to_string(),
+            )?;
+            check(
+                ["hencky", "svk", "neo_hookean"].contains(&w.law.as_str()),
+                "site.wall.law",
+                "one of \"hencky\", \"svk\", \"neo_hookean\"",
+                format!("\"{}\"", w.law),
+            )?;
+            let t = &site.tube;
+            check(
+                positive(t.inner_diameter),
+                "site.tube.inner_diameter",
+                "a positive length in mm",
+                t.inner_diameter.to_string(),
+            )?;
+            check(
+                positive(t.thickness),
+                "site.tube.thickness",
+                "a positive length in mm",
+                t.thickness.to_string(),
+            )?;
+            check(
+                positive(t.length),
+                "site.tube.length",
+                "a positive length in mm",
+                t.length.to_string(),
+            )?;
+            check(
+                t.n_radial >= 1 && t.n_around >= 8 && t.n_along >= 1,
+                "site.tube.n_around",
+                "n_radial >= 1, n_around >= 8, n_along >= 1",
+                format!("{} / {} / {}", t.n_radial, t.n_around, t.n_along),
+            )?;
+        }
+        check(
+            self.inflation.cavity == Cavity::Balloon || self.site.is_some(),
+            "inflation.cavity",
+            "\"balloon\" unless a [site] is given",
+            "\"lumen\" without a site".into(),
+        )?;
+        check(
+            self.inflation.p_stop_mmhg >= 0.0,
+            "inflation.p_stop_mmhg",
+            "a pressure >= 0 (0: none)",
+            self.inflation.p_stop_mmhg.to_string(),
+        )?;
         let s = &self.solver;
         check(
             positive(s.newton_tol) && s.newton_tol < 1.0,

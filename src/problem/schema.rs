@@ -13,6 +13,9 @@ use serde::{Deserialize, Serialize};
 pub struct Problem {
     pub title: String,
     pub balloon: BalloonSpec,
+    /// The implantation site (absent: free inflation).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub site: Option<SiteSpec>,
     pub inflation: InflationSpec,
     pub solver: SolverSpec,
     pub output: OutputSpec,
@@ -59,6 +62,87 @@ pub struct OgdenSpec {
     pub d: Vec<f64>,
 }
 
+/// What the pump fills, i.e. whose enclosed volume is controlled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cavity {
+    /// The balloon (studies 1, 3, 4).
+    Balloon,
+    /// The site's lumen, closed by flat caps at its held ends (study 2: the tube alone).
+    Lumen,
+}
+
+/// The site: a hex8 wall.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SiteSpec {
+    pub wall: WallSpec,
+    pub tube: TubeSpec,
+}
+
+/// Wall material: `law` = "hencky" (default), "svk" or "neo_hookean".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WallSpec {
+    /// Young's modulus, MPa.
+    #[serde(rename = "E")]
+    pub e: f64,
+    pub nu: f64,
+    pub law: String,
+    /// Incompatible modes against bending locking.
+    pub incompatible_modes: bool,
+    /// Mean dilatation against volumetric locking.
+    pub mean_dilatation: bool,
+}
+
+/// A straight tube along z, centred at z = 0, ends held.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TubeSpec {
+    pub inner_diameter: f64,
+    pub thickness: f64,
+    pub length: f64,
+    pub n_radial: usize,
+    pub n_around: usize,
+    pub n_along: usize,
+}
+
+impl Default for WallSpec {
+    /// TangoPlus FullCure 930 of the study: E = 0.55 MPa; ν is not given (0.45 assumed).
+    fn default() -> Self {
+        WallSpec {
+            e: 0.55,
+            nu: 0.45,
+            law: "hencky".into(),
+            incompatible_modes: true,
+            mean_dilatation: false,
+        }
+    }
+}
+
+impl Default for TubeSpec {
+    /// The study's test-2 tube: 20 mm × 60 mm × 1.2 mm.
+    fn default() -> Self {
+        TubeSpec {
+            inner_diameter: 20.0,
+            thickness: 1.2,
+            length: 60.0,
+            n_radial: 2,
+            n_around: 48,
+            n_along: 30,
+        }
+    }
+}
+
+impl Default for SiteSpec {
+    fn default() -> Self {
+        SiteSpec {
+            wall: WallSpec::default(),
+            tube: TubeSpec::default(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct InflationSpec {
@@ -68,6 +152,10 @@ pub struct InflationSpec {
     pub v_end_ml: f64,
     /// Number of equal volume increments to start with (the solver adapts them).
     pub increments: usize,
+    /// What the pump fills.
+    pub cavity: Cavity,
+    /// Stop once the pressure exceeds this, mmHg (0: no pressure stop).
+    pub p_stop_mmhg: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,6 +211,8 @@ impl Default for InflationSpec {
             v0_ml: 69.75,
             v_end_ml: 83.55,
             increments: 6,
+            cavity: Cavity::Balloon,
+            p_stop_mmhg: 0.0,
         }
     }
 }

@@ -64,6 +64,8 @@ pub struct ImplicitSettings {
     pub regularisation: f64,
     /// Print every Newton step to stderr (the CLI sets it from SIZING_TRACE).
     pub trace: bool,
+    /// Stop after the first point at or above this pressure, mmHg (0: none).
+    pub p_stop_mmhg: f64,
 }
 
 impl ImplicitSettings {
@@ -78,6 +80,7 @@ impl ImplicitSettings {
             max_cutbacks: s.max_cutbacks,
             regularisation: s.regularisation,
             trace: false,
+            p_stop_mmhg: problem.inflation.p_stop_mmhg,
         }
     }
 }
@@ -126,12 +129,11 @@ impl<'m> Newton<'m> {
         let assembler = Assembler::new(model);
         let pattern = assembler.pattern().clone();
         let diag_positions = pattern.diagonal_positions();
-        let areas = model.nodal_areas();
-        let mean_area = areas.iter().sum::<f64>() / areas.len() as f64;
+        let weights = model.shift_weights();
         let mut shift_weights = vec![0.0; model.dofs.n_free];
         for (dof, eq) in model.dofs.equation.iter().enumerate() {
             if let Some(i) = eq {
-                shift_weights[*i] = model.stiffness_scale() * areas[dof / 3] / mean_area;
+                shift_weights[*i] = model.stiffness_scale() * weights[dof / 3];
             }
         }
         let assembled = assembler.new_output();
@@ -153,7 +155,8 @@ impl<'m> Newton<'m> {
     fn assemble(&mut self, state: &State) -> [f64; 3] {
         let t = Instant::now();
         let x = self.model.positions(&state.u);
-        self.assembler
+        let assembled = self
+            .assembler
             .assemble(self.model, &x, state.pressure, &mut self.assembled);
         self.stats.assembly_s += t.elapsed().as_secs_f64();
         let a = &self.assembled;
@@ -167,6 +170,10 @@ impl<'m> Newton<'m> {
         // The floor makes the test meaningful in slack states, where every force is ~0.
         let pressure_floor = mmhg_to_mpa(FORCE_FLOOR_MMHG);
         let scale = norm(&a.grad_energy).max(state.pressure.abs().max(pressure_floor) * norm(&a.grad_volume));
+        if assembled.is_err() {
+            // An inverted wall element: a non-finite residual rejects the trial state.
+            return [f64::NAN, scale, a.volume];
+        }
         [r, scale, a.volume]
     }
 
@@ -397,9 +404,13 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                 previous = Some((saved, this_step));
                 newton.stats.increments += 1;
                 let (p, x) = point(model, &state, iterations);
+                let reached = settings.p_stop_mmhg > 0.0 && p.pressure_mmhg >= settings.p_stop_mmhg;
                 curve.points.push(p);
                 curve.states.push(x);
                 progress(delivered / delivered_end);
+                if reached {
+                    break;
+                }
                 cutbacks = 0;
                 if iterations <= 6 {
                     step = (step * 1.5).min(full_step);

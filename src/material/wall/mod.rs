@@ -3,9 +3,13 @@
 //!
 //!   μ = E/(2(1+ν)),  κ = E/(3(1−2ν)),  λ = κ − 2μ/3 = Eν/((1+ν)(1−2ν)),
 //!
-//! * [`hencky`] (default): W = μ |dev ln U|² + (κ/2)(ln J)², the hyperelastic law whose
-//!   stress is the "linear elastic" material of a large-deformation Abaqus run
-//!   (Kirchhoff stress τ = 2μ dev ln V + κ ln J I, linear in the logarithmic strain);
+//! * [`hencky`] (default): W = μ |dev ln U|² + (κ/2)(ln J)², Kirchhoff stress
+//!   τ = 2μ dev ln V + κ ln J I, linear in the logarithmic strain. This stands for the
+//!   "linear elastic" wall of a large-deformation Abaqus run, whose hypoelastic update
+//!   integrates, for loading with fixed principal axes, to the same expression for the
+//!   Cauchy stress σ = τ/J: the two differ by the factor J, within 1 % for the
+//!   near-incompressible wall (ν ≥ 0.45) at strains up to ~10 %, and the hypoelastic law
+//!   also differs when principal axes rotate (it is not a potential);
 //! * [`svk`]: W = (λ/2)(tr E)² + μ tr(E²), E = (C − I)/2;
 //! * [`neo_hookean`]: W = (μ/2)(Ī1 − 3) + (κ/2)(ln J)², Ī1 = J^(−2/3) tr C.
 //!
@@ -19,7 +23,7 @@
 //! tensor ∂²W/∂C∂C, which would carry factors ½ on the shear slots). In the Voigt
 //! strain e = (E11, E22, E33, 2E23, 2E13, 2E12): c = (1 + 2e1, 1 + 2e2, 1 + 2e3, e4, e5, e6).
 //!
-//! Mean-dilatation variant (see `crate::hex8` for the element): the energy is evaluated at
+//! Mean-dilatation variant (for the hex8 element): the energy is evaluated at
 //!   C̃ = (θ/J)^(2/3) C,  J = √det C,  so det C̃ = θ²,
 //! as a function of the seven variables (c, θ). For hencky and neo_hookean, whose
 //! isochoric part depends on C only through C̄ = J^(−2/3) C = J̃^(−2/3) C̃, this is exactly
@@ -88,7 +92,9 @@ impl FromStr for WallLaw {
 pub enum WallError {
     #[error("site.wall.E = {value} MPa must be finite and > 0")]
     Modulus { value: f64 },
-    #[error("site.wall.nu = {value} must satisfy -1 < nu < 0.5 (the laws are compressible; 0.49 is nearly incompressible)")]
+    #[error(
+        "site.wall.nu = {value} must satisfy -1 < nu < 0.5 (the laws are compressible; 0.49 is nearly incompressible)"
+    )]
     Poisson { value: f64 },
     #[error("site.wall.law = \"{name}\" is not a wall law; valid: \"hencky\" (default), \"svk\", \"neo_hookean\"")]
     UnknownLaw { name: String },
@@ -164,29 +170,40 @@ impl WallMaterial {
 
     /// W(c) for any scalar (f64 or a num-dual number).
     pub fn energy<D: DualNum<Primitive = f64> + Copy>(&self, c: [D; 6]) -> Result<D, WallError> {
-        let det = sym::det(c);
-        // also rejects NaN, so that no law is evaluated on a non-finite state
-        if !(det.re() > 0.0) {
-            return Err(WallError::NotPositiveDefinite { det: det.re() });
-        }
+        let det = positive_det(c)?;
+        let ln_j = det.ln() * 0.5;
         match self.law {
-            WallLaw::Hencky => hencky::energy(self.mu, self.kappa, c, det),
+            WallLaw::Hencky => Ok(hencky::isochoric(self.mu, c, det)? + self.volumetric(ln_j)),
+            WallLaw::NeoHookean => Ok(neo_hookean::isochoric(self.mu, c, det) + self.volumetric(ln_j)),
             WallLaw::Svk => Ok(svk::energy(self.lambda, self.mu, c)),
-            WallLaw::NeoHookean => Ok(neo_hookean::energy(self.mu, self.kappa, c, det)),
         }
     }
 
     /// W(C̃), C̃ = (θ²/det C)^(1/3) C: the mean-dilatation energy as a function of (c, θ).
+    ///
+    /// hencky and neo_hookean use the split W_iso(C̄) + (κ/2)(ln θ)², which is W(C̃)
+    /// exactly (module doc) and makes ∂²W/∂c∂θ exactly zero; svk evaluates W(C̃).
     pub fn energy_dilated<D: DualNum<Primitive = f64> + Copy>(&self, c: [D; 6], theta: D) -> Result<D, WallError> {
-        if !(theta.re() > 0.0) {
-            return Err(WallError::NonPositiveDilatation { theta: theta.re() });
+        let det = positive_det(c)?;
+        let ln_theta = positive_ln(theta)?;
+        match self.law {
+            WallLaw::Hencky => Ok(hencky::isochoric(self.mu, c, det)? + self.volumetric(ln_theta)),
+            WallLaw::NeoHookean => Ok(neo_hookean::isochoric(self.mu, c, det) + self.volumetric(ln_theta)),
+            WallLaw::Svk => Ok(svk::energy(self.lambda, self.mu, modified(c, det, theta))),
         }
-        let det = sym::det(c);
-        if !(det.re() > 0.0) {
-            return Err(WallError::NotPositiveDefinite { det: det.re() });
-        }
-        let scale = (theta * theta / det).cbrt();
-        self.energy(c.map(|v| v * scale))
+    }
+
+    /// W(C̃) evaluated literally for every law: the reference that
+    /// [`Self::energy_dilated`] is tested against.
+    pub fn energy_modified<D: DualNum<Primitive = f64> + Copy>(&self, c: [D; 6], theta: D) -> Result<D, WallError> {
+        let det = positive_det(c)?;
+        positive_ln(theta)?;
+        self.energy(modified(c, det, theta))
+    }
+
+    /// (κ/2)(ln J)² from ln J.
+    fn volumetric<D: DualNum<Primitive = f64> + Copy>(&self, ln_j: D) -> D {
+        ln_j * ln_j * (0.5 * self.kappa)
     }
 
     /// W, ∂W/∂c, ∂²W/∂c² (convention in the module doc).
@@ -199,6 +216,30 @@ impl WallMaterial {
         let x = [c[0], c[1], c[2], c[3], c[4], c[5], theta];
         evaluate(x, |v| self.energy_dilated([v[0], v[1], v[2], v[3], v[4], v[5]], v[6]))
     }
+}
+
+/// det C, which must be > 0; the test also rejects NaN, so that no law sees a non-finite state.
+fn positive_det<D: DualNum<Primitive = f64> + Copy>(c: [D; 6]) -> Result<D, WallError> {
+    let det = sym::det(c);
+    if det.re() > 0.0 {
+        Ok(det)
+    } else {
+        Err(WallError::NotPositiveDefinite { det: det.re() })
+    }
+}
+
+fn positive_ln<D: DualNum<Primitive = f64> + Copy>(theta: D) -> Result<D, WallError> {
+    if theta.re() > 0.0 {
+        Ok(theta.ln())
+    } else {
+        Err(WallError::NonPositiveDilatation { theta: theta.re() })
+    }
+}
+
+/// C̃ = (θ²/det C)^(1/3) C.
+fn modified<D: DualNum<Primitive = f64> + Copy>(c: [D; 6], det: D, theta: D) -> [D; 6] {
+    let scale = (theta * theta / det).cbrt();
+    c.map(|v| v * scale)
 }
 
 /// S = 2 ∂W/∂C in the c order from the gradient ∂W/∂c (module doc convention).

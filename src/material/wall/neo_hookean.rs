@@ -8,9 +8,7 @@
 
 use num_dual::DualNum;
 
-/// W(c) for c = (C11, C22, C33, C23, C13, C12) with `det` = det C > 0.
-pub fn energy<D: DualNum<Primitive = f64> + Copy>(mu: f64, kappa: f64, c: [D; 6], det: D) -> D {
-    let ln_det = det.ln();
-    let i1_bar = (ln_det * (-1.0 / 3.0)).exp() * (c[0] + c[1] + c[2]);
-    (i1_bar - 3.0) * (0.5 * mu) + ln_det * ln_det * (0.125 * kappa)
+/// The isochoric part (μ/2)(Ī1 − 3) for c = (C11, C22, C33, C23, C13, C12), `det` = det C > 0.
+pub fn isochoric<D: DualNum<Primitive = f64> + Copy>(mu: f64, c: [D; 6], det: D) -> D {
+    ((det.cbrt().recip()) * (c[0] + c[1] + c[2]) - 3.0) * (0.5 * mu)
 }

@@ -16,7 +16,10 @@ const E: f64 = 1.5;
 const NU: f64 = 0.45;
 
 fn laws() -> Vec<WallMaterial> {
-    WallLaw::ALL.iter().map(|&l| WallMaterial::new(l, E, NU).unwrap()).collect()
+    WallLaw::ALL
+        .iter()
+        .map(|&l| WallMaterial::new(l, E, NU).unwrap())
+        .collect()
 }
 
 fn full(c: [f64; 6]) -> Matrix3<f64> {
@@ -110,11 +113,20 @@ fn hencky_matches_its_spectral_form_also_at_coincident_eigenvalues() {
         let dev: f64 = lsq.iter().map(|v| (0.5 * v.ln() - ln_j / 3.0).powi(2)).sum();
         let w = m.shear_modulus() * dev + 0.5 * m.bulk_modulus() * ln_j * ln_j;
         // Truncation ≤ 1e-15 here; the rest is rounding of C = Q Λ Qᵀ and of the series.
-        assert!((r.energy - w).abs() < 1e-13 * w.max(1e-3), "{lsq:?}: {} vs {w}", r.energy);
+        assert!(
+            (r.energy - w).abs() < 1e-13 * w.max(1e-3),
+            "{lsq:?}: {} vs {w}",
+            r.energy
+        );
         let s = hencky_stress(&m, c);
         let s_got = second_piola(&r.grad);
         for k in 0..6 {
-            assert!((s_got[k] - s[k]).abs() < 1e-12 * E, "{lsq:?} S{k}: {} vs {}", s_got[k], s[k]);
+            assert!(
+                (s_got[k] - s[k]).abs() < 1e-12 * E,
+                "{lsq:?} S{k}: {} vs {}",
+                s_got[k],
+                s[k]
+            );
         }
         // Hessian against central differences of the spectral gradient (smooth in C even
         // where eigenvalues coincide): error O(h²) + O(ε/h) ≈ 1e-10 relative for h = 1e-6.
@@ -139,7 +151,7 @@ fn hencky_matches_its_spectral_form_also_at_coincident_eigenvalues() {
 }
 
 #[test]
-fn dilated_energy_splits_for_hencky_and_neo_hookean() {
+fn dilated_energy_is_w_at_the_modified_tensor_and_splits_for_hencky_and_neo_hookean() {
     let c = rotated([1.3, 0.8, 1.1]);
     let det = sym::det(c);
     let cbar = c.map(|v| v / det.cbrt());
@@ -148,11 +160,27 @@ fn dilated_energy_splits_for_hencky_and_neo_hookean() {
         let plain = m.energy_grad_hess(c).unwrap();
         let same = m.energy_grad_hess_dilated(c, det.sqrt()).unwrap();
         assert!((plain.energy - same.energy).abs() < 1e-14 * plain.energy);
-        if m.law() == WallLaw::Svk {
-            continue;
-        }
         for theta in [0.95, 1.0, 1.07] {
             let r = m.energy_grad_hess_dilated(c, theta).unwrap();
+            let x = [c[0], c[1], c[2], c[3], c[4], c[5], theta];
+            let literal = evaluate(x, |v| m.energy_modified([v[0], v[1], v[2], v[3], v[4], v[5]], v[6])).unwrap();
+            // the split and the literal W(C̃) differ by the rounding of C̃ = (θ²/det C)^(1/3) C
+            assert!((r.energy - literal.energy).abs() < 1e-14 * E, "{}", m.law());
+            for i in 0..7 {
+                assert!((r.grad[i] - literal.grad[i]).abs() < 1e-13 * E, "{} grad {i}", m.law());
+                for j in 0..7 {
+                    assert!(
+                        (r.hess[i][j] - literal.hess[i][j]).abs() < 1e-12 * E,
+                        "{} hess {i},{j}: {} vs {}",
+                        m.law(),
+                        r.hess[i][j],
+                        literal.hess[i][j]
+                    );
+                }
+            }
+            if m.law() == WallLaw::Svk {
+                continue;
+            }
             let iso = m.energy(cbar).unwrap();
             let vol = 0.5 * m.bulk_modulus() * theta.ln().powi(2);
             assert!((r.energy - iso - vol).abs() < 1e-14 * E, "{}", m.law());
@@ -161,8 +189,37 @@ fn dilated_energy_splits_for_hencky_and_neo_hookean() {
             assert!((r.grad[6] - dvol).abs() < 1e-13 * E);
             assert!((r.hess[6][6] - d2vol).abs() < 1e-13 * E);
             // W_iso(C̄) is invariant under C → sC, hence independent of θ
-            for i in 0..6 {
-                assert!(r.hess[i][6].abs() < 1e-13 * E, "{} h[{i}][θ] = {}", m.law(), r.hess[i][6]);
+            assert!(
+                literal.hess[..6].iter().all(|row| row[6].abs() < 1e-13 * E),
+                "{}",
+                m.law()
+            );
+        }
+    }
+}
+
+#[test]
+fn fast_and_direct_hencky_series_agree() {
+    // The Taylor composition (≤ second-order scalars) against the series run in D itself.
+    for lsq in [
+        [1.3, 0.8, 1.1],
+        [1.44, 0.9, 0.9],
+        [2.89, 1.0 / 1.7, 0.6],
+        [1.0 + 1e-6, 1.0, 1.0],
+    ] {
+        let c = rotated(lsq);
+        let fast = evaluate(c, |v| hencky::dev_log_norm_sq(v, sym::det(v))).unwrap();
+        let direct = evaluate(c, |v| {
+            let det = sym::det(v);
+            hencky::dev_from_invariants(hencky::shifted_invariants(v, det))
+        })
+        .unwrap();
+        let scale = direct.hess.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!((fast.energy - direct.energy).abs() <= 1e-15 * direct.energy.abs());
+        for i in 0..6 {
+            assert!((fast.grad[i] - direct.grad[i]).abs() <= 1e-15 * scale);
+            for j in 0..6 {
+                assert!((fast.hess[i][j] - direct.hess[i][j]).abs() <= 1e-14 * scale);
             }
         }
     }
@@ -205,8 +262,18 @@ fn laws_agree_at_small_strain_and_differ_at_thirty_percent() {
     // and in compression the order reverses: SVK softens towards P → 0 as λ → 0
     let q: Vec<f64> = ms.iter().map(|m| uniaxial(m, 0.7).1).collect();
     assert!(q[1].abs() < q[2].abs() && q[2].abs() < q[0].abs(), "{q:?}");
-    println!("uniaxial P/E at 1.3 (nu = {NU}): hencky {:.4} svk {:.4} neo_hookean {:.4}", hencky / E, svk / E, nh / E);
-    println!("uniaxial P/E at 0.7 (nu = {NU}): hencky {:.4} svk {:.4} neo_hookean {:.4}", q[0] / E, q[1] / E, q[2] / E);
+    println!(
+        "uniaxial P/E at 1.3 (nu = {NU}): hencky {:.4} svk {:.4} neo_hookean {:.4}",
+        hencky / E,
+        svk / E,
+        nh / E
+    );
+    println!(
+        "uniaxial P/E at 0.7 (nu = {NU}): hencky {:.4} svk {:.4} neo_hookean {:.4}",
+        q[0] / E,
+        q[1] / E,
+        q[2] / E
+    );
 }
 
 #[test]
@@ -225,7 +292,7 @@ fn states_outside_the_domain_are_errors_not_numbers() {
         ));
         assert!(m.energy([f64::NAN, 1.0, 1.0, 0.0, 0.0, 0.0]).is_err());
         assert!(matches!(
-            m.energy_grad_hess_dilated([1.0; 6].map(|_| 1.0), 0.0),
+            m.energy_grad_hess_dilated([1.0, 1.0, 1.0, 0.0, 0.0, 0.0], 0.0),
             Err(WallError::NonPositiveDilatation { .. })
         ));
     }
@@ -253,6 +320,9 @@ fn cost_per_call() {
             acc += m.energy_grad_hess_dilated(ck, 1.01).unwrap().hess[0][0];
         }
         let dilated = t.elapsed().as_secs_f64() / n as f64 * 1e6;
-        println!("{:12} energy_grad_hess {plain:.2} µs, dilated {dilated:.2} µs ({acc:.1})", m.law().name());
+        println!(
+            "{:12} energy_grad_hess {plain:.2} µs, dilated {dilated:.2} µs ({acc:.1})",
+            m.law().name()
+        );
     }
 }
