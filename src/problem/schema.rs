@@ -73,7 +73,7 @@ pub enum Cavity {
 }
 
 /// The site: a hex8 wall.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SiteSpec {
     pub wall: WallSpec,
@@ -130,15 +130,6 @@ impl Default for TubeSpec {
             n_radial: 2,
             n_around: 48,
             n_along: 30,
-        }
-    }
-}
-
-impl Default for SiteSpec {
-    fn default() -> Self {
-        SiteSpec {
-            wall: WallSpec::default(),
-            tube: TubeSpec::default(),
         }
     }
 }

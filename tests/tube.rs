@@ -1,0 +1,90 @@
+//! The site's wall under volume-controlled filling of its lumen (study test 2 set-up).
+//!
+//! Source: Lamé's thick-walled cylinder in plane strain. Goal: the hex8 wall, the lumen
+//! cavity closed by caps and the volume-controlled solver together give the right small-
+//! strain compliance, and the three wall laws agree at small strain but not at large.
+//! Set-up: 20 mm × 60 mm × 1.2 mm tube, E = 0.55 MPa, ν = 0.45, ends held; 24 around,
+//! 20 along, 2 through the wall. Expected: at mid-length (30 mm from the held ends, far
+//! beyond the bending decay length √(R t) ≈ 3.5 mm) the inner radius change follows
+//!   u(r_i) = p r_i (1+ν)/E · ((1−2ν) r_i² + r_o²)/(r_o² − r_i²)
+//! to a few per cent (the 24-gon and two elements through the wall).
+
+use sizing::problem::Problem;
+use sizing::solve::ImplicitSettings;
+use sizing::units::mmhg_to_mpa;
+use sizing::{solve_implicit, Curve, Model};
+
+fn tube(extra: &[&str]) -> Problem {
+    let mut sets: Vec<String> = ["site.tube.n_around=24", "site.tube.n_along=20", "output.vtk_every=0"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    Problem::from_toml(
+        include_str!("../problems/tube_compliance.toml"),
+        "tube_compliance.toml",
+        &sets,
+    )
+    .unwrap()
+}
+
+fn run(problem: &Problem) -> (Model, Curve) {
+    let model = Model::from_problem(problem).unwrap();
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    (model, curve)
+}
+
+#[test]
+fn small_pressure_mid_section_follows_lame() {
+    // 0.1 % more lumen volume: strains of 5e-4, linear regime.
+    let base = tube(&[]);
+    let v0 = Model::from_problem(&base).unwrap().v_ref / 1000.0;
+    let problem = tube(&[
+        &format!("inflation.v0_ml={v0}"),
+        &format!("inflation.v_end_ml={}", v0 * 1.001),
+        "inflation.increments=1",
+        "inflation.p_stop_mmhg=0",
+    ]);
+    let (_, curve) = run(&problem);
+    let end = curve.points.last().unwrap();
+    let p = mmhg_to_mpa(end.pressure_mmhg);
+    let (e, nu, ri, ro) = (0.55, 0.45, 10.0, 11.2);
+    let u = p * ri * (1.0 + nu) / e * ((1.0 - 2.0 * nu) * ri * ri + ro * ro) / (ro * ro - ri * ri);
+    // The section's diameter on a 24-gon with nodes at 0° and 90° is 2 r at the nodes.
+    let du = 0.5 * (end.diameter_mm - curve.points[0].diameter_mm);
+    assert!(
+        (du / u - 1.0).abs() < 0.05,
+        "u = {du:e} mm, Lamé {u:e} mm at p = {p:e} MPa"
+    );
+}
+
+#[test]
+fn wall_laws_agree_at_small_strain_and_differ_at_large() {
+    let end = |law: &str, v_end: f64| {
+        let (_, c) = run(&tube(&[
+            &format!("site.wall.law={law}"),
+            &format!("inflation.v_end_ml={v_end}"),
+            "inflation.p_stop_mmhg=0",
+            "inflation.increments=4",
+        ]));
+        c.points.last().unwrap().pressure_mmhg
+    };
+    let small: Vec<f64> = ["hencky", "svk", "neo_hookean"]
+        .iter()
+        .map(|l| end(l, 18.856))
+        .collect();
+    // 0.3 % more volume, strain 1.5e-3: the laws differ only at second order in strain.
+    for p in &small[1..] {
+        assert!((p / small[0] - 1.0).abs() < 1e-2, "{small:?}");
+    }
+    let large: Vec<f64> = ["hencky", "svk", "neo_hookean"].iter().map(|l| end(l, 26.0)).collect();
+    // Hoop strain ≈ 18 %: SVK stiffens (its nominal stress grows like λ(λ²−1)/2), Hencky softens.
+    assert!(large[1] > 1.2 * large[0], "{large:?}");
+}
+
+#[test]
+fn balloon_in_a_site_is_reported_as_not_built() {
+    let err = Model::from_problem(&tube(&["inflation.cavity=balloon"])).unwrap_err();
+    assert!(err.to_string().contains("contact"), "{err}");
+}
