@@ -193,3 +193,45 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn tube_run_stops_at_the_pressure_and_writes_the_wall() {
+    let dir = tempfile::tempdir().unwrap();
+    let tube = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/tube_compliance.toml");
+    let coarse = [
+        "--set",
+        "site.tube.n_around=16",
+        "--set",
+        "site.tube.n_along=8",
+        "--set",
+        "inflation.increments=6",
+    ];
+    let out = sizing()
+        .arg("run")
+        .arg(&tube)
+        .args(coarse)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("curve.csv")).unwrap();
+    let pressures: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    // Stops at the first point at or above p_stop (99.24 mmHg), not before.
+    assert!(*pressures.last().unwrap() >= 99.24);
+    assert!(pressures[..pressures.len() - 1].iter().all(|p| *p < 99.24));
+    assert!(dir.path().join("wall.pvd").exists() && dir.path().join("balloon.pvd").exists());
+    let params = sizing().arg("params").arg(&tube).output().unwrap();
+    let text = String::from_utf8_lossy(&params.stdout);
+    assert!(text
+        .lines()
+        .any(|l| l.starts_with("site.wall.E ") && l.contains("MPa") && l.contains("0.55")));
+    assert!(text.lines().any(|l| l.starts_with("site.wall.nu ")));
+    assert!(text
+        .lines()
+        .any(|l| l.starts_with("site.wall.law ") && l.contains("hencky")));
+}

@@ -115,14 +115,26 @@ fn regime_code(regime: Regime) -> f64 {
     }
 }
 
-/// Write `balloon_NNNN.vtu` for every `every`-th point (and the last) plus `balloon.pvd`;
-/// returns the file names written.
+/// Write `balloon_NNNN.vtu` (the cavity surface: the balloon, or the site's lumen) for
+/// every `every`-th point (and the last) plus `balloon.pvd`, and with a site also
+/// `wall_NNNN.vtu` (hexahedra) and `wall.pvd`; returns the file names written.
 pub fn write_vtk_series(dir: &Path, model: &Model, curve: &Curve, every: usize) -> Result<Vec<String>, ReportError> {
     if every == 0 {
         return Ok(Vec::new());
     }
     let cells: Vec<(CellKind, Vec<usize>)> = model.mesh.quads.iter().map(|q| (CellKind::Quad, q.to_vec())).collect();
+    let hex_cells: Vec<(CellKind, Vec<usize>)> = model
+        .wall
+        .as_ref()
+        .map(|w| {
+            w.hexes
+                .iter()
+                .map(|h| (CellKind::Hexahedron, h.nodes.to_vec()))
+                .collect()
+        })
+        .unwrap_or_default();
     let mut entries = Vec::new();
+    let mut wall_entries = Vec::new();
     let last = curve.states.len() - 1;
     for (k, x) in curve.states.iter().enumerate() {
         if k % every != 0 && k != last {
@@ -133,31 +145,54 @@ pub fn write_vtk_series(dir: &Path, model: &Model, curve: &Curve, every: usize) 
             .zip(&model.mesh.nodes)
             .map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]])
             .collect();
-        let mut regime = Vec::with_capacity(cells.len());
-        let mut thickness_stretch = Vec::with_capacity(cells.len());
-        for e in &model.elements {
-            let strains = e.gauss_strains(&e.nodes.map(|n| x[n]));
-            let codes: Vec<f64> = strains.iter().map(|c| regime_code(model.law.regime(*c))).collect();
-            let majority = [0.0, 1.0, 2.0]
-                .into_iter()
-                .max_by_key(|v| codes.iter().filter(|c| *c == v).count())
-                .unwrap_or(0.0);
-            regime.push(majority);
-            thickness_stretch.push(strains.iter().map(|c| model.law.thickness_stretch(*c)).sum::<f64>() / 4.0);
-        }
         let piece = VtkPiece {
             points: x,
             cells: &cells,
-            point_data: vec![("displacement".into(), Field::Vectors(displacement))],
-            cell_data: vec![
-                ("wrinkling_regime".into(), Field::Scalars(regime)),
-                ("thickness_stretch".into(), Field::Scalars(thickness_stretch)),
-            ],
+            point_data: vec![("displacement".into(), Field::Vectors(displacement.clone()))],
+            cell_data: membrane_fields(model, x),
         };
         let name = format!("balloon_{k:04}.vtu");
         write_vtu(&dir.join(&name), &piece)?;
         entries.push((curve.points[k].volume_ml, name));
+        if !hex_cells.is_empty() {
+            let piece = VtkPiece {
+                points: x,
+                cells: &hex_cells,
+                point_data: vec![("displacement".into(), Field::Vectors(displacement))],
+                cell_data: Vec::new(),
+            };
+            let name = format!("wall_{k:04}.vtu");
+            write_vtu(&dir.join(&name), &piece)?;
+            wall_entries.push((curve.points[k].volume_ml, name));
+        }
     }
     write_pvd(&dir.join("balloon.pvd"), &entries)?;
-    Ok(entries.into_iter().map(|(_, n)| n).collect())
+    if !wall_entries.is_empty() {
+        write_pvd(&dir.join("wall.pvd"), &wall_entries)?;
+    }
+    Ok(entries.into_iter().chain(wall_entries).map(|(_, n)| n).collect())
+}
+
+/// Wrinkling regime (majority over Gauss points) and mean thickness stretch per membrane
+/// element; none when the cavity is not a membrane (a site's lumen).
+fn membrane_fields(model: &Model, x: &[[f64; 3]]) -> Vec<(String, Field)> {
+    if model.elements.is_empty() {
+        return Vec::new();
+    }
+    let mut regime = Vec::with_capacity(model.elements.len());
+    let mut thickness_stretch = Vec::with_capacity(model.elements.len());
+    for e in &model.elements {
+        let strains = e.gauss_strains(&e.nodes.map(|n| x[n]));
+        let codes: Vec<f64> = strains.iter().map(|c| regime_code(model.law.regime(*c))).collect();
+        let majority = [0.0, 1.0, 2.0]
+            .into_iter()
+            .max_by_key(|v| codes.iter().filter(|c| *c == v).count())
+            .unwrap_or(0.0);
+        regime.push(majority);
+        thickness_stretch.push(strains.iter().map(|c| model.law.thickness_stretch(*c)).sum::<f64>() / 4.0);
+    }
+    vec![
+        ("wrinkling_regime".into(), Field::Scalars(regime)),
+        ("thickness_stretch".into(), Field::Scalars(thickness_stretch)),
+    ]
 }
