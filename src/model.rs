@@ -88,6 +88,9 @@ pub struct Model {
 
 /// The wall of a tube site, with its lumen as a closed surface (the cavity of test 2).
 fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelError> {
+    if !site.mesh_file.is_empty() {
+        return mesh_file_site(site);
+    }
     let t = &site.tube;
     let spec = solid::TubeSpec {
         inner_diameter: t.inner_diameter,
@@ -99,19 +102,6 @@ fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelErr
         z_center: 0.0,
     };
     let hex_mesh = solid::tube(&spec)?;
-    solid::check_hex_mesh(&hex_mesh)?;
-    let law: WallLaw = site.wall.law.parse()?;
-    let material = WallMaterial::new(law, site.wall.e, site.wall.nu)?;
-    let formulation = Formulation {
-        incompatible_modes: site.wall.incompatible_modes,
-        mean_dilatation: site.wall.mean_dilatation,
-    };
-    let hexes = hex_mesh
-        .hexes
-        .iter()
-        .enumerate()
-        .map(|(e, &nodes)| Hex8::with_formulation(e, nodes, &hex_mesh.nodes, formulation))
-        .collect::<Result<Vec<_>, _>>()?;
     let mut held = vec![false; 3 * hex_mesh.nodes.len()];
     for set in ["end_bottom", "end_top"] {
         for &n in &hex_mesh.node_sets[set] {
@@ -131,13 +121,63 @@ fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelErr
             .collect(),
         rings: spec.lumen_rings().to_vec(),
     };
-    let wall = Wall {
+    Ok((wall_from_mesh(site, hex_mesh, t.thickness)?, lumen, held))
+}
+
+fn wall_from_mesh(site: &SiteSpec, hex_mesh: HexMesh, thickness: f64) -> Result<Wall, ModelError> {
+    solid::check_hex_mesh(&hex_mesh)?;
+    let law: WallLaw = site.wall.law.parse()?;
+    let material = WallMaterial::new(law, site.wall.e, site.wall.nu)?;
+    let formulation = Formulation {
+        incompatible_modes: site.wall.incompatible_modes,
+        mean_dilatation: site.wall.mean_dilatation,
+    };
+    let hexes = hex_mesh
+        .hexes
+        .iter()
+        .enumerate()
+        .map(|(e, &nodes)| Hex8::with_formulation(e, nodes, &hex_mesh.nodes, formulation))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Wall {
         mesh: hex_mesh,
         hexes,
         material,
-        thickness: t.thickness,
+        thickness,
+    })
+}
+
+/// A wall read from a Gmsh file: node group "held", surface "lumen" (oriented here into
+/// the wall), the lumen closed by caps over its end loops.
+fn mesh_file_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelError> {
+    let mut hex_mesh = solid::read_msh(&site.mesh_file)?;
+    let missing = |what: &str| {
+        ModelError::Unsupported(format!(
+            "{}: no physical group \"{what}\" (expected a node group \"held\" and a surface \"lumen\")",
+            site.mesh_file
+        ))
     };
-    Ok((wall, lumen, held))
+    let held_nodes = hex_mesh.node_sets.get("held").cloned().ok_or_else(|| missing("held"))?;
+    if !hex_mesh.face_sets.contains_key("lumen") {
+        return Err(missing("lumen"));
+    }
+    solid::orient_face_set(&mut hex_mesh, "lumen", solid::FaceSide::IntoSolid)?;
+    let lumen = mesh::lumen::closed_lumen(&hex_mesh.nodes, &hex_mesh.face_sets["lumen"])?;
+    let mut held = vec![false; 3 * hex_mesh.nodes.len()];
+    for n in held_nodes {
+        held[3 * n..3 * n + 3].fill(true);
+    }
+    // Thickness for the regularisation scale only: volume over lumen area.
+    let area: f64 = lumen
+        .quads
+        .iter()
+        .map(|q| norm3(solid::hex::quad_vector_area(&hex_mesh.nodes, q)))
+        .sum();
+    let thickness = hex_mesh.volume() / area.max(f64::MIN_POSITIVE);
+    Ok((wall_from_mesh(site, hex_mesh, thickness)?, lumen, held))
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
 impl Model {

@@ -88,3 +88,61 @@ fn balloon_in_a_site_is_reported_as_not_built() {
     let err = Model::from_problem(&tube(&["inflation.cavity=balloon"])).unwrap_err();
     assert!(err.to_string().contains("contact"), "{err}");
 }
+
+/// A site read from a Gmsh file (the generated tube written with groups "held" and
+/// "lumen") gives the same curve as the generated tube: same nodes, elements, supports
+/// and cavity, so equal to rounding of the cap apex (centroid vs. axis point).
+#[test]
+fn gmsh_site_gives_the_same_curve_as_the_generated_tube() {
+    use sizing::mesh::solid::msh_write::write_msh;
+    use sizing::mesh::solid::{boundary_faces, tube as make_tube, TubeSpec};
+    let spec = TubeSpec {
+        inner_diameter: 20.0,
+        thickness: 1.2,
+        length: 60.0,
+        n_radial: 2,
+        n_around: 24,
+        n_along: 20,
+        z_center: 0.0,
+    };
+    let mesh = make_tube(&spec).unwrap();
+    let ends: Vec<[usize; 4]> = boundary_faces(&mesh)
+        .unwrap()
+        .iter()
+        .map(|b| b.nodes)
+        .filter(|f| f.iter().all(|&n| (mesh.nodes[n][2].abs() - 30.0).abs() < 1e-9))
+        .collect();
+    let bytes = write_msh(
+        &mesh,
+        "wall",
+        &[("lumen", &mesh.face_sets["inner"]), ("held", &ends)],
+        false,
+        &|i| i as u64 + 1,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("tube.msh");
+    std::fs::write(&file, bytes).unwrap();
+    let sets = [
+        "inflation.v_end_ml=22",
+        "inflation.p_stop_mmhg=0",
+        "inflation.increments=3",
+    ];
+    let generated = tube(&sets);
+    let mut imported = generated.clone();
+    imported.site.as_mut().unwrap().mesh_file = file.display().to_string();
+    let (_, a) = run(&generated);
+    let (_, b) = run(&imported);
+    for (p, q) in a.points.iter().zip(&b.points) {
+        // Both solves stop at 1e-9 relative residual.
+        assert!(
+            (p.pressure_mmhg - q.pressure_mmhg).abs() <= 1e-6 * p.pressure_mmhg.max(1.0),
+            "{p:?} {q:?}"
+        );
+        assert!((p.diameter_mm - q.diameter_mm).abs() < 1e-6);
+    }
+    // A file without the groups is a clear error.
+    let bare = write_msh(&mesh, "wall", &[], false, &|i| i as u64 + 1);
+    std::fs::write(&file, bare).unwrap();
+    let err = Model::from_problem(&imported).unwrap_err().to_string();
+    assert!(err.contains("held") && err.contains("lumen"), "{err}");
+}

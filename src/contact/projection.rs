@@ -127,7 +127,7 @@ pub fn project_from(xs: Vec3, patch: &Patch, start: [f64; 2]) -> Result<Projecti
         let d = newton_step(f, a, dot(r, patch.h), hold)?;
         let size = d[0].abs().max(d[1].abs());
         if size <= STEP_TOL {
-            return Ok(finish(xs, patch, clamp_box([z[0] + d[0], z[1] + d[1]]), it));
+            return finish(xs, patch, clamp_box([z[0] + d[0], z[1] + d[1]]), it);
         }
         let mut s = 1.0;
         loop {
@@ -142,18 +142,24 @@ pub fn project_from(xs: Vec3, patch: &Patch, start: [f64; 2]) -> Result<Projecti
             s *= 0.5;
             if s * size <= STEP_TOL {
                 // No decrease is measurable: φ is flat to rounding here, so z is the minimiser.
-                return Ok(finish(xs, patch, z, it));
+                return finish(xs, patch, z, it);
             }
         }
     }
     Err(ContactError::ProjectionNotConverged { iterations: MAX_ITER })
 }
 
-fn finish(xs: Vec3, patch: &Patch, z: [f64; 2], iterations: u32) -> Projection {
+fn finish(xs: Vec3, patch: &Patch, z: [f64; 2], iterations: u32) -> Result<Projection, ContactError> {
+    let size = patch.size();
+    if !(patch.normal(z[0], z[1]).1 > 1e-12 * size * size) {
+        return Err(ContactError::DegeneratePatch {
+            reason: "no normal at the closest point (collapsed corner or edge)",
+        });
+    }
     let point = patch.point(z[0], z[1]);
     let r = sub(point, xs);
     let t = patch.tangents(z[0], z[1]);
-    let scale = norm(r) + patch.size();
+    let scale = norm(r) + size;
     let pulled = |k: usize| {
         let f = dot(r, t[k]);
         held(z[k], f) && f.abs() > HELD_TOL * norm(t[k]) * scale
@@ -164,11 +170,11 @@ fn finish(xs: Vec3, patch: &Patch, z: [f64; 2], iterations: u32) -> Projection {
         (false, true) => Region::Edge { held: 1 },
         (true, true) => Region::Corner,
     };
-    Projection {
+    Ok(Projection {
         xi: z,
         point,
         distance: norm(r),
         region,
         iterations,
-    }
+    })
 }

@@ -8,6 +8,7 @@
 //! close the enclosed volume V = (1/3)∮ x·n dA without adding nodes.
 
 pub mod balloon;
+pub mod lumen;
 pub mod quality;
 pub mod solid;
 pub mod sphere;

@@ -47,7 +47,15 @@ impl Problem {
             file: file.clone(),
             message: e.to_string(),
         })?;
-        Problem::from_toml(&text, &file, overrides)
+        let mut problem = Problem::from_toml(&text, &file, overrides)?;
+        if let Some(site) = problem.site.as_mut() {
+            let mesh = Path::new(&site.mesh_file);
+            if !site.mesh_file.is_empty() && mesh.is_relative() {
+                let dir = path.parent().unwrap_or(Path::new("."));
+                site.mesh_file = dir.join(mesh).display().to_string();
+            }
+        }
+        Ok(problem)
     }
 
     /// Parse problem text (`file` names it in errors) and apply overrides.

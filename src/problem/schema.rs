@@ -78,6 +78,10 @@ pub enum Cavity {
 pub struct SiteSpec {
     pub wall: WallSpec,
     pub tube: TubeSpec,
+    /// A Gmsh .msh 4.1 hexahedral wall instead of the generated tube (relative to the
+    /// problem file). It needs a physical node group "held" and a physical surface
+    /// "lumen" (quads of the wall's inner face); empty: the generated tube.
+    pub mesh_file: String,
 }
 
 /// Wall material: `law` = "hencky" (default), "svk" or "neo_hookean".

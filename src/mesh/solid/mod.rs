@@ -18,8 +18,7 @@
 pub mod error;
 pub mod hex;
 pub mod msh;
-#[cfg(test)]
-mod msh_write;
+pub mod msh_write;
 pub mod quality;
 pub mod tube;
 

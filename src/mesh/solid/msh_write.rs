@@ -1,4 +1,4 @@
-//! A minimal MSH 4.1 writer for the import tests, written from the format specification
+//! A minimal MSH 4.1 writer (site meshes for Gmsh/ParaView, and the import tests), written from the format specification
 //! rather than with the reader's library, so that a round trip checks the reader against
 //! the format and not against itself.
 //!
@@ -78,7 +78,7 @@ impl Writer {
 
 /// The mesh as MSH 4.1 bytes; `node_tag` numbers the nodes (sparse tags exercise the
 /// reader's tag map).
-pub(super) fn write_msh(
+pub fn write_msh(
     mesh: &HexMesh,
     volume: &str,
     surfaces: &[(&str, &[[usize; 4]])],
