@@ -25,6 +25,7 @@
 pub mod assembly;
 pub mod closed_form;
 pub mod constraint;
+pub mod contact;
 pub mod element;
 pub mod inverse;
 pub mod material;

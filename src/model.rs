@@ -77,8 +77,12 @@ pub struct Model {
     pub dofs: DofMap,
     /// Enclosed volume of the reference (stress-free) surface, mm³.
     pub v_ref: f64,
-    /// Recorded volume at zero pressure, ml: reported volume = v0 + (V − V_ref).
+    /// Recorded volume at zero pressure, ml: reported volume = v0 + (V − V_start).
     pub v0_ml: f64,
+    /// Positions the inflation starts from (the reference, or a deflated start).
+    pub start: Vec<[f64; 3]>,
+    /// Enclosed volume of the start positions, mm³.
+    pub v_start: f64,
     /// The spatial plane z = section_z where diameters are measured.
     pub section_z: f64,
     pub edges: Vec<[usize; 2]>,
@@ -219,7 +223,35 @@ impl Model {
                 }
             }
         }
-        Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)
+        let mut model = Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)?;
+        if b.start_radius > 0.0 {
+            model.deflate_to(b.start_radius)?;
+        }
+        Ok(model)
+    }
+
+    /// The deflated start: every node farther than `radius` from the axis moved radially
+    /// onto it. With the tension-field law this folded state costs only the residual
+    /// compressive energy (ε W_ps of compressed states), so no crimp simulation is needed;
+    /// the first increments re-establish equilibrium at near-zero pressure.
+    pub fn deflate_to(&mut self, radius: f64) -> Result<(), ModelError> {
+        let mut start = self.mesh.nodes.clone();
+        for (n, p) in start.iter_mut().enumerate() {
+            let r = p[0].hypot(p[1]);
+            if r > radius {
+                let held = (0..3).any(|c| self.dofs.equation[3 * n + c].is_none());
+                if held {
+                    return Err(ModelError::Unsupported(format!(
+                        "balloon.start_radius = {radius} mm: held node {n} lies at r = {r:.3} mm; the holders cannot move"
+                    )));
+                }
+                p[0] *= radius / r;
+                p[1] *= radius / r;
+            }
+        }
+        self.v_start = self.enclosed_volume(&start);
+        self.start = start;
+        Ok(())
     }
 
     /// Build from parts (verification cases use their own meshes and supports).
@@ -250,6 +282,8 @@ impl Model {
             thickness,
             dofs: DofMap::new(held),
             v_ref: 0.0,
+            start: Vec::new(),
+            v_start: 0.0,
             v0_ml,
             section_z: 0.5 * (z_min + z_max),
             edges,
@@ -257,6 +291,8 @@ impl Model {
             wall: None,
         };
         model.v_ref = model.enclosed_volume(&model.mesh.nodes);
+        model.start = model.mesh.nodes.clone();
+        model.v_start = model.v_ref;
         Ok(model)
     }
 

@@ -38,7 +38,10 @@ impl Split {
     /// The zone is every dof of a gap row plus `extra`.
     pub fn new(n: usize, gaps: &[GapRow], extra: &[usize]) -> Result<Self, ContactError> {
         let mut in_zone = vec![false; n];
-        let dofs = gaps.iter().flat_map(|g| g.entries.iter().map(|e| e.0)).chain(extra.iter().copied());
+        let dofs = gaps
+            .iter()
+            .flat_map(|g| g.entries.iter().map(|e| e.0))
+            .chain(extra.iter().copied());
         for d in dofs {
             *in_zone
                 .get_mut(d)
@@ -108,7 +111,12 @@ fn zone_times_rest(split: &Split, cols: &[Vec<(usize, f64)>], y: &[f64]) -> Vec<
     split
         .zone
         .iter()
-        .map(|&d| cols[d].iter().filter_map(|&(i, v)| split.place[i].err().map(|r| v * y[r])).sum())
+        .map(|&d| {
+            cols[d]
+                .iter()
+                .filter_map(|&(i, v)| split.place[i].err().map(|r| v * y[r]))
+                .sum()
+        })
         .collect()
 }
 
@@ -133,7 +141,7 @@ pub fn condense(
     let alpha: f64 = a_r.iter().zip(&w).map(|(x, y)| x * y).sum();
     let beta: f64 = a_r.iter().zip(&v).map(|(x, y)| x * y).sum();
     let with_s = qp.equality.is_some() && a_r.iter().any(|&x| x != 0.0);
-    if with_s && !(alpha > 0.0) {
+    if with_s && (alpha.is_nan() || alpha <= 0.0) {
         return Err(ContactError::InvalidInput(format!(
             "P_rr is not positive definite on a_r (a_rᵀP_rr⁻¹a_r = {alpha})"
         )));
@@ -166,11 +174,19 @@ pub fn condense(
         gaps: Vec::with_capacity(qp.gaps.len()),
         has_equality: qp.equality.is_some(),
     };
-    let ut: Vec<f64> = if with_s { u.iter().copied().chain([1.0]).collect() } else { Vec::new() };
+    let ut: Vec<f64> = if with_s {
+        u.iter().copied().chain([1.0]).collect()
+    } else {
+        Vec::new()
+    };
     let nz = nc + usize::from(with_s);
     for j in 0..nz {
         for i in 0..=j {
-            let s_ij = if i < nc && j < nc { 0.5 * (s_mat[i][j] + s_mat[j][i]) } else { 0.0 };
+            let s_ij = if i < nc && j < nc {
+                0.5 * (s_mat[i][j] + s_mat[j][i])
+            } else {
+                0.0
+            };
             let rank_one = if with_s { ut[i] * ut[j] / alpha } else { 0.0 };
             red.row_idx.push(i);
             red.values.push(s_ij + rank_one);
@@ -183,7 +199,10 @@ pub fn condense(
         red.a.push(1.0);
     }
     for row in qp.gaps {
-        let entries = row.entries.iter().map(|&(d, v)| (split.place[d].expect("gap dofs are in the zone"), v));
+        let entries = row
+            .entries
+            .iter()
+            .map(|&(d, v)| (split.place[d].expect("gap dofs are in the zone"), v));
         red.gaps.push(GapRow {
             gap: row.gap,
             entries: entries.collect(),
@@ -193,12 +212,7 @@ pub fn condense(
 }
 
 /// The full-dof solution from the reduced one: δ_r = P_rr⁻¹(μ a_r − q_r − P_rc δ_c).
-pub fn expand(
-    split: &Split,
-    qp: &ContactQp,
-    reduced: &QpSolution,
-    solve_rr: &mut dyn FnMut(&mut [f64]),
-) -> QpSolution {
+pub fn expand(split: &Split, qp: &ContactQp, reduced: &QpSolution, solve_rr: &mut dyn FnMut(&mut [f64])) -> QpSolution {
     let cols = symmetric_columns(&qp.p);
     let mu = reduced.multiplier;
     let mut rhs: Vec<f64> = split

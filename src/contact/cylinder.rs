@@ -62,7 +62,12 @@ mod tests {
     fn gradient_and_hessian_match_central_differences() {
         let cyl = RigidCylinder { radius: 14.0 };
         // Inside, outside and near the wall, at several azimuths and heights.
-        let points = [[3.0, -4.0, 1.0], [-13.5, 2.2, -7.0], [10.1, 10.2, 30.0], [0.4, 0.1, 0.0]];
+        let points = [
+            [3.0, -4.0, 1.0],
+            [-13.5, 2.2, -7.0],
+            [10.1, 10.2, 30.0],
+            [0.4, 0.1, 0.0],
+        ];
         for x in points {
             let d = cyl.gap_derivatives(x).unwrap();
             approx::assert_relative_eq!(d.gap, cyl.gap(x), max_relative = 1e-15);
@@ -82,8 +87,8 @@ mod tests {
                         y[j] += sj * h;
                         cyl.gap(y)
                     };
-                    let fd = (second(1.0, 1.0) - second(1.0, -1.0) - second(-1.0, 1.0) + second(-1.0, -1.0))
-                        / (4.0 * h * h);
+                    let fd =
+                        (second(1.0, 1.0) - second(1.0, -1.0) - second(-1.0, 1.0) + second(-1.0, -1.0)) / (4.0 * h * h);
                     let tol = 1e-5 * (1.0 + d.hess[i][j].abs());
                     assert!((fd - d.hess[i][j]).abs() < tol, "hess {i}{j}: {fd} vs {}", d.hess[i][j]);
                 }

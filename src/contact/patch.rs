@@ -41,7 +41,8 @@ pub struct Patch {
 
 impl Patch {
     pub fn new(x: &[Vec3; 4]) -> Self {
-        let combo = |w: [f64; 4]| -> Vec3 { std::array::from_fn(|i| 0.25 * (0..4).map(|a| w[a] * x[a][i]).sum::<f64>()) };
+        let combo =
+            |w: [f64; 4]| -> Vec3 { std::array::from_fn(|i| 0.25 * (0..4).map(|a| w[a] * x[a][i]).sum::<f64>()) };
         Patch {
             nodes: *x,
             c: combo([1.0, 1.0, 1.0, 1.0]),
@@ -52,7 +53,10 @@ impl Patch {
     }
 
     pub fn point(&self, xi: f64, eta: f64) -> Vec3 {
-        add(add(self.c, scale(xi, self.e1)), add(scale(eta, self.e2), scale(xi * eta, self.h)))
+        add(
+            add(self.c, scale(xi, self.e1)),
+            add(scale(eta, self.e2), scale(xi * eta, self.h)),
+        )
     }
 
     /// [y_ξ, y_η] at (ξ, η).

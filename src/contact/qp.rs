@@ -162,7 +162,10 @@ fn check_finite(name: &str, v: &[f64]) -> Result<(), ContactError> {
 fn check_upper(p: &UpperCsc) -> Result<(), ContactError> {
     let n = p.n;
     if p.col_ptr.len() != n + 1 || p.col_ptr[0] != 0 {
-        return Err(invalid(format!("P: col_ptr must have n + 1 = {} entries from 0", n + 1)));
+        return Err(invalid(format!(
+            "P: col_ptr must have n + 1 = {} entries from 0",
+            n + 1
+        )));
     }
     let nnz = p.col_ptr[n];
     if p.row_idx.len() != nnz || p.values.len() != nnz {
@@ -179,7 +182,9 @@ fn check_upper(p: &UpperCsc) -> Result<(), ContactError> {
         }
         let rows = &p.row_idx[s..e];
         if rows.iter().any(|&i| i > j) {
-            return Err(invalid(format!("P: column {j} has an entry below the diagonal (upper triangle only)")));
+            return Err(invalid(format!(
+                "P: column {j} has an entry below the diagonal (upper triangle only)"
+            )));
         }
         if rows.windows(2).any(|w| w[0] >= w[1]) {
             return Err(invalid(format!("P: rows of column {j} are not strictly increasing")));
@@ -221,7 +226,12 @@ fn constraint_matrix(qp: &ContactQp) -> (CscMatrix<f64>, Vec<f64>, Vec<Supported
     let mut rhs = Vec::new();
     let mut cones = Vec::new();
     if let Some(eq) = qp.equality {
-        trip.extend(eq.a.iter().enumerate().filter(|(_, &v)| v != 0.0).map(|(j, &v)| (j, 0, v)));
+        trip.extend(
+            eq.a.iter()
+                .enumerate()
+                .filter(|(_, &v)| v != 0.0)
+                .map(|(j, &v)| (j, 0, v)),
+        );
         rhs.push(eq.b);
         cones.push(SupportedConeT::ZeroConeT(1));
     }
@@ -260,13 +270,15 @@ pub fn solve_contact_qp(qp: &ContactQp, settings: &QpSettings) -> Result<QpSolut
     let n = qp.p.n;
     let p = CscMatrix::new(n, n, qp.p.col_ptr.to_vec(), qp.p.row_idx.to_vec(), qp.p.values.to_vec());
     let (a, rhs, cones) = constraint_matrix(qp);
-    let mut s = DefaultSettings::<f64>::default();
-    s.verbose = false;
-    s.max_iter = settings.max_iter;
-    s.time_limit = settings.time_limit_s;
-    s.tol_gap_abs = settings.tol;
-    s.tol_gap_rel = settings.tol;
-    s.tol_feas = settings.tol;
+    let s = DefaultSettings::<f64> {
+        verbose: false,
+        max_iter: settings.max_iter,
+        time_limit: settings.time_limit_s,
+        tol_gap_abs: settings.tol,
+        tol_gap_rel: settings.tol,
+        tol_feas: settings.tol,
+        ..Default::default()
+    };
     let mut solver = DefaultSolver::new(&p, qp.q, &a, &rhs, &cones, s)
         .map_err(|e| ContactError::InvalidInput(format!("Clarabel rejected the problem: {e}")))?;
     solver.solve();
@@ -274,9 +286,7 @@ pub fn solve_contact_qp(qp: &ContactQp, settings: &QpSettings) -> Result<QpSolut
     let accuracy = match sol.status {
         SolverStatus::Solved => Accuracy::Full,
         SolverStatus::AlmostSolved => Accuracy::Reduced,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Err(ContactError::Infeasible)
-        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => return Err(ContactError::Infeasible),
         SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => return Err(ContactError::Unbounded),
         other => {
             return Err(ContactError::QpFailed {

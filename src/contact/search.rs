@@ -81,13 +81,20 @@ impl<'a> FaceGrid<'a> {
                 "search radius must be positive and finite, got {radius}"
             )));
         }
-        if let Some((f, _)) = faces.iter().enumerate().find(|(_, q)| q.iter().any(|&n| n >= nodes.len())) {
+        if let Some((f, _)) = faces
+            .iter()
+            .enumerate()
+            .find(|(_, q)| q.iter().any(|&n| n >= nodes.len()))
+        {
             return Err(ContactError::InvalidInput(format!(
                 "face {f} names a node beyond the {} given",
                 nodes.len()
             )));
         }
-        let boxes: Vec<Aabb> = faces.iter().map(|q| Aabb::grown(&q.map(|n| nodes[n]), radius)).collect();
+        let boxes: Vec<Aabb> = faces
+            .iter()
+            .map(|q| Aabb::grown(&q.map(|n| nodes[n]), radius))
+            .collect();
         let mean_edge = boxes
             .iter()
             .map(|b| (0..3).map(|i| b.hi[i] - b.lo[i]).fold(0.0, f64::max))

@@ -14,7 +14,7 @@ pub fn observe_point(model: &Model, x: &[[f64; 3]], pressure_mpa: f64, newton_it
     let extent = section_extent(x, &model.edges, model.section_z);
     let (ap, lat) = extent.map_or((f64::NAN, f64::NAN), |e| (e.ap(), e.lat()));
     CurvePoint {
-        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
         pressure_mmhg: mpa_to_mmhg(pressure_mpa),
         diameter_mm: 0.5 * (ap + lat),
         diameter_ap_mm: ap,

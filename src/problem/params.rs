@@ -20,7 +20,7 @@ pub struct ParamEntry {
 pub fn unit_of(path: &str) -> &'static str {
     let bare: String = strip_indices(path);
     match bare.as_str() {
-        "balloon.thickness" | "balloon.element_length" | "balloon.profile" => "mm",
+        "balloon.thickness" | "balloon.element_length" | "balloon.profile" | "balloon.start_radius" => "mm",
         "balloon.ogden.mu" => "MPa",
         "balloon.ogden.d" => "1/MPa",
         "site.wall.E" => "MPa",

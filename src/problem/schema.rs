@@ -47,6 +47,10 @@ pub struct BalloonSpec {
     /// Fraction of the plane-stress energy kept in compression by the relaxed law.
     pub compression_stiffness: f64,
     pub ends: EndCondition,
+    /// Deflated start (mm): nodes farther than this from the axis start on this radius,
+    /// as a balloon folded into a smaller site; 0 starts from the stress-free shape.
+    /// Experimental: Newton does not yet converge from such a start (notes/decisions.md).
+    pub start_radius: f64,
     pub ogden: OgdenSpec,
 }
 
@@ -184,6 +188,7 @@ impl Default for BalloonSpec {
             relaxed: true,
             compression_stiffness: 1e-3,
             ends: EndCondition::Fixed,
+            start_radius: 0.0,
             ogden: OgdenSpec::default(),
         }
     }

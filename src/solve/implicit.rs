@@ -359,14 +359,11 @@ fn point(model: &Model, state: &State, iterations: usize) -> (CurvePoint, Vec<[f
     (observe_point(model, &x, state.pressure, iterations), x)
 }
 
-/// Inflate `model` under volume control from its reference state to `settings.v_end_ml`.
+/// Inflate `model` under volume control from its start state to `settings.v_end_ml`.
 pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut dyn FnMut(f64)) -> Curve {
     let start = Instant::now();
     let mut newton = Newton::new(model, settings.regularisation);
-    let mut state = State {
-        u: vec![0.0; model.dofs.n_free],
-        pressure: 0.0,
-    };
+    let mut state = state_from_positions(model, &model.start, 0.0);
     let (p0, x0) = point(model, &state, 0);
     let mut curve = Curve {
         points: vec![p0],
@@ -398,7 +395,7 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                 .for_each(|(u, p)| *u += ratio * (*u - p));
             state.pressure += ratio * (state.pressure - prev.pressure);
         }
-        match newton.solve_increment(&mut state, model.v_ref + delivered + this_step, this_step, settings) {
+        match newton.solve_increment(&mut state, model.v_start + delivered + this_step, this_step, settings) {
             Ok(iterations) => {
                 delivered += this_step;
                 previous = Some((saved, this_step));

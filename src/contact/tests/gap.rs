@@ -1,9 +1,9 @@
 //! Gap kernels: sign, projection, and derivatives against central differences.
 
+use super::super::patch::{shape, shape_grad, Patch};
+use super::super::vec3::{add, dot, norm, scale, sub, Vec3};
+use super::super::{gap, gap_derivatives, project, project_from, ContactError, NodeGap, Region};
 use super::{curved_patch, flatten, unflatten, Rng};
-use crate::contact::patch::{shape, shape_grad, Patch};
-use crate::contact::vec3::{add, dot, norm, scale, sub, Vec3};
-use crate::contact::{gap, gap_derivatives, project, project_from, ContactError, NodeGap, Region};
 
 fn derivs(u: &[f64; 15]) -> NodeGap {
     let (xs, nodes) = unflatten(u);
@@ -31,7 +31,11 @@ fn check_against_differences(u: &[f64; 15], region: Region) {
         up[j] += h1;
         um[j] -= h1;
         let fd = (value(&up) - value(&um)) / (2.0 * h1);
-        assert!((fd - d.grad[j]).abs() < 1e-8 * gscale, "grad {j}: {fd} vs {}", d.grad[j]);
+        assert!(
+            (fd - d.grad[j]).abs() < 1e-8 * gscale,
+            "grad {j}: {fd} vs {}",
+            d.grad[j]
+        );
         let (dp, dm) = (derivs(&up), derivs(&um));
         for i in 0..15 {
             let fd = (dp.grad[i] - dm.grad[i]) / (2.0 * h1);
@@ -75,7 +79,10 @@ fn sign_convention_on_a_flat_face() {
     let d = gap_derivatives([0.3, 0.6, -1.0], &nodes).unwrap();
     approx::assert_relative_eq!(d.gap, 1.0, epsilon = 1e-15);
     assert_eq!(d.projection.region, Region::Interior);
-    assert!(gap([0.3, 0.6, 0.5], &nodes).unwrap() < 0.0, "inside the wall is penetrated");
+    assert!(
+        gap([0.3, 0.6, 0.5], &nodes).unwrap() < 0.0,
+        "inside the wall is penetrated"
+    );
     approx::assert_relative_eq!(d.grad[2], -1.0, epsilon = 1e-15);
     // The master nodes share the normal by their shape functions at (ξ, η) = (−0.4, 0.2).
     let n = shape(-0.4, 0.2);
@@ -110,7 +117,10 @@ fn distance_form_hessian(xs: Vec3, nodes: &[Vec3; 4], z: [f64; 2], g: f64) -> [[
     let c = |k: usize| if k == 0 { -1.0 } else { nn[k - 1] };
     let dc = |k: usize, al: usize| if k == 0 { 0.0 } else { dn[k - 1][al] };
     let rh = dot(r, p.h);
-    let k = [[dot(t[0], t[0]), dot(t[0], t[1]) + rh], [dot(t[0], t[1]) + rh, dot(t[1], t[1])]];
+    let k = [
+        [dot(t[0], t[0]), dot(t[0], t[1]) + rh],
+        [dot(t[0], t[1]) + rh, dot(t[1], t[1])],
+    ];
     let det = k[0][0] * k[1][1] - k[0][1] * k[1][0];
     let kinv = [[k[1][1] / det, -k[0][1] / det], [-k[1][0] / det, k[0][0] / det]];
     let v: Vec<[f64; 15]> = (0..2)
@@ -146,7 +156,13 @@ fn interior_hessian_equals_the_distance_form() {
         let scale = max_abs(&d.hess);
         for i in 0..15 {
             for j in 0..15 {
-                assert!((d.hess[i][j] - other[i][j]).abs() < 1e-10 * scale, "{i},{j}");
+                assert!(
+                    (d.hess[i][j] - other[i][j]).abs() < 1e-10 * scale,
+                    "{i},{j}: {} vs {} at {:?}, z0 {z0:?} g0 {g0}",
+                    d.hess[i][j],
+                    other[i][j],
+                    d.projection
+                );
             }
         }
     }
@@ -169,7 +185,10 @@ fn edge_and_corner_derivatives_match_central_differences() {
         }
         let t = p.tangents(1.0, 1.0);
         let diag = add(scale(1.0 / norm(t[0]), t[0]), scale(1.0 / norm(t[1]), t[1]));
-        let xs = add(p.point(1.0, 1.0), add(scale(0.3, diag), scale(-0.2, p.normal(1.0, 1.0).0)));
+        let xs = add(
+            p.point(1.0, 1.0),
+            add(scale(0.3, diag), scale(-0.2, p.normal(1.0, 1.0).0)),
+        );
         check_against_differences(&flatten(xs, &nodes), Region::Corner);
     }
 }
@@ -222,12 +241,21 @@ fn projection_converges_beyond_the_centre_of_curvature_and_from_a_warm_start() {
     let mut rng = Rng::new(23);
     let nodes = curved_patch(&mut rng, 0.4);
     let p = Patch::new(&nodes);
-    // Far on the concave side, where r·h makes ∂²φ/∂ζ² indefinite over part of the patch.
+    // Far beyond the twisted patch, where r·h makes ∂²φ/∂ζ² indefinite and two opposite
+    // corners are both local minima: the sample start must pick the global one, a warm
+    // start may settle in the other.
     let xs = sub(p.c, scale(6.0, p.normal(0.0, 0.0).0));
     let cold = project(xs, &p).unwrap();
     let warm = project_from(xs, &p, [0.9, -0.9]).unwrap();
     assert!(cold.iterations <= 20 && warm.iterations <= 30);
-    assert!((cold.distance - warm.distance).abs() < 1e-12);
+    assert!(cold.distance <= warm.distance + 1e-12, "{cold:?} {warm:?}");
+    assert_eq!((cold.region, warm.region), (Region::Corner, Region::Corner));
+    let near = sub(p.point(0.3, -0.2), scale(0.1, p.normal(0.3, -0.2).0));
+    let warm = project_from(near, &p, [-1.0, 1.0]).unwrap();
+    assert!(
+        (warm.xi[0] - 0.3).abs() < 1e-12 && (warm.xi[1] + 0.2).abs() < 1e-12,
+        "{warm:?}"
+    );
 }
 
 #[test]

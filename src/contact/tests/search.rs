@@ -1,9 +1,9 @@
 //! Broad phase against brute force on a perturbed tube wall.
 
+use super::super::patch::Patch;
+use super::super::vec3::Vec3;
+use super::super::{nearest_faces, project, ContactError, FaceGrid, Nearest};
 use super::Rng;
-use crate::contact::patch::Patch;
-use crate::contact::vec3::Vec3;
-use crate::contact::{nearest_faces, project, ContactError, FaceGrid, Nearest};
 
 /// Inner face of a tube of radius r about z, nt × nz quads, nodes jittered by `jitter`;
 /// faces run (θ, z) so that y_ξ × y_η points radially out, into the wall.
@@ -13,7 +13,11 @@ pub fn tube(rng: &mut Rng, r: f64, len: f64, nt: usize, nz: usize, jitter: f64) 
         for i in 0..nt {
             let t = 2.0 * std::f64::consts::PI * i as f64 / nt as f64;
             let j = rng.vec3(jitter);
-            nodes.push([r * t.cos() + j[0], r * t.sin() + j[1], len * k as f64 / nz as f64 + j[2]]);
+            nodes.push([
+                r * t.cos() + j[0],
+                r * t.sin() + j[1],
+                len * k as f64 / nz as f64 + j[2],
+            ]);
         }
     }
     let id = |i: usize, k: usize| k * nt + i % nt;
@@ -56,7 +60,11 @@ fn grid_matches_brute_force_on_a_jittered_tube() {
             (None, None) => misses += 1,
             (Some(Nearest { face, projection }), Some(&(d, f))) => {
                 hits += 1;
-                assert!((projection.distance - d).abs() < 1e-12, "{} vs {d}", projection.distance);
+                assert!(
+                    (projection.distance - d).abs() < 1e-12,
+                    "{} vs {d}",
+                    projection.distance
+                );
                 // The face must agree unless a second face is as close (a shared edge).
                 let tied = reference.get(1).is_some_and(|&(d2, _)| d2 - d < 1e-12);
                 assert!(*face == f || tied, "face {face} vs {f} at {x:?}");
