@@ -3,6 +3,7 @@
 
 pub mod compare;
 pub mod identify;
+pub mod laplace;
 pub mod recording;
 pub mod sensitivity;
 pub mod synthetic;
