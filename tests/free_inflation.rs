@@ -4,26 +4,14 @@
 //! have whatever the resolution: reproducibility, the exact scaling of pressure with
 //! wall thickness, a monotone pressure–volume curve, and the contract's observables.
 
+mod common;
+use common::solve as run;
 use sizing::problem::Problem;
-use sizing::solve::ImplicitSettings;
-use sizing::{solve_implicit, Curve, Model};
 
 fn coarse(overrides: &[&str]) -> Problem {
-    let mut sets: Vec<String> = vec!["balloon.n_around=24".into(), "balloon.element_length=4.0".into()];
-    sets.extend(overrides.iter().map(|s| s.to_string()));
-    Problem::from_toml(
-        include_str!("../problems/ptsx405_free.toml"),
-        "ptsx405_free.toml",
-        &sets,
-    )
-    .unwrap()
-}
-
-fn run(problem: &Problem) -> (Model, Curve) {
-    let model = Model::from_problem(problem).unwrap();
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    assert!(curve.failure.is_none(), "{:?}", curve.failure);
-    (model, curve)
+    let mut sets = common::sets(&["balloon.n_around=24", "balloon.element_length=4.0"]);
+    sets.extend(common::sets(overrides));
+    common::problem("ptsx405_free.toml", &sets)
 }
 
 /// The same inputs give the same curve, bit for bit (parallel assembly scatters serially).

@@ -11,8 +11,9 @@
 use sizing::inverse::curve_sensitivities;
 use sizing::material::{MembraneLaw, Regime};
 use sizing::problem::Problem;
-use sizing::solve::ImplicitSettings;
-use sizing::{solve_implicit, Curve, Model};
+mod common;
+use common::solve;
+use sizing::{Curve, Model};
 
 fn coarse(extra: &[String]) -> Problem {
     let mut sets: Vec<String> = [
@@ -31,13 +32,6 @@ fn coarse(extra: &[String]) -> Problem {
         &sets,
     )
     .unwrap()
-}
-
-fn solve(problem: &Problem) -> (Model, Curve) {
-    let model = Model::from_problem(problem).unwrap();
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    assert!(curve.failure.is_none(), "{:?}", curve.failure);
-    (model, curve)
 }
 
 /// No Gauss point wrinkled or slack: the relaxed energy is C² there, so finite

@@ -9,30 +9,16 @@
 //!   u(r_i) = p r_i (1+ν)/E · ((1−2ν) r_i² + r_o²)/(r_o² − r_i²)
 //! to a few per cent (the 24-gon and two elements through the wall).
 
+mod common;
+use common::solve as run;
 use sizing::problem::Problem;
-use sizing::solve::ImplicitSettings;
 use sizing::units::mmhg_to_mpa;
-use sizing::{solve_implicit, Curve, Model};
+use sizing::Model;
 
 fn tube(extra: &[&str]) -> Problem {
-    let mut sets: Vec<String> = ["site.tube.n_around=24", "site.tube.n_along=20", "output.vtk_every=0"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    sets.extend(extra.iter().map(|s| s.to_string()));
-    Problem::from_toml(
-        include_str!("../problems/tube_compliance.toml"),
-        "tube_compliance.toml",
-        &sets,
-    )
-    .unwrap()
-}
-
-fn run(problem: &Problem) -> (Model, Curve) {
-    let model = Model::from_problem(problem).unwrap();
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    assert!(curve.failure.is_none(), "{:?}", curve.failure);
-    (model, curve)
+    let mut sets = common::sets(&["site.tube.n_around=24", "site.tube.n_along=20", "output.vtk_every=0"]);
+    sets.extend(common::sets(extra));
+    common::problem("tube_compliance.toml", &sets)
 }
 
 #[test]

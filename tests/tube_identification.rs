@@ -13,8 +13,8 @@ use sizing::inverse::curve_sensitivities;
 use sizing::inverse::identify::identify_gradient;
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::problem::Problem;
-use sizing::solve::ImplicitSettings;
-use sizing::{solve_implicit, Curve, Model};
+mod common;
+use common::solve as run;
 
 fn tube(extra: &[String]) -> Problem {
     let mut sets: Vec<String> = [
@@ -36,13 +36,6 @@ fn tube(extra: &[String]) -> Problem {
         &sets,
     )
     .unwrap()
-}
-
-fn run(problem: &Problem) -> (Model, Curve) {
-    let model = Model::from_problem(problem).unwrap();
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    assert!(curve.failure.is_none(), "{:?}", curve.failure);
-    (model, curve)
 }
 
 #[test]

@@ -1,0 +1,28 @@
+//! Shared helpers of the integration tests: the bundled problems with overrides, and a
+//! solve that must reach the end of its curve.
+#![allow(dead_code)] // each test binary uses a subset
+
+use sizing::problem::Problem;
+use sizing::solve::ImplicitSettings;
+use sizing::{solve_implicit, Curve, Model};
+
+/// `problems/NAME` with `PATH=VALUE` overrides.
+pub fn problem(name: &str, overrides: &[String]) -> Problem {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems")
+        .join(name);
+    Problem::load(&path, overrides).unwrap()
+}
+
+/// Overrides from string slices.
+pub fn sets(items: &[&str]) -> Vec<String> {
+    items.iter().map(|s| s.to_string()).collect()
+}
+
+/// Build and solve; the whole requested range must converge.
+pub fn solve(problem: &Problem) -> (Model, Curve) {
+    let model = Model::from_problem(problem).unwrap();
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    (model, curve)
+}
