@@ -340,13 +340,7 @@ impl Model {
     /// Regularisation weight per node: nodal reference area over the mean for membrane
     /// nodes, nodal reference volume over the mean for wall nodes (dimensionless).
     pub fn shift_weights(&self) -> Vec<f64> {
-        let mut area = vec![0.0; self.mesh.nodes.len()];
-        for e in &self.elements {
-            let quarter = 0.25 * e.reference_area();
-            for &n in &e.nodes {
-                area[n] += quarter;
-            }
-        }
+        let area = self.nodal_areas();
         let mut volume = vec![0.0; self.mesh.nodes.len()];
         if let Some(w) = &self.wall {
             for h in &w.hexes {
