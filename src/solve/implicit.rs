@@ -36,7 +36,7 @@ use std::time::Instant;
 const STALL_FACTOR: f64 = 100.0;
 
 /// Iterations of an increment in which the merit may grow (up to 4×).
-const LENIENT_ITERATIONS: usize = 3;
+const LENIENT_ITERATIONS: usize = 8;
 
 /// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
 const MAX_SHIFT: f64 = 1e3;
