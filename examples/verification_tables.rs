@@ -25,6 +25,7 @@ fn settings(v0_ml: f64, v_end_ml: f64, increments: usize) -> ImplicitSettings {
             v0_ml,
             v_end_ml,
             increments,
+            ..Default::default()
         },
         ..Problem::default()
     })
@@ -64,6 +65,7 @@ fn main() {
         v0_ml: v_ref,
         v_end_ml: v_ref * 1.15f64.powi(2),
         increments: 5,
+        ..Default::default()
     };
     let model = Model::from_problem(&problem).unwrap();
     let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&problem), &mut |_| {});

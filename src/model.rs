@@ -53,6 +53,8 @@ pub struct Model {
     pub law: MembraneOgden,
     /// Reference wall thickness, mm.
     pub thickness: f64,
+    /// Wall density, t/mm³ (explicit dynamics only; `balloon.density`).
+    pub density: f64,
     pub dofs: DofMap,
     /// Enclosed volume of the reference (stress-free) surface, mm³.
     pub v_ref: f64,
@@ -83,7 +85,9 @@ impl Model {
                 }
             }
         }
-        Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)
+        let mut model = Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)?;
+        model.density = b.density;
+        Ok(model)
     }
 
     /// Build from parts (verification cases use their own meshes and supports).
@@ -112,6 +116,7 @@ impl Model {
             elements,
             law,
             thickness,
+            density: crate::problem::DEFAULT_DENSITY,
             dofs: DofMap::new(held),
             v_ref: 0.0,
             v0_ml,

@@ -20,6 +20,7 @@ fn settings(v_end_ml: f64, increments: usize) -> ImplicitSettings {
             v0_ml: 1.0,
             v_end_ml,
             increments,
+            ..Default::default()
         },
         ..Problem::default()
     })

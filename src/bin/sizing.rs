@@ -6,7 +6,10 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sizing::mesh::balloon::profile_volume;
-use sizing::report::run::{write_curve_csv, write_summary, write_vtk_series, RunSummary};
+use sizing::report::run::{
+    write_curve_csv, write_energies_csv, write_summary, write_vtk_series, ExplicitSummary, RunSummary,
+};
+use sizing::solve::{run_explicit, ExplicitRun, ExplicitSettings};
 use sizing::{solve_implicit, Curve, ImplicitSettings, Model, Problem};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -104,14 +107,10 @@ fn progress_bar() -> ProgressBar {
 }
 
 fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
-    if solver != "implicit" {
-        anyhow::bail!("--solver {solver}: expected `implicit` (the explicit solver is not built yet)");
+    if solver != "implicit" && solver != "explicit" {
+        anyhow::bail!("--solver {solver}: expected `implicit` or `explicit`");
     }
     let model = Model::from_problem(problem).context("building the model")?;
-    let settings = ImplicitSettings {
-        trace: std::env::var_os("SIZING_TRACE").is_some(),
-        ..ImplicitSettings::from_problem(problem)
-    };
     eprintln!(
         "{}: {} membrane elements, {} unknowns; reference volume {:.3} ml (profile {:.3} ml, recorded V0 {:.2} ml)",
         if problem.title.is_empty() {
@@ -126,15 +125,36 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
         model.v0_ml
     );
     let bar = progress_bar();
-    let curve = solve_implicit(&model, &settings, &mut |f| bar.set_position((f * 1000.0) as u64));
+    let mut progress = |f: f64| bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    let (curve, explicit) = if solver == "explicit" {
+        let run = run_explicit(&model, &ExplicitSettings::from_problem(problem), &mut progress);
+        (run.curve.clone(), Some(run))
+    } else {
+        let settings = ImplicitSettings {
+            trace: std::env::var_os("SIZING_TRACE").is_some(),
+            ..ImplicitSettings::from_problem(problem)
+        };
+        (solve_implicit(&model, &settings, &mut progress), None)
+    };
     bar.finish_and_clear();
-    write_outputs(problem, &model, &curve, out)?;
+    write_outputs(problem, &model, &curve, explicit.as_ref(), out)?;
     let end = curve.points.last().expect("start point");
+    let work = match &explicit {
+        Some(run) => format!(
+            "{} time steps of {:.3e} s (limit: {}), max KE/IE once taut {:.2e}",
+            curve.stats.steps,
+            curve.stats.dt_min_s,
+            run.step_limit(),
+            curve.stats.max_kinetic_internal_ratio
+        ),
+        None => format!(
+            "{} increments, {} Newton iterations",
+            curve.stats.increments, curve.stats.newton_iterations
+        ),
+    };
     eprintln!(
-        "{}: {} increments, {} Newton iterations, {:.2} s; end {:.3} ml at {:.2} mmHg, diameter {:.2} mm",
+        "{}: {work}, {:.2} s; end {:.3} ml at {:.2} mmHg, diameter {:.2} mm",
         curve.status(),
-        curve.stats.increments,
-        curve.stats.newton_iterations,
         curve.stats.wall_s,
         end.volume_ml,
         end.pressure_mmhg,
@@ -149,13 +169,24 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
     })
 }
 
-fn write_outputs(problem: &Problem, model: &Model, curve: &Curve, out: &Path) -> Result<()> {
+fn write_outputs(
+    problem: &Problem,
+    model: &Model,
+    curve: &Curve,
+    explicit: Option<&ExplicitRun>,
+    out: &Path,
+) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     write_curve_csv(&out.join("curve.csv"), curve)?;
-    write_summary(
-        &out.join("summary.json"),
-        &RunSummary::new(model, curve, "implicit", &problem.title),
-    )?;
+    let solver = if explicit.is_some() { "explicit" } else { "implicit" };
+    let summary = RunSummary {
+        explicit: explicit.map(|run| ExplicitSummary::new(run, problem)),
+        ..RunSummary::new(model, curve, solver, &problem.title)
+    };
+    write_summary(&out.join("summary.json"), &summary)?;
+    if let Some(run) = explicit {
+        write_energies_csv(&out.join("energies.csv"), &run.history)?;
+    }
     write_vtk_series(out, model, curve, problem.output.vtk_every)?;
     Ok(())
 }

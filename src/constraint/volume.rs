@@ -136,6 +136,18 @@ pub fn quad_volume_derivatives(x: &[[f64; 3]; 4]) -> (f64, [f64; 12], [[f64; 12]
     (value, grad, hess)
 }
 
+/// Value and gradient only (explicit dynamics: the pressure force is p ∂V/∂x, no Hessian).
+pub fn quad_volume_gradient(x: &[[f64; 3]; 4]) -> (f64, [f64; 12]) {
+    const K: f64 = 1.0 / 24.0;
+    let (s, p, q) = quad_spq(x);
+    let (pq, qs, sp) = (cross(p, q), cross(q, s), cross(s, p));
+    let mut grad = [0.0; 12];
+    for ((ga, &al), &be) in grad.chunks_exact_mut(3).zip(&ALPHA).zip(&BETA) {
+        ga.copy_from_slice(&scale(K, add(pq, add(scale(al, qs), scale(be, sp)))));
+    }
+    (dot(s, pq) / 24.0, grad)
+}
+
 /// Signed volume contribution (1/6) x0·(x1 × x2) of a flat triangle.
 pub fn triangle_volume(x: &[[f64; 3]; 3]) -> f64 {
     dot(x[0], cross(x[1], x[2])) / 6.0
@@ -155,6 +167,16 @@ pub fn triangle_volume_derivatives(x: &[[f64; 3]; 3]) -> (f64, [f64; 9], [[f64; 
         put_skew(&mut hess, b, a, scale(K, x[c]));
     }
     (value, grad, hess)
+}
+
+/// Value and gradient (9, node-major) of a flat triangle's contribution.
+pub fn triangle_volume_gradient(x: &[[f64; 3]; 3]) -> (f64, [f64; 9]) {
+    const K: f64 = 1.0 / 6.0;
+    let mut grad = [0.0; 9];
+    for a in 0..3 {
+        grad[3 * a..3 * a + 3].copy_from_slice(&scale(K, cross(x[(a + 1) % 3], x[(a + 2) % 3])));
+    }
+    (dot(x[0], cross(x[1], x[2])) / 6.0, grad)
 }
 
 #[cfg(test)]
@@ -501,12 +523,15 @@ mod tests {
             check_fd(xq, |y| {
                 let d = quad_volume_derivatives(&unflatten(y));
                 assert_eq!(d.0, quad_volume(&unflatten(y)));
+                // The gradient-only kernel does the same arithmetic: equal to the bit.
+                assert_eq!(quad_volume_gradient(&unflatten(y)), (d.0, d.1));
                 d
             });
             let xt: [f64; 9] = std::array::from_fn(|_| 1.5 * rng.uniform());
             check_fd(xt, |y| {
                 let d = triangle_volume_derivatives(&unflatten(y));
                 assert_eq!(d.0, triangle_volume(&unflatten(y)));
+                assert_eq!(triangle_volume_gradient(&unflatten(y)), (d.0, d.1));
                 d
             });
         }

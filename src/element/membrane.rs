@@ -145,6 +145,30 @@ impl MembraneQuad {
             .sum()
     }
 
+    /// Energy and gradient only (explicit dynamics: the internal force is the gradient),
+    /// the gradient into `grad` (overwritten, node-major). Same formula as the gradient of
+    /// [`Self::energy_grad_hess`], with the law's first-order path.
+    pub fn energy_grad(&self, x: &[[f64; 3]; 4], thickness: f64, law: &dyn MembraneLaw, grad: &mut [f64; 12]) -> f64 {
+        *grad = [0.0; 12];
+        let mut energy = 0.0;
+        for gp in &self.gauss {
+            let (f1, f2, c) = Self::gauss_c(gp, x);
+            let (w, g) = law.energy_grad(c);
+            let scale = thickness * gp.area;
+            energy += scale * w;
+            let b = &gp.dn;
+            for a in 0..4 {
+                // Σ_k g_k ∂c_k/∂x_a with ∂c/∂x_a = (2 b_a1 F1, 2 b_a2 F2, b_a1 F2 + b_a2 F1)
+                let s1 = 2.0 * g[0] * b[a][0] + g[2] * b[a][1];
+                let s2 = 2.0 * g[1] * b[a][1] + g[2] * b[a][0];
+                for i in 0..3 {
+                    grad[3 * a + i] += scale * (s1 * f1[i] + s2 * f2[i]);
+                }
+            }
+        }
+        energy
+    }
+
     /// Energy, gradient and tangent into `out` (overwritten).
     pub fn energy_grad_hess(&self, x: &[[f64; 3]; 4], thickness: f64, law: &dyn MembraneLaw, out: &mut QuadOut) {
         *out = QuadOut::default();
@@ -245,6 +269,45 @@ mod tests {
                     (fd - out.hess[j][k]).abs() < 1e-6 * hscale,
                     "hess {j},{k}: {fd} vs {}",
                     out.hess[j][k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn gradient_path_matches_the_hessian_path() {
+        // Both paths run the same branch; λ3 gets one dual Newton refinement on the
+        // gradient path and two on the Hessian path (one per derivative order, see
+        // material::reduced), so gradients agree to rounding (measured 4e-15 of the
+        // largest entry) and energies to what the extra step changes (measured 1.1e-13
+        // relative, as the material tests find for the law alone).
+        let reference = reference();
+        let quad = MembraneQuad::new(0, [0, 1, 2, 3], &reference).unwrap();
+        let law = MembraneOgden {
+            compression_stiffness: 1e-3,
+            ..MembraneOgden::ptsx405()
+        };
+        let taut = stretched(&reference);
+        // Compressed along one direction: wrinkled and slack Gauss points.
+        let squeezed: [[f64; 3]; 4] = std::array::from_fn(|a| {
+            let p = reference[a];
+            [1.08 * p[0], 0.9 * p[1], p[2]]
+        });
+        let slack: [[f64; 3]; 4] = std::array::from_fn(|a| reference[a].map(|v| 0.95 * v));
+        for x in [taut, squeezed, slack] {
+            let mut out = QuadOut::default();
+            quad.energy_grad_hess(&x, 0.05, &law, &mut out);
+            let mut grad = [0.0; 12];
+            let energy = quad.energy_grad(&x, 0.05, &law, &mut grad);
+            let scale = out.grad.iter().map(|g| g.abs()).fold(0.0, f64::max);
+            assert!(scale > 0.0);
+            assert!((energy - out.energy).abs() <= 1e-12 * out.energy.abs());
+            for k in 0..12 {
+                assert!(
+                    (grad[k] - out.grad[k]).abs() <= 1e-12 * scale,
+                    "{k}: {} vs {}",
+                    grad[k],
+                    out.grad[k]
                 );
             }
         }

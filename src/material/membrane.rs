@@ -47,7 +47,7 @@ use crate::material::reduced::Reduced;
 use crate::material::spectral::principal_squares;
 use crate::material::{DualScalar, Ogden};
 use nalgebra::{U1, U3};
-use num_dual::Dual2SVec64;
+use num_dual::{Dual2SVec64, DualSVec64};
 
 /// States with λ1² − 1 below this are slack. Without the margin, rounding in c = FᵀF
 /// (a few 1e-16 at the stress-free reference) selects the wrinkled branch with a major
@@ -71,6 +71,12 @@ pub enum Regime {
 pub trait MembraneLaw: Send + Sync {
     /// Energy per reference volume W, its gradient dW/dc and Hessian d2W/dc2 w.r.t. c = (C11, C22, C12).
     fn energy_grad_hess(&self, c: [f64; 3]) -> (f64, [f64; 3], [[f64; 3]; 3]);
+    /// Energy and gradient only (explicit dynamics needs no tangent). The default takes
+    /// them from [`Self::energy_grad_hess`]; laws override it with a cheaper first-order path.
+    fn energy_grad(&self, c: [f64; 3]) -> (f64, [f64; 3]) {
+        let (w, g, _) = self.energy_grad_hess(c);
+        (w, g)
+    }
     fn energy(&self, c: [f64; 3]) -> f64;
     fn regime(&self, c: [f64; 3]) -> Regime;
     /// Through-thickness stretch λ3 (for output; 1 if slack).
@@ -218,6 +224,16 @@ impl MembraneLaw for MembraneOgden {
             [g[0], g[1], g[2]],
             [0, 1, 2].map(|i| [h[(i, 0)], h[(i, 1)], h[(i, 2)]]),
         )
+    }
+
+    /// First-order duals: the same branch and the same dual Newton refinement of λ3 as
+    /// the Hessian path (one refinement step already gives exact gradients, see
+    /// [`crate::material::reduced`]), with 3 derivative components instead of 3 + 9.
+    fn energy_grad(&self, c: [f64; 3]) -> (f64, [f64; 3]) {
+        let x = [0, 1, 2].map(|i| DualSVec64::<3>::from_re(c[i]).derivative(i));
+        let w = self.energy_dual(x);
+        let g = w.eps.unwrap_generic(U3, U1);
+        (w.re, [g[0], g[1], g[2]])
     }
 
     fn energy(&self, c: [f64; 3]) -> f64 {

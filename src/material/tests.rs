@@ -554,17 +554,24 @@ fn timing_energy_grad_hess() {
             samples.push(start.elapsed().as_secs_f64() / n as f64);
         }
         samples.sort_by(f64::total_cmp);
-        let f64_time = {
+        let per_call = |f: &dyn Fn([f64; 3])| {
             let start = Instant::now();
             for _ in 0..20000 {
-                black_box(rel.energy(black_box(c)));
+                f(black_box(c));
             }
             start.elapsed().as_secs_f64() / 20000.0
         };
+        let f64_time = per_call(&|c| {
+            black_box(rel.energy(c));
+        });
+        let grad_time = per_call(&|c| {
+            black_box(rel.energy_grad(c));
+        });
         println!(
-            "{name:20}: energy_grad_hess median {:.3} µs (min {:.3}), energy {:.3} µs",
+            "{name:20}: energy_grad_hess median {:.3} µs (min {:.3}), energy_grad {:.3} µs, energy {:.3} µs",
             samples[50] * 1e6,
             samples[0] * 1e6,
+            grad_time * 1e6,
             f64_time * 1e6
         );
     }

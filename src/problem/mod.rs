@@ -184,6 +184,18 @@ impl Problem {
             "at least 1",
             inf.increments.to_string(),
         )?;
+        check(
+            positive(inf.flow_ml_per_h),
+            "inflation.flow_ml_per_h",
+            "a positive flow in ml/h",
+            inf.flow_ml_per_h.to_string(),
+        )?;
+        check(
+            positive(b.density),
+            "balloon.density",
+            "a positive density in t/mm^3 (1.1e-9 = 1100 kg/m^3)",
+            b.density.to_string(),
+        )?;
         let s = &self.solver;
         check(
             positive(s.newton_tol) && s.newton_tol < 1.0,
@@ -208,6 +220,61 @@ impl Problem {
             "solver.regularisation",
             "a relative shift in (0, 1)",
             s.regularisation.to_string(),
+        )?;
+        let e = &self.explicit;
+        check(
+            positive(e.time_scale) && e.time_scale <= 1.0,
+            "explicit.time_scale",
+            "a factor in (0, 1]: simulated / physical inflation time",
+            e.time_scale.to_string(),
+        )?;
+        check(
+            positive(e.fill_bulk_modulus),
+            "explicit.fill_bulk_modulus",
+            "a positive bulk modulus in MPa",
+            e.fill_bulk_modulus.to_string(),
+        )?;
+        check(
+            e.flow_ramp.is_finite() && (0.0..0.5).contains(&e.flow_ramp),
+            "explicit.flow_ramp",
+            "a fraction in [0, 0.5) of the inflation time",
+            e.flow_ramp.to_string(),
+        )?;
+        check(
+            e.damping.is_finite() && e.damping >= 0.0,
+            "explicit.damping",
+            "a coefficient >= 0 in 1/s",
+            e.damping.to_string(),
+        )?;
+        check(
+            e.mass_scale.is_finite() && e.mass_scale >= 1.0,
+            "explicit.mass_scale",
+            "a factor >= 1 on the density",
+            e.mass_scale.to_string(),
+        )?;
+        check(
+            e.target_dt.is_finite() && e.target_dt >= 0.0,
+            "explicit.target_dt",
+            "a time step >= 0 in s (0: no selective mass scaling)",
+            e.target_dt.to_string(),
+        )?;
+        check(
+            positive(e.courant) && e.courant <= 1.0,
+            "explicit.courant",
+            "a fraction in (0, 1] of the stable time step",
+            e.courant.to_string(),
+        )?;
+        check(
+            e.taut_pressure_mmhg.is_finite() && e.taut_pressure_mmhg >= 0.0,
+            "explicit.taut_pressure_mmhg",
+            "a pressure >= 0 in mmHg",
+            e.taut_pressure_mmhg.to_string(),
+        )?;
+        check(
+            e.max_steps >= 1,
+            "explicit.max_steps",
+            "at least 1",
+            e.max_steps.to_string(),
         )?;
         Ok(())
     }

@@ -25,6 +25,12 @@ pub fn unit_of(path: &str) -> &'static str {
         "balloon.ogden.d" => "1/MPa",
         "site.wall.E" => "MPa",
         "inflation.v0_ml" | "inflation.v_end_ml" => "ml",
+        "inflation.flow_ml_per_h" => "ml/h",
+        "balloon.density" => "t/mm^3",
+        "explicit.fill_bulk_modulus" => "MPa",
+        "explicit.damping" => "1/s",
+        "explicit.target_dt" => "s",
+        "explicit.taut_pressure_mmhg" => "mmHg",
         "site.wall.law" | "balloon.ends" | "title" | "balloon.relaxed" => "choice",
         _ => "-",
     }
@@ -206,5 +212,7 @@ mod tests {
         assert_eq!(unit_of("balloon.ogden.mu[2]"), "MPa");
         assert_eq!(unit_of("balloon.thickness"), "mm");
         assert_eq!(unit_of("inflation.v0_ml"), "ml");
+        assert_eq!(unit_of("balloon.density"), "t/mm^3");
+        assert_eq!(unit_of("explicit.fill_bulk_modulus"), "MPa");
     }
 }

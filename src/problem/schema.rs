@@ -7,6 +7,9 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Wall density of a polyurethane-like balloon, t/mm³ (1100 kg/m³).
+pub const DEFAULT_DENSITY: f64 = 1.1e-9;
+
 /// A complete problem: balloon, inflation protocol, solver and output.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -15,6 +18,7 @@ pub struct Problem {
     pub balloon: BalloonSpec,
     pub inflation: InflationSpec,
     pub solver: SolverSpec,
+    pub explicit: ExplicitSpec,
     pub output: OutputSpec,
 }
 
@@ -44,6 +48,8 @@ pub struct BalloonSpec {
     /// Fraction of the plane-stress energy kept in compression by the relaxed law.
     pub compression_stiffness: f64,
     pub ends: EndCondition,
+    /// Wall density in t/mm³ (1.1e-9 t/mm³ = 1100 kg/m³); only explicit dynamics uses it.
+    pub density: f64,
     pub ogden: OgdenSpec,
 }
 
@@ -68,6 +74,8 @@ pub struct InflationSpec {
     pub v_end_ml: f64,
     /// Number of equal volume increments to start with (the solver adapts them).
     pub increments: usize,
+    /// Pump flow in ml/h (the study's syringe pump: 60 ml/h); sets the explicit run's time.
+    pub flow_ml_per_h: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -82,6 +90,39 @@ pub struct SolverSpec {
     pub max_cutbacks: usize,
     /// Fixed diagonal regularisation, relative to the membrane's stiffness scale.
     pub regularisation: f64,
+}
+
+/// Explicit dynamics (`--solver explicit`): central differences, lumped mass, the balloon
+/// as a cavity of compressible fill fed at the pump's flow (notes/explicit.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExplicitSpec {
+    /// Simulated inflation time / physical inflation time ((v_end − v0) / flow); < 1
+    /// compresses time (the pump runs faster by 1/time_scale).
+    pub time_scale: f64,
+    /// Bulk modulus K_f of the fill in MPa, p = K_f ln(V_fluid / V) (water ≈ 2200 MPa).
+    pub fill_bulk_modulus: f64,
+    /// Start-up of the pump (smoothstep from zero to full flow) as a fraction of the
+    /// simulated inflation time.
+    pub flow_ramp: f64,
+    /// Mass-proportional damping coefficient α in 1/s (force α m v): critical for a mode
+    /// of angular frequency α/2.
+    pub damping: f64,
+    /// Uniform factor on the density (≥ 1): the stable step grows by its square root.
+    pub mass_scale: f64,
+    /// Selective mass scaling: elements whose stable step is below this (s) get mass
+    /// until it is reached (0: off).
+    pub target_dt: f64,
+    /// Fraction of the stable time step used (Courant factor).
+    pub courant: f64,
+    /// Fill pressure (mmHg) from which the balloon counts as taut: the kinetic/internal
+    /// energy ratio is judged above it (at the stress-free start the internal energy is ~0).
+    pub taut_pressure_mmhg: f64,
+    /// Number of equal cavity-volume intervals in the output curve (0: inflation.increments,
+    /// so that the points fall on the implicit solver's volumes).
+    pub output_points: usize,
+    /// The run stops with a partial curve after this many time steps.
+    pub max_steps: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -101,6 +142,7 @@ impl Default for BalloonSpec {
             relaxed: true,
             compression_stiffness: 1e-3,
             ends: EndCondition::Fixed,
+            density: DEFAULT_DENSITY,
             ogden: OgdenSpec::default(),
         }
     }
@@ -123,6 +165,7 @@ impl Default for InflationSpec {
             v0_ml: 69.75,
             v_end_ml: 83.55,
             increments: 6,
+            flow_ml_per_h: 60.0,
         }
     }
 }
@@ -135,6 +178,23 @@ impl Default for SolverSpec {
             max_newton: 40,
             max_cutbacks: 10,
             regularisation: 1e-8,
+        }
+    }
+}
+
+impl Default for ExplicitSpec {
+    fn default() -> Self {
+        ExplicitSpec {
+            time_scale: 2e-5,
+            fill_bulk_modulus: 2200.0,
+            flow_ramp: 0.05,
+            damping: 4000.0,
+            mass_scale: 1.0,
+            target_dt: 0.0,
+            courant: 0.8,
+            taut_pressure_mmhg: 20.0,
+            output_points: 0,
+            max_steps: 20_000_000,
         }
     }
 }

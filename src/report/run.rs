@@ -7,6 +7,8 @@ use super::vtk::{write_pvd, write_vtu, CellKind, Field, VtkPiece};
 use super::ReportError;
 use crate::material::{MembraneLaw, Regime};
 use crate::model::Model;
+use crate::problem::Problem;
+use crate::solve::explicit::{EnergySample, ExplicitRun};
 use crate::solve::{Curve, SolveStats};
 use serde::Serialize;
 use std::io::Write;
@@ -37,6 +39,66 @@ pub struct RunSummary {
     #[serde(rename = "end_pressure_mmHg")]
     pub end_pressure_mmhg: f64,
     pub end_diameter_mm: f64,
+    /// Explicit runs only (absent from an implicit run's summary).
+    #[serde(flatten)]
+    pub explicit: Option<ExplicitSummary>,
+}
+
+/// The explicit run's step, scaling and quasi-static check, beside the common fields.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExplicitSummary {
+    pub steps: usize,
+    /// Smallest and largest time step used, s.
+    pub dt_s: f64,
+    pub dt_max_s: f64,
+    /// Stable step of the membrane alone and of the fill alone (smallest over the run), s.
+    pub dt_membrane_s: f64,
+    pub dt_fill_s: f64,
+    /// "membrane" or "fill": the smaller of the two.
+    pub dt_limit: String,
+    /// Textbook estimate L_min / c_d of the membrane's step, s (for comparison).
+    pub dt_wave_s: f64,
+    pub time_scale: f64,
+    pub simulated_time_s: f64,
+    pub mass_scale: f64,
+    pub added_mass_fraction: f64,
+    #[serde(rename = "fill_bulk_modulus_MPa")]
+    pub fill_bulk_modulus_mpa: f64,
+    pub damping_per_s: f64,
+    /// Largest KE/IE once the balloon is taut (fill pressure above taut_pressure_mmHg).
+    pub max_kinetic_internal_ratio: f64,
+    #[serde(rename = "taut_pressure_mmHg")]
+    pub taut_pressure_mmhg: f64,
+    /// Volume at which the balloon became taut (null if it never did).
+    pub taut_volume_ml: Option<f64>,
+    /// Largest |KE + IE + D − W| / max(W, KE + IE + D) over the run.
+    pub energy_balance_error: f64,
+}
+
+impl ExplicitSummary {
+    pub fn new(run: &ExplicitRun, problem: &Problem) -> ExplicitSummary {
+        let s = &run.curve.stats;
+        let e = &problem.explicit;
+        ExplicitSummary {
+            steps: s.steps,
+            dt_s: s.dt_min_s,
+            dt_max_s: s.dt_max_s,
+            dt_membrane_s: s.dt_membrane_s,
+            dt_fill_s: s.dt_fill_s,
+            dt_limit: run.step_limit().to_string(),
+            dt_wave_s: run.dt_wave_s,
+            time_scale: e.time_scale,
+            simulated_time_s: s.simulated_time_s,
+            mass_scale: s.mass_scale,
+            added_mass_fraction: s.added_mass_fraction,
+            fill_bulk_modulus_mpa: e.fill_bulk_modulus,
+            damping_per_s: e.damping,
+            max_kinetic_internal_ratio: s.max_kinetic_internal_ratio,
+            taut_pressure_mmhg: e.taut_pressure_mmhg,
+            taut_volume_ml: run.taut_volume_ml,
+            energy_balance_error: s.energy_balance_error,
+        }
+    }
 }
 
 impl RunSummary {
@@ -50,6 +112,7 @@ impl RunSummary {
             assembly_s,
             factor_s,
             solve_s,
+            ..
         } = curve.stats;
         let end = curve.points.last().copied().expect("a curve has its start point");
         RunSummary {
@@ -72,6 +135,7 @@ impl RunSummary {
             end_volume_ml: end.volume_ml,
             end_pressure_mmhg: end.pressure_mmhg,
             end_diameter_mm: end.diameter_mm,
+            explicit: None,
         }
     }
 }
@@ -91,6 +155,30 @@ pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
         text.push_str(&format!(
             "{:.6},{:.6},{:.6},{:.6},{:.6},{}\n",
             p.volume_ml, p.pressure_mmhg, p.diameter_mm, p.diameter_ap_mm, p.diameter_lat_mm, p.newton_iterations
+        ));
+    }
+    std::fs::write(path, text).map_err(io_error(path))
+}
+
+/// Write `energies.csv` (explicit runs): the energy history, N·mm, s, ml, mmHg.
+pub fn write_energies_csv(path: &Path, history: &[EnergySample]) -> Result<(), ReportError> {
+    let mut text = String::from(
+        "time_s,step,dt_s,volume_ml,fluid_volume_ml,pressure_mmHg,kinetic_Nmm,internal_Nmm,external_work_Nmm,damping_Nmm,fill_Nmm\n",
+    );
+    for h in history {
+        text.push_str(&format!(
+            "{:.9e},{},{:.6e},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
+            h.time_s,
+            h.step,
+            h.dt_s,
+            h.volume_ml,
+            h.fluid_volume_ml,
+            h.pressure_mmhg,
+            h.kinetic,
+            h.internal,
+            h.external_work,
+            h.damping,
+            h.fill
         ));
     }
     std::fs::write(path, text).map_err(io_error(path))

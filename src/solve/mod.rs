@@ -2,9 +2,11 @@
 //! converged point, the reason it stopped, and where its time went. A failure keeps the
 //! converged part of the curve.
 
+pub mod explicit;
 pub mod implicit;
 pub mod linear;
 
+pub use explicit::{run_explicit, solve_explicit, ExplicitRun, ExplicitSettings};
 pub use implicit::{solve_implicit, ImplicitSettings};
 
 use serde::Serialize;
@@ -37,6 +39,13 @@ pub enum Failure {
     },
     #[error("non-finite residual at {volume_ml:.4} ml")]
     NonFinite { volume_ml: f64 },
+    /// Explicit dynamics: the energy balance broke (KE + IE + D and the work W differ by
+    /// more than 5 %), the signature of a time step above the stable limit.
+    #[error("explicit run unstable at {volume_ml:.4} ml (t = {time_s:.3e} s): energy balance error {error:.2e}")]
+    Unstable { volume_ml: f64, time_s: f64, error: f64 },
+    /// Explicit dynamics: the step budget (`explicit.max_steps`) ran out.
+    #[error("explicit run stopped after {steps} time steps at {volume_ml:.4} ml")]
+    StepLimit { volume_ml: f64, steps: usize },
 }
 
 impl Failure {
@@ -45,11 +54,15 @@ impl Failure {
         match self {
             Failure::IncrementTooSmall { .. } => "increment_too_small",
             Failure::NonFinite { .. } => "non_finite",
+            Failure::StepLimit { .. } => "step_limit",
+            Failure::Unstable { .. } => "unstable",
         }
     }
 }
 
-/// Counts and wall time of a solve, in seconds.
+/// Counts and wall time of a solve, in seconds. The implicit solver fills the first
+/// block; explicit dynamics counts its output intervals as `increments`, its force
+/// evaluations as `assembly_s`, and fills the second block (zero for implicit runs).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct SolveStats {
     pub increments: usize,
@@ -60,6 +73,26 @@ pub struct SolveStats {
     pub assembly_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
+    /// Explicit: central-difference time steps taken.
+    pub steps: usize,
+    /// Explicit: smallest and largest time step used, s.
+    pub dt_min_s: f64,
+    pub dt_max_s: f64,
+    /// Explicit: smallest stable step over the run of the membrane alone and of the fill
+    /// alone, s (the smaller one limits the step).
+    pub dt_membrane_s: f64,
+    pub dt_fill_s: f64,
+    /// Explicit: uniform density factor, and the mass added by selective scaling as a
+    /// fraction of the wall's mass.
+    pub mass_scale: f64,
+    pub added_mass_fraction: f64,
+    /// Explicit: simulated inflation time, s.
+    pub simulated_time_s: f64,
+    /// Explicit: largest kinetic/internal energy ratio once the balloon is taut.
+    pub max_kinetic_internal_ratio: f64,
+    /// Explicit: largest |KE + IE + D − W| / max(W, KE + IE + D) over the run (W the fill
+    /// pressure's work), once the energies are above rounding.
+    pub energy_balance_error: f64,
 }
 
 /// The result of a solve.

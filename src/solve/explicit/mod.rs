@@ -1,0 +1,474 @@
+//! Explicit dynamics of the balloon filled by the pump: central differences, lumped mass,
+//! a cavity of compressible fill (notes/explicit.md has the choices and the numbers).
+//!
+//! Equations of motion, M the lumped mass (`mass`), α the mass-proportional damping:
+//!
+//! ```text
+//!   M ẍ + α M ẋ = p ∇V(x) − ∇Π(x) + f_other(x),    p = K_f ln(V_f(t) / V(x)),
+//! ```
+//!
+//! V_f(t) the fill delivered by the pump (`cavity`), Π the membrane energy, f_other the
+//! seam for penalty contact ([`forces::NodalForce`]; none yet). Central differences with
+//! velocities at half steps and a step Δt_{n+1/2} that may change between steps:
+//!
+//! ```text
+//!   h_n       = (Δt_{n−1/2} + Δt_{n+1/2}) / 2            (Δt_{−1/2} = 0: start at rest)
+//!   v_{n+1/2} = [(1 − α h_n/2) v_{n−1/2} + h_n M⁻¹ f_n] / (1 + α h_n/2)
+//!   x_{n+1}   = x_n + Δt_{n+1/2} v_{n+1/2}
+//! ```
+//!
+//! (the damping force at step n uses v_n = (v_{n−1/2} + v_{n+1/2})/2; M is diagonal, so the
+//! update stays explicit). Mass-proportional damping decays every under-damped mode at the
+//! same rate α/2 and leaves an over-damped mode of frequency ω < α/2 a lag time α/ω²; its
+//! force α M ẋ on the steadily inflating wall (speed u̇) costs a pressure of about
+//! ρ H α u̇ (0.15 mmHg at the defaults), which is the price of quasi-static runs.
+//!
+//! Energies at step n, v_n as above:
+//!
+//! ```text
+//!   KE = ½ v_nᵀ M v_n,   IE = Π(x_n) + Σ E_other(x_n),
+//!   W  = Σ_k ½ (p_k + p_{k+1}) (V_{k+1} − V_k)   (work of the fill pressure on the wall),
+//!   D  = Σ_k α h_k v_kᵀ M v_k                     (dissipated by damping),
+//! ```
+//!
+//! and the balance KE + IE + D = W holds to O(Δt²); its largest relative error is reported, and
+//! an error above `UNSTABLE_BALANCE` stops the run as unstable (a mode growing past the
+//! stable step draws energy from nowhere; the positions would otherwise run through the
+//! remaining output volumes in a few steps and report them as converged). The
+//! fill's own stored energy is recorded beside them. KE/IE is the quasi-static check;
+//! it is judged only once the balloon is taut, taken as the fill pressure having reached
+//! `taut_pressure` (default 20 mmHg): before that the wall is being accelerated from rest,
+//! IE ≈ 0 and KE/IE is of order one whatever the time scale. A regime count does not
+//! serve: the pressure stretches every Gauss point of the stress-free wall at once, so
+//! they are "taut" from the first steps at strains of 1e-6.
+//!
+//! Output: the curve at equal steps of the cavity volume V(x), so that the points fall on
+//! the implicit solver's volumes: when V crosses a target between steps n and n+1, the
+//! positions and the pressure are interpolated linearly in between. The reported volume
+//! is V0 + (V(x) − V_ref) as for the implicit solver; the pump has then delivered slightly
+//! more, V(x) (e^{p/K_f} − 1) of fill compression (0.0014 ml for water at 330 mmHg).
+//!
+//! The stable step (`stable`) is recomputed every 2 % of the delivered volume, since the
+//! wall stiffens and the cavity grows as the balloon inflates.
+
+pub mod cavity;
+pub mod forces;
+pub mod mass;
+pub mod stable;
+
+use self::cavity::Cavity;
+use self::forces::{MembraneForces, NodalForce};
+use self::mass::LumpedMass;
+use self::stable::{element_bounds, step_of, wave_speed_step};
+use super::{Curve, Failure, SolveStats};
+use crate::model::Model;
+use crate::observe::observe_point;
+use crate::problem::Problem;
+use crate::units::{ml_to_mm3, mm3_to_ml, mmhg_to_mpa, mpa_to_mmhg};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Stable-step bounds are refreshed each time this fraction of the volume is delivered.
+const RECOMPUTE_FRACTION: f64 = 0.02;
+/// Energy balance error (relative to the larger of W and KE + IE + D) that marks a run as
+/// unstable: stable runs stay near 1e-7, an unstable mode grows by a factor > 2 a step.
+const UNSTABLE_BALANCE: f64 = 0.05;
+/// The balance test waits until the energies exceed the work of 1 mmHg on this fraction
+/// of the reference volume: in the first steps from rest every energy grows as a high
+/// power of t (the pump starts as t³) and the O(Δt²) balance is O(1) relative, while an
+/// unstable mode passes the floor within a few steps of growing by > 2 per step.
+const ENERGY_FLOOR_VOLUME: f64 = 1e-3;
+
+/// Settings of the explicit solver (internal units: mm, mm³, s, MPa).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExplicitSettings {
+    /// The run ends when the cavity holds this absolute volume, ml.
+    pub v_end_ml: f64,
+    /// Equal cavity-volume intervals of the output curve.
+    pub output_points: usize,
+    /// Simulated pump flow, mm³/s (the physical flow divided by the time scale).
+    pub flow: f64,
+    /// Start-up time of the pump, s.
+    pub flow_ramp: f64,
+    /// K_f, MPa.
+    pub fill_bulk_modulus: f64,
+    /// α, 1/s.
+    pub damping: f64,
+    /// Uniform factor on the density.
+    pub mass_scale: f64,
+    /// Selective mass scaling target, s (0: off).
+    pub target_dt: f64,
+    /// Fraction of the stable step used.
+    pub courant: f64,
+    pub max_steps: usize,
+    /// Energy samples kept over the run (for energies.csv).
+    pub samples: usize,
+    /// Fill pressure (MPa) from which the balloon counts as taut and KE/IE is judged.
+    pub taut_pressure: f64,
+}
+
+impl ExplicitSettings {
+    pub fn from_problem(problem: &Problem) -> ExplicitSettings {
+        let (inf, e) = (&problem.inflation, &problem.explicit);
+        let flow_physical = ml_to_mm3(inf.flow_ml_per_h) / 3600.0;
+        let flow = flow_physical / e.time_scale;
+        let inflation_time = ml_to_mm3(inf.v_end_ml - inf.v0_ml) / flow;
+        ExplicitSettings {
+            v_end_ml: inf.v_end_ml,
+            output_points: if e.output_points == 0 {
+                inf.increments
+            } else {
+                e.output_points
+            },
+            flow,
+            flow_ramp: e.flow_ramp * inflation_time,
+            fill_bulk_modulus: e.fill_bulk_modulus,
+            damping: e.damping,
+            mass_scale: e.mass_scale,
+            target_dt: e.target_dt,
+            courant: e.courant,
+            max_steps: e.max_steps,
+            samples: 400,
+            taut_pressure: mmhg_to_mpa(e.taut_pressure_mmhg),
+        }
+    }
+}
+
+/// Energies and state of the run at one time (N·mm, s, ml, mmHg).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EnergySample {
+    pub time_s: f64,
+    pub step: usize,
+    pub dt_s: f64,
+    pub volume_ml: f64,
+    /// Fill delivered by the pump (its zero-pressure volume), absolute, ml.
+    pub fluid_volume_ml: f64,
+    #[serde(rename = "pressure_mmHg")]
+    pub pressure_mmhg: f64,
+    pub kinetic: f64,
+    pub internal: f64,
+    pub external_work: f64,
+    pub damping: f64,
+    pub fill: f64,
+}
+
+/// The curve and what the explicit run recorded beside it.
+#[derive(Debug, Clone)]
+pub struct ExplicitRun {
+    pub curve: Curve,
+    pub history: Vec<EnergySample>,
+    /// Textbook membrane step L_min/c_d at the start (s), for comparison with the bound used.
+    pub dt_wave_s: f64,
+    /// Absolute volume (ml) at which the balloon counted as taut, if it did.
+    pub taut_volume_ml: Option<f64>,
+}
+
+impl ExplicitRun {
+    /// Which bound limits the step: "membrane" or "fill" (the smaller stable step over the run).
+    pub fn step_limit(&self) -> &'static str {
+        if self.curve.stats.dt_membrane_s <= self.curve.stats.dt_fill_s {
+            "membrane"
+        } else {
+            "fill"
+        }
+    }
+}
+
+/// Eigenvalue bounds (1/s²) of the three stiffness parts at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    pub membrane: f64,
+    pub fill: f64,
+    pub other: f64,
+}
+
+impl Limits {
+    /// The step used: Courant factor × 2/√(λ_membrane + λ_fill + λ_other).
+    pub fn step(&self, courant: f64) -> f64 {
+        courant * step_of(self.membrane + self.fill + self.other)
+    }
+}
+
+/// The explicit solver of one model: masses, buffers and the force terms.
+pub struct Explicit<'m> {
+    model: &'m Model,
+    settings: ExplicitSettings,
+    cavity: Cavity,
+    mass: LumpedMass,
+    forces: MembraneForces,
+    extra: Vec<Box<dyn NodalForce + 'm>>,
+}
+
+impl<'m> Explicit<'m> {
+    /// Masses (with selective scaling, if asked) and buffers of `model`.
+    pub fn new(model: &'m Model, settings: &ExplicitSettings) -> Explicit<'m> {
+        let uniform = LumpedMass::new(model, settings.mass_scale, &[]);
+        let mass = if settings.target_dt > 0.0 {
+            // Each element's own step at the stress-free start, scaled up to the target.
+            let bounds = element_bounds(model, &model.mesh.nodes, &uniform.element);
+            let factors: Vec<f64> = bounds
+                .iter()
+                .map(|&l| {
+                    let dt = settings.courant * step_of(l);
+                    if dt < settings.target_dt {
+                        (settings.target_dt / dt).powi(2)
+                    } else {
+                        1.0
+                    }
+                })
+                .collect();
+            LumpedMass::new(model, settings.mass_scale, &factors)
+        } else {
+            uniform
+        };
+        Explicit {
+            model,
+            settings: settings.clone(),
+            cavity: Cavity {
+                bulk_modulus: settings.fill_bulk_modulus,
+                v_ref: model.v_ref,
+                flow: settings.flow,
+                ramp: settings.flow_ramp,
+            },
+            mass,
+            forces: MembraneForces::new(model),
+            extra: Vec::new(),
+        }
+    }
+
+    /// Add a force term (penalty contact, later); its stiffness bound enters the step.
+    pub fn add_force(&mut self, force: Box<dyn NodalForce + 'm>) {
+        self.extra.push(force);
+    }
+
+    pub fn mass(&self) -> &LumpedMass {
+        &self.mass
+    }
+
+    /// Stable-step eigenvalue bounds at positions `x` with volume `volume` and gradient `grad_v`.
+    pub fn limits(&self, x: &[[f64; 3]], volume: f64, grad_v: &[[f64; 3]]) -> Limits {
+        let membrane = element_bounds(self.model, x, &self.mass.element)
+            .into_iter()
+            .fold(0.0, f64::max);
+        Limits {
+            membrane,
+            fill: self.cavity.stiffness_bound(volume, grad_v, &self.mass.inverse),
+            other: self
+                .extra
+                .iter()
+                .map(|f| f.stiffness_bound(x, &self.mass.inverse))
+                .sum(),
+        }
+    }
+
+    /// Membrane energy, volume and all gradients at `x`; extra forces into `other`.
+    fn evaluate(
+        &mut self,
+        x: &[[f64; 3]],
+        grad_energy: &mut [[f64; 3]],
+        grad_volume: &mut [[f64; 3]],
+        other: &mut [[f64; 3]],
+    ) -> (f64, f64) {
+        let eval = self.forces.evaluate(self.model, x, grad_energy, grad_volume);
+        other.fill([0.0; 3]);
+        let extra: f64 = self.extra.iter_mut().map(|f| f.add_force(x, other)).sum();
+        (eval.energy + extra, eval.volume)
+    }
+
+    /// Inflate from rest at the stress-free reference until the cavity holds `v_end_ml`.
+    pub fn run(mut self, progress: &mut dyn FnMut(f64)) -> ExplicitRun {
+        let start = Instant::now();
+        let model = self.model;
+        let s = self.settings.clone();
+        let n = model.mesh.nodes.len();
+        let mut x = model.mesh.nodes.clone();
+        let mut v = vec![[0.0; 3]; n];
+        let (mut ge, mut gv, mut fo) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+        let mut stats = SolveStats {
+            mass_scale: s.mass_scale,
+            added_mass_fraction: self.mass.added_fraction(),
+            ..SolveStats::default()
+        };
+        let clock = Instant::now();
+        let (mut internal, mut volume) = self.evaluate(&x, &mut ge, &mut gv, &mut fo);
+        stats.assembly_s += clock.elapsed().as_secs_f64();
+        // The fill starts at the enclosed volume as this evaluation sums it: p(0) = 0 exactly.
+        self.cavity.v_ref = volume;
+        let cavity = self.cavity;
+        let mut time = 0.0;
+        let mut pressure = 0.0;
+        let p0 = observe_point(model, &x, 0.0, 0);
+        let mut curve = Curve {
+            points: vec![p0],
+            states: vec![x.clone()],
+            failure: None,
+            stats: SolveStats::default(),
+        };
+        let delivered_end = ml_to_mm3(s.v_end_ml - model.v0_ml);
+        let target = |k: usize| cavity.v_ref + delivered_end * k as f64 / s.output_points as f64;
+        let mut next_point = 1;
+
+        let mut limits = self.limits(&x, volume, &gv);
+        let mut dt = limits.step(s.courant);
+        let (mut dt_membrane, mut dt_fill) = (step_of(limits.membrane), step_of(limits.fill));
+        let (mut dt_min, mut dt_max) = (dt, dt);
+        let dt_wave_s = wave_speed_step(model, s.mass_scale);
+        let expected_steps = cavity.time_for(delivered_end) / dt;
+        let sample_every = ((expected_steps / s.samples as f64) as usize).max(1);
+        let mut next_recompute = cavity.v_ref + RECOMPUTE_FRACTION * delivered_end;
+
+        let alpha = s.damping;
+        let energy_floor = mmhg_to_mpa(1.0) * ENERGY_FLOOR_VOLUME * model.v_ref;
+        let (mut work, mut dissipated) = (0.0, 0.0);
+        let mut history = Vec::new();
+        let mut taut_volume_ml = None;
+        let mut max_ratio: f64 = 0.0;
+        let mut max_balance: f64 = 0.0;
+        let mut dt_prev = 0.0;
+        let mut steps = 0usize;
+        loop {
+            if steps >= s.max_steps {
+                curve.failure = Some(Failure::StepLimit {
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    steps,
+                });
+                break;
+            }
+            // Velocities from v_{n−1/2} to v_{n+1/2}; KE and damping at step n.
+            let h = 0.5 * (dt_prev + dt);
+            let (keep, gain) = (1.0 - 0.5 * alpha * h, 1.0 / (1.0 + 0.5 * alpha * h));
+            let mut twice_kinetic = 0.0;
+            for a in 0..n {
+                let w = self.mass.inverse[a];
+                let m = self.mass.node[a];
+                for i in 0..3 {
+                    if w[i] == 0.0 {
+                        continue;
+                    }
+                    let f = pressure * gv[a][i] - ge[a][i] + fo[a][i];
+                    let next = (keep * v[a][i] + h * w[i] * f) * gain;
+                    let mid = 0.5 * (v[a][i] + next);
+                    twice_kinetic += m * mid * mid;
+                    v[a][i] = next;
+                }
+            }
+            let kinetic = 0.5 * twice_kinetic;
+            dissipated += alpha * h * twice_kinetic;
+            let balance = kinetic + internal + dissipated - work;
+            let scale = work.max(kinetic + internal + dissipated);
+            if scale > energy_floor {
+                let error = balance.abs() / scale;
+                max_balance = max_balance.max(error);
+                if error > UNSTABLE_BALANCE {
+                    curve.failure = Some(Failure::Unstable {
+                        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                        time_s: time,
+                        error,
+                    });
+                    break;
+                }
+            }
+            if taut_volume_ml.is_some() && internal > 0.0 {
+                max_ratio = max_ratio.max(kinetic / internal);
+            }
+            if taut_volume_ml.is_none() && pressure >= s.taut_pressure {
+                taut_volume_ml = Some(model.v0_ml + mm3_to_ml(volume - model.v_ref));
+            }
+            if steps.is_multiple_of(sample_every) {
+                progress((volume - cavity.v_ref) / delivered_end);
+                let fluid = cavity.fluid_volume(time);
+                history.push(EnergySample {
+                    time_s: time,
+                    step: steps,
+                    dt_s: dt,
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    fluid_volume_ml: model.v0_ml + mm3_to_ml(fluid - cavity.v_ref),
+                    pressure_mmhg: mpa_to_mmhg(pressure),
+                    kinetic,
+                    internal,
+                    external_work: work,
+                    damping: dissipated,
+                    fill: cavity.energy(volume, fluid),
+                });
+            }
+            // Positions to step n+1 and the forces there.
+            for (xa, va) in x.iter_mut().zip(&v) {
+                for i in 0..3 {
+                    xa[i] += dt * va[i];
+                }
+            }
+            time += dt;
+            steps += 1;
+            dt_prev = dt;
+            let clock = Instant::now();
+            let (internal_next, volume_next) = self.evaluate(&x, &mut ge, &mut gv, &mut fo);
+            stats.assembly_s += clock.elapsed().as_secs_f64();
+            let pressure_next = cavity.pressure(volume_next, cavity.fluid_volume(time));
+            if !(volume_next.is_finite() && internal_next.is_finite() && pressure_next.is_finite()) {
+                curve.failure = Some(Failure::NonFinite {
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                });
+                break;
+            }
+            work += 0.5 * (pressure + pressure_next) * (volume_next - volume);
+            while next_point <= s.output_points && volume_next >= target(next_point) {
+                // Linear in time between steps n and n+1: x_n = x_{n+1} − Δt v_{n+1/2}.
+                let theta = (target(next_point) - volume) / (volume_next - volume);
+                let back = (1.0 - theta) * dt;
+                let xs: Vec<[f64; 3]> = x
+                    .iter()
+                    .zip(&v)
+                    .map(|(xa, va)| std::array::from_fn(|i| xa[i] - back * va[i]))
+                    .collect();
+                let ps = pressure + theta * (pressure_next - pressure);
+                curve.points.push(observe_point(model, &xs, ps, 0));
+                curve.states.push(xs);
+                next_point += 1;
+            }
+            internal = internal_next;
+            volume = volume_next;
+            pressure = pressure_next;
+            if next_point > s.output_points {
+                break;
+            }
+            if volume >= next_recompute {
+                limits = self.limits(&x, volume, &gv);
+                dt = limits.step(s.courant);
+                dt_membrane = dt_membrane.min(step_of(limits.membrane));
+                dt_fill = dt_fill.min(step_of(limits.fill));
+                dt_min = dt_min.min(dt);
+                dt_max = dt_max.max(dt);
+                while next_recompute <= volume {
+                    next_recompute += RECOMPUTE_FRACTION * delivered_end;
+                }
+            }
+        }
+        stats.increments = curve.points.len() - 1;
+        stats.steps = steps;
+        stats.dt_min_s = dt_min;
+        stats.dt_max_s = dt_max;
+        stats.dt_membrane_s = dt_membrane;
+        stats.dt_fill_s = dt_fill;
+        stats.simulated_time_s = time;
+        stats.max_kinetic_internal_ratio = max_ratio;
+        stats.energy_balance_error = max_balance;
+        stats.wall_s = start.elapsed().as_secs_f64();
+        curve.stats = stats;
+        ExplicitRun {
+            curve,
+            history,
+            dt_wave_s,
+            taut_volume_ml,
+        }
+    }
+}
+
+/// Inflate `model` by explicit dynamics; the curve and the run's records.
+pub fn run_explicit(model: &Model, settings: &ExplicitSettings, progress: &mut dyn FnMut(f64)) -> ExplicitRun {
+    Explicit::new(model, settings).run(progress)
+}
+
+/// Inflate `model` by explicit dynamics; the curve only (the solver interface).
+pub fn solve_explicit(model: &Model, settings: &ExplicitSettings, progress: &mut dyn FnMut(f64)) -> Curve {
+    run_explicit(model, settings, progress).curve
+}
