@@ -3,7 +3,8 @@
 //!
 //! Data flow (one direction, see `DESIGN.md`):
 //! `problem` (plain serde data) → `model::Model` (mesh, elements, law, supports, built
-//! once) → `solve` (implicit, volume-controlled Newton) → `solve::Curve` → `report`.
+//! once) → `solve` (implicit, volume-controlled Newton; or explicit dynamics) →
+//! `solve::Curve` → `report`.
 //!
 //! Module map:
 //! - `units`: ml ↔ mm³, mmHg ↔ MPa; the only place they are converted.
@@ -14,7 +15,9 @@
 //! - `element`: membrane quad kinematics into caller-owned buffers.
 //! - `constraint`: enclosed volume with gradient and Hessian.
 //! - `assembly`: sparsity pattern once, parallel element loops per iteration.
-//! - `solve`: implicit Newton on the bordered KKT system with faer's sparse Cholesky.
+//! - `solve`: implicit Newton on the bordered KKT system with faer's sparse Cholesky;
+//!   `solve::explicit`, central differences with lumped mass and a compressible fill fed
+//!   by the pump, for comparison.
 //! - `observe`: pressure, volume and section diameters.
 //! - `report`: CSV/JSON writers and VTK for ParaView.
 
@@ -37,4 +40,4 @@ pub mod units;
 
 pub use model::Model;
 pub use problem::Problem;
-pub use solve::{solve_implicit, Curve, CurvePoint, ImplicitSettings};
+pub use solve::{solve_explicit, solve_implicit, Curve, CurvePoint, ExplicitSettings, ImplicitSettings};

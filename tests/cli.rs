@@ -48,6 +48,67 @@ fn run_writes_curve_summary_and_vtk() {
     assert!(dir.path().join("balloon_0000.vtu").exists());
 }
 
+/// `--solver explicit` writes the same files (plus energies.csv) and a summary with the
+/// explicit fields. A 1.7 ms inflation keeps the run short; its accuracy is not the point
+/// here (tests/explicit_free_inflation.rs checks that).
+#[test]
+fn explicit_run_writes_the_same_files_and_its_step_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(COARSE)
+        .args([
+            "--set",
+            "explicit.time_scale=2e-6",
+            "--set",
+            "explicit.fill_bulk_modulus=50",
+        ])
+        .args(["--solver", "explicit", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("curve.csv")).unwrap();
+    assert!(csv.starts_with("volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm"));
+    // The default output points are the implicit increments: 6 plus the start.
+    assert_eq!(csv.lines().count(), 1 + 7);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "converged");
+    assert_eq!(summary["solver"], "explicit");
+    for key in [
+        "increments",
+        "newton_iterations",
+        "wall_s",
+        "assembly_s",
+        "factor_s",
+        "solve_s",
+        "steps",
+        "dt_s",
+        "dt_membrane_s",
+        "dt_fill_s",
+        "mass_scale",
+        "max_kinetic_internal_ratio",
+        "energy_balance_error",
+    ] {
+        assert!(summary[key].is_number(), "summary.json lacks {key}");
+    }
+    assert!(summary["dt_limit"] == "membrane" || summary["dt_limit"] == "fill");
+    let energies = std::fs::read_to_string(dir.path().join("energies.csv")).unwrap();
+    assert!(energies.starts_with("time_s,step,dt_s,volume_ml,fluid_volume_ml,pressure_mmHg,kinetic_Nmm"));
+    assert!(dir.path().join("balloon.pvd").exists());
+
+    let out = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(["--solver", "newmark"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("explicit"));
+}
+
 #[test]
 fn a_partial_curve_exits_with_code_2_and_keeps_its_files() {
     let dir = tempfile::tempdir().unwrap();

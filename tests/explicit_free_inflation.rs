@@ -47,8 +47,9 @@ fn explicit(model: &Model, settings: &ExplicitSettings) -> ExplicitRun {
 /// The curves agree at equal cavity volume up to the damping force, which is physics, not
 /// error: mass-proportional damping α m v on a wall moving outward at speed v costs the
 /// fill a pressure ρ H α v on top of the quasi-static one, so the explicit pressure lies
-/// *above* the implicit one by about ρ H α v̂ (v̂ the body's radial speed, from the
-/// implicit curve's dD/dV and the pump's flow: 0.35 mmHg here). The tolerance is twice
+/// *above* the implicit one by about ρ H α v̂ (v̂ the body's largest radial speed, from
+/// the implicit curve's dD/dV and the pump's flow: 0.32 mmHg here; measured differences
+/// 0.17–0.26 mmHg, less because the cones and necks move slower). The tolerance is twice
 /// that (the wall speed varies over the surface and in time) plus 0.1 mmHg for what else
 /// differs: inertia of the steady inflation ρ H dv/dt ≈ 0.01 mmHg, and the remains of the
 /// start-up ringing (decayed by e^{−αt/2}). The diameter difference follows from a load
@@ -101,9 +102,10 @@ fn explicit_and_implicit_curves_agree_up_to_the_damping_force() {
     );
 
     // Quasi-static: once taut (fill above 20 mmHg) KE/IE stays below 10 %, the usual
-    // guideline for quasi-static explicit runs. Its largest value is at the threshold,
-    // where the steady inflation's ½ m v̂² meets the small IE of a balloon at 20 mmHg;
-    // IE then grows as p² while KE stays, so by the end KE/IE is below 1e-3.
+    // guideline for quasi-static explicit runs (measured 0.061). Its largest value is at
+    // the threshold, where the steady inflation's ½ m v̂² meets the small IE of a balloon
+    // at 20 mmHg; IE then grows as p² while KE stays, so by the end KE/IE is below 1e-3
+    // (measured 3.6e-5).
     let stats = &curve.stats;
     assert!(run.taut_volume_ml.is_some());
     assert!(
@@ -115,11 +117,11 @@ fn explicit_and_implicit_curves_agree_up_to_the_damping_force() {
     assert!(last.kinetic / last.internal < 1e-3, "{}", last.kinetic / last.internal);
     // Energy balance KE + IE + D = W: central differences with trapezoidal work are
     // second order, an error O((ωΔt)²/4) of the energy in each mode. The largest relative
-    // error (0.4 % measured) comes in the first half millisecond, when the pump's start
+    // error (0.3 % measured) comes in the first half millisecond, when the pump's start
     // has put a share of the small total energy into fast modes (wall against fill, and
     // the stiffest membrane modes, ωΔt up to 2 × 0.8); later the energy sits in the slow
-    // inflation and the error is 1e-4 or less. Tolerances: 2 % over the run (the unstable mark is 5 %),
-    // 1e-3 at the end.
+    // inflation and the error falls to 2e-7 at the end. Tolerances: 2 % over the run (the
+    // unstable mark is 5 %), 1e-3 at the end.
     assert!(stats.energy_balance_error < 0.02, "{}", stats.energy_balance_error);
     let end_balance = (last.kinetic + last.internal + last.damping - last.external_work) / last.external_work;
     assert!(end_balance.abs() < 1e-3, "{end_balance}");

@@ -313,6 +313,17 @@ mod tests {
         assert!(err.to_string().contains("balloon.profile[1]"), "{err}");
         let err = Problem::from_toml("[inflation]\nv_end_ml = 10.0\n", "p.toml", &[]).unwrap_err();
         assert!(err.to_string().contains("inflation.v_end_ml"), "{err}");
+        for (text, field) in [
+            ("[balloon]\ndensity = 0.0\n", "balloon.density"),
+            ("[inflation]\nflow_ml_per_h = -60.0\n", "inflation.flow_ml_per_h"),
+            ("[explicit]\nfill_bulk_modulus = 0.0\n", "explicit.fill_bulk_modulus"),
+            ("[explicit]\ntime_scale = 2.0\n", "explicit.time_scale"),
+            ("[explicit]\ncourant = 1.5\n", "explicit.courant"),
+            ("[explicit]\nmass_scale = 0.5\n", "explicit.mass_scale"),
+        ] {
+            let err = Problem::from_toml(text, "p.toml", &[]).unwrap_err();
+            assert!(err.to_string().contains(field), "{err}");
+        }
     }
 
     #[test]
@@ -339,5 +350,14 @@ mod tests {
         assert!(entries
             .iter()
             .any(|e| e.path == "balloon.ogden.mu[2]" && e.unit == "MPa"));
+        for (path, unit) in [
+            ("balloon.density", "t/mm^3"),
+            ("inflation.flow_ml_per_h", "ml/h"),
+            ("explicit.fill_bulk_modulus", "MPa"),
+            ("explicit.damping", "1/s"),
+            ("explicit.time_scale", "-"),
+        ] {
+            assert!(entries.iter().any(|e| e.path == path && e.unit == unit), "{path}");
+        }
     }
 }

@@ -188,7 +188,7 @@ impl Default for ExplicitSpec {
             time_scale: 2e-5,
             fill_bulk_modulus: 2200.0,
             flow_ramp: 0.05,
-            damping: 4000.0,
+            damping: 2600.0,
             mass_scale: 1.0,
             target_dt: 0.0,
             courant: 0.8,

@@ -21,7 +21,7 @@
 //! update stays explicit). Mass-proportional damping decays every under-damped mode at the
 //! same rate α/2 and leaves an over-damped mode of frequency ω < α/2 a lag time α/ω²; its
 //! force α M ẋ on the steadily inflating wall (speed u̇) costs a pressure of about
-//! ρ H α u̇ (0.15 mmHg at the defaults), which is the price of quasi-static runs.
+//! ρ H α u̇ (about 0.1 mmHg at the defaults), which is the price of quasi-static runs.
 //!
 //! Energies at step n, v_n as above:
 //!
@@ -71,7 +71,8 @@ use std::time::Instant;
 /// Stable-step bounds are refreshed each time this fraction of the volume is delivered.
 const RECOMPUTE_FRACTION: f64 = 0.02;
 /// Energy balance error (relative to the larger of W and KE + IE + D) that marks a run as
-/// unstable: stable runs stay near 1e-7, an unstable mode grows by a factor > 2 a step.
+/// unstable: stable runs stay below 1 % (the largest errors come in the first steps above
+/// the floor, 1e-7 by the end), an unstable mode grows by a factor > 2 a step.
 const UNSTABLE_BALANCE: f64 = 0.05;
 /// The balance test waits until the energies exceed the work of 1 mmHg on this fraction
 /// of the reference volume: in the first steps from rest every energy grows as a high

@@ -1,0 +1,193 @@
+//! Benchmark: the free inflation (study test 1, 69.75 -> 83.55 ml) by the implicit
+//! quasi-static solver and by explicit dynamics, at two resolutions.
+//!
+//! For each mesh: the implicit curve (median wall time of several runs), then explicit runs
+//! in two settings:
+//! - `defaults`: the schema's explicit defaults (water-like fill 2200 MPa, 16.6 ms
+//!   inflation, damping 4000/s, no mass scaling);
+//! - `matched`: the cheapest run found with an RMS pressure difference to the implicit
+//!   curve of at most 1 mmHg (the matched accuracy): a 50 MPa fill (230 times the
+//!   balloon's own V dp/dV, still volume control), selective mass scaling to a 1 µs step,
+//!   and the ladder of time scales 2.5e-6, 5e-6, 1e-5, 2e-5 (inflation times 2, 4, 8 and
+//!   17 ms) tried from the shortest, until a run meets both the 1 mmHg target and the
+//!   quasi-static check (KE/IE ≤ 0.1 once taut); every rung is printed, so the cheapest
+//!   run that meets the pressure target alone is in the table too.
+//!
+//! RMS differences of pressure and diameter are taken at the implicit curve's volumes
+//! (explicit interpolated linearly in volume; the start, equal by construction, left out).
+//!
+//! Run: `cargo bench --bench implicit_vs_explicit`. SIZING_BENCH_RUNS sets the implicit
+//! runs (default 5), SIZING_BENCH_EXPLICIT_RUNS the explicit runs on the coarse mesh
+//! (default 3); the default mesh's explicit runs take minutes each and run once unless
+//! SIZING_BENCH_FINE_RUNS says otherwise; SIZING_BENCH_FINE=0 skips the default mesh.
+
+use sizing::solve::{run_explicit, ExplicitRun, ExplicitSettings, ImplicitSettings};
+use sizing::{solve_implicit, Curve, CurvePoint, Model, Problem};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn env_usize(name: &str, default: usize) -> usize {
+    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
+}
+
+/// Linear interpolation of `curve` in volume at `volume_ml`: (pressure, diameter).
+fn at_volume(curve: &[CurvePoint], volume_ml: f64) -> (f64, f64) {
+    let k = curve
+        .windows(2)
+        .position(|w| w[1].volume_ml >= volume_ml)
+        .unwrap_or(curve.len() - 2);
+    let (a, b) = (curve[k], curve[k + 1]);
+    let t = (volume_ml - a.volume_ml) / (b.volume_ml - a.volume_ml);
+    (
+        a.pressure_mmhg + t * (b.pressure_mmhg - a.pressure_mmhg),
+        a.diameter_mm + t * (b.diameter_mm - a.diameter_mm),
+    )
+}
+
+/// RMS differences (pressure mmHg, diameter mm) of `other` against `reference`.
+fn rms(reference: &Curve, other: &Curve) -> (f64, f64) {
+    let (mut sp, mut sd) = (0.0, 0.0);
+    let points = &reference.points[1..];
+    for p in points {
+        let (pe, de) = at_volume(&other.points, p.volume_ml);
+        sp += (pe - p.pressure_mmhg).powi(2);
+        sd += (de - p.diameter_mm).powi(2);
+    }
+    let n = points.len() as f64;
+    ((sp / n).sqrt(), (sd / n).sqrt())
+}
+
+struct Measured {
+    label: String,
+    wall_s: f64,
+    run: ExplicitRun,
+    rms_p: f64,
+    rms_d: f64,
+}
+
+fn explicit_runs(model: &Model, problem: &Problem, runs: usize, reference: &Curve, label: &str) -> Measured {
+    let settings = ExplicitSettings::from_problem(problem);
+    let all: Vec<ExplicitRun> = (0..runs).map(|_| run_explicit(model, &settings, &mut |_| {})).collect();
+    let wall_s = median(all.iter().map(|r| r.curve.stats.wall_s).collect());
+    let run = all.into_iter().next().expect("at least one run");
+    let (rms_p, rms_d) = rms(reference, &run.curve);
+    Measured {
+        label: label.to_string(),
+        wall_s,
+        run,
+        rms_p,
+        rms_d,
+    }
+}
+
+fn main() {
+    let implicit_runs = env_usize("SIZING_BENCH_RUNS", 5);
+    let coarse_runs = env_usize("SIZING_BENCH_EXPLICIT_RUNS", 3);
+    let fine_runs = env_usize("SIZING_BENCH_FINE_RUNS", 1);
+    let mut meshes = vec![("16 x 17 (coarse)", 16usize, 6.0f64, coarse_runs)];
+    if env_usize("SIZING_BENCH_FINE", 1) != 0 {
+        meshes.push(("64 x 60 (default)", 64, 1.55, fine_runs));
+    }
+    println!(
+        "implicit vs explicit, free inflation; rayon threads {}; implicit runs {implicit_runs}",
+        rayon::current_num_threads()
+    );
+    let mut summary = Vec::new();
+    for (name, n_around, length, runs) in meshes {
+        let base = vec![
+            format!("balloon.n_around={n_around}"),
+            format!("balloon.element_length={length}"),
+        ];
+        let text = include_str!("../problems/ptsx405_free.toml");
+        let problem = Problem::from_toml(text, "ptsx405_free.toml", &base).unwrap();
+        let model = Model::from_problem(&problem).unwrap();
+        let settings = ImplicitSettings::from_problem(&problem);
+        let implicit: Vec<Curve> = (0..implicit_runs)
+            .map(|_| solve_implicit(&model, &settings, &mut |_| {}))
+            .collect();
+        let implicit_wall = median(implicit.iter().map(|c| c.stats.wall_s).collect());
+        let reference = &implicit[0];
+        println!(
+            "\n## {name}: {} quads, {} unknowns; implicit {} ({} Newton iterations), median {:.3} s",
+            model.elements.len(),
+            model.dofs.n_free,
+            reference.status(),
+            reference.stats.newton_iterations,
+            implicit_wall
+        );
+        let mut measured = vec![explicit_runs(&model, &problem, runs, reference, "defaults")];
+        for scale in [2.5e-6, 5e-6, 1e-5, 2e-5] {
+            let mut sets = base.clone();
+            sets.extend([
+                "explicit.fill_bulk_modulus=50".to_string(),
+                "explicit.target_dt=1e-6".to_string(),
+                format!("explicit.time_scale={scale}"),
+            ]);
+            let p = Problem::from_toml(text, "ptsx405_free.toml", &sets).unwrap();
+            let m = explicit_runs(&model, &p, runs, reference, &format!("matched, time_scale {scale:.1e}"));
+            println!(
+                "  ladder: time_scale {scale:.1e}: RMS Δp {:.3} mmHg, max KE/IE {:.3}, {:.2} s",
+                m.rms_p, m.run.curve.stats.max_kinetic_internal_ratio, m.wall_s
+            );
+            let s = &m.run.curve.stats;
+            let done = m.rms_p <= 1.0 && s.max_kinetic_internal_ratio <= 0.1 && m.run.curve.failure.is_none();
+            measured.push(m);
+            if done {
+                break;
+            }
+        }
+        println!(
+            "| run | status | wall s | × implicit | RMS Δp mmHg | RMS Δd mm | steps | dt s | dt membrane s | dt fill s | limit | added mass | µs per step | max KE/IE taut | balance |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!(
+            "| implicit | {} | {implicit_wall:.3} | 1 | 0 | 0 | | | | | | | | | |",
+            reference.status()
+        );
+        for m in &measured {
+            let s = &m.run.curve.stats;
+            println!(
+                "| {} | {} | {:.2} | {:.0} | {:.3} | {:.4} | {} | {:.3e} | {:.3e} | {:.3e} | {} | {:.2} % | {:.0} | {:.2e} | {:.1e} |",
+                m.label,
+                m.run.curve.status(),
+                m.wall_s,
+                m.wall_s / implicit_wall,
+                m.rms_p,
+                m.rms_d,
+                s.steps,
+                s.dt_min_s,
+                s.dt_membrane_s,
+                s.dt_fill_s,
+                m.run.step_limit(),
+                100.0 * s.added_mass_fraction,
+                1e6 * s.assembly_s / s.steps as f64,
+                s.max_kinetic_internal_ratio,
+                s.energy_balance_error
+            );
+        }
+        println!("textbook membrane step L_min/c_d: {:.3e} s", measured[0].run.dt_wave_s);
+        let matched = measured.last().expect("ladder ran");
+        summary.push((
+            name,
+            model.elements.len(),
+            implicit_wall,
+            measured[0].wall_s,
+            matched.wall_s,
+            matched.run.curve.stats.steps,
+        ));
+    }
+    println!("\n## Cost growth");
+    println!("| mesh | quads | implicit s | explicit defaults s | explicit matched s | matched steps |");
+    println!("|---|---|---|---|---|---|");
+    for (name, quads, imp, def, mat, steps) in &summary {
+        println!("| {name} | {quads} | {imp:.3} | {def:.2} | {mat:.2} | {steps} |");
+    }
+}
