@@ -74,6 +74,8 @@ pub struct Model {
     pub law: MembraneOgden,
     /// Reference wall thickness, mm.
     pub thickness: f64,
+    /// Wall density, t/mm³ (explicit dynamics only; `balloon.density`).
+    pub density: f64,
     pub dofs: DofMap,
     /// Enclosed volume of the reference (stress-free) surface, mm³.
     pub v_ref: f64,
@@ -224,6 +226,7 @@ impl Model {
             }
         }
         let mut model = Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)?;
+        model.density = b.density;
         if b.start_radius > 0.0 {
             model.deflate_to(b.start_radius)?;
         }
@@ -280,6 +283,7 @@ impl Model {
             elements,
             law,
             thickness,
+            density: crate::problem::DEFAULT_DENSITY,
             dofs: DofMap::new(held),
             v_ref: 0.0,
             start: Vec::new(),

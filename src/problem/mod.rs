@@ -250,6 +250,18 @@ impl Problem {
             "a pressure >= 0 (0: none)",
             self.inflation.p_stop_mmhg.to_string(),
         )?;
+        check(
+            positive(inf.flow_ml_per_h),
+            "inflation.flow_ml_per_h",
+            "a positive flow in ml/h",
+            inf.flow_ml_per_h.to_string(),
+        )?;
+        check(
+            positive(b.density),
+            "balloon.density",
+            "a positive density in t/mm^3 (1.1e-9 = 1100 kg/m^3)",
+            b.density.to_string(),
+        )?;
         let s = &self.solver;
         check(
             positive(s.newton_tol) && s.newton_tol < 1.0,
@@ -274,6 +286,61 @@ impl Problem {
             "solver.regularisation",
             "a relative shift in (0, 1)",
             s.regularisation.to_string(),
+        )?;
+        let e = &self.explicit;
+        check(
+            positive(e.time_scale) && e.time_scale <= 1.0,
+            "explicit.time_scale",
+            "a factor in (0, 1]: simulated / physical inflation time",
+            e.time_scale.to_string(),
+        )?;
+        check(
+            positive(e.fill_bulk_modulus),
+            "explicit.fill_bulk_modulus",
+            "a positive bulk modulus in MPa",
+            e.fill_bulk_modulus.to_string(),
+        )?;
+        check(
+            e.flow_ramp.is_finite() && (0.0..0.5).contains(&e.flow_ramp),
+            "explicit.flow_ramp",
+            "a fraction in [0, 0.5) of the inflation time",
+            e.flow_ramp.to_string(),
+        )?;
+        check(
+            e.damping.is_finite() && e.damping >= 0.0,
+            "explicit.damping",
+            "a coefficient >= 0 in 1/s",
+            e.damping.to_string(),
+        )?;
+        check(
+            e.mass_scale.is_finite() && e.mass_scale >= 1.0,
+            "explicit.mass_scale",
+            "a factor >= 1 on the density",
+            e.mass_scale.to_string(),
+        )?;
+        check(
+            e.target_dt.is_finite() && e.target_dt >= 0.0,
+            "explicit.target_dt",
+            "a time step >= 0 in s (0: no selective mass scaling)",
+            e.target_dt.to_string(),
+        )?;
+        check(
+            positive(e.courant) && e.courant <= 1.0,
+            "explicit.courant",
+            "a fraction in (0, 1] of the stable time step",
+            e.courant.to_string(),
+        )?;
+        check(
+            e.taut_pressure_mmhg.is_finite() && e.taut_pressure_mmhg >= 0.0,
+            "explicit.taut_pressure_mmhg",
+            "a pressure >= 0 in mmHg",
+            e.taut_pressure_mmhg.to_string(),
+        )?;
+        check(
+            e.max_steps >= 1,
+            "explicit.max_steps",
+            "at least 1",
+            e.max_steps.to_string(),
         )?;
         Ok(())
     }
@@ -312,6 +379,17 @@ mod tests {
         assert!(err.to_string().contains("balloon.profile[1]"), "{err}");
         let err = Problem::from_toml("[inflation]\nv_end_ml = 10.0\n", "p.toml", &[]).unwrap_err();
         assert!(err.to_string().contains("inflation.v_end_ml"), "{err}");
+        for (text, field) in [
+            ("[balloon]\ndensity = 0.0\n", "balloon.density"),
+            ("[inflation]\nflow_ml_per_h = -60.0\n", "inflation.flow_ml_per_h"),
+            ("[explicit]\nfill_bulk_modulus = 0.0\n", "explicit.fill_bulk_modulus"),
+            ("[explicit]\ntime_scale = 2.0\n", "explicit.time_scale"),
+            ("[explicit]\ncourant = 1.5\n", "explicit.courant"),
+            ("[explicit]\nmass_scale = 0.5\n", "explicit.mass_scale"),
+        ] {
+            let err = Problem::from_toml(text, "p.toml", &[]).unwrap_err();
+            assert!(err.to_string().contains(field), "{err}");
+        }
     }
 
     #[test]
@@ -338,5 +416,14 @@ mod tests {
         assert!(entries
             .iter()
             .any(|e| e.path == "balloon.ogden.mu[2]" && e.unit == "MPa"));
+        for (path, unit) in [
+            ("balloon.density", "t/mm^3"),
+            ("inflation.flow_ml_per_h", "ml/h"),
+            ("explicit.fill_bulk_modulus", "MPa"),
+            ("explicit.damping", "1/s"),
+            ("explicit.time_scale", "-"),
+        ] {
+            assert!(entries.iter().any(|e| e.path == path && e.unit == unit), "{path}");
+        }
     }
 }
