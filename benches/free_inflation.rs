@@ -4,18 +4,9 @@
 //!
 //! Run: `cargo bench --bench free_inflation` (SIZING_BENCH_RUNS sets the run count).
 
+use sizing::report::stats::median;
 use sizing::solve::ImplicitSettings;
 use sizing::{solve_implicit, Curve, Model, Problem};
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
 
 fn main() {
     let runs: usize = std::env::var("SIZING_BENCH_RUNS")

@@ -21,18 +21,9 @@
 //! (default 3); the default mesh's explicit runs take minutes each and run once unless
 //! SIZING_BENCH_FINE_RUNS says otherwise; SIZING_BENCH_FINE=0 skips the default mesh.
 
+use sizing::report::stats::median;
 use sizing::solve::{run_explicit, ExplicitRun, ExplicitSettings, ImplicitSettings};
 use sizing::{solve_implicit, Curve, CurvePoint, Model, Problem};
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
 
 fn env_usize(name: &str, default: usize) -> usize {
     std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)

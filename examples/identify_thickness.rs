@@ -13,6 +13,7 @@ use sizing::inverse::curve_sensitivities;
 use sizing::inverse::identify::{identify_gradient, identify_grid};
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::problem::Problem;
+use sizing::report::stats::median;
 use sizing::solve::ImplicitSettings;
 use sizing::{solve_implicit, Model};
 
@@ -26,16 +27,6 @@ fn problem(sets: &[&str]) -> Problem {
         &sets,
     )
     .unwrap()
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 fn main() {

@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 
 pub mod run;
+pub mod stats;
 pub mod vtk;
 
 /// Why a report could not be written.

@@ -11,17 +11,8 @@ use super::{Formulation, Hex8, HexError, HexGauss, GEN, NODES};
 /// 1/√3, the 2-point Gauss abscissa.
 const G: f64 = 0.577_350_269_189_625_8;
 
-/// Natural coordinates of the nodes in VTK_HEXAHEDRON order.
-pub const CORNERS: [[f64; 3]; NODES] = [
-    [-1.0, -1.0, -1.0],
-    [1.0, -1.0, -1.0],
-    [1.0, 1.0, -1.0],
-    [-1.0, 1.0, -1.0],
-    [-1.0, -1.0, 1.0],
-    [1.0, -1.0, 1.0],
-    [1.0, 1.0, 1.0],
-    [-1.0, 1.0, 1.0],
-];
+/// Natural coordinates of the nodes in VTK_HEXAHEDRON order (the mesh module's).
+pub use crate::mesh::solid::hex::CORNERS;
 
 /// ∂N_a/∂ξ_j at ξ.
 pub fn shape_derivatives(xi: [f64; 3]) -> [[f64; 3]; NODES] {
