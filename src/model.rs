@@ -90,6 +90,8 @@ pub struct Model {
     pub edges: Vec<[usize; 2]>,
     /// The site's wall, if any.
     pub wall: Option<Wall>,
+    /// A rigid cylinder with its penalty stiffness (N/mm), if any.
+    pub rigid_cylinder: Option<(crate::contact::RigidCylinder, f64)>,
 }
 
 /// The wall of a tube site, with its lumen as a closed surface (the cavity of test 2).
@@ -227,6 +229,14 @@ impl Model {
         }
         let mut model = Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)?;
         model.density = b.density;
+        model.rigid_cylinder = problem.contact.as_ref().map(|c| {
+            (
+                crate::contact::RigidCylinder {
+                    radius: c.rigid_cylinder_radius,
+                },
+                c.penalty,
+            )
+        });
         if b.start_radius > 0.0 {
             model.deflate_to(b.start_radius)?;
         }
@@ -293,6 +303,7 @@ impl Model {
             edges,
             mesh,
             wall: None,
+            rigid_cylinder: None,
         };
         model.v_ref = model.enclosed_volume(&model.mesh.nodes);
         model.start = model.mesh.nodes.clone();

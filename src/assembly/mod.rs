@@ -24,6 +24,15 @@ struct QuadWork {
     volume_hess: [[f64; 12]; 12],
 }
 
+/// A balloon node that may touch a rigid obstacle: its dofs, the 9 positions of its 3×3
+/// block in the matrix values, and its penalty weight (reference area over the mean).
+struct ObstacleNode {
+    node: usize,
+    dofs: [Option<usize>; 3],
+    block: [usize; 9],
+    weight: f64,
+}
+
 /// Global arrays of one assembly (free degrees of freedom only).
 #[derive(Debug, Clone)]
 pub struct Assembled {
@@ -54,6 +63,8 @@ pub struct Assembler {
     hex_maps: Vec<usize>,
     hex_work: Vec<HexOut>,
     hex_alpha: Vec<[f64; ALPHA]>,
+    /// Balloon nodes that can touch a rigid obstacle.
+    obstacle_nodes: Vec<ObstacleNode>,
 }
 
 /// Tolerance of the local relaxation of the incompatible modes, relative to the element
@@ -120,6 +131,28 @@ impl Assembler {
         quad_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut quad_maps));
         let mut hex_maps = Vec::with_capacity(576 * hex_dofs.len());
         hex_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut hex_maps));
+        let mut obstacle_nodes = Vec::new();
+        if model.rigid_cylinder.is_some() {
+            let areas = model.nodal_areas();
+            let (sum, count) = areas
+                .iter()
+                .filter(|a| **a > 0.0)
+                .fold((0.0, 0), |(s, c), a| (s + a, c + 1));
+            let mean = sum / count.max(1) as f64;
+            for (n, area) in areas.iter().enumerate().filter(|(_, a)| **a > 0.0) {
+                let dofs = local_dofs::<3>(model, &[n]);
+                if dofs.iter().any(Option::is_some) {
+                    let mut map = Vec::with_capacity(9);
+                    scatter_map(&pattern, &dofs, &mut map);
+                    obstacle_nodes.push(ObstacleNode {
+                        node: n,
+                        dofs,
+                        block: std::array::from_fn(|k| map[k]),
+                        weight: area / mean,
+                    });
+                }
+            }
+        }
         let mut cap_maps = Vec::with_capacity(36 * cap_dofs.len());
         cap_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut cap_maps));
         let blank = QuadWork {
@@ -141,6 +174,7 @@ impl Assembler {
             hex_alpha: vec![[0.0; ALPHA]; hex_dofs.len()],
             hex_dofs,
             hex_maps,
+            obstacle_nodes,
         }
     }
 
@@ -229,6 +263,9 @@ impl Assembler {
                 }
             }
         }
+        if let Some((cylinder, k)) = &model.rigid_cylinder {
+            self.add_obstacle_penalty(cylinder, *k, x, out);
+        }
         for (k, &(apex, a, b)) in self.caps.iter().enumerate() {
             let (v, g, h) = triangle_volume_derivatives(&[apex, x[a], x[b]]);
             out.volume += v;
@@ -245,5 +282,44 @@ impl Assembler {
             }
         }
         Ok(())
+    }
+
+    /// Penalty ½ k_i g² on every balloon node that has left the rigid cylinder (g < 0),
+    /// k_i = k × (nodal area / mean nodal area) so that a uniform penetration is a uniform
+    /// contact pressure: gradient k_i g ∇g, tangent k_i (∇g ∇gᵀ + g ∇²g), positive
+    /// semi-definite since ∇²g = −(I − nnᵀ − e_z e_zᵀ)/ρ and g < 0.
+    fn add_obstacle_penalty(
+        &self,
+        cylinder: &crate::contact::RigidCylinder,
+        k: f64,
+        x: &[[f64; 3]],
+        out: &mut Assembled,
+    ) {
+        for ObstacleNode {
+            node,
+            dofs,
+            block,
+            weight,
+        } in &self.obstacle_nodes
+        {
+            if cylinder.gap(x[*node]) >= 0.0 {
+                continue;
+            }
+            let k = k * weight;
+            let Ok(g) = cylinder.gap_derivatives(x[*node]) else {
+                continue;
+            };
+            out.energy += 0.5 * k * g.gap * g.gap;
+            for (p, dof) in dofs.iter().enumerate() {
+                let Some(i) = dof else { continue };
+                out.grad_energy[*i] += k * g.gap * g.grad[p];
+                for q in 0..3 {
+                    let pos = block[3 * p + q];
+                    if pos != SKIP {
+                        out.matrix[pos] += k * (g.grad[p] * g.grad[q] + g.gap * g.hess[p][q]);
+                    }
+                }
+            }
+        }
     }
 }

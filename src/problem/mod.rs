@@ -262,6 +262,20 @@ impl Problem {
             "a positive density in t/mm^3 (1.1e-9 = 1100 kg/m^3)",
             b.density.to_string(),
         )?;
+        if let Some(c) = &self.contact {
+            check(
+                positive(c.rigid_cylinder_radius),
+                "contact.rigid_cylinder_radius",
+                "a positive radius in mm",
+                c.rigid_cylinder_radius.to_string(),
+            )?;
+            check(
+                positive(c.penalty),
+                "contact.penalty",
+                "a positive stiffness in N/mm",
+                c.penalty.to_string(),
+            )?;
+        }
         let s = &self.solver;
         check(
             positive(s.newton_tol) && s.newton_tol < 1.0,

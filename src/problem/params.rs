@@ -26,6 +26,8 @@ pub fn unit_of(path: &str) -> &'static str {
         "site.wall.E" => "MPa",
         "site.tube.inner_diameter" | "site.tube.thickness" | "site.tube.length" => "mm",
         "inflation.p_stop_mmhg" => "mmHg",
+        "contact.rigid_cylinder_radius" => "mm",
+        "contact.penalty" => "N/mm",
         "inflation.cavity" => "choice",
         "inflation.v0_ml" | "inflation.v_end_ml" => "ml",
         "inflation.flow_ml_per_h" => "ml/h",

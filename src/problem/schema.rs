@@ -20,6 +20,9 @@ pub struct Problem {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub site: Option<SiteSpec>,
     pub inflation: InflationSpec,
+    /// Contact with a rigid obstacle (verification of contact; the wall's comes later).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact: Option<ContactSpec>,
     pub solver: SolverSpec,
     pub explicit: ExplicitSpec,
     pub output: OutputSpec,
@@ -70,6 +73,27 @@ pub struct OgdenSpec {
     pub alpha: Vec<f64>,
     /// D_i in 1/MPa (0 means the term is absent).
     pub d: Vec<f64>,
+}
+
+/// A rigid cylinder about z that the balloon's nodes may not leave, enforced by a
+/// penalty on the penetration: energy ½ k_i g² for g = R − ρ < 0 at node i, with k_i = k
+/// scaled by the node's reference area over the mean nodal area.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContactSpec {
+    /// Radius of the rigid cylinder, mm.
+    pub rigid_cylinder_radius: f64,
+    /// Penalty stiffness of a node of mean area, N/mm.
+    pub penalty: f64,
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        ContactSpec {
+            rigid_cylinder_radius: 14.0,
+            penalty: 1e3,
+        }
+    }
 }
 
 /// What the pump fills, i.e. whose enclosed volume is controlled.
