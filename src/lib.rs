@@ -39,6 +39,7 @@ pub mod problem;
 pub mod report;
 pub mod solve;
 pub mod units;
+pub mod vec3;
 
 pub use model::Model;
 pub use problem::Problem;

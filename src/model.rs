@@ -195,9 +195,17 @@ impl Model {
             (None, _) => Model::balloon_alone(problem),
             (Some(site), Cavity::Lumen) => {
                 let (wall, lumen, held) = tube_site(site)?;
+                // The lumen is a cavity, not a membrane: no membrane elements; the law
+                // and thickness are unused placeholders.
                 let law = MembraneOgden::ptsx405();
-                let mut model = Model::new(lumen, &held, law, problem.balloon.thickness, problem.inflation.v0_ml)?;
-                model.elements.clear();
+                let mut model = Model::with_membranes(
+                    lumen,
+                    &held,
+                    law,
+                    problem.balloon.thickness,
+                    problem.inflation.v0_ml,
+                    false,
+                )?;
                 model.wall = Some(wall);
                 Ok(model)
             }
@@ -275,13 +283,29 @@ impl Model {
         thickness: f64,
         v0_ml: f64,
     ) -> Result<Model, ModelError> {
+        Model::with_membranes(mesh, held, law, thickness, v0_ml, true)
+    }
+
+    /// As `new`; with `membranes = false` the cavity surface carries no membrane
+    /// elements (a site's lumen).
+    fn with_membranes(
+        mesh: SurfaceMesh,
+        held: &[bool],
+        law: MembraneOgden,
+        thickness: f64,
+        v0_ml: f64,
+        membranes: bool,
+    ) -> Result<Model, ModelError> {
         mesh::check_closed(&mesh)?;
-        let elements = mesh
-            .quads
-            .iter()
-            .enumerate()
-            .map(|(e, &q)| MembraneQuad::new(e, q, &mesh.nodes))
-            .collect::<Result<Vec<_>, _>>()?;
+        let elements = if membranes {
+            mesh.quads
+                .iter()
+                .enumerate()
+                .map(|(e, &q)| MembraneQuad::new(e, q, &mesh.nodes))
+                .collect::<Result<Vec<_>, _>>()?
+        } else {
+            Vec::new()
+        };
         let (z_min, z_max) = mesh
             .nodes
             .iter()
@@ -320,14 +344,6 @@ impl Model {
             .map(|(apex, a, b)| triangle_volume(&[apex, x[a], x[b]]))
             .sum();
         quads + caps
-    }
-
-    /// Total membrane energy at positions `x` (N·mm).
-    pub fn membrane_energy(&self, x: &[[f64; 3]]) -> f64 {
-        self.elements
-            .iter()
-            .map(|e| e.energy(&e.nodes.map(|n| x[n]), self.thickness, &self.law))
-            .sum()
     }
 
     /// Reference area per node (a quarter of each adjacent quad), mm².

@@ -52,14 +52,18 @@ fn gradient_fit_recovers_the_thickness_with_an_interval_that_covers_it() {
     let h = &fit.parameters[0];
     assert!((h.value / H_TRUE - 1.0).abs() < 0.02, "{h:?}");
     assert!(h.lower95 <= H_TRUE && H_TRUE <= h.upper95, "{h:?}");
-    // Noise estimated from the recording itself is near the σ it was made with.
+    // Noise estimated from the recording itself is near the σ it was made with: the
+    // sampling error of a variance from 60 samples is √(2/60) ≈ 18 %, and correlated
+    // second differences widen it, so ±35 % (about two standard errors).
     assert!(
         (fit.noise_pressure_mmHg - 1.0).abs() < 0.35,
         "{}",
         fit.noise_pressure_mmHg
     );
+    // Gauss–Newton on a one-parameter problem that is nearly linear in ln H (p ∝ H):
+    // a handful of solves; 10 leaves room for a rejected Levenberg–Marquardt trial or two.
     assert!(fit.forward_solves <= 10, "{} forward solves", fit.forward_solves);
-    // The fitted curve's band brackets the curve itself and widens with pressure.
+    // The fitted curve's band brackets the curve itself.
     let end = fit.curve.last().unwrap();
     assert!(end.pressure_lower95 < end.pressure_mmHg && end.pressure_mmHg < end.pressure_upper95);
 }
@@ -70,7 +74,9 @@ fn grid_search_baseline_finds_the_thickness_to_its_precision() {
     let problem = coarse(&[]);
     let fit = identify_grid(&problem, &rec, "balloon.thickness", 0.03, 0.01, 0.0005, None).unwrap();
     let h = fit.parameters[0].value;
-    // Resolution 0.0005 mm plus the noise-limited spread of the minimum (~0.3 % here).
+    // The step halves from 0.01 mm until below 0.0005 mm, so the last step tried is
+    // 0.000625 mm and the answer lies within one such step of the objective's minimum:
+    // the bound 0.0005 + 0.003 H = 0.000626 mm is that step.
     assert!((h - H_TRUE).abs() <= 0.0005 + 0.003 * H_TRUE, "{h}");
     assert!(fit.forward_solves >= 5);
 }

@@ -80,6 +80,8 @@ fn contact_force_balances_the_pressure_on_the_contact_band() {
         1.0,
     );
     let p = mmhg_to_mpa(end.pressure_mmhg);
+    // A penetration of 0.01 mm at 1e3 N/mm per node gives p − p_free = F_c ρ/(2V) of
+    // order 0.5 MPa, several times p_free; 1.5× only asserts that contact is active.
     assert!(
         p > 1.5 * p_free,
         "contact should carry a good part of the pressure: p {p}, free {p_free}"

@@ -233,7 +233,7 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
             "--solver explicit: only the free balloon is supported so far (no site, no lumen cavity)"
         );
         anyhow::ensure!(
-            model.v_start == model.v_ref,
+            problem.balloon.start_radius == 0.0,
             "--solver explicit: balloon.start_radius (deflated start) is not supported"
         );
     }

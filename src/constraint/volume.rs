@@ -47,7 +47,7 @@
 //! cubic, hence Σ_a x_a·∂V/∂x_a = 3V and H·x = 2∇V.
 
 /// A point or vector in 3-D (mm).
-type Vec3 = [f64; 3];
+use crate::vec3::{cross, dot, Vec3};
 
 /// Weights of the quad nodes in the diagonal p = x2 − x0.
 const ALPHA: [f64; 4] = [-1.0, 0.0, 1.0, 0.0];
@@ -67,20 +67,6 @@ fn sub(a: Vec3, b: Vec3) -> Vec3 {
 #[inline]
 fn scale(k: f64, a: Vec3) -> Vec3 {
     [k * a[0], k * a[1], k * a[2]]
-}
-
-#[inline]
-fn dot(a: Vec3, b: Vec3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-fn cross(a: Vec3, b: Vec3) -> Vec3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 /// Writes [w]× into the 3×3 block (a, b) of `h`; the block's diagonal is

@@ -21,7 +21,7 @@ pub mod patch;
 pub mod projection;
 pub mod qp;
 pub mod search;
-mod vec3;
+use crate::vec3;
 
 #[cfg(test)]
 mod tests;

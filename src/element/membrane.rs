@@ -15,6 +15,7 @@
 
 use crate::material::MembraneLaw;
 use crate::mesh::MeshError;
+use crate::vec3::{cross, dot, norm};
 
 const GAUSS: f64 = 0.577_350_269_189_625_8; // 1/√3
 
@@ -59,20 +60,6 @@ fn shape_derivatives(xi: f64, eta: f64) -> [[f64; 2]; 4] {
         [0.25 * (1.0 + eta), 0.25 * (1.0 + xi)],
         [-0.25 * (1.0 + eta), 0.25 * (1.0 - xi)],
     ]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 impl MembraneQuad {

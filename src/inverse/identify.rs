@@ -364,19 +364,20 @@ fn finish(
         })
         .collect();
     let mc = &best.model_curve;
-    let band = |sens: &[f64], m: usize| -> f64 {
-        // Var = gᵀ C g with g = ∂y/∂φ at solved point m.
+    // Half-width 1.96 √(gᵀ C g) with g = ∂y/∂φ at solved point m; `derivative(j, m)` is
+    // ∂y/∂θ_j there.
+    let band = |derivative: &dyn Fn(usize, usize) -> f64, m: usize| -> f64 {
         let g = DVector::from_fn(k, |j, _| {
             let scale = if paths[j] == V0_PATH { 1.0 } else { best.theta[j] };
-            sens[j * mc.volume_ml.len() + m] * scale
+            derivative(j, m) * scale
         });
         1.96 * (g.dot(&(&cov * &g))).max(0.0).sqrt()
     };
-    let flat_p: Vec<f64> = mc.params.iter().flat_map(|(_, p, _)| p.clone()).collect();
-    let flat_d: Vec<f64> = mc.params.iter().flat_map(|(_, _, d)| d.clone()).collect();
+    let dp = |j: usize, m: usize| mc.params[j].1[m];
+    let dd = |j: usize, m: usize| mc.params[j].2[m];
     let curve = (0..mc.volume_ml.len())
         .map(|m| {
-            let (bp, bd) = (band(&flat_p, m), band(&flat_d, m));
+            let (bp, bd) = (band(&dp, m), band(&dd, m));
             BandPoint {
                 volume_ml: mc.volume_ml[m],
                 pressure_mmHg: mc.pressure_mmhg[m],

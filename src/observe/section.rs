@@ -72,15 +72,7 @@ impl SectionExtent {
     }
 }
 
-type Vec3 = [f64; 3];
-
-fn dot(a: Vec3, b: Vec3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn sub(a: Vec3, b: Vec3) -> Vec3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
+use crate::vec3::{dot, sub, Vec3};
 
 /// Intersect the surface's edges with the plane z = z0: an edge (i, j) with z_i - z0 and z_j - z0 of strictly opposite sign gives the interpolated point; a node lying within `tol` of the plane counts as a point itself. None if the plane misses the surface.
 ///

@@ -8,8 +8,8 @@
 //! p̄ = W̄_θ/V, because W̄_θ δθ = (W̄_θ/V) ∫ div δu dv is the virtual work of a uniform
 //! pressure p̄ (zero without mean dilatation).
 
-use super::reference::cross;
 use super::{second_piola, Hex8, HexError, HexFull, HexOut, WallEval, WallMaterial, ALPHA, DOFS, GEN, NODES};
+use crate::vec3::{cross, dot};
 use nalgebra::SMatrix;
 
 /// (I, J) of the slots of c = (C11, C22, C33, C23, C13, C12).
@@ -349,8 +349,4 @@ fn grad_at(grad: &[f64; 24], p: usize) -> f64 {
     } else {
         0.0
     }
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }

@@ -13,6 +13,7 @@ const G: f64 = 0.577_350_269_189_625_8;
 
 /// Natural coordinates of the nodes in VTK_HEXAHEDRON order (the mesh module's).
 pub use crate::mesh::solid::hex::CORNERS;
+pub use crate::vec3::cross;
 
 /// ∂N_a/∂ξ_j at ξ.
 pub fn shape_derivatives(xi: [f64; 3]) -> [[f64; 3]; NODES] {
@@ -44,14 +45,6 @@ pub fn cofactor3(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
         m[i1][j1] * m[i2][j2] - m[i1][j2] * m[i2][j1]
     };
     std::array::from_fn(|i| std::array::from_fn(|j| c(i, j)))
-}
-
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 /// J_ij = Σ_a x_a,i d_a,j.

@@ -1,4 +1,4 @@
-//! Small 3-vector helpers shared by the contact kernels (plain arrays, no allocation).
+//! Small 3-vector helpers shared by the geometry kernels (plain arrays, no allocation).
 
 /// A point or vector in 3-D (mm).
 pub type Vec3 = [f64; 3];
