@@ -40,6 +40,10 @@ pub struct Wall {
     pub material: WallMaterial,
     /// Wall thickness (mm), for the regularisation scale.
     pub thickness: f64,
+    /// Global number of the mesh's node 0 (the balloon's nodes come first when the
+    /// balloon is inside the site; 0 when the lumen is the cavity). `hexes` carry global
+    /// node numbers, `mesh` its own.
+    pub first_node: usize,
 }
 
 /// Which degrees of freedom (3 per node) are unknowns, and their equation numbers.
@@ -92,10 +96,62 @@ pub struct Model {
     pub wall: Option<Wall>,
     /// A rigid cylinder with its penalty stiffness (N/mm), if any.
     pub rigid_cylinder: Option<(crate::contact::RigidCylinder, f64)>,
+    /// The compressive stiffness of a deflated start, referred to the start state.
+    pub stabiliser: Option<Stabiliser>,
+    /// Balloon-wall contact (a balloon inside a site).
+    pub wall_contact: Option<WallContact>,
+}
+
+/// The residual stiffness ε W_ps of the relaxed law, referred to the start state of a
+/// deflated balloon instead of its stress-free reference.
+///
+/// The law is W_ε = (1 − ε) W_rel(C) + ε W_ps(C) (module `material::membrane`). Folded
+/// into a smaller site, C of the reference is compressed and ε W_ps(C) pushes the fold
+/// open with a compressive stress, whose geometric stiffness is negative for every
+/// out-of-plane mode of a membrane (no bending to stop it): K̃ turns indefinite at the
+/// mesh scale. Here the split is (1 − ε) W_rel(C) + ε W_ps(C_s), with C_s the Cauchy–Green
+/// tensor relative to the start positions: the start is stress-free, its tangent is
+/// ε times a taut membrane's, and the stabiliser's stress grows only with the stretch
+/// from the start. Where the start is the reference the law is unchanged. Its effect on
+/// pressure is measured by varying ε (notes/verification.md).
+#[derive(Debug, Clone)]
+pub struct Stabiliser {
+    /// Elements with the start positions as their reference, one per membrane quad.
+    pub elements: Vec<MembraneQuad>,
+    /// Unrelaxed plane-stress law (relaxed = false).
+    pub law: MembraneOgden,
+    /// ε H, mm.
+    pub thickness: f64,
+    /// ε.
+    pub fraction: f64,
+}
+
+/// Frictionless contact between the balloon's nodes (slaves) and the wall's lumen faces
+/// (masters, oriented into the wall), by augmented Lagrangian (see `assembly::contact`).
+#[derive(Debug, Clone)]
+pub struct WallContact {
+    /// Master faces: the lumen quads, global node numbers, normals into the wall.
+    pub faces: Vec<[usize; 4]>,
+    /// Slave nodes: free balloon nodes.
+    pub slaves: Vec<usize>,
+    /// Penalty of each slave (N/mm): the penalty of a node of mean area × area / mean.
+    pub penalty: Vec<f64>,
+    /// Reference (tributary) area of each slave, mm².
+    pub areas: Vec<f64>,
+    /// Only faces within this distance of a slave are searched (mm).
+    pub search_radius: f64,
+    /// Largest penetration accepted after the multiplier updates (mm).
+    pub penetration_tol: f64,
+    pub max_updates: usize,
 }
 
 /// The wall of a tube site, with its lumen as a closed surface (the cavity of test 2).
-fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelError> {
+///
+/// `half_facet_turn` turns the generated tube about its axis by half a lumen facet, so that
+/// a balloon revolved from θ = 0 faces the lumen's face centres rather than its vertex
+/// lines: a node level with a vertex of a faceted lumen is the one place where the
+/// node-to-surface gap is not twice differentiable (notes/decisions.md).
+fn tube_site(site: &SiteSpec, half_facet_turn: bool) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelError> {
     if !site.mesh_file.is_empty() {
         return mesh_file_site(site);
     }
@@ -109,7 +165,13 @@ fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelErr
         n_along: t.n_along,
         z_center: 0.0,
     };
-    let hex_mesh = solid::tube(&spec)?;
+    let mut hex_mesh = solid::tube(&spec)?;
+    if half_facet_turn {
+        let (sin, cos) = (std::f64::consts::PI / t.n_around as f64).sin_cos();
+        for p in &mut hex_mesh.nodes {
+            *p = [cos * p[0] - sin * p[1], sin * p[0] + cos * p[1], p[2]];
+        }
+    }
     let mut held = vec![false; 3 * hex_mesh.nodes.len()];
     for set in ["end_bottom", "end_top"] {
         for &n in &hex_mesh.node_sets[set] {
@@ -151,6 +213,7 @@ fn wall_from_mesh(site: &SiteSpec, hex_mesh: HexMesh, thickness: f64) -> Result<
         hexes,
         material,
         thickness,
+        first_node: 0,
     })
 }
 
@@ -184,6 +247,15 @@ fn mesh_file_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), Mod
     Ok((wall_from_mesh(site, hex_mesh, thickness)?, lumen, held))
 }
 
+/// Nodes before this number are the balloon's (or the cavity's); a site's follow.
+fn first_wall_node(model: &Model) -> usize {
+    model
+        .wall
+        .as_ref()
+        .filter(|w| w.first_node > 0)
+        .map_or(model.mesh.nodes.len(), |w| w.first_node)
+}
+
 fn norm3(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
@@ -194,7 +266,7 @@ impl Model {
         match (&problem.site, problem.inflation.cavity) {
             (None, _) => Model::balloon_alone(problem),
             (Some(site), Cavity::Lumen) => {
-                let (wall, lumen, held) = tube_site(site)?;
+                let (wall, lumen, held) = tube_site(site, false)?;
                 // The lumen is a cavity, not a membrane: no membrane elements; the law
                 // and thickness are unused placeholders.
                 let law = MembraneOgden::ptsx405();
@@ -209,23 +281,79 @@ impl Model {
                 model.wall = Some(wall);
                 Ok(model)
             }
-            (Some(_), Cavity::Balloon) => Err(ModelError::Unsupported(
-                "a balloon inside a site needs balloon-wall contact, which is not built yet (issue 3); \
-                 set inflation.cavity = \"lumen\" to fill the site alone"
-                    .into(),
-            )),
+            (Some(site), Cavity::Balloon) => Model::balloon_in_site(problem, site),
         }
     }
 
-    fn balloon_alone(problem: &Problem) -> Result<Model, ModelError> {
+    /// The balloon (nodes first) inside the site's wall (nodes after), with contact
+    /// between the balloon's nodes and the wall's lumen faces.
+    fn balloon_in_site(problem: &Problem, site: &SiteSpec) -> Result<Model, ModelError> {
+        let (mut wall, lumen, held_wall) = tube_site(site, true)?;
+        let (mut surface, held_balloon) = Model::balloon_surface(problem)?;
+        let first = surface.nodes.len();
+        surface.nodes.extend_from_slice(&wall.mesh.nodes);
+        for h in &mut wall.hexes {
+            h.nodes.iter_mut().for_each(|n| *n += first);
+        }
+        wall.first_node = first;
+        let held: Vec<bool> = held_balloon.into_iter().chain(held_wall).collect();
+        let mut model = Model::balloon_from_surface(problem, surface, &held)?;
+        model.wall = Some(wall);
+        let faces: Vec<[usize; 4]> = lumen.quads.iter().map(|q| q.map(|n| n + first)).collect();
+        model.wall_contact = Some(model.balloon_contact(faces, &site.contact));
+        if problem.balloon.start_radius > 0.0 {
+            model.deflate_to(problem.balloon.start_radius)?;
+        }
+        model.check_start_inside_lumen()?;
+        Ok(model)
+    }
+
+    /// Contact data of the free balloon nodes against `faces`.
+    fn balloon_contact(&self, faces: Vec<[usize; 4]>, spec: &crate::problem::WallContactSpec) -> WallContact {
+        let areas = self.nodal_areas();
+        let slaves: Vec<usize> = (0..first_wall_node(self))
+            .filter(|&n| areas[n] > 0.0 && (0..3).any(|c| self.dofs.equation[3 * n + c].is_some()))
+            .collect();
+        let mean = slaves.iter().map(|&n| areas[n]).sum::<f64>() / slaves.len().max(1) as f64;
+        WallContact {
+            faces,
+            penalty: slaves.iter().map(|&n| spec.penalty * areas[n] / mean).collect(),
+            areas: slaves.iter().map(|&n| areas[n]).collect(),
+            slaves,
+            search_radius: spec.search_radius,
+            penetration_tol: spec.penetration_tol,
+            max_updates: spec.max_updates,
+        }
+    }
+
+    /// Every balloon node must start inside the lumen (no initial penetration).
+    fn check_start_inside_lumen(&self) -> Result<(), ModelError> {
+        let Some(c) = &self.wall_contact else { return Ok(()) };
+        let unsupported = |e: crate::contact::ContactError| ModelError::Unsupported(format!("site lumen: {e}"));
+        let grid = crate::contact::FaceGrid::new(&self.start, &c.faces, c.search_radius).map_err(unsupported)?;
+        for &s in &c.slaves {
+            let Some(near) = grid.nearest(self.start[s]).map_err(unsupported)? else {
+                continue;
+            };
+            let face = c.faces[near.face];
+            let patch = crate::contact::Patch::new(&face.map(|n| self.start[n]));
+            let g = crate::contact::gap_derivatives_at(self.start[s], &patch, near.projection).gap;
+            if g < 0.0 {
+                let p = self.start[s];
+                return Err(ModelError::Unsupported(format!(
+                    "balloon node {s} at ({:.3}, {:.3}, {:.3}) mm starts {:.3} mm outside the site's lumen; \
+                     fold the balloon into the lumen with balloon.start_radius (mm) below the lumen's radius",
+                    p[0], p[1], p[2], -g
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The balloon's surface and its held dofs (the holders' rings).
+    fn balloon_surface(problem: &Problem) -> Result<(SurfaceMesh, Vec<bool>), ModelError> {
         let b = &problem.balloon;
         let surface = mesh::revolve_profile(&b.profile, b.n_around, b.element_length)?;
-        let ogden = Ogden::new(b.ogden.mu.clone(), b.ogden.alpha.clone(), b.ogden.d.clone())?;
-        let law = MembraneOgden {
-            ogden,
-            relaxed: b.relaxed,
-            compression_stiffness: b.compression_stiffness,
-        };
         let mut held = vec![false; 3 * surface.nodes.len()];
         for ring in &surface.rings {
             for &node in ring {
@@ -235,8 +363,27 @@ impl Model {
                 }
             }
         }
-        let mut model = Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)?;
+        Ok((surface, held))
+    }
+
+    /// The balloon model on `surface` (which may carry further nodes after the balloon's).
+    fn balloon_from_surface(problem: &Problem, surface: SurfaceMesh, held: &[bool]) -> Result<Model, ModelError> {
+        let b = &problem.balloon;
+        let ogden = Ogden::new(b.ogden.mu.clone(), b.ogden.alpha.clone(), b.ogden.d.clone())?;
+        let law = MembraneOgden {
+            ogden,
+            relaxed: b.relaxed,
+            compression_stiffness: b.compression_stiffness,
+        };
+        let mut model = Model::new(surface, held, law, b.thickness, problem.inflation.v0_ml)?;
         model.density = b.density;
+        Ok(model)
+    }
+
+    fn balloon_alone(problem: &Problem) -> Result<Model, ModelError> {
+        let b = &problem.balloon;
+        let (surface, held) = Model::balloon_surface(problem)?;
+        let mut model = Model::balloon_from_surface(problem, surface, &held)?;
         model.rigid_cylinder = problem.contact.as_ref().map(|c| {
             (
                 crate::contact::RigidCylinder {
@@ -251,13 +398,14 @@ impl Model {
         Ok(model)
     }
 
-    /// The deflated start: every node farther than `radius` from the axis moved radially
-    /// onto it. With the tension-field law this folded state costs only the residual
-    /// compressive energy (ε W_ps of compressed states), so no crimp simulation is needed;
-    /// the first increments re-establish equilibrium at near-zero pressure.
+    /// The deflated start: every balloon node farther than `radius` from the axis moved
+    /// radially onto it (a site's nodes stay). With the tension-field law this folded state
+    /// stores no energy (the residual stiffness is referred to it, see [`Stabiliser`]), so
+    /// no crimp simulation is needed.
     pub fn deflate_to(&mut self, radius: f64) -> Result<(), ModelError> {
         let mut start = self.mesh.nodes.clone();
-        for (n, p) in start.iter_mut().enumerate() {
+        let balloon_nodes = first_wall_node(self);
+        for (n, p) in start.iter_mut().enumerate().take(balloon_nodes) {
             let r = p[0].hypot(p[1]);
             if r > radius {
                 let held = (0..3).any(|c| self.dofs.equation[3 * n + c].is_none());
@@ -271,8 +419,33 @@ impl Model {
             }
         }
         self.v_start = self.enclosed_volume(&start);
+        let fraction = self.law.compression_stiffness;
+        if fraction > 0.0 && !self.elements.is_empty() {
+            let elements = self
+                .elements
+                .iter()
+                .enumerate()
+                .map(|(e, q)| MembraneQuad::new(e, q.nodes, &start))
+                .collect::<Result<Vec<_>, _>>()?;
+            let mut law = self.law.clone();
+            law.relaxed = false;
+            law.compression_stiffness = 0.0;
+            self.law.compression_stiffness = 0.0;
+            self.stabiliser = Some(Stabiliser {
+                elements,
+                law,
+                thickness: fraction * self.thickness,
+                fraction,
+            });
+        }
         self.start = start;
         Ok(())
+    }
+
+    /// Thickness multiplying the main membrane law: H, or (1 − ε) H when the residual
+    /// stiffness lives in the stabiliser.
+    pub fn membrane_thickness(&self) -> f64 {
+        self.thickness * (1.0 - self.stabiliser.as_ref().map_or(0.0, |s| s.fraction))
     }
 
     /// Build from parts (verification cases use their own meshes and supports).
@@ -328,6 +501,8 @@ impl Model {
             mesh,
             wall: None,
             rigid_cylinder: None,
+            stabiliser: None,
+            wall_contact: None,
         };
         model.v_ref = model.enclosed_volume(&model.mesh.nodes);
         model.start = model.mesh.nodes.clone();

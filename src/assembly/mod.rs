@@ -13,12 +13,17 @@ use crate::model::Model;
 use crate::solve::linear::LowerPattern;
 use rayon::prelude::*;
 
+mod contact;
+pub use contact::{contact_candidates, ContactSummary, ContactTerm};
+
 const SKIP: usize = usize::MAX;
 
 /// Per-quad work buffers.
 #[derive(Clone)]
 struct QuadWork {
     membrane: QuadOut,
+    /// The deflated start's stabiliser on the same nodes (zero without one).
+    stabiliser: QuadOut,
     volume: f64,
     volume_grad: [f64; 12],
     volume_hess: [[f64; 12]; 12],
@@ -65,6 +70,17 @@ pub struct Assembler {
     hex_alpha: Vec<[f64; ALPHA]>,
     /// Balloon nodes that can touch a rigid obstacle.
     obstacle_nodes: Vec<ObstacleNode>,
+    /// Balloon–wall contact: multipliers, pattern candidates, last results.
+    pub contact: Option<ContactTerm>,
+}
+
+/// Why an assembly failed (the caller rejects that trial state).
+#[derive(Debug, thiserror::Error)]
+pub enum AssemblyError {
+    #[error(transparent)]
+    Hex(#[from] HexError),
+    #[error("contact: {0}")]
+    Contact(#[from] crate::contact::ContactError),
 }
 
 /// Tolerance of the local relaxation of the incompatible modes, relative to the element
@@ -97,8 +113,31 @@ fn scatter_map(pattern: &LowerPattern, dofs: &[Option<usize>], map: &mut Vec<usi
 }
 
 impl Assembler {
-    /// Build the pattern and scatter maps of `model`.
+    /// Build the pattern and scatter maps of `model`, with contact candidates taken at the
+    /// start positions.
     pub fn new(model: &Model) -> Assembler {
+        Assembler::at_positions(model, &model.start)
+    }
+
+    /// As `new`, with the contact pattern built from the slaves' neighbours at `x`.
+    pub fn at_positions(model: &Model, x: &[[f64; 3]]) -> Assembler {
+        let contact = model.wall_contact.as_ref().map(|c| {
+            // A degenerate lumen face is caught by the mesh checks when the model is built.
+            let candidates = contact_candidates(c, x).unwrap_or_else(|_| vec![Vec::new(); c.slaves.len()]);
+            ContactTerm::new(c, candidates)
+        });
+        Assembler::with_contact(model, contact)
+    }
+
+    /// Carry the incompatible modes and the contact multipliers over from `old` (same model).
+    pub fn take_state(&mut self, old: &Assembler) {
+        self.hex_alpha.clone_from(&old.hex_alpha);
+        if let (Some(new), Some(old)) = (&mut self.contact, &old.contact) {
+            new.multipliers.clone_from(&old.multipliers);
+        }
+    }
+
+    fn with_contact(model: &Model, contact: Option<ContactTerm>) -> Assembler {
         // Cavity quads carry the volume; where the cavity is the balloon, quad k is also
         // membrane element k (the lumen of a site has no membrane).
         assert!(
@@ -126,6 +165,9 @@ impl Assembler {
         quad_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
         hex_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
         cap_dofs.iter().for_each(|d| lower_entries(d, &mut entries));
+        if let (Some(term), Some(c)) = (&contact, &model.wall_contact) {
+            term.pattern_entries(model, c, &mut entries);
+        }
         let pattern = LowerPattern::from_entries(model.dofs.n_free, entries);
         let mut quad_maps = Vec::with_capacity(144 * quad_dofs.len());
         quad_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut quad_maps));
@@ -157,6 +199,7 @@ impl Assembler {
         cap_dofs.iter().for_each(|d| scatter_map(&pattern, d, &mut cap_maps));
         let blank = QuadWork {
             membrane: QuadOut::default(),
+            stabiliser: QuadOut::default(),
             volume: 0.0,
             volume_grad: [0.0; 12],
             volume_hess: [[0.0; 12]; 12],
@@ -175,6 +218,7 @@ impl Assembler {
             hex_dofs,
             hex_maps,
             obstacle_nodes,
+            contact,
         }
     }
 
@@ -202,10 +246,11 @@ impl Assembler {
         x: &[[f64; 3]],
         pressure: f64,
         out: &mut Assembled,
-    ) -> Result<(), HexError> {
-        let thickness = model.thickness;
+    ) -> Result<(), AssemblyError> {
+        let thickness = model.membrane_thickness();
         let law = &model.law;
         let membranes = &model.elements;
+        let stabiliser = model.stabiliser.as_ref();
         self.work
             .par_iter_mut()
             .zip(model.mesh.quads.par_iter())
@@ -214,6 +259,9 @@ impl Assembler {
                 let xe = q.map(|n| x[n]);
                 if let Some(e) = membranes.get(k) {
                     e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
+                }
+                if let Some(s) = stabiliser {
+                    s.elements[k].energy_grad_hess(&xe, s.thickness, &s.law, &mut w.stabiliser);
                 }
                 (w.volume, w.volume_grad, w.volume_hess) = quad_volume_derivatives(&xe);
             });
@@ -234,17 +282,18 @@ impl Assembler {
         out.grad_volume.fill(0.0);
         out.matrix.fill(0.0);
         for (k, w) in self.work.iter().enumerate() {
-            out.energy += w.membrane.energy;
+            out.energy += w.membrane.energy + w.stabiliser.energy;
             out.volume += w.volume;
             let map = &self.quad_maps[144 * k..144 * (k + 1)];
             for (p, dof) in self.quad_dofs[k].iter().enumerate() {
                 let Some(i) = dof else { continue };
-                out.grad_energy[*i] += w.membrane.grad[p];
+                out.grad_energy[*i] += w.membrane.grad[p] + w.stabiliser.grad[p];
                 out.grad_volume[*i] += w.volume_grad[p];
                 for q in 0..12 {
                     let pos = map[12 * p + q];
                     if pos != SKIP {
-                        out.matrix[pos] += w.membrane.hess[p][q] - pressure * w.volume_hess[p][q];
+                        out.matrix[pos] +=
+                            w.membrane.hess[p][q] + w.stabiliser.hess[p][q] - pressure * w.volume_hess[p][q];
                     }
                 }
             }
@@ -265,6 +314,17 @@ impl Assembler {
         }
         if let Some((cylinder, k)) = &model.rigid_cylinder {
             self.add_obstacle_penalty(cylinder, *k, x, out);
+        }
+        if let (Some(term), Some(c)) = (&mut self.contact, &model.wall_contact) {
+            term.add(
+                model,
+                c,
+                &self.pattern,
+                x,
+                &mut out.energy,
+                &mut out.grad_energy,
+                &mut out.matrix,
+            )?;
         }
         for (k, &(apex, a, b)) in self.caps.iter().enumerate() {
             let (v, g, h) = triangle_volume_derivatives(&[apex, x[a], x[b]]);

@@ -109,7 +109,7 @@ fn residual_derivative(p: &mut Perturbed, x: &[[f64; 3]], pressure: f64) -> Resu
     let (plus, minus, ap, am) = p.models.as_mut().expect("not the V0 parameter");
     let mut out_p = ap.new_output();
     let mut out_m = am.new_output();
-    let inverted = |e: crate::element::hex8::HexError| SensitivityError::Model {
+    let inverted = |e: crate::assembly::AssemblyError| SensitivityError::Model {
         path: "-".into(),
         message: e.to_string(),
     };

@@ -20,5 +20,6 @@ pub fn observe_point(model: &Model, x: &[[f64; 3]], pressure_mpa: f64, newton_it
         diameter_ap_mm: ap,
         diameter_lat_mm: lat,
         newton_iterations,
+        contact: Default::default(),
     }
 }

@@ -245,7 +245,7 @@ impl Problem {
             "\"lumen\" without a site".into(),
         )?;
         check(
-            self.inflation.p_stop_mmhg >= 0.0,
+            self.inflation.p_stop_mmhg >= 0.0 && self.inflation.seat_pressure_mmhg >= 0.0,
             "inflation.p_stop_mmhg",
             "a pressure >= 0 (0: none)",
             self.inflation.p_stop_mmhg.to_string(),
@@ -274,6 +274,27 @@ impl Problem {
                 "contact.penalty",
                 "a positive stiffness in N/mm",
                 c.penalty.to_string(),
+            )?;
+        }
+        if let Some(site) = &self.site {
+            let c = &site.contact;
+            check(
+                positive(c.penalty),
+                "site.contact.penalty",
+                "a positive stiffness in N/mm",
+                c.penalty.to_string(),
+            )?;
+            check(
+                positive(c.search_radius),
+                "site.contact.search_radius",
+                "a positive distance in mm",
+                c.search_radius.to_string(),
+            )?;
+            check(
+                positive(c.penetration_tol),
+                "site.contact.penetration_tol",
+                "a positive distance in mm",
+                c.penetration_tol.to_string(),
             )?;
         }
         let s = &self.solver;

@@ -116,6 +116,35 @@ pub struct SiteSpec {
     /// problem file). It needs a physical node group "held" and a physical surface
     /// "lumen" (quads of the wall's inner face); empty: the generated tube.
     pub mesh_file: String,
+    /// Contact of the balloon with the wall's lumen (inflation.cavity = "balloon").
+    pub contact: WallContactSpec,
+}
+
+/// Frictionless balloon-wall contact by augmented Lagrangian: a penalty k per node of
+/// mean area (scaled by each node's area) plus multiplier updates until the largest
+/// penetration is below `penetration_tol`; the converged forces do not depend on k.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WallContactSpec {
+    /// Penalty stiffness of a balloon node of mean area, N/mm.
+    pub penalty: f64,
+    /// Lumen faces farther than this from a balloon node are not searched, mm.
+    pub search_radius: f64,
+    /// Largest penetration accepted at a converged point, mm.
+    pub penetration_tol: f64,
+    /// Most multiplier updates per increment.
+    pub max_updates: usize,
+}
+
+impl Default for WallContactSpec {
+    fn default() -> Self {
+        WallContactSpec {
+            penalty: 10.0,
+            search_radius: 3.0,
+            penetration_tol: 1e-3,
+            max_updates: 20,
+        }
+    }
 }
 
 /// Wall material: `law` = "hencky" (default), "svk" or "neo_hookean".
@@ -185,6 +214,10 @@ pub struct InflationSpec {
     pub cavity: Cavity,
     /// Stop once the pressure exceeds this, mmHg (0: no pressure stop).
     pub p_stop_mmhg: f64,
+    /// Seat a folded balloon at this pressure before the volume control starts, mmHg
+    /// (0: start from the fold itself). The seated state is the curve's first point and
+    /// carries the volume v0_ml.
+    pub seat_pressure_mmhg: f64,
     /// Pump flow in ml/h (the study's syringe pump: 60 ml/h); sets the explicit run's time.
     pub flow_ml_per_h: f64,
 }
@@ -279,6 +312,7 @@ impl Default for InflationSpec {
             increments: 6,
             cavity: Cavity::Balloon,
             p_stop_mmhg: 0.0,
+            seat_pressure_mmhg: 0.0,
             flow_ml_per_h: 60.0,
         }
     }

@@ -152,12 +152,23 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
 
 /// Write `curve.csv`.
 pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
-    let mut text =
-        String::from("volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm,newton_iterations\n");
+    let mut text = String::from(
+        "volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm,newton_iterations,\
+         contact_force_N,contact_area_mm2,max_penetration_mm\n",
+    );
     for p in &curve.points {
+        let c = &p.contact;
         text.push_str(&format!(
-            "{:.6},{:.6},{:.6},{:.6},{:.6},{}\n",
-            p.volume_ml, p.pressure_mmhg, p.diameter_mm, p.diameter_ap_mm, p.diameter_lat_mm, p.newton_iterations
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.4},{:.3e}\n",
+            p.volume_ml,
+            p.pressure_mmhg,
+            p.diameter_mm,
+            p.diameter_ap_mm,
+            p.diameter_lat_mm,
+            p.newton_iterations,
+            c.force_n,
+            c.area_mm2,
+            c.max_penetration_mm
         ));
     }
     std::fs::write(path, text).map_err(io_error(path))

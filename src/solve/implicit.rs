@@ -18,7 +18,7 @@
 
 use super::linear::{NotPositiveDefinite, SparseCholesky};
 use super::{Curve, CurvePoint, Failure, SolveStats};
-use crate::assembly::{Assembled, Assembler};
+use crate::assembly::{Assembled, Assembler, ContactSummary};
 use crate::model::Model;
 use crate::observe::observe_point;
 use crate::problem::Problem;
@@ -66,6 +66,8 @@ pub struct ImplicitSettings {
     pub trace: bool,
     /// Stop after the first point at or above this pressure, mmHg (0: none).
     pub p_stop_mmhg: f64,
+    /// Seat the start state at this pressure first, mmHg (0: none).
+    pub seat_pressure_mmhg: f64,
 }
 
 impl ImplicitSettings {
@@ -81,6 +83,7 @@ impl ImplicitSettings {
             regularisation: s.regularisation,
             trace: false,
             p_stop_mmhg: problem.inflation.p_stop_mmhg,
+            seat_pressure_mmhg: problem.inflation.seat_pressure_mmhg,
         }
     }
 }
@@ -311,6 +314,273 @@ impl<'m> Newton<'m> {
 }
 
 impl Newton<'_> {
+    /// Rebuild the matrix pattern (and the factor's symbolic analysis) when the lumen
+    /// nodes near the balloon's nodes at `state` differ from those of the pattern.
+    pub fn refresh_contact_pattern(&mut self, state: &State) {
+        let (Some(term), Some(c)) = (&self.assembler.contact, &self.model.wall_contact) else {
+            return;
+        };
+        let x = self.model.positions(&state.u);
+        let Ok(fresh) = crate::assembly::contact_candidates(c, &x) else {
+            return;
+        };
+        if !term.candidates_changed(&fresh) {
+            return;
+        }
+        let t = Instant::now();
+        let mut assembler = Assembler::at_positions(self.model, &x);
+        assembler.take_state(&self.assembler);
+        let pattern = assembler.pattern().clone();
+        self.diag_positions = pattern.diagonal_positions();
+        self.cholesky = SparseCholesky::new(pattern);
+        self.assembled = assembler.new_output();
+        self.shifted = self.assembled.matrix.clone();
+        self.assembler = assembler;
+        self.stats.pattern_rebuilds += 1;
+        self.stats.factor_s += t.elapsed().as_secs_f64();
+    }
+
+    /// Contact totals of the last assembly (None without contact).
+    pub fn contact_summary(&self) -> Option<ContactSummary> {
+        Some(
+            self.assembler
+                .contact
+                .as_ref()?
+                .summary(self.model.wall_contact.as_ref()?),
+        )
+    }
+
+    /// Contact force per slave at the last assembly (None without contact).
+    pub fn contact_forces(&self) -> Option<Vec<f64>> {
+        Some(self.assembler.contact.as_ref()?.forces())
+    }
+
+    /// The multiplier estimates λ̂ (N per balloon node), to save before an increment.
+    pub fn contact_multipliers(&self) -> Option<Vec<f64>> {
+        self.assembler.contact.as_ref().map(|c| c.multipliers.clone())
+    }
+
+    pub fn set_contact_multipliers(&mut self, multipliers: Option<Vec<f64>>) {
+        if let (Some(c), Some(m)) = (&mut self.assembler.contact, multipliers) {
+            c.multipliers = m;
+        }
+    }
+
+    /// Equilibrium at a fixed pressure: min Π(x) − p V(x) by Newton with the shifted K̃
+    /// and an Armijo line search on that energy (a true merit under pressure control, so
+    /// the zero-pressure mechanisms of a folded balloon are crossed by descent), with the
+    /// contact multiplier updates of `solve_increment_with_contact`.
+    pub fn solve_at_pressure(
+        &mut self,
+        state: &mut State,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let mut iterations = self.descend_at_pressure(state, settings)?;
+        let Some(c) = self.model.wall_contact.as_ref() else {
+            return Ok(iterations);
+        };
+        for _ in 0..c.max_updates {
+            if self.contact_summary().unwrap_or_default().max_penetration_mm <= c.penetration_tol {
+                break;
+            }
+            if let Some(term) = &mut self.assembler.contact {
+                term.update_multipliers(c);
+            }
+            self.stats.contact_updates += 1;
+            iterations += self.descend_at_pressure(state, settings)?;
+        }
+        Ok(iterations)
+    }
+
+    /// Levenberg–Marquardt descent on Π − pV: a step that does not lower the energy raises
+    /// the shift ×10 (shorter steps, turning towards the area-weighted gradient) instead
+    /// of backtracking along a direction that the slack zones make far too long.
+    fn descend_at_pressure(&mut self, state: &mut State, settings: &ImplicitSettings) -> Result<usize, IncrementError> {
+        let p = state.pressure;
+        let mut shift = self.shift_floor.max(1e-4);
+        let mut current = self.assemble(state);
+        let mut energy = self.assembled.energy - p * self.assembled.volume;
+        let mut rejected = 0;
+        for iteration in 0..(8 * settings.max_newton) {
+            let [r, scale, _] = current;
+            if !r.is_finite() {
+                return Err(IncrementError::NonFinite);
+            }
+            if r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
+                return Ok(iteration);
+            }
+            while self.factor(shift).is_err() {
+                shift = (shift * 10.0).max(1e-6);
+                if shift > MAX_SHIFT {
+                    return Err(IncrementError::NoConvergence);
+                }
+            }
+            let residual: Vec<f64> = self
+                .assembled
+                .grad_energy
+                .iter()
+                .zip(&self.assembled.grad_volume)
+                .map(|(ge, gv)| ge - p * gv)
+                .collect();
+            let mut step: Vec<f64> = residual.iter().map(|v| -v).collect();
+            self.cholesky.solve_in_place(&mut step);
+            // Directional derivative of Π − pV along the step: −rᵀK̃⁻¹r < 0.
+            let slope: f64 = residual.iter().zip(&step).map(|(a, b)| a * b).sum();
+            let trial = State {
+                u: state.u.iter().zip(&step).map(|(u, d)| u + d).collect(),
+                pressure: p,
+            };
+            let next = self.assemble(&trial);
+            let e1 = self.assembled.energy - p * self.assembled.volume;
+            if settings.trace {
+                eprintln!(
+                    "seat {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e}, energy {energy:.9e} -> {e1:.9e}",
+                    next[0]
+                );
+            }
+            // Near the minimum the energy change falls to its rounding level (1e-16 of the
+            // stored energies): there a step that lowers the residual is taken instead.
+            let at_rounding = (e1 - energy).abs() <= 1e-11 * energy.abs().max(f64::MIN_POSITIVE);
+            let descends = if at_rounding {
+                next[0] < r
+            } else {
+                e1 <= energy + 1e-4 * slope
+            };
+            if next[0].is_finite() && descends {
+                *state = trial;
+                current = next;
+                energy = e1;
+                shift = (shift * 0.3).max(self.shift_floor);
+                rejected = 0;
+                self.stats.newton_iterations += 1;
+                continue;
+            }
+            rejected += 1;
+            // At the rounding floor of the energy no step lowers it: accept a residual in
+            // the stall band.
+            if rejected > 3 && r <= STALL_FACTOR * settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
+                self.stats.stalled_increments += 1;
+                self.assemble(state);
+                return Ok(iteration);
+            }
+            shift *= 10.0;
+            if shift > MAX_SHIFT {
+                return Err(IncrementError::NoConvergence);
+            }
+            current = self.assemble(state);
+        }
+        Err(IncrementError::NoConvergence)
+    }
+
+    /// Solve an increment, then update the contact multipliers and solve again until the
+    /// largest penetration is below the tolerance (augmented Lagrangian).
+    fn solve_increment_with_contact(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        increment: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let mut iterations = self.solve_increment_or_by_pressure(state, target, increment, settings)?;
+        let Some(c) = self.model.wall_contact.as_ref() else {
+            return Ok(iterations);
+        };
+        for _ in 0..c.max_updates {
+            let summary = self.contact_summary().unwrap_or_default();
+            if summary.max_penetration_mm <= c.penetration_tol {
+                break;
+            }
+            if let Some(term) = &mut self.assembler.contact {
+                term.update_multipliers(c);
+            }
+            self.stats.contact_updates += 1;
+            iterations += self.solve_increment_or_by_pressure(state, target, increment, settings)?;
+        }
+        Ok(iterations)
+    }
+
+    /// The bordered Newton of `solve_increment`; where it fails (the long, nearly free
+    /// steps of a folded balloon's slack zones), the same increment by pressure steps.
+    fn solve_increment_or_by_pressure(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        increment: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let saved = state.clone();
+        match self.solve_increment(state, target, increment, settings) {
+            Ok(iterations) => Ok(iterations),
+            Err(_) if self.model.wall_contact.is_some() || self.model.stabiliser.is_some() => {
+                *state = saved;
+                self.stats.pressure_driven_increments += 1;
+                self.solve_increment_by_pressure(state, target, settings)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Volume control as an outer Newton on the pressure around a robust inner solve:
+    /// x*(p) = argmin Π − pV (`descend_at_pressure`), and p ← p + (V̄ − V)/(dV/dp) with
+    /// dV/dp = ∇VᵀK̃⁻¹∇V from the factor at x*(p), which also gives the tangent predictor
+    /// δx = δp K̃⁻¹∇V. Valid on a rising pressure-volume curve (dV/dp > 0).
+    fn solve_increment_by_pressure(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let mut iterations = self.descend_at_pressure(state, settings)?;
+        for _ in 0..settings.max_newton {
+            let volume = self.assembled.volume;
+            let error = target - volume;
+            if error.abs() <= settings.volume_tol * target.abs() {
+                return Ok(iterations);
+            }
+            self.factor_floor()?;
+            let mut b = self.assembled.grad_volume.clone();
+            self.cholesky.solve_in_place(&mut b);
+            let dv_dp = dot(&self.assembled.grad_volume, &b);
+            if !(dv_dp > 0.0) {
+                return Err(IncrementError::NoConvergence);
+            }
+            let dp = error / dv_dp;
+            let base = state.clone();
+            let mut fraction = 1.0;
+            loop {
+                *state = State {
+                    u: base.u.iter().zip(&b).map(|(u, d)| u + fraction * dp * d).collect(),
+                    pressure: base.pressure + fraction * dp,
+                };
+                match self.descend_at_pressure(state, settings) {
+                    Ok(n) => {
+                        iterations += n + 1;
+                        break;
+                    }
+                    Err(_) if fraction > 1e-3 => fraction *= 0.25,
+                    Err(e) => {
+                        *state = base;
+                        return Err(e);
+                    }
+                }
+            }
+        }
+        Err(IncrementError::NoConvergence)
+    }
+
+    /// Factor the last assembly with the smallest shift (from the floor, ×100) that gives
+    /// positive pivots.
+    fn factor_floor(&mut self) -> Result<f64, IncrementError> {
+        let mut shift = self.shift_floor;
+        loop {
+            match self.factor(shift) {
+                Ok(()) => return Ok(shift),
+                Err(_) if shift * 100.0 > MAX_SHIFT => return Err(IncrementError::NoConvergence),
+                Err(_) => shift = (shift * 100.0).max(1e-6),
+            }
+        }
+    }
+
     /// Assemble and factor K̃ at a (converged) state for sensitivity solves; the shift is
     /// the fixed floor only, raised ×100 while the factorisation meets non-positive
     /// pivots. Returns the shift used.
@@ -353,10 +623,14 @@ pub fn state_from_positions(model: &Model, x: &[[f64; 3]], pressure_mpa: f64) ->
     }
 }
 
-/// Observed point at `state` (volume reported as V0 plus the delivered volume).
-fn point(model: &Model, state: &State, iterations: usize) -> (CurvePoint, Vec<[f64; 3]>) {
-    let x = model.positions(&state.u);
-    (observe_point(model, &x, state.pressure, iterations), x)
+/// Observed point at `state` (volume reported as V0 plus the delivered volume), with the
+/// contact totals of the solver's last assembly.
+fn point(newton: &Newton, state: &State, iterations: usize, offset_ml: f64) -> (CurvePoint, Vec<[f64; 3]>) {
+    let x = newton.model.positions(&state.u);
+    let mut p = observe_point(newton.model, &x, state.pressure, iterations);
+    p.volume_ml -= offset_ml;
+    p.contact = newton.contact_summary().unwrap_or_default();
+    (p, x)
 }
 
 /// Inflate `model` under volume control from its start state to `settings.v_end_ml`.
@@ -364,12 +638,33 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
     let start = Instant::now();
     let mut newton = Newton::new(model, settings.regularisation);
     let mut state = state_from_positions(model, &model.start, 0.0);
-    let (p0, x0) = point(model, &state, 0);
+    let mut v_first = model.v_start;
+    if settings.seat_pressure_mmhg > 0.0 {
+        state.pressure = mmhg_to_mpa(settings.seat_pressure_mmhg);
+        if newton.solve_at_pressure(&mut state, settings).is_err() {
+            let (p0, x0) = point(&newton, &state_from_positions(model, &model.start, 0.0), 0, 0.0);
+            newton.stats.wall_s = start.elapsed().as_secs_f64();
+            return Curve {
+                points: vec![p0],
+                states: vec![x0],
+                failure: Some(Failure::SeatingFailed {
+                    pressure_mmhg: settings.seat_pressure_mmhg,
+                }),
+                stats: newton.stats,
+                contact_forces: Vec::new(),
+            };
+        }
+        v_first = newton.assembled.volume;
+    }
+    // The curve's first point carries the recorded V0: volumes are V0 + (V − V_first).
+    let offset_ml = mm3_to_ml(v_first - model.v_start);
+    let (p0, x0) = point(&newton, &state, 0, offset_ml);
     let mut curve = Curve {
         points: vec![p0],
         states: vec![x0],
         failure: None,
         stats: SolveStats::default(),
+        contact_forces: newton.contact_forces().into_iter().collect(),
     };
     let delivered_end = ml_to_mm3(settings.v_end_ml - model.v0_ml);
     let full_step = delivered_end / settings.increments as f64;
@@ -386,6 +681,8 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
             step
         };
         let saved = state.clone();
+        let saved_multipliers = newton.contact_multipliers();
+        newton.refresh_contact_pattern(&state);
         if let Some((prev, prev_step)) = &previous {
             let ratio = this_step / prev_step;
             state
@@ -395,15 +692,16 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                 .for_each(|(u, p)| *u += ratio * (*u - p));
             state.pressure += ratio * (state.pressure - prev.pressure);
         }
-        match newton.solve_increment(&mut state, model.v_start + delivered + this_step, this_step, settings) {
+        match newton.solve_increment_with_contact(&mut state, v_first + delivered + this_step, this_step, settings) {
             Ok(iterations) => {
                 delivered += this_step;
                 previous = Some((saved, this_step));
                 newton.stats.increments += 1;
-                let (p, x) = point(model, &state, iterations);
+                let (p, x) = point(&newton, &state, iterations, offset_ml);
                 let reached = settings.p_stop_mmhg > 0.0 && p.pressure_mmhg >= settings.p_stop_mmhg;
                 curve.points.push(p);
                 curve.states.push(x);
+                curve.contact_forces.extend(newton.contact_forces());
                 progress(delivered / delivered_end);
                 if reached {
                     break;
@@ -415,6 +713,7 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
             }
             Err(error) => {
                 state = saved;
+                newton.set_contact_multipliers(saved_multipliers);
                 cutbacks += 1;
                 newton.stats.cutbacks += 1;
                 step *= 0.5;

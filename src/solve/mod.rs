@@ -25,6 +25,8 @@ pub struct CurvePoint {
     pub diameter_lat_mm: f64,
     /// Newton iterations that this point took (0 for the start).
     pub newton_iterations: usize,
+    /// Balloon-wall contact totals (zero without a site).
+    pub contact: crate::assembly::ContactSummary,
 }
 
 /// Why a solve stopped before the end.
@@ -43,6 +45,9 @@ pub enum Failure {
     /// more than 5 %), the signature of a time step above the stable limit.
     #[error("explicit run unstable at {volume_ml:.4} ml (t = {time_s:.3e} s): energy balance error {error:.2e}")]
     Unstable { volume_ml: f64, time_s: f64, error: f64 },
+    /// The folded balloon could not be seated at `inflation.seat_pressure_mmhg`.
+    #[error("the folded balloon could not be seated at {pressure_mmhg} mmHg")]
+    SeatingFailed { pressure_mmhg: f64 },
     /// Explicit dynamics: the step budget (`explicit.max_steps`) ran out.
     #[error("explicit run stopped after {steps} time steps at {volume_ml:.4} ml")]
     StepLimit { volume_ml: f64, steps: usize },
@@ -55,6 +60,7 @@ impl Failure {
             Failure::IncrementTooSmall { .. } => "increment_too_small",
             Failure::NonFinite { .. } => "non_finite",
             Failure::StepLimit { .. } => "step_limit",
+            Failure::SeatingFailed { .. } => "seating_failed",
             Failure::Unstable { .. } => "unstable",
         }
     }
@@ -71,6 +77,11 @@ pub struct SolveStats {
     pub cutbacks: usize,
     /// Increments accepted at a stalled residual within 100× the tolerance.
     pub stalled_increments: usize,
+    /// Contact multiplier updates (augmented Lagrangian) and matrix pattern rebuilds.
+    pub contact_updates: usize,
+    pub pattern_rebuilds: usize,
+    /// Increments solved by pressure steps after the bordered Newton failed.
+    pub pressure_driven_increments: usize,
     pub wall_s: f64,
     pub assembly_s: f64,
     pub factor_s: f64,
@@ -106,6 +117,9 @@ pub struct Curve {
     /// `None` when the whole requested range converged.
     pub failure: Option<Failure>,
     pub stats: SolveStats,
+    /// Balloon-wall contact force of each slave (N, order of `WallContact::slaves`) at
+    /// each point; empty without wall contact.
+    pub contact_forces: Vec<Vec<f64>>,
 }
 
 impl Curve {

@@ -304,6 +304,7 @@ impl<'m> Explicit<'m> {
             states: vec![x.clone()],
             failure: None,
             stats: SolveStats::default(),
+            contact_forces: Vec::new(),
         };
         let delivered_end = ml_to_mm3(s.v_end_ml - model.v0_ml);
         let target = |k: usize| cavity.v_ref + delivered_end * k as f64 / s.output_points as f64;

@@ -1,0 +1,240 @@
+//! Balloon–wall contact in the Newton system: augmented Lagrangian, node to surface.
+//!
+//! Slave i (a free balloon node) meets its nearest lumen face (`contact::search`) with
+//! gap g_i (> 0 open, < 0 penetrated; `contact::gap`). With the multiplier estimate
+//! λ̂_i ≥ 0 (N) and penalty k_i (N/mm) its energy is
+//!
+//! ```text
+//!   Ψ_i = −λ̂ g + ½ k g²      if λ̂ − k g > 0   (closed; contact force λ = λ̂ − k g)
+//!   Ψ_i = −λ̂² / (2k)         otherwise        (open; no force)
+//!   ∇Ψ = −λ ∇g,   ∇²Ψ = k ∇g ∇gᵀ − λ ∇²g
+//! ```
+//!
+//! Ψ is C¹ in g; the curvature term −λ∇²g (the gap Hessian over the slave and the face's
+//! four nodes) keeps Newton quadratic on a curved wall. After each converged solve the
+//! solver sets λ̂ ← max(0, λ̂ − k g) and solves again (Powell–Hestenes–Uzawa) until the
+//! largest penetration is below a tolerance: at that fixed point λ ≥ 0, g ≥ 0 and λ g = 0
+//! hold to the tolerance, so the λ are the nodal forces of the exact constraint and k
+//! only sets how fast the updates converge.
+//!
+//! The matrix pattern couples each slave with the lumen nodes near it when the pattern is
+//! built (within twice the search radius). A slave that meets a face outside its
+//! candidates during an increment still gets its exact residual; the coupling entries
+//! outside the pattern are dropped from that iteration's tangent and counted, and the
+//! solver rebuilds the pattern from the current positions before the next increment.
+
+use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
+use crate::model::{Model, WallContact};
+use crate::solve::linear::LowerPattern;
+use rayon::prelude::*;
+
+/// A closed contact of one slave at the last assembly.
+#[derive(Debug, Clone)]
+struct Closed {
+    face: usize,
+    gap: f64,
+    force: f64,
+    grad: [f64; 15],
+    hess: [[f64; 15]; 15],
+}
+
+/// Contact totals at one state, for output and for the multiplier loop.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct ContactSummary {
+    /// Largest penetration −min g over the slaves (mm; 0 when none penetrates).
+    pub max_penetration_mm: f64,
+    /// Sum of the nodal contact forces (N).
+    pub force_n: f64,
+    /// Reference area of the balloon nodes in contact (mm²).
+    pub area_mm2: f64,
+    /// Number of slaves carrying a contact force.
+    pub closed_nodes: usize,
+}
+
+/// Contact state of an assembler: multipliers, pattern candidates, last results.
+#[derive(Debug, Clone)]
+pub struct ContactTerm {
+    /// λ̂ per slave (N).
+    pub multipliers: Vec<f64>,
+    /// Lumen nodes coupled with each slave in the matrix pattern (sorted).
+    candidates: Vec<Vec<usize>>,
+    /// Gap of every slave with a face in range at the last assembly (∞ otherwise).
+    gaps: Vec<f64>,
+    closed: Vec<Option<Closed>>,
+    /// Coupling entries dropped at the last assembly because the pattern lacked them.
+    pub pattern_misses: usize,
+}
+
+/// For each slave, the lumen nodes of faces whose search box holds it at positions `x`.
+pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<Vec<usize>>, ContactError> {
+    let grid = FaceGrid::new(x, &contact.faces, 2.0 * contact.search_radius)?;
+    Ok(contact
+        .slaves
+        .par_iter()
+        .map(|&s| {
+            let mut nodes: Vec<usize> = grid.candidates(x[s]).flat_map(|f| contact.faces[f]).collect();
+            nodes.sort_unstable();
+            nodes.dedup();
+            nodes
+        })
+        .collect())
+}
+
+impl ContactTerm {
+    pub fn new(contact: &WallContact, candidates: Vec<Vec<usize>>) -> ContactTerm {
+        let n = contact.slaves.len();
+        ContactTerm {
+            multipliers: vec![0.0; n],
+            candidates,
+            gaps: vec![f64::INFINITY; n],
+            closed: vec![None; n],
+            pattern_misses: 0,
+        }
+    }
+
+    /// Lower-triangle entries that couple each slave with its candidate lumen nodes.
+    pub fn pattern_entries(&self, model: &Model, contact: &WallContact, entries: &mut Vec<(usize, usize)>) {
+        for (&s, nodes) in contact.slaves.iter().zip(&self.candidates) {
+            for &m in nodes {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        let (Some(i), Some(j)) = (model.dofs.equation[3 * s + a], model.dofs.equation[3 * m + b])
+                        else {
+                            continue;
+                        };
+                        entries.push((i.max(j), i.min(j)));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether the candidates at positions `x` differ from those of the pattern.
+    pub fn candidates_changed(&self, fresh: &[Vec<usize>]) -> bool {
+        self.candidates != fresh
+    }
+
+    /// Evaluate every slave at positions `x` (parallel), then add Ψ, ∇Ψ and ∇²Ψ into the
+    /// global arrays (serial). Fails only on a degenerate lumen face.
+    pub fn add(
+        &mut self,
+        model: &Model,
+        contact: &WallContact,
+        pattern: &LowerPattern,
+        x: &[[f64; 3]],
+        energy: &mut f64,
+        grad: &mut [f64],
+        matrix: &mut [f64],
+    ) -> Result<(), ContactError> {
+        let grid = FaceGrid::new(x, &contact.faces, contact.search_radius)?;
+        let results: Vec<Result<(f64, Option<Closed>), ContactError>> = contact
+            .slaves
+            .par_iter()
+            .zip(&self.multipliers)
+            .zip(&contact.penalty)
+            .map(|((&s, &lambda_hat), &k)| {
+                let Some(near) = grid.nearest(x[s])? else {
+                    return Ok((f64::INFINITY, None));
+                };
+                let face = contact.faces[near.face];
+                let patch = Patch::new(&face.map(|n| x[n]));
+                let g = gap_derivatives_at(x[s], &patch, near.projection);
+                let force = lambda_hat - k * g.gap;
+                Ok((
+                    g.gap,
+                    (force > 0.0).then_some(Closed {
+                        face: near.face,
+                        gap: g.gap,
+                        force,
+                        grad: g.grad,
+                        hess: g.hess,
+                    }),
+                ))
+            })
+            .collect();
+        self.pattern_misses = 0;
+        for (i, result) in results.into_iter().enumerate() {
+            let (gap, closed) = result?;
+            self.gaps[i] = gap;
+            let (lambda_hat, k) = (self.multipliers[i], contact.penalty[i]);
+            match &closed {
+                None => *energy -= lambda_hat * lambda_hat / (2.0 * k),
+                Some(c) => {
+                    *energy += -lambda_hat * c.gap + 0.5 * k * c.gap * c.gap;
+                    self.scatter(
+                        model,
+                        contact.slaves[i],
+                        &contact.faces[c.face],
+                        k,
+                        c,
+                        pattern,
+                        grad,
+                        matrix,
+                    );
+                }
+            }
+            self.closed[i] = closed;
+        }
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn scatter(
+        &mut self,
+        model: &Model,
+        slave: usize,
+        face: &[usize; 4],
+        k: f64,
+        c: &Closed,
+        pattern: &LowerPattern,
+        grad: &mut [f64],
+        matrix: &mut [f64],
+    ) {
+        let nodes = [slave, face[0], face[1], face[2], face[3]];
+        let dofs: [Option<usize>; 15] = std::array::from_fn(|j| model.dofs.equation[3 * nodes[j / 3] + j % 3]);
+        for p in 0..15 {
+            let Some(i) = dofs[p] else { continue };
+            grad[i] -= c.force * c.grad[p];
+            for q in 0..15 {
+                let Some(j) = dofs[q] else { continue };
+                if i < j {
+                    continue;
+                }
+                let value = k * c.grad[p] * c.grad[q] - c.force * c.hess[p][q];
+                match pattern.position(i, j) {
+                    Some(pos) => matrix[pos] += value,
+                    None => self.pattern_misses += 1,
+                }
+            }
+        }
+    }
+
+    /// λ̂ ← max(0, λ̂ − k g) from the last assembly; open slaves out of range get 0.
+    pub fn update_multipliers(&mut self, contact: &WallContact) {
+        for ((lambda, &g), &k) in self.multipliers.iter_mut().zip(&self.gaps).zip(&contact.penalty) {
+            *lambda = if g.is_finite() { (*lambda - k * g).max(0.0) } else { 0.0 };
+        }
+    }
+
+    /// Totals of the last assembly.
+    pub fn summary(&self, contact: &WallContact) -> ContactSummary {
+        let mut s = ContactSummary::default();
+        for (i, c) in self.closed.iter().enumerate() {
+            s.max_penetration_mm = s.max_penetration_mm.max(-self.gaps[i]);
+            if let Some(c) = c {
+                s.force_n += c.force;
+                s.area_mm2 += contact.areas[i];
+                s.closed_nodes += 1;
+            }
+        }
+        s
+    }
+
+    /// Nodal contact forces of the last assembly (N, 0 where open), per slave.
+    pub fn forces(&self) -> Vec<f64> {
+        self.closed
+            .iter()
+            .map(|c| c.as_ref().map_or(0.0, |c| c.force))
+            .collect()
+    }
+}

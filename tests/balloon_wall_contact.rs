@@ -1,0 +1,191 @@
+//! Balloon–wall contact: node-to-surface augmented Lagrangian against a hex8 tube.
+//!
+//! Set-up shared by the tests: a membrane cylinder (R = 10 mm, 60 mm long, 24 around,
+//! ends held axially only, H = 0.05 mm, PTS-X405 law) inside a hex8 tube of 21 mm inner
+//! diameter, 1.2 mm wall, 70 mm long, 48 around so that every balloon node faces a lumen
+//! vertex (radial contact by symmetry), E = 0.55 MPa (the study's material).
+
+mod common;
+use sizing::assembly::Assembler;
+use sizing::closed_form::cylinder_pressure;
+use sizing::material::Ogden;
+use sizing::problem::Problem;
+use sizing::units::mmhg_to_mpa;
+use sizing::Model;
+
+fn cylinder_in_tube(extra: &[&str]) -> Problem {
+    let mut items = vec![
+        "balloon.profile[0][0]=-30",
+        "balloon.profile[0][1]=10",
+        "balloon.profile[1][0]=-10",
+        "balloon.profile[1][1]=10",
+        "balloon.profile[2][0]=10",
+        "balloon.profile[2][1]=10",
+        "balloon.profile[3][0]=30",
+        "balloon.profile[3][1]=10",
+        "balloon.n_around=24",
+        "balloon.element_length=6",
+        "balloon.ends=axial",
+        "balloon.thickness=0.05",
+        "balloon.start_radius=0",
+        "site.tube.inner_diameter=21",
+        "site.tube.length=70",
+        "site.tube.n_radial=1",
+        "site.tube.n_around=48",
+        "site.tube.n_along=14",
+        "site.contact.penetration_tol=1e-6",
+        "inflation.increments=4",
+        "output.vtk_every=0",
+    ];
+    items.extend_from_slice(extra);
+    let base = common::problem("ptsx405_tube28.toml", &common::sets(&items));
+    let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
+    let mut problem = base;
+    problem.inflation.v0_ml = v_ref;
+    // Hoop stretch 1.07 by volume: 0.2 mm beyond first contact at 1.05.
+    problem.inflation.v_end_ml = v_ref * 1.07f64.powi(2);
+    problem
+}
+
+/// Source: equilibrium of a node of the uniform middle of an N-gon prism membrane. Goal:
+/// the contact force of each middle node equals the pressure it carries beyond the
+/// membrane's own share. For nodes on a ring of radius ρ with ring spacing ℓ,
+/// p ∂V/∂ρ_i = ∂Π/∂ρ_i + λ_i with ∂V/∂ρ_i = 2 A(ρ) ℓ / (N ρ), A = (N/2) sin(2π/N) ρ², and
+/// the membrane's share is p_free(ρ/R) ∂V/∂ρ_i (closed_form::cylinder_pressure), so
+/// λ_i = (p − p_free) · 2 A ℓ / (N ρ). Expected: equal to 1e-4 (the middle is uniform to
+/// e^(−30/√(Rt)) ≈ e^(−8) of the end disturbance; the axial stretch there is 1 by symmetry).
+#[test]
+fn contact_force_balances_the_pressure_on_the_contact_band() {
+    let problem = cylinder_in_tube(&[]);
+    let (model, curve) = common::solve(&problem);
+    let end = curve.points.last().unwrap();
+    let x = curve.states.last().unwrap();
+    let contact = model.wall_contact.as_ref().unwrap();
+    assert!(end.contact.closed_nodes > 0, "no contact: {end:?}");
+    let forces = curve.contact_forces.last().unwrap();
+    let p = mmhg_to_mpa(end.pressure_mmhg);
+    let n = 24.0;
+    let spacing = 6.0;
+    let mut checked = 0;
+    for (k, &s) in contact.slaves.iter().enumerate() {
+        if x[s][2].abs() > 1.0 {
+            continue;
+        }
+        let rho = x[s][0].hypot(x[s][1]);
+        let p_free = cylinder_pressure(
+            &Ogden::ptsx405(),
+            0.05,
+            10.0 * (std::f64::consts::PI / n).cos(),
+            rho / 10.0,
+            1.0,
+        );
+        let area = 0.5 * n * (std::f64::consts::TAU / n).sin() * rho * rho;
+        let expected = (p - p_free) * 2.0 * area * spacing / (n * rho);
+        assert!(
+            (forces[k] / expected - 1.0).abs() < 1e-4,
+            "node {s} at ρ = {rho}: contact {} N, expected {expected} N (p {p}, p_free {p_free})",
+            forces[k]
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 24, "one ring at z = 0");
+    // The multipliers are non-negative and complementary to the gaps.
+    assert!(forces.iter().all(|f| *f >= 0.0));
+    assert!(end.contact.max_penetration_mm <= 1e-6, "{:?}", end.contact);
+    let total: f64 = forces.iter().sum();
+    assert!((total / end.contact.force_n - 1.0).abs() < 1e-12);
+}
+
+/// Source: augmented Lagrangian contact converges to the constrained solution, whatever
+/// the penalty. Goal: pressure and diameter at the end do not depend on the penalty (10
+/// and 100 N/mm) nor on the regularisation (1e-8 and 1e-6). Expected: equal to the
+/// penetration tolerance's effect, δp/p ≈ (dp/dV) A_contact δg / p < 1e-4 with δg = 1e-6 mm.
+#[test]
+fn pressure_does_not_depend_on_penalty_or_regularisation() {
+    let runs: Vec<(f64, f64)> = [
+        ["site.contact.penalty=10", "solver.regularisation=1e-8"],
+        ["site.contact.penalty=100", "solver.regularisation=1e-8"],
+        ["site.contact.penalty=10", "solver.regularisation=1e-6"],
+    ]
+    .iter()
+    .map(|sets| {
+        let (_, curve) = common::solve(&cylinder_in_tube(sets));
+        let end = curve.points.last().unwrap();
+        (end.pressure_mmhg, end.diameter_mm)
+    })
+    .collect();
+    for (p, d) in &runs[1..] {
+        assert!((p / runs[0].0 - 1.0).abs() < 1e-4, "{runs:?}");
+        assert!((d / runs[0].1 - 1.0).abs() < 1e-6, "{runs:?}");
+    }
+}
+
+/// Source: the Hessian of the assembled energy is the derivative of its gradient. Goal:
+/// the contact tangent k∇g∇gᵀ − λ∇²g over slave and face nodes, with the wall and
+/// membrane parts, matches central differences. Set-up: the balloon pushed radially to
+/// 10.6 mm (0.1 mm into the lumen's vertices), multipliers λ̂ = 0.02 N. Expected: the
+/// directional derivative to 1e-6 relative (central differences at h = 1e-6 mm have
+/// O(h²) truncation ~1e-12 and rounding ~1e-16/h ~ 1e-10 of the forces).
+#[test]
+fn contact_tangent_matches_finite_differences() {
+    let problem = cylinder_in_tube(&[]);
+    let model = Model::from_problem(&problem).unwrap();
+    let contact = model.wall_contact.as_ref().unwrap();
+    let mut x = model.start.clone();
+    for &s in &contact.slaves {
+        let r = x[s][0].hypot(x[s][1]);
+        // Shifted off the lumen's rings and twisted: a slave exactly level with a lumen
+        // ring projects onto a face corner that lies on a straight edge, where the
+        // corner formula holds from one side only (the tangent jumps there; see
+        // notes/decisions.md), which a central difference straddles.
+        let scale = 10.6 / r;
+        x[s] = [
+            x[s][0] * scale + 0.05 * x[s][2].sin(),
+            x[s][1] * scale,
+            x[s][2] * 1.001 + 0.37,
+        ];
+    }
+    let mut assembler = Assembler::new(&model);
+    if let Some(term) = &mut assembler.contact {
+        term.multipliers.iter_mut().for_each(|l| *l = 0.02);
+    }
+    let mut out = assembler.new_output();
+    assembler.assemble(&model, &x, 0.0, &mut out).unwrap();
+    let closed = assembler
+        .contact
+        .as_ref()
+        .unwrap()
+        .forces()
+        .iter()
+        .filter(|f| **f > 0.0)
+        .count();
+    assert!(closed > 20, "only {closed} slaves closed");
+    let n = model.dofs.n_free;
+    let direction: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 / 13.0 - 0.5).collect();
+    let mut product = vec![0.0; n];
+    assembler.pattern().symmetric_mul(&out.matrix, &direction, &mut product);
+    let h = 1e-6;
+    let shifted = |sign: f64, assembler: &mut Assembler| {
+        let mut y = x.clone();
+        for (dof, eq) in model.dofs.equation.iter().enumerate() {
+            if let Some(i) = eq {
+                y[dof / 3][dof % 3] += sign * h * direction[*i];
+            }
+        }
+        let mut o = assembler.new_output();
+        assembler.assemble(&model, &y, 0.0, &mut o).unwrap();
+        o.grad_energy
+    };
+    let plus = shifted(1.0, &mut assembler);
+    let minus = shifted(-1.0, &mut assembler);
+    let fd: Vec<f64> = plus.iter().zip(&minus).map(|(a, b)| (a - b) / (2.0 * h)).collect();
+    let err = fd
+        .iter()
+        .zip(&product)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let size = product.iter().map(|a| a * a).sum::<f64>().sqrt();
+    assert!(err < 1e-6 * size, "tangent error {err:e} of {size:e}");
+    assert_eq!(assembler.contact.as_ref().unwrap().pattern_misses, 0);
+}
