@@ -28,6 +28,8 @@ pub enum ModelError {
     SolidMesh(#[from] SolidMeshError),
     #[error("site mesh: {0}")]
     Hex(#[from] HexError),
+    #[error("site.surface_file: {0}")]
+    Stl(#[from] crate::mesh::stl::StlError),
     #[error("{0}")]
     Unsupported(String),
 }
@@ -99,6 +101,35 @@ fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelErr
     if !site.mesh_file.is_empty() {
         return mesh_file_site(site);
     }
+    if let Some(r) = &site.rvot {
+        let station = |s: &crate::problem::RvotStation| solid::rvot::Diameters {
+            ap: s.ap_diameter,
+            lat: s.lat_diameter,
+        };
+        let spec = solid::rvot::PhantomSpec {
+            outflow_length: r.outflow.distance,
+            mpa_length: r.mpa.distance,
+            outflow: station(&r.outflow),
+            valve: solid::rvot::Diameters {
+                ap: r.valve.ap_diameter,
+                lat: r.valve.lat_diameter,
+            },
+            mpa: station(&r.mpa),
+            outflow_bend_deg: r.outflow_bend_deg,
+            mpa_bend_deg: r.mpa_bend_deg,
+            mpa_bend_azimuth_deg: r.mpa_bend_azimuth_deg,
+            thickness: site.wall_thickness,
+            layers: site.wall_layers,
+            n_around: r.n_around,
+            n_along: r.n_along,
+        };
+        return extruded_site(site, solid::rvot::phantom(&spec)?.mesh);
+    }
+    if !site.surface_file.is_empty() {
+        let file = std::path::Path::new(&site.surface_file);
+        let mesh = mesh::stl_lumen::read_lumen_wall(file, site.wall_thickness, site.wall_layers)?;
+        return extruded_site(site, mesh);
+    }
     let t = &site.tube;
     let spec = solid::TubeSpec {
         inner_diameter: t.inner_diameter,
@@ -130,6 +161,17 @@ fn tube_site(site: &SiteSpec) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelErr
         rings: spec.lumen_rings().to_vec(),
     };
     Ok((wall_from_mesh(site, hex_mesh, t.thickness)?, lumen, held))
+}
+
+/// A wall extruded from its lumen (the RVOT phantom, an STL lumen): node set "held" and
+/// face set "inner" oriented out of the lumen, closed by caps over its end loops.
+fn extruded_site(site: &SiteSpec, hex_mesh: HexMesh) -> Result<(Wall, SurfaceMesh, Vec<bool>), ModelError> {
+    let lumen = mesh::lumen::closed_lumen(&hex_mesh.nodes, &hex_mesh.face_sets["inner"])?;
+    let mut held = vec![false; 3 * hex_mesh.nodes.len()];
+    for &n in &hex_mesh.node_sets["held"] {
+        held[3 * n..3 * n + 3].fill(true);
+    }
+    Ok((wall_from_mesh(site, hex_mesh, site.wall_thickness)?, lumen, held))
 }
 
 fn wall_from_mesh(site: &SiteSpec, hex_mesh: HexMesh, thickness: f64) -> Result<Wall, ModelError> {
@@ -206,6 +248,11 @@ impl Model {
                     problem.inflation.v0_ml,
                     false,
                 )?;
+                // A phantom's valve ring lies in the plane z = const (notes/rvot.md):
+                // diameters are measured there.
+                if let Some(ring) = wall.mesh.node_sets.get("valve") {
+                    model.section_z = ring.iter().map(|&n| wall.mesh.nodes[n][2]).sum::<f64>() / ring.len() as f64;
+                }
                 model.wall = Some(wall);
                 Ok(model)
             }

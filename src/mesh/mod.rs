@@ -1,5 +1,5 @@
 //! Meshes: the balloon surface revolved from an axisymmetric profile, verification
-//! surfaces (cube-sphere), and mesh quality checks.
+//! surfaces (cube-sphere), STL import of a vessel's lumen, and mesh quality checks.
 //!
 //! A balloon surface is a set of 4-node quads whose node order (0,1,2,3) runs
 //! counter-clockwise seen from outside, so that x_ξ × x_η (ξ from node 0 to 1, η from
@@ -12,6 +12,8 @@ pub mod lumen;
 pub mod quality;
 pub mod solid;
 pub mod sphere;
+pub mod stl;
+pub mod stl_lumen;
 
 pub use balloon::revolve_profile;
 pub use quality::{check_closed, MeshError};

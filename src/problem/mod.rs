@@ -49,10 +49,11 @@ impl Problem {
         })?;
         let mut problem = Problem::from_toml(&text, &file, overrides)?;
         if let Some(site) = problem.site.as_mut() {
-            let mesh = Path::new(&site.mesh_file);
-            if !site.mesh_file.is_empty() && mesh.is_relative() {
-                let dir = path.parent().unwrap_or(Path::new("."));
-                site.mesh_file = dir.join(mesh).display().to_string();
+            let dir = path.parent().unwrap_or(Path::new("."));
+            for file in [&mut site.mesh_file, &mut site.surface_file] {
+                if !file.is_empty() && Path::new(file.as_str()).is_relative() {
+                    *file = dir.join(file.as_str()).display().to_string();
+                }
             }
         }
         Ok(problem)
@@ -237,6 +238,52 @@ impl Problem {
                 "n_radial >= 1, n_around >= 8, n_along >= 1",
                 format!("{} / {} / {}", t.n_radial, t.n_around, t.n_along),
             )?;
+            let sources = [!site.mesh_file.is_empty(), !site.surface_file.is_empty(), site.rvot.is_some()];
+            check(
+                sources.iter().filter(|&&s| s).count() <= 1,
+                "site",
+                "at most one of site.mesh_file, site.surface_file and [site.rvot]",
+                "more than one".into(),
+            )?;
+            check(
+                positive(site.wall_thickness),
+                "site.wall_thickness",
+                "a positive length in mm",
+                site.wall_thickness.to_string(),
+            )?;
+            check(
+                site.wall_layers >= 1,
+                "site.wall_layers",
+                "at least 1 hex layer",
+                site.wall_layers.to_string(),
+            )?;
+            if let Some(r) = &site.rvot {
+                let lengths = [
+                    ("outflow.distance", r.outflow.distance),
+                    ("outflow.ap_diameter", r.outflow.ap_diameter),
+                    ("outflow.lat_diameter", r.outflow.lat_diameter),
+                    ("valve.ap_diameter", r.valve.ap_diameter),
+                    ("valve.lat_diameter", r.valve.lat_diameter),
+                    ("mpa.distance", r.mpa.distance),
+                    ("mpa.ap_diameter", r.mpa.ap_diameter),
+                    ("mpa.lat_diameter", r.mpa.lat_diameter),
+                ];
+                for (name, v) in lengths {
+                    check(positive(v), &format!("site.rvot.{name}"), "a positive length in mm", v.to_string())?;
+                }
+                check(
+                    r.n_around >= 8 && r.n_around % 4 == 0,
+                    "site.rvot.n_around",
+                    "a multiple of 4, at least 8",
+                    r.n_around.to_string(),
+                )?;
+                check(
+                    r.n_along >= 2,
+                    "site.rvot.n_along",
+                    "at least 2",
+                    r.n_along.to_string(),
+                )?;
+            }
         }
         check(
             self.inflation.cavity == Cavity::Balloon || self.site.is_some(),

@@ -24,7 +24,10 @@ pub fn unit_of(path: &str) -> &'static str {
         "balloon.ogden.mu" => "MPa",
         "balloon.ogden.d" => "1/MPa",
         "site.wall.E" => "MPa",
-        "site.tube.inner_diameter" | "site.tube.thickness" | "site.tube.length" => "mm",
+        "site.tube.inner_diameter" | "site.tube.thickness" | "site.tube.length" | "site.wall_thickness" => "mm",
+        p if p.starts_with("site.rvot.") && (p.ends_with("_diameter") || p.ends_with(".distance")) => "mm",
+        p if p.starts_with("site.rvot.") && p.ends_with("_deg") => "deg",
+        "site.mesh_file" | "site.surface_file" => "file",
         "inflation.p_stop_mmhg" => "mmHg",
         "contact.rigid_cylinder_radius" => "mm",
         "contact.penalty" => "N/mm",
@@ -219,5 +222,9 @@ mod tests {
         assert_eq!(unit_of("inflation.v0_ml"), "ml");
         assert_eq!(unit_of("balloon.density"), "t/mm^3");
         assert_eq!(unit_of("explicit.fill_bulk_modulus"), "MPa");
+        assert_eq!(unit_of("site.rvot.valve.ap_diameter"), "mm");
+        assert_eq!(unit_of("site.rvot.mpa.distance"), "mm");
+        assert_eq!(unit_of("site.rvot.mpa_bend_deg"), "deg");
+        assert_eq!(unit_of("site.wall_thickness"), "mm");
     }
 }

@@ -106,8 +106,9 @@ pub enum Cavity {
     Lumen,
 }
 
-/// The site: a hex8 wall.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+/// The site: a hex8 wall. Its geometry is the generated tube unless one of `mesh_file`,
+/// `surface_file` or `[site.rvot]` is given (at most one).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SiteSpec {
     pub wall: WallSpec,
@@ -116,6 +117,107 @@ pub struct SiteSpec {
     /// problem file). It needs a physical node group "held" and a physical surface
     /// "lumen" (quads of the wall's inner face); empty: the generated tube.
     pub mesh_file: String,
+    /// An STL lumen surface (ASCII or binary, relative to the problem file), open at its
+    /// two ends, whose triangles pair into quads; the wall is extruded outward from it by
+    /// `wall_thickness` in `wall_layers` hex layers, and its end annuli are held.
+    pub surface_file: String,
+    /// The parametric RVOT phantom (notes/rvot.md).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rvot: Option<RvotSpec>,
+    /// Wall thickness of the RVOT phantom and of an STL lumen's wall, mm.
+    pub wall_thickness: f64,
+    /// Hex8 layers through the wall of the RVOT phantom and of an STL lumen.
+    pub wall_layers: usize,
+}
+
+impl Default for SiteSpec {
+    fn default() -> Self {
+        SiteSpec {
+            wall: WallSpec::default(),
+            tube: TubeSpec::default(),
+            mesh_file: String::new(),
+            surface_file: String::new(),
+            rvot: None,
+            wall_thickness: 1.2,
+            wall_layers: 2,
+        }
+    }
+}
+
+/// The RVOT phantom: a lumen along a centreline through the stations outflow tract,
+/// valve level and main pulmonary artery (MPA), elliptic sections with diameters `ap`
+/// (along x at the valve) and `lat` (along y), smoothly interpolated; the valve level is
+/// at z = 0 with the centreline along z there. Lengths in mm, angles in degrees.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RvotSpec {
+    pub outflow: RvotStation,
+    pub valve: RvotValve,
+    pub mpa: RvotStation,
+    /// Turning of the centreline over the outflow tract (in the x-z plane), degrees.
+    pub outflow_bend_deg: f64,
+    /// Turning of the centreline over the MPA, degrees.
+    pub mpa_bend_deg: f64,
+    /// Plane of the MPA's bend rotated about z from the x-z plane (0: planar), degrees.
+    pub mpa_bend_azimuth_deg: f64,
+    /// Elements around (a multiple of 4, so that nodes lie on the AP and LAT axes).
+    pub n_around: usize,
+    /// Elements along the whole centreline.
+    pub n_along: usize,
+}
+
+/// An end station of the phantom: its distance from the valve along the centreline and
+/// its lumen diameters, mm. A station table states all three (no per-field defaults, so
+/// that one end cannot silently take the other's values).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RvotStation {
+    pub distance: f64,
+    pub ap_diameter: f64,
+    pub lat_diameter: f64,
+}
+
+/// The valve level's lumen diameters, mm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RvotValve {
+    pub ap_diameter: f64,
+    pub lat_diameter: f64,
+}
+
+impl Default for RvotSpec {
+    /// The study's valve level unloaded (AP 23.26, LAT 21.96 mm); the outflow tract and
+    /// the MPA are illustrative (the patient geometry is not published): a wider
+    /// infundibulum 20 mm below, a widening MPA 30 mm above, an arch of 15° + 35°.
+    fn default() -> Self {
+        RvotSpec {
+            outflow: RvotStation {
+                distance: 20.0,
+                ap_diameter: 25.0,
+                lat_diameter: 23.5,
+            },
+            valve: RvotValve::default(),
+            mpa: RvotStation {
+                distance: 30.0,
+                ap_diameter: 26.0,
+                lat_diameter: 25.0,
+            },
+            outflow_bend_deg: 15.0,
+            mpa_bend_deg: 35.0,
+            mpa_bend_azimuth_deg: 0.0,
+            n_around: 32,
+            n_along: 20,
+        }
+    }
+}
+
+impl Default for RvotValve {
+    fn default() -> Self {
+        RvotValve {
+            ap_diameter: 23.26,
+            lat_diameter: 21.96,
+        }
+    }
 }
 
 /// Wall material: `law` = "hencky" (default), "svk" or "neo_hookean".

@@ -1,5 +1,6 @@
-//! Hexahedral solid meshes of the vessel wall: a structured tube generator, a Gmsh MSH 4.1
-//! reader, and quality checks.
+//! Hexahedral solid meshes of the vessel wall: a structured tube generator, the RVOT
+//! phantom, extrusion of a lumen surface into wall layers, a Gmsh MSH 4.1 reader, and
+//! quality checks.
 //!
 //! Conventions (shared by every producer of a [`HexMesh`]):
 //! - Hex node order is VTK_HEXAHEDRON, the same as Gmsh's 8-node hexahedron: nodes 0-3 the
@@ -16,10 +17,12 @@
 //! Nothing here refers outside this module, so it can be mounted anywhere.
 
 pub mod error;
+pub mod extrude;
 pub mod hex;
 pub mod msh;
 pub mod msh_write;
 pub mod quality;
+pub mod rvot;
 pub mod tube;
 
 use std::collections::BTreeMap;
