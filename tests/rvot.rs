@@ -228,7 +228,7 @@ fn phantom_parameters_have_paths_and_units() {
 }
 
 /// The lumen-filled phantom (problems/rvot_phantom.toml on a coarse mesh) runs a few
-/// increments: the pressure rises with volume and both valve-level distances grow.
+/// increments: the pressure rises with volume, the valve section widens and rounds.
 #[test]
 fn rvot_phantom_lumen_runs_a_few_increments() {
     let coarse = [
@@ -253,7 +253,11 @@ fn rvot_phantom_lumen_runs_a_few_increments() {
     assert!((first.diameter_ap_mm - 23.26).abs() < 1e-9 && (first.diameter_lat_mm - 21.96).abs() < 1e-9);
     for w in curve.points.windows(2) {
         assert!(w[1].pressure_mmhg > w[0].pressure_mmhg, "{:?}", curve.points);
-        assert!(w[1].diameter_ap_mm > w[0].diameter_ap_mm && w[1].diameter_lat_mm > w[0].diameter_lat_mm);
+        assert!(w[1].diameter_mm > w[0].diameter_mm && w[1].diameter_lat_mm > w[0].diameter_lat_mm);
+        // Pressure rounds the elliptic section: the short (LAT) axis grows faster than the
+        // long one, which barely moves at first (measured: AP −0.01 mm, LAT +0.76 mm).
+        let gap = |p: &sizing::CurvePoint| p.diameter_ap_mm - p.diameter_lat_mm;
+        assert!(gap(&w[1]) < gap(&w[0]), "{:?}", curve.points);
     }
     // Order of magnitude from Laplace on the valve section: p ≈ E t ε / R with the hoop
     // strain ε from the diameter change; the held ends and the ellipse make it differ
