@@ -193,7 +193,10 @@ fn tight_bends_and_bad_counts_are_rejected_with_the_field() {
         (spec(18, 8, 1), "n_around"),
         (
             PhantomSpec {
-                valve: Diameters { ap: f64::NAN, lat: 21.96 },
+                valve: Diameters {
+                    ap: f64::NAN,
+                    lat: 21.96,
+                },
                 ..spec(16, 8, 1)
             },
             "valve.ap_diameter",
@@ -210,7 +213,10 @@ fn tight_bends_and_bad_counts_are_rejected_with_the_field() {
     )
     .unwrap_err()
     .to_string();
-    assert!(err.contains("site.rvot.n_around") && err.contains("multiple of 4"), "{err}");
+    assert!(
+        err.contains("site.rvot.n_around") && err.contains("multiple of 4"),
+        "{err}"
+    );
 }
 
 #[test]

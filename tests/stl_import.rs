@@ -79,12 +79,18 @@ fn stl_tube_gives_the_generated_tubes_lumen_and_curve() {
         assert_eq!(model.dofs.n_free, model_g.dofs.n_free, "the same end annuli are held");
         let dv = (model.v_ref / model_g.v_ref - 1.0).abs();
         let dw = (wall.mesh.volume() / model_g.wall.as_ref().unwrap().mesh.volume() - 1.0).abs();
-        println!("{}: lumen volume off by {dv:.1e}, wall volume by {dw:.1e}", file.display());
+        println!(
+            "{}: lumen volume off by {dv:.1e}, wall volume by {dw:.1e}",
+            file.display()
+        );
         assert!(dv < tol && dw < tol, "{dv} {dw}");
         assert_eq!(curve.points.len(), curve_g.points.len());
         for (p, q) in curve.points.iter().zip(&curve_g.points) {
             let dp = (p.pressure_mmhg - q.pressure_mmhg).abs() / q.pressure_mmhg.max(1.0);
-            println!("  V {:.3} ml: p {:.6} vs {:.6} mmHg", q.volume_ml, p.pressure_mmhg, q.pressure_mmhg);
+            println!(
+                "  V {:.3} ml: p {:.6} vs {:.6} mmHg",
+                q.volume_ml, p.pressure_mmhg, q.pressure_mmhg
+            );
             assert!(dp < tol, "{p:?} vs {q:?}");
             assert!((p.diameter_mm - q.diameter_mm).abs() < 1e3 * tol);
         }
@@ -139,7 +145,10 @@ fn a_nan_vertex_is_named_with_its_line() {
     let mut tris = lumen_triangles(&tube(&SPEC).unwrap());
     tris[17][2][1] = f64::NAN;
     let err = error_of(&tris);
-    assert!(err.contains(&line_of(17)) && err.contains("vertex 3") && err.contains("finite"), "{err}");
+    assert!(
+        err.contains(&line_of(17)) && err.contains("vertex 3") && err.contains("finite"),
+        "{err}"
+    );
     // Binary files name the facet index and byte offset.
     let dir = tempfile::tempdir().unwrap();
     let file = write(dir.path(), "bad.stl", &write_binary(&tris));
@@ -154,7 +163,10 @@ fn a_degenerate_triangle_is_named_with_its_line() {
     let t = tris[33];
     tris[33][2] = std::array::from_fn(|i| 0.5 * (t[0][i] + t[1][i]));
     let err = error_of(&tris);
-    assert!(err.contains("degenerate") && err.contains(&line_of(33)) && err.contains("area"), "{err}");
+    assert!(
+        err.contains("degenerate") && err.contains(&line_of(33)) && err.contains("area"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -164,7 +176,10 @@ fn winding_pairing_intersection_and_closure_errors() {
     let mut tris = base.clone();
     tris[50] = [tris[50][0], tris[50][2], tris[50][1]];
     let err = error_of(&tris);
-    assert!(err.contains("inconsistent winding") && err.contains(&line_of(50)), "{err}");
+    assert!(
+        err.contains("inconsistent winding") && err.contains(&line_of(50)),
+        "{err}"
+    );
     // A quad split into four triangles about its centre: they cannot pair into quads.
     let mut tris = base.clone();
     let (t0, t1) = (tris[20], tris[21]);
@@ -172,7 +187,10 @@ fn winding_pairing_intersection_and_closure_errors() {
     let c: [f64; 3] = std::array::from_fn(|i| quad.iter().map(|p| p[i]).sum::<f64>() / 4.0);
     tris.splice(20..22, (0..4).map(|k| [quad[k], quad[(k + 1) % 4], c]));
     let err = error_of(&tris);
-    assert!(err.contains("cannot be paired into convex quads") && err.contains("4 of"), "{err}");
+    assert!(
+        err.contains("cannot be paired into convex quads") && err.contains("4 of"),
+        "{err}"
+    );
     // A dent: the nodes of one ring within 45° of +x pushed 25 mm along −x, beyond the
     // opposite wall (x = −10 mm), which the dented strips then cross.
     let ring_z = -30.0 + 60.0 * 4.0 / 8.0;
@@ -185,7 +203,10 @@ fn winding_pairing_intersection_and_closure_errors() {
     };
     let tris: Vec<_> = base.iter().map(|t| t.map(flip)).collect();
     let err = error_of(&tris);
-    assert!(err.contains("lumen surface intersects itself") && err.contains("crosses"), "{err}");
+    assert!(
+        err.contains("lumen surface intersects itself") && err.contains("crosses"),
+        "{err}"
+    );
     // One end capped: one boundary loop, not a tube.
     let mut tris = base.clone();
     let bottom: Vec<[f64; 3]> = base
@@ -214,7 +235,10 @@ fn surface_file_site_errors_reach_the_model_with_the_field() {
     let mut problem = tube_problem(&[]);
     problem.site.as_mut().unwrap().surface_file = file.display().to_string();
     let err = Model::from_problem(&problem).unwrap_err().to_string();
-    assert!(err.contains("site.surface_file") && err.contains("no triangles"), "{err}");
+    assert!(
+        err.contains("site.surface_file") && err.contains("no triangles"),
+        "{err}"
+    );
     // A surface file and a phantom together are ambiguous.
     let err = Problem::from_toml(
         "[site]\nsurface_file = \"a.stl\"\n[site.rvot]\n[inflation]\ncavity = \"lumen\"\nv0_ml = 1\nv_end_ml = 2\n",

@@ -230,7 +230,10 @@ fn parse_ascii(text: &str, path: &Path) -> Result<Soup, StlError> {
             }
             (Some("endfacet"), Some((start, corners))) => {
                 if corners.len() != 3 {
-                    return Err(syntax(line, format!("facet from line {start} has {} vertices; expected 3", corners.len())));
+                    return Err(syntax(
+                        line,
+                        format!("facet from line {start} has {} vertices; expected 3", corners.len()),
+                    ));
                 }
                 soup.triangles.push([corners[0], corners[1], corners[2]]);
                 soup.locations.push(Location::Line(*start));
@@ -315,7 +318,10 @@ mod tests {
         let p = Path::new("bad.stl");
         let text = write_ascii("x", &tris()).replace("vertex 1e0 1e0 5e-1", "vertex 1 1");
         let err = parse_stl(text.as_bytes(), p).unwrap_err().to_string();
-        assert!(err.contains("bad.stl: line 12") && err.contains("vertex x y z"), "{err}");
+        assert!(
+            err.contains("bad.stl: line 12") && err.contains("vertex x y z"),
+            "{err}"
+        );
         let err = parse_stl(b"not an stl file at all", p).unwrap_err().to_string();
         assert!(err.contains("neither") || err.contains("too short"), "{err}");
         let mut bin = write_binary(&tris());

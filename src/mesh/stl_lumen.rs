@@ -81,7 +81,7 @@ pub fn read_lumen_wall(path: &Path, thickness: f64, layers: usize) -> Result<Hex
         .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
         .collect();
     let at: Vec<Location> = lumen.locations.iter().flat_map(|&l| [l, l]).collect();
-    self_intersection(&mesh.nodes, &tris, &at)
+    self_intersection(&mesh.nodes, &tris)
         .map_or(Ok(()), |(i, j, x)| Err(intersects(path, "outer wall", at[i], at[j], x)))?;
     Ok(mesh)
 }
@@ -105,7 +105,7 @@ pub fn lumen_from_soup(soup: &Soup, path: &Path) -> Result<LumenQuads, StlError>
     let loops = c.loops(&edges)?;
     c.orient(&loops);
     let tris: Vec<[usize; 3]> = c.tris.clone();
-    if let Some((i, j, x)) = self_intersection(&c.nodes, &tris, &c.at) {
+    if let Some((i, j, x)) = self_intersection(&c.nodes, &tris) {
         return Err(intersects(path, "lumen", c.at[i], c.at[j], x));
     }
     c.pair(&edges)
@@ -295,7 +295,11 @@ impl Checker<'_> {
             message,
         };
         match loops.len() {
-            0 => return Err(topology("closed surface; expected a tube open at its two held ends".into())),
+            0 => {
+                return Err(topology(
+                    "closed surface; expected a tube open at its two held ends".into(),
+                ))
+            }
             1 => {
                 return Err(topology(format!(
                     "one boundary loop (around {}); expected a tube open at both ends (two loops)",
@@ -373,7 +377,10 @@ impl Checker<'_> {
             // t = (p, q, r) with the diagonal r→p; u holds p→r and its third corner s.
             let tri = self.tris[t];
             let (p, q, r) = (tri[(k + 1) % 3], tri[(k + 2) % 3], tri[k]);
-            let s = *self.tris[u].iter().find(|&&n| n != p && n != r).expect("distinct corners");
+            let s = *self.tris[u]
+                .iter()
+                .find(|&&n| n != p && n != r)
+                .expect("distinct corners");
             let quad = [p, q, r, s];
             let area = solid::hex::quad_vector_area(x, &quad);
             let convex = (0..4).all(|i| {
@@ -407,11 +414,7 @@ impl Checker<'_> {
 
 /// The first pair of triangles without a common vertex that intersect, with a point of
 /// the intersection (step 5 of the module doc).
-pub fn self_intersection(
-    nodes: &[[f64; 3]],
-    tris: &[[usize; 3]],
-    _at: &[Location],
-) -> Option<(usize, usize, [f64; 3])> {
+pub fn self_intersection(nodes: &[[f64; 3]], tris: &[[usize; 3]]) -> Option<(usize, usize, [f64; 3])> {
     let boxes: Vec<([f64; 3], [f64; 3])> = tris
         .iter()
         .map(|t| {
@@ -423,7 +426,7 @@ pub fn self_intersection(
         })
         .collect();
     let h = boxes.iter().map(|(lo, hi)| norm(sub(*hi, *lo))).sum::<f64>() / boxes.len().max(1) as f64;
-    if !(h > 0.0) {
+    if h.is_nan() || h <= 0.0 {
         return None;
     }
     let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();

@@ -238,7 +238,11 @@ impl Problem {
                 "n_radial >= 1, n_around >= 8, n_along >= 1",
                 format!("{} / {} / {}", t.n_radial, t.n_around, t.n_along),
             )?;
-            let sources = [!site.mesh_file.is_empty(), !site.surface_file.is_empty(), site.rvot.is_some()];
+            let sources = [
+                !site.mesh_file.is_empty(),
+                !site.surface_file.is_empty(),
+                site.rvot.is_some(),
+            ];
             check(
                 sources.iter().filter(|&&s| s).count() <= 1,
                 "site",
@@ -269,20 +273,20 @@ impl Problem {
                     ("mpa.lat_diameter", r.mpa.lat_diameter),
                 ];
                 for (name, v) in lengths {
-                    check(positive(v), &format!("site.rvot.{name}"), "a positive length in mm", v.to_string())?;
+                    check(
+                        positive(v),
+                        &format!("site.rvot.{name}"),
+                        "a positive length in mm",
+                        v.to_string(),
+                    )?;
                 }
                 check(
-                    r.n_around >= 8 && r.n_around % 4 == 0,
+                    r.n_around >= 8 && r.n_around.is_multiple_of(4),
                     "site.rvot.n_around",
                     "a multiple of 4, at least 8",
                     r.n_around.to_string(),
                 )?;
-                check(
-                    r.n_along >= 2,
-                    "site.rvot.n_along",
-                    "at least 2",
-                    r.n_along.to_string(),
-                )?;
+                check(r.n_along >= 2, "site.rvot.n_along", "at least 2", r.n_along.to_string())?;
             }
         }
         check(

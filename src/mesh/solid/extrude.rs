@@ -77,7 +77,16 @@ pub fn extrude_lumen(
     for &[a, b, c, d] in quads {
         for i in 0..layers {
             let j = i + 1;
-            hexes.push([id(i, a), id(j, a), id(j, b), id(i, b), id(i, d), id(j, d), id(j, c), id(i, c)]);
+            hexes.push([
+                id(i, a),
+                id(j, a),
+                id(j, b),
+                id(i, b),
+                id(i, d),
+                id(j, d),
+                id(j, c),
+                id(i, c),
+            ]);
         }
     }
     let mut directed: HashMap<(usize, usize), usize> = HashMap::new();
@@ -139,7 +148,9 @@ mod tests {
         assert_eq!(m.nodes.len(), t.nodes.len());
         let order: Vec<usize> = inner.iter().flat_map(|&n| (0..3).map(move |i| n + i)).collect();
         for (k, &n) in order.iter().enumerate() {
-            let d = (0..3).map(|c| (m.nodes[k][c] - t.nodes[n][c]).abs()).fold(0.0, f64::max);
+            let d = (0..3)
+                .map(|c| (m.nodes[k][c] - t.nodes[n][c]).abs())
+                .fold(0.0, f64::max);
             // Radial normals up to rounding of the summed vector areas.
             assert!(d < 1e-12, "node {k}: {:?} vs {:?}", m.nodes[k], t.nodes[n]);
         }

@@ -131,9 +131,13 @@ impl PhantomSpec {
             }
         }
         if !self.mpa_bend_azimuth_deg.is_finite() {
-            return Err(Self::bad("mpa_bend_azimuth_deg", self.mpa_bend_azimuth_deg, "a finite angle"));
+            return Err(Self::bad(
+                "mpa_bend_azimuth_deg",
+                self.mpa_bend_azimuth_deg,
+                "a finite angle",
+            ));
         }
-        if self.n_around < 8 || self.n_around % 4 != 0 {
+        if self.n_around < 8 || !self.n_around.is_multiple_of(4) {
             return Err(Self::bad(
                 "n_around",
                 self.n_around,
