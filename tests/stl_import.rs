@@ -239,6 +239,10 @@ fn surface_file_site_errors_reach_the_model_with_the_field() {
         err.contains("site.surface_file") && err.contains("no triangles"),
         "{err}"
     );
+    // A relative surface_file is relative to the problem file.
+    let toml = "[site]\nsurface_file = \"open.stl\"\n[inflation]\ncavity = \"lumen\"\nv0_ml = 1\nv_end_ml = 2\n";
+    let problem = Problem::load(&write(dir.path(), "p.toml", toml.as_bytes()), &[]).unwrap();
+    assert_eq!(Path::new(&problem.site.unwrap().surface_file), file);
     // A surface file and a phantom together are ambiguous.
     let err = Problem::from_toml(
         "[site]\nsurface_file = \"a.stl\"\n[site.rvot]\n[inflation]\ncavity = \"lumen\"\nv0_ml = 1\nv_end_ml = 2\n",
