@@ -97,6 +97,34 @@ fn stl_tube_gives_the_generated_tubes_lumen_and_curve() {
     }
 }
 
+#[test]
+fn quads_split_along_their_shorter_diagonal_still_pair() {
+    // A twisted tube: ring j turned by 0.6 j of the angular step, so the quads are
+    // skewed, and each is split along its shorter diagonal, which is then not the
+    // triangles' longest edge (7.66 mm against 7.86 mm): the triangles pair across
+    // the long ring-to-ring edges instead, into a different tiling of valid quads.
+    let mut mesh = tube(&SPEC).unwrap();
+    let step = std::f64::consts::TAU / 16.0;
+    for p in &mut mesh.nodes {
+        let j = ((p[2] + 30.0) / 7.5).round();
+        let (s, c) = (0.6 * j * step).sin_cos();
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]];
+    }
+    let x = |n: usize| mesh.nodes[n];
+    let tris: Vec<_> = mesh.face_sets["inner"]
+        .iter()
+        .flat_map(|q| [[x(q[0]), x(q[1]), x(q[3])], [x(q[1]), x(q[2]), x(q[3])]])
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "twisted.stl", write_ascii("twisted", &tris).as_bytes());
+    let wall = read_lumen_wall(&file, 1.2, 2).unwrap();
+    assert_eq!(wall.hexes.len(), 16 * 8 * 2);
+    // Every triangle is in a quad, the hexes pass the quality check inside
+    // read_lumen_wall, and the held ends are the two end annuli, 16 nodes × 3 layers each.
+    assert_eq!(sizing::mesh::stl_lumen::read_lumen(&file).unwrap().quads.len(), 16 * 8);
+    assert_eq!(wall.node_sets["held"].len(), 2 * 16 * 3);
+}
+
 /// The error of importing `tris` written as ASCII.
 fn error_of(tris: &[[[f64; 3]; 3]]) -> String {
     let dir = tempfile::tempdir().unwrap();

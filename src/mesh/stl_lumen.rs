@@ -16,11 +16,13 @@
 //! 5. No self-intersection: pairs of triangles without a common vertex whose boxes share a
 //!    cell of a uniform grid (broad phase) are tested for an edge of one piercing the
 //!    other (every non-coplanar intersection has one); coplanar overlaps are not detected.
-//! 6. Pair triangles into quads: a triangle and the neighbour across its longest edge
-//!    form a quad when that edge is the neighbour's longest too and the quad is convex
-//!    (the four corner triangles face the same way). A structured quad mesh split along
-//!    diagonals pairs completely; any unpaired triangle is an error (the project's wall
-//!    element is the hex8, notes/decisions.md).
+//! 6. Pair triangles into quads: first a triangle and the neighbour across its longest
+//!    edge, when that edge is the neighbour's longest too and the quad is convex (every
+//!    corner's sine, against the quad's normal, above `MIN_CORNER_SINE`); then each triangle left with
+//!    its best-shaped convex neighbour within 60° (quads split along the shorter
+//!    diagonal). A structured quad mesh split along diagonals pairs completely; any
+//!    unpaired triangle is an error (the project's wall element is the hex8,
+//!    notes/decisions.md).
 //! 7. Extrude outward by the wall thickness in hex layers ([`solid::extrude::extrude_lumen`]),
 //!    check the hexes, and test the outer surface for self-intersection as in 5.
 
@@ -36,6 +38,10 @@ use std::path::{Path, PathBuf};
 pub const WELD_REL_TOL: f64 = 1e-5;
 /// Area / (longest edge)² below this is a flat triangle (an equilateral one has 0.43).
 pub const FLAT_REL: f64 = 1e-6;
+/// A paired quad's smallest corner sine must exceed this (corner angles within 6°–174°):
+/// a flatter corner is no element to build a hex on, and a fan's straight corner, sine 0
+/// up to rounding, must not pass by chance.
+pub const MIN_CORNER_SINE: f64 = 0.1;
 
 /// A welded, checked, outward-oriented lumen surface of quads.
 #[derive(Debug, Clone, PartialEq)]
@@ -347,49 +353,81 @@ impl Checker<'_> {
         }
     }
 
+    /// The quad of triangle t and its neighbour across its edge k (from corner k), with
+    /// its shape quality: the smallest corner sine measured against the quad's normal
+    /// (1 for a rectangle, ≤ 0 when not convex), and the cosine between the two
+    /// triangles' normals (1 when flat).
+    fn quad_across(&self, edges: &EdgeUses, t: usize, k: usize) -> Option<(usize, [usize; 4], f64, f64)> {
+        let x = &self.nodes;
+        let tri = self.tris[t];
+        let (a, b) = (tri[k], tri[(k + 1) % 3]);
+        let &(u, _) = edges[&(a.min(b), a.max(b))].iter().find(|(u, _)| *u != t)?;
+        // t = (p, q, r) with the diagonal r→p; u holds p→r and its third corner s.
+        let (p, q, r) = (b, tri[(k + 2) % 3], a);
+        let s = *self.tris[u].iter().find(|&&n| n != p && n != r)?;
+        let quad = [p, q, r, s];
+        let area = solid::hex::quad_vector_area(x, &quad);
+        let n = area.map(|c| c / norm(area));
+        let quality = (0..4)
+            .map(|i| {
+                let (o, b, c) = (x[quad[i]], x[quad[(i + 1) % 4]], x[quad[(i + 3) % 4]]);
+                let (e, f) = (sub(b, o), sub(c, o));
+                dot(cross(e, f), n) / (norm(e) * norm(f))
+            })
+            .fold(f64::INFINITY, f64::min);
+        let normal = |t: &[usize; 3]| {
+            let v = cross(sub(x[t[1]], x[t[0]]), sub(x[t[2]], x[t[0]]));
+            v.map(|c| c / norm(v))
+        };
+        Some((u, quad, quality, dot(normal(&tri), normal(&self.tris[u]))))
+    }
+
     fn pair(&self, edges: &EdgeUses) -> Result<LumenQuads, StlError> {
         let x = &self.nodes;
         let longest = |t: usize| {
             let tri = self.tris[t];
-            let k = (0..3)
+            (0..3)
                 .max_by(|&i, &j| {
                     let l = |k: usize| norm(sub(x[tri[(k + 1) % 3]], x[tri[k]]));
                     l(i).total_cmp(&l(j))
                 })
-                .expect("three edges");
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            (k, (a.min(b), a.max(b)))
+                .expect("three edges")
+        };
+        let key = |t: usize, k: usize| {
+            let (a, b) = (self.tris[t][k], self.tris[t][(k + 1) % 3]);
+            (a.min(b), a.max(b))
         };
         let mut partner = vec![usize::MAX; self.tris.len()];
         let mut quads = Vec::new();
         let mut locations = Vec::new();
+        // Pass 1: mutual longest edges (the diagonals of a split quad mesh).
+        for t in 0..self.tris.len() {
+            let k = longest(t);
+            let Some((u, quad, quality, _)) = self.quad_across(edges, t, k) else {
+                continue;
+            };
+            if partner[t] == usize::MAX
+                && partner[u] == usize::MAX
+                && key(u, longest(u)) == key(t, k)
+                && quality > MIN_CORNER_SINE
+            {
+                (partner[t], partner[u]) = (u, t);
+                quads.push(quad);
+                locations.push(self.at[t]);
+            }
+        }
+        // Pass 2: what is left (quads split along their shorter diagonal), greedily with
+        // the best-shaped convex partner whose normal is within 60°.
         for t in 0..self.tris.len() {
             if partner[t] != usize::MAX {
                 continue;
             }
-            let (k, key) = longest(t);
-            let Some(&(u, _)) = edges[&key].iter().find(|(u, _)| *u != t) else {
-                continue;
-            };
-            if partner[u] != usize::MAX || longest(u).1 != key {
-                continue;
-            }
-            // t = (p, q, r) with the diagonal r→p; u holds p→r and its third corner s.
-            let tri = self.tris[t];
-            let (p, q, r) = (tri[(k + 1) % 3], tri[(k + 2) % 3], tri[k]);
-            let s = *self.tris[u]
-                .iter()
-                .find(|&&n| n != p && n != r)
-                .expect("distinct corners");
-            let quad = [p, q, r, s];
-            let area = solid::hex::quad_vector_area(x, &quad);
-            let convex = (0..4).all(|i| {
-                let (a, b, c) = (x[quad[i]], x[quad[(i + 1) % 4]], x[quad[(i + 3) % 4]]);
-                dot(cross(sub(b, a), sub(c, a)), area) > 0.0
-            });
-            if convex {
-                partner[t] = u;
-                partner[u] = t;
+            let best = (0..3)
+                .filter_map(|k| self.quad_across(edges, t, k))
+                .filter(|&(u, _, quality, cos)| partner[u] == usize::MAX && quality > MIN_CORNER_SINE && cos > 0.5)
+                .max_by(|a, b| a.2.total_cmp(&b.2));
+            if let Some((u, quad, _, _)) = best {
+                (partner[t], partner[u]) = (u, t);
                 quads.push(quad);
                 locations.push(self.at[t]);
             }
@@ -480,4 +518,59 @@ fn segment_hits(p: [f64; 3], q: [f64; 3], t: &[[f64; 3]; 3]) -> Option<[f64; 3]>
     let x: [f64; 3] = std::array::from_fn(|c| p[c] + s * (q[c] - p[c]));
     let inside = (0..3).all(|k| dot(cross(sub(t[(k + 1) % 3], t[k]), sub(x, t[k])), n) > 1e-9 * dot(n, n));
     inside.then_some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_quad_split_along_its_short_diagonal_pairs_in_the_second_pass() {
+        // Parallelogram (0,0) (4,0) (5,1) (1,1) split along the short diagonal b-d:
+        // each triangle's longest edge (4 mm) is on the boundary, so the first pass
+        // finds no partner; the second pairs them across b-d (corners 45° and 135°).
+        let (a, b, c, d) = ([0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [5.0, 1.0, 0.0], [1.0, 1.0, 0.0]);
+        let soup = Soup {
+            triangles: vec![[a, b, d], [b, c, d]],
+            locations: vec![Location::Line(2), Location::Line(9)],
+        };
+        let checker = weld(&soup, Path::new("p.stl"));
+        let edges = checker.edges().unwrap();
+        let lumen = checker.pair(&edges).unwrap();
+        assert_eq!(lumen.quads.len(), 1);
+        let q = lumen.quads[0];
+        let mut corners = q.to_vec();
+        corners.sort_unstable();
+        assert_eq!(corners, [0, 1, 2, 3]);
+        // Its normal keeps the triangles' orientation (+z).
+        assert!(solid::hex::quad_vector_area(&lumen.nodes, &q)[2] > 0.0);
+    }
+
+    #[test]
+    fn crossing_triangles_are_found_and_touching_ones_are_not() {
+        let nodes = vec![
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 2.0, 0.0],
+            // In the plane x = y, through the first triangle along (0.5, 0.5, 0)-(1, 1, 0).
+            [0.5, 0.5, -1.0],
+            [0.5, 0.5, 1.0],
+            [3.0, 3.0, 1.0],
+            // Lies above it, 1e-3 mm clear.
+            [0.2, 0.2, 1e-3],
+            [1.0, 0.2, 1e-3],
+            [0.2, 1.0, 1e-3],
+        ];
+        let hit = self_intersection(&nodes, &[[0, 1, 2], [3, 4, 5]]).unwrap();
+        assert_eq!((hit.0, hit.1), (0, 1));
+        // On the intersection segment from (0.5, 0.5, 0) to (1, 1, 0).
+        let x = hit.2;
+        assert!(
+            (x[0] - x[1]).abs() < 1e-12 && x[2].abs() < 1e-12 && (0.5..=1.0).contains(&x[0]),
+            "{x:?}"
+        );
+        assert!(self_intersection(&nodes, &[[0, 1, 2], [6, 7, 8]]).is_none());
+        // Neighbours sharing a vertex are not tested.
+        assert!(self_intersection(&nodes, &[[0, 1, 2], [0, 4, 5]]).is_none());
+    }
 }
