@@ -463,7 +463,11 @@ pub fn self_intersection(nodes: &[[f64; 3]], tris: &[[usize; 3]]) -> Option<(usi
             )
         })
         .collect();
-    let h = boxes.iter().map(|(lo, hi)| norm(sub(*hi, *lo))).sum::<f64>() / boxes.len().max(1) as f64;
+    // Cell size: the mean box diagonal, but at least 1/20 of the largest, so that one
+    // huge triangle spans at most 21³ cells.
+    let diag: Vec<f64> = boxes.iter().map(|(lo, hi)| norm(sub(*hi, *lo))).collect();
+    let mean = diag.iter().sum::<f64>() / diag.len().max(1) as f64;
+    let h = mean.max(diag.iter().copied().fold(0.0, f64::max) / 20.0);
     if h.is_nan() || h <= 0.0 {
         return None;
     }
