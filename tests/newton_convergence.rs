@@ -59,3 +59,57 @@ fn newton_residuals_converge_quadratically_on_a_taut_sphere() {
         assert!(b <= 10.0 * a * a, "not quadratic: {a:e} -> {b:e} in {e:?}");
     }
 }
+
+/// The wall's incompatible modes are updated once per assembly (α ← α − a − A δx, the
+/// Simo–Rifai static-condensation update, `hex8` module doc) instead of being relaxed to
+/// r_α = 0: the assembled residual r* = r_x − K_xα K_αα⁻¹ r_α is then not the gradient of
+/// a function of x at every iterate, but each global iteration is a full Newton step of
+/// the coupled (x, α) system, so the rate must stay quadratic. Set-up: the study's tube
+/// (24 × 10 × 2 hexes, Hencky, ν = 0.45) filled by 30 % of its lumen, large strain where
+/// the modes carry the bending at the held ends, then a fresh 3 % volume step.
+/// Expected: as for the sphere, once e_k < 1e-2, e_{k+1} ≤ C e_k².
+#[test]
+fn newton_with_one_mode_update_per_iteration_converges_quadratically_on_the_tube() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/tube_compliance.toml");
+    let sets: Vec<String> = ["site.tube.n_around=24", "site.tube.n_along=10", "output.vtk_every=0"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let problem = Problem::load(&path, &sets).unwrap();
+    let model = Model::from_problem(&problem).unwrap();
+    let mut settings = ImplicitSettings::from_problem(&problem);
+    settings.newton_tol = 1e-13;
+    settings.volume_tol = 1e-14;
+    let mut newton = Newton::new(&model, settings.regularisation);
+    let mut state = State {
+        u: vec![0.0; model.dofs.n_free],
+        pressure: 0.0,
+    };
+    let mut v = model.v_ref;
+    for _ in 0..3 {
+        let next = v + 0.1 * model.v_ref;
+        newton.solve_increment(&mut state, next, next - v, &settings).unwrap();
+        v = next;
+    }
+    let v2 = v * 1.03;
+    newton.solve_increment(&mut state, v2, v2 - v, &settings).unwrap();
+    let e: Vec<f64> = newton
+        .history
+        .iter()
+        .map(|h| h.force_residual / h.force_scale)
+        .collect();
+    eprintln!("tube: normalised residuals {e:?}");
+    let pairs: Vec<(f64, f64)> = e[1..]
+        .windows(2)
+        .filter(|w| w[0] < 1e-2 && w[0] > 1e-14)
+        .map(|w| (w[0], w[1]))
+        .collect();
+    assert!(pairs.len() >= 2, "too few iterations in the asymptotic range: {e:?}");
+    assert!(e.len() <= 8, "converged in {} iterations: {e:?}", e.len() - 1);
+    for (a, b) in pairs {
+        // Same C as the sphere: a linear rate from a stale α (b ≈ ρ a) would exceed it
+        // as soon as a < ρ/10; the floor term admits the rounding level of the residual
+        // (1e-14 of the internal force, 12,528 unknowns summed in the norm).
+        assert!(b <= 10.0 * a * a + 1e-13, "not quadratic: {a:e} -> {b:e} in {e:?}");
+    }
+}

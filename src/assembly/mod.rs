@@ -57,18 +57,24 @@ pub struct Assembler {
     /// Volume of caps whose ring is held (constant).
     held_cap_volume: f64,
     work: Vec<QuadWork>,
-    /// Wall hexes: dofs, 576 scatter positions each, output buffers, and the incompatible
-    /// modes α relaxed at the last assembly (the warm start of the next).
+    /// Wall hexes: dofs, 576 scatter positions each, output buffers, and the state of the
+    /// incompatible modes: α and the element positions of the last assembly, whose `HexOut`
+    /// holds the condensation data a, A for the next update.
     hex_dofs: Vec<[Option<usize>; 24]>,
     hex_maps: Vec<usize>,
     hex_work: Vec<HexOut>,
     hex_alpha: Vec<[f64; ALPHA]>,
+    hex_x: Vec<[[f64; 3]; 8]>,
+    /// Relax α to convergence at every assembly (exact reduced residual at any x, several
+    /// element evaluations) instead of one condensation update (one evaluation).
+    relax_modes: bool,
     /// Balloon nodes that can touch a rigid obstacle.
     obstacle_nodes: Vec<ObstacleNode>,
 }
 
-/// Tolerance of the local relaxation of the incompatible modes, relative to the element
-/// size: far below the global Newton tolerance so that the condensed gradient is exact.
+/// Tolerance of the local relaxation of the incompatible modes (when `relax_modes` is on),
+/// relative to the element size: far below the global Newton tolerance so that the
+/// condensed gradient is exact.
 const ALPHA_TOL: f64 = 1e-12;
 
 fn local_dofs<const N: usize>(model: &Model, nodes: &[usize]) -> [Option<usize>; N] {
@@ -172,10 +178,21 @@ impl Assembler {
             work: vec![blank; model.mesh.quads.len()],
             hex_work: vec![HexOut::default(); hex_dofs.len()],
             hex_alpha: vec![[0.0; ALPHA]; hex_dofs.len()],
+            hex_x: hexes.iter().map(|h| h.nodes.map(|n| model.mesh.nodes[n])).collect(),
+            relax_modes: false,
             hex_dofs,
             hex_maps,
             obstacle_nodes,
         }
+    }
+
+    /// Modes update at each assembly: `false` (default) one static-condensation update of α
+    /// from the last assembly, α ← α − a − A (x − x_last) (Simo–Rifai; the Newton solver's
+    /// protocol, `hex8` module doc), whose residual is the exact reduced gradient only where
+    /// α has converged with x; `true` relaxes α to r_α = 0 at every assembly, for callers
+    /// that assemble at unrelated states (finite differences in parameters).
+    pub fn set_relax_modes(&mut self, on: bool) {
+        self.relax_modes = on;
     }
 
     pub fn pattern(&self) -> &LowerPattern {
@@ -218,14 +235,22 @@ impl Assembler {
                 (w.volume, w.volume_grad, w.volume_hess) = quad_volume_derivatives(&xe);
             });
         if let Some(wall) = &model.wall {
+            let relax = self.relax_modes;
             self.hex_work
                 .par_iter_mut()
                 .zip(self.hex_alpha.par_iter_mut())
+                .zip(self.hex_x.par_iter_mut())
                 .zip(wall.hexes.par_iter())
-                .try_for_each(|((w, alpha), h)| {
+                .try_for_each(|(((w, alpha), x_last), h)| {
                     let xe = h.nodes.map(|n| x[n]);
-                    h.relax_alpha(&xe, alpha, &wall.material, ALPHA_TOL)?;
-                    h.energy_grad_hess(&xe, alpha, &wall.material, w)
+                    let mut next = h.predict_alpha(alpha, w, x_last, &xe);
+                    if relax {
+                        h.relax_alpha(&xe, &mut next, &wall.material, ALPHA_TOL)?;
+                    }
+                    // the state (α, x_last, a, A) changes only on a successful evaluation
+                    h.energy_grad_hess(&xe, &next, &wall.material, w)?;
+                    (*alpha, *x_last) = (next, xe);
+                    Ok::<(), HexError>(())
                 })?;
         }
         out.energy = 0.0;

@@ -97,7 +97,11 @@ fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, S
     if plus.mesh.nodes != base.mesh.nodes || minus.mesh.nodes != base.mesh.nodes {
         return Err(SensitivityError::ChangesMesh { path: path.into() });
     }
-    let (ap, am) = (Assembler::new(&plus), Assembler::new(&minus));
+    let (mut ap, mut am) = (Assembler::new(&plus), Assembler::new(&minus));
+    // assembled at converged states of the curve, far apart: relaxed modes make each
+    // residual the exact reduced gradient at that state
+    ap.set_relax_modes(true);
+    am.set_relax_modes(true);
     Ok(Perturbed {
         step,
         models: Some((plus, minus, ap, am)),

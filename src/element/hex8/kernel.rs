@@ -122,29 +122,40 @@ impl Hex8 {
         // u = Σ_g s_g Dᵀ w_cθ, W̄_θ, W̄_θθ
         let mut u = [0.0; DOFS];
         let (mut w_t, mut w_tt) = (0.0, 0.0);
+        let nd = 3 * na;
         for g in 0..8 {
             let (f, c) = self.kinematics(g, x, alpha)?;
             let m = self.material(g, c, theta, law)?;
             let s = self.gauss[g].weight;
             let b = &self.gauss[g].b;
             out.energy += s * m.energy;
-            // d[A][m] = ∂c_m/∂q_A (a 3-vector over the components of q_A)
-            let mut d = [[[0.0; 3]; 6]; GEN];
+            // d[k][3A + l] = ∂c_k/∂q_Al, a 6 × 33 matrix: the rows are contiguous so that the
+            // products below run as vector loops over the unknowns
+            let mut d = [[0.0; DOFS]; 6];
             for a in 0..na {
                 for (k, &(i, j)) in PAIRS.iter().enumerate() {
-                    d[a][k] = std::array::from_fn(|l| b[a][i] * f[j][l] + b[a][j] * f[i][l]);
+                    for l in 0..3 {
+                        d[k][3 * a + l] = b[a][i] * f[j][l] + b[a][j] * f[i][l];
+                    }
                 }
             }
-            let mut hd = [[[0.0; 3]; 6]; GEN];
-            for a in 0..na {
-                for k in 0..6 {
-                    hd[a][k] = std::array::from_fn(|l| (0..6).map(|n| m.hess[k][n] * d[a][n][l]).sum());
+            // cd = s w_cc d, and the gradient s dᵀ w_c (and u = s dᵀ w_cθ)
+            let mut cd = [[0.0; DOFS]; 6];
+            for k in 0..6 {
+                for n in 0..6 {
+                    let h = s * m.hess[k][n];
+                    for p in 0..nd {
+                        cd[k][p] += h * d[n][p];
+                    }
                 }
-                for l in 0..3 {
-                    let p = 3 * a + l;
-                    out.grad[p] += s * (0..6).map(|k| m.grad[k] * d[a][k][l]).sum::<f64>();
-                    if md {
-                        u[p] += s * (0..6).map(|k| m.hess[k][6] * d[a][k][l]).sum::<f64>();
+                let gk = s * m.grad[k];
+                for p in 0..nd {
+                    out.grad[p] += gk * d[k][p];
+                }
+                if md {
+                    let hk = s * m.hess[k][6];
+                    for p in 0..nd {
+                        u[p] += hk * d[k][p];
                     }
                 }
             }
@@ -152,28 +163,36 @@ impl Hex8 {
                 w_t += s * m.grad[6];
                 w_tt += s * m.hess[6][6];
             }
+            // material part dᵀ cd, upper triangle only
+            for p in 0..nd {
+                let row = &mut out.hess[p];
+                for k in 0..6 {
+                    let dkp = d[k][p];
+                    for q in p..nd {
+                        row[q] += dkp * cd[k][q];
+                    }
+                }
+            }
+            // geometric part δ_ik Σ_IJ w_c,IJ (B_AI B_BJ + B_AJ B_BI) = δ_ik B_Aᵀ S B_B with the
+            // symmetric S_II = 2 w_c,II, S_IJ = w_c,IJ (I ≠ J): the second Piola stress
+            let w = m.grad.map(|v| s * v);
+            let sm = [
+                [2.0 * w[0], w[5], w[4]],
+                [w[5], 2.0 * w[1], w[3]],
+                [w[4], w[3], 2.0 * w[2]],
+            ];
             for a in 0..na {
+                let sb: [f64; 3] = std::array::from_fn(|i| dot(sm[i], b[a]));
                 for bb in a..na {
-                    let geo: f64 = PAIRS
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &(i, j))| m.grad[k] * (b[a][i] * b[bb][j] + b[a][j] * b[bb][i]))
-                        .sum();
+                    let geo = dot(sb, b[bb]);
                     for l in 0..3 {
-                        for n in 0..3 {
-                            let mut v: f64 = (0..6).map(|k| d[a][k][l] * hd[bb][k][n]).sum();
-                            if l == n {
-                                v += geo;
-                            }
-                            out.hess[3 * a + l][3 * bb + n] += s * v;
-                        }
+                        out.hess[3 * a + l][3 * bb + l] += geo;
                     }
                 }
             }
         }
-        let nd = 3 * na;
-        // blocks were accumulated for a ≤ b; mirroring the upper triangle (also within the
-        // diagonal blocks) makes the tangent exactly symmetric
+        // only the upper triangle was accumulated; mirroring it makes the tangent exactly
+        // symmetric
         for p in 0..nd {
             for q in 0..p {
                 out.hess[p][q] = out.hess[q][p];
@@ -227,19 +246,21 @@ impl Hex8 {
                 out.alpha_coupling[i][q] = sol[(i, q + 1)];
             }
         }
+        // K_xα K_αα⁻¹ K_αx is symmetric in exact arithmetic: the upper triangle, mirrored,
+        // makes it so in floating point too
         for p in 0..24 {
             let k_xa = &full.hess[p][24..];
             out.grad[p] -= (0..ALPHA).map(|i| k_xa[i] * sol[(i, 0)]).sum::<f64>();
-            for q in 0..24 {
-                out.hess[p][q] -= (0..ALPHA).map(|i| k_xa[i] * sol[(i, q + 1)]).sum::<f64>();
+            for q in p..24 {
+                let col = sol.column(q + 1);
+                let mut v = 0.0;
+                for i in 0..ALPHA {
+                    v += k_xa[i] * col[i];
+                }
+                out.hess[p][q] -= v;
             }
-        }
-        // K_xα K_αα⁻¹ K_αx is symmetric in exact arithmetic; remove the rounding asymmetry
-        for p in 0..24 {
             for q in 0..p {
-                let v = 0.5 * (out.hess[p][q] + out.hess[q][p]);
-                out.hess[p][q] = v;
-                out.hess[q][p] = v;
+                out.hess[p][q] = out.hess[q][p];
             }
         }
         Ok(())
@@ -259,6 +280,28 @@ impl Hex8 {
             .solve(&rhs)
             .filter(|s| s.iter().all(|v| v.is_finite()))
             .ok_or(HexError::SingularModes { element: self.element })
+    }
+
+    /// One static-condensation update of the modes (module doc, protocol step 2): from the
+    /// last evaluation `out` at (x_last, α), α − a − A (x − x_last), the α part of the
+    /// Newton step of the coupled (x, α) system that moved x_last to x. Returns α unchanged
+    /// without modes (a = A = 0).
+    pub fn predict_alpha(
+        &self,
+        alpha: &[f64; ALPHA],
+        out: &HexOut,
+        x_last: &[[f64; 3]; NODES],
+        x: &[[f64; 3]; NODES],
+    ) -> [f64; ALPHA] {
+        let mut dx = [0.0; 24];
+        for a in 0..NODES {
+            for l in 0..3 {
+                dx[3 * a + l] = x[a][l] - x_last[a][l];
+            }
+        }
+        std::array::from_fn(|i| {
+            alpha[i] - out.alpha_residual[i] - (0..24).map(|p| out.alpha_coupling[i][p] * dx[p]).sum::<f64>()
+        })
     }
 
     /// Local Newton on r_α(x, α) = 0 at fixed x, until a step is below `tol` × V^(1/3)

@@ -35,6 +35,7 @@
 //! see [`hencky`] for the truncation bounds). Errors are returned instead of NaN or
 //! truncated numbers.
 
+mod closed_form;
 pub mod hencky;
 pub mod neo_hookean;
 pub mod svk;
@@ -206,8 +207,15 @@ impl WallMaterial {
         ln_j * ln_j * (0.5 * self.kappa)
     }
 
-    /// W, ∂W/∂c, ∂²W/∂c² (convention in the module doc).
+    /// W, ∂W/∂c, ∂²W/∂c² (convention in the module doc), by the closed forms of
+    /// `closed_form` (the hex8 wall's hot path).
     pub fn energy_grad_hess(&self, c: [f64; 6]) -> Result<WallEval<6>, WallError> {
+        self.closed_form(c)
+    }
+
+    /// The same by second-order duals through [`Self::energy`]: the reference that the
+    /// closed forms are tested against.
+    pub fn energy_grad_hess_dual(&self, c: [f64; 6]) -> Result<WallEval<6>, WallError> {
         evaluate(c, |x| self.energy(x))
     }
 

@@ -225,6 +225,68 @@ fn fast_and_direct_hencky_series_agree() {
     }
 }
 
+#[test]
+fn closed_forms_match_the_dual_reference() {
+    // Same functions by two routes (hand chain rule against second-order duals): agreement
+    // to rounding. Scale: the largest Hessian entry; the series and the chain rule each
+    // round at ~1e-16 relative per operation over a few hundred operations, so 1e-13 of
+    // the scale separates rounding from any wrong term (a wrong term is O(1) of it).
+    // States: general rotated stretches, the validity-range edge, coincident eigenvalues
+    // (where eigenvalue-based forms would break), a tiny strain (cancellation) and C = I.
+    let states = [
+        rotated([1.3, 0.8, 1.1]),
+        rotated([2.89, 1.0 / 1.7, 0.6]),
+        rotated([1.44, 0.9, 0.9]),
+        rotated([1.2, 1.2, 1.2]),
+        rotated([1.0 + 1e-6, 1.0 - 3e-7, 1.0]),
+        [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+        [0.7, 1.4, 1.1, 0.2, -0.1, 0.15],
+    ];
+    for m in laws() {
+        for c in states {
+            let fast = m.energy_grad_hess(c).unwrap();
+            let dual = m.energy_grad_hess_dual(c).unwrap();
+            let scale = dual.hess.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+            let tag = format!("{} at {c:?}", m.law());
+            assert!(
+                (fast.energy - dual.energy).abs() <= 1e-13 * dual.energy.abs() + 1e-16 * scale,
+                "{tag}: W {} vs {}",
+                fast.energy,
+                dual.energy
+            );
+            for i in 0..6 {
+                assert!(
+                    (fast.grad[i] - dual.grad[i]).abs() <= 1e-13 * scale,
+                    "{tag}: g{i} {} vs {}",
+                    fast.grad[i],
+                    dual.grad[i]
+                );
+                for j in 0..6 {
+                    assert!(
+                        (fast.hess[i][j] - dual.hess[i][j]).abs() <= 1e-13 * scale,
+                        "{tag}: h{i}{j} {} vs {}",
+                        fast.hess[i][j],
+                        dual.hess[i][j]
+                    );
+                }
+            }
+        }
+    }
+    // the same domain errors as the generic path
+    for m in laws() {
+        let inverted = [1.0, 1.0, -1.0, 0.0, 0.0, 0.0];
+        assert!(matches!(
+            m.energy_grad_hess(inverted),
+            Err(WallError::NotPositiveDefinite { .. })
+        ));
+    }
+    let hencky = WallMaterial::new(WallLaw::Hencky, E, NU).unwrap();
+    assert!(matches!(
+        hencky.energy_grad_hess([4.0, 0.5, 0.5, 0.0, 0.0, 0.0]),
+        Err(WallError::HenckyRange { .. })
+    ));
+}
+
 /// (lateral stretch t, nominal stress P) in uniaxial tension at stretch `l`.
 fn uniaxial(m: &WallMaterial, l: f64) -> (f64, f64) {
     let mut s = l.powf(-2.0 * m.poisson_ratio());
@@ -317,11 +379,18 @@ fn cost_per_call() {
         for k in 0..n {
             let mut ck = c;
             ck[0] += 1e-9 * (k % 7) as f64;
+            acc += m.energy_grad_hess_dual(ck).unwrap().hess[0][0];
+        }
+        let dual = t.elapsed().as_secs_f64() / n as f64 * 1e6;
+        let t = std::time::Instant::now();
+        for k in 0..n {
+            let mut ck = c;
+            ck[0] += 1e-9 * (k % 7) as f64;
             acc += m.energy_grad_hess_dilated(ck, 1.01).unwrap().hess[0][0];
         }
         let dilated = t.elapsed().as_secs_f64() / n as f64 * 1e6;
         println!(
-            "{:12} energy_grad_hess {plain:.2} µs, dilated {dilated:.2} µs ({acc:.1})",
+            "{:12} energy_grad_hess {plain:.2} µs (duals {dual:.2} µs), dilated {dilated:.2} µs ({acc:.1})",
             m.law().name()
         );
     }
