@@ -78,7 +78,9 @@ fn newton_with_one_mode_update_per_iteration_converges_quadratically_on_the_tube
     let problem = Problem::load(&path, &sets).unwrap();
     let model = Model::from_problem(&problem).unwrap();
     let mut settings = ImplicitSettings::from_problem(&problem);
-    settings.newton_tol = 1e-13;
+    // the residual's rounding floor here is ~4e-13 of the internal force (measured), so
+    // 2e-12 still leaves two quadratic steps below 1e-2 visible
+    settings.newton_tol = 2e-12;
     settings.volume_tol = 1e-14;
     let mut newton = Newton::new(&model, settings.regularisation);
     let mut state = State {
@@ -101,15 +103,15 @@ fn newton_with_one_mode_update_per_iteration_converges_quadratically_on_the_tube
     eprintln!("tube: normalised residuals {e:?}");
     let pairs: Vec<(f64, f64)> = e[1..]
         .windows(2)
-        .filter(|w| w[0] < 1e-2 && w[0] > 1e-14)
+        .filter(|w| w[0] < 1e-2 && w[0] > 2e-12)
         .map(|w| (w[0], w[1]))
         .collect();
     assert!(pairs.len() >= 2, "too few iterations in the asymptotic range: {e:?}");
     assert!(e.len() <= 8, "converged in {} iterations: {e:?}", e.len() - 1);
     for (a, b) in pairs {
         // Same C as the sphere: a linear rate from a stale α (b ≈ ρ a) would exceed it
-        // as soon as a < ρ/10; the floor term admits the rounding level of the residual
-        // (1e-14 of the internal force, 12,528 unknowns summed in the norm).
-        assert!(b <= 10.0 * a * a + 1e-13, "not quadratic: {a:e} -> {b:e} in {e:?}");
+        // as soon as a < ρ/10; the floor term admits the residual's rounding level
+        // (~4e-13, measured), which the last step may reach.
+        assert!(b <= 10.0 * a * a + 1e-12, "not quadratic: {a:e} -> {b:e} in {e:?}");
     }
 }

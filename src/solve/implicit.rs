@@ -311,11 +311,15 @@ impl<'m> Newton<'m> {
 }
 
 impl Newton<'_> {
-    /// Assemble and factor K̃ at a (converged) state for sensitivity solves; the shift is
-    /// the fixed floor only, raised ×100 while the factorisation meets non-positive
-    /// pivots. Returns the shift used.
+    /// Assemble (wall modes relaxed) and factor K̃ at a (converged) state for sensitivity
+    /// solves; the shift is the fixed floor only, raised ×100 while the factorisation
+    /// meets non-positive pivots. Returns the shift used.
     pub fn factor_at(&mut self, state: &State) -> Result<f64, NotPositiveDefinite> {
+        // The states may be far from the last assembly (successive curve points): relax
+        // the wall's modes so that the tangent is the exact reduced Hessian there.
+        self.assembler.set_relax_modes(true);
         self.assemble(state);
+        self.assembler.set_relax_modes(false);
         let mut shift = self.shift_floor;
         loop {
             match self.factor(shift) {

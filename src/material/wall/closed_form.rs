@@ -138,33 +138,102 @@ impl Jet3 {
     }
 }
 
+/// Value, gradient and packed symmetric Hessian (00, 11, 22, 01, 02, 12) of one p_n.
+#[derive(Clone, Copy)]
+struct Power {
+    v: f64,
+    g: [f64; 3],
+    h: [f64; 6],
+}
+
+/// Index pairs of the packed Hessian.
+const PACKED: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+
+/// Truncation of the series where the state allows it: stop after term n once the tail's
+/// Hessian bound is below this, relative to the deviatoric Hessian (see [`series_in_e`]).
+const TAIL: f64 = 1e-18;
+
 /// S(e) = Σ_{n=1}^{N} b_n p_n(e) with ∂S/∂e and ∂²S/∂e², p_n = tr Z^n from the elementary
-/// symmetric functions e of Z, and p_N (for the validity bound).
-fn series_in_e(e: [f64; 3]) -> (Jet3, f64) {
-    // p0 = 3, p1 = e1, p2 = e1² − 2 e2; then p_n = e1 p_{n−1} − e2 p_{n−2} + e3 p_{n−3}.
-    let p0 = Jet3::constant(3.0);
-    let p1 = Jet3::variable(e[0], 0);
-    let mut p2 = Jet3::constant(e[0] * e[0] - 2.0 * e[1]);
-    p2.g = [2.0 * e[0], -2.0, 0.0];
-    p2.h[0][0] = 2.0;
-    let mut sum = p1.lin(B[0], &p2, B[1], 0.0);
+/// symmetric functions e of Z, and the last p_n (for the validity bound).
+///
+/// Early truncation: every eigenvalue z_i of Z lies in [0, e1] (z_i ≥ 0, Σ z_i = e1), so
+/// per eigenvalue the tail's second derivative (the bound of the `hencky` module doc,
+/// relative to (artanh²)'' ≥ 2) is at most Σ_{m>n} b_m m(2m − 1) e1^(m−1); for m ≥ 4 the
+/// ratio of successive terms is at most 1.61 e1 (b_m decreases), so the tail is at most
+/// t_{n+1}/(1 − 1.61 e1) with t_m = b_m m (2m − 1) e1^(m−1). The series stops when that is
+/// below [`TAIL`], which is allowed only for e1 ≤ Y_VALID² (then ρ² ≤ e1 is inside the
+/// validity range and no check is needed); other states run all N terms and the check of
+/// the generic path. At the tube's 30 % hoop strain this keeps ~16 of the 28 terms.
+fn series_in_e(e: [f64; 3]) -> (Jet3, Option<f64>) {
+    let zero = Power {
+        v: 0.0,
+        g: [0.0; 3],
+        h: [0.0; 6],
+    };
+    // p0 = 3, p1 = e1, p2 = e1² − 2 e2; then p_n = e1 p_{n−1} − e2 p_{n−2} + e3 p_{n−3}
+    let p0 = Power { v: 3.0, ..zero };
+    let p1 = Power {
+        v: e[0],
+        g: [1.0, 0.0, 0.0],
+        ..zero
+    };
+    let p2 = Power {
+        v: e[0] * e[0] - 2.0 * e[1],
+        g: [2.0 * e[0], -2.0, 0.0],
+        h: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    };
+    let mut sum = Power {
+        v: B[0] * p1.v + B[1] * p2.v,
+        g: std::array::from_fn(|i| B[0] * p1.g[i] + B[1] * p2.g[i]),
+        h: std::array::from_fn(|i| B[1] * p2.h[i]),
+    };
+    let early = e[0] <= Y_VALID * Y_VALID && 1.61 * e[0] < 1.0;
+    let tail_scale = if early { 1.0 / (1.0 - 1.61 * e[0]) } else { 0.0 };
+    let mut e1_pow = e[0] * e[0]; // e1^(n−1) for the next term n = 3
     let (mut q1, mut q2, mut q3) = (p0, p1, p2);
-    let sign = [1.0, -1.0, 1.0];
-    for &b in &B[2..] {
-        // the factor multiplying e_k is q3, q2, q1 for k = 1, 2, 3
-        let mut p = Jet3::constant(e[0] * q3.v - e[1] * q2.v + e[2] * q1.v);
-        let by_k = [&q3, &q2, &q1];
+    let mut truncated = false;
+    for (idx, &b) in B.iter().enumerate().skip(2) {
+        // the factor multiplying e_k is q3, q2, q1 for k = 1, 2, 3, with signs +, −, +
+        let f = [q3, q2, q1];
+        let sg = [1.0, -1.0, 1.0];
+        let lin = |a: f64, b2: f64, c: f64| e[0] * a - e[1] * b2 + e[2] * c;
+        let mut p = Power {
+            v: lin(q3.v, q2.v, q1.v),
+            ..zero
+        };
         for i in 0..3 {
-            p.g[i] = sign[i] * by_k[i].v + e[0] * q3.g[i] - e[1] * q2.g[i] + e[2] * q1.g[i];
-            for j in 0..3 {
-                p.h[i][j] = sign[i] * by_k[i].g[j] + sign[j] * by_k[j].g[i] + e[0] * q3.h[i][j] - e[1] * q2.h[i][j]
-                    + e[2] * q1.h[i][j];
+            p.g[i] = sg[i] * f[i].v + lin(q3.g[i], q2.g[i], q1.g[i]);
+        }
+        for (m, &(i, j)) in PACKED.iter().enumerate() {
+            p.h[m] = sg[i] * f[i].g[j] + sg[j] * f[j].g[i] + lin(q3.h[m], q2.h[m], q1.h[m]);
+        }
+        sum.v += b * p.v;
+        for i in 0..3 {
+            sum.g[i] += b * p.g[i];
+        }
+        for m in 0..6 {
+            sum.h[m] += b * p.h[m];
+        }
+        (q1, q2, q3) = (q2, q3, p);
+        if early {
+            // t_{n+1} with n = idx + 1 the term just added
+            let m = (idx + 2) as f64;
+            if let Some(&b_next) = B.get(idx + 1) {
+                e1_pow *= e[0];
+                if b_next * m * (2.0 * m - 1.0) * e1_pow * tail_scale <= TAIL {
+                    truncated = true;
+                    break;
+                }
             }
         }
-        sum = sum.lin(1.0, &p, b, 0.0);
-        (q1, q2, q3) = (q2, q3, p);
     }
-    (sum, q3.v)
+    let mut out = Jet3::constant(sum.v);
+    out.g = sum.g;
+    for (m, &(i, j)) in PACKED.iter().enumerate() {
+        out.h[i][j] = sum.h[m];
+        out.h[j][i] = sum.h[m];
+    }
+    (out, (!truncated).then_some(q3.v))
 }
 
 /// φ(J) = Σ b_n tr Z^n with its gradient and Hessian in (J1, J2, J3), the validity check of
@@ -190,9 +259,11 @@ pub(crate) fn dev_series(j: [f64; 3]) -> Result<Jet3, WallError> {
     let e3 = s3.mul(&s3);
     let es = [e1, e2, e3];
     let (s, p_n) = series_in_e([e1.v, e2.v, e3.v]);
-    let bound = p_n.abs().powf(0.5 / TERMS as f64);
-    if bound > Y_VALID || bound.is_nan() {
-        return Err(WallError::HenckyRange { bound });
+    if let Some(p_n) = p_n {
+        let bound = p_n.abs().powf(0.5 / TERMS as f64);
+        if bound > Y_VALID || bound.is_nan() {
+            return Err(WallError::HenckyRange { bound });
+        }
     }
     // chain rule S(e(J))
     let mut out = Jet3::constant(s.v);
