@@ -114,6 +114,37 @@ impl Hex8 {
         law: &WallMaterial,
         out: &mut HexFull,
     ) -> Result<(), HexError> {
+        // The loops over the 33 unknowns are the element's cost; with AVX2 they run four
+        // lanes wide instead of SSE2's two. Same operations in the same order (no fused
+        // multiply-add), so both paths give bit-identical results.
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.full_avx2(x, alpha, law, out) };
+        }
+        self.full_body(x, alpha, law, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn full_avx2(
+        &self,
+        x: &[[f64; 3]; NODES],
+        alpha: &[f64; ALPHA],
+        law: &WallMaterial,
+        out: &mut HexFull,
+    ) -> Result<(), HexError> {
+        self.full_body(x, alpha, law, out)
+    }
+
+    #[inline(always)]
+    fn full_body(
+        &self,
+        x: &[[f64; 3]; NODES],
+        alpha: &[f64; ALPHA],
+        law: &WallMaterial,
+        out: &mut HexFull,
+    ) -> Result<(), HexError> {
         *out = HexFull::default();
         let na = self.generalised();
         let md = self.formulation.mean_dilatation;
@@ -139,38 +170,51 @@ impl Hex8 {
                     }
                 }
             }
-            // cd = s w_cc d, and the gradient s dᵀ w_c (and u = s dᵀ w_cθ)
+            // cd = s w_cc d, and the gradient s dᵀ w_c (and u = s dᵀ w_cθ); each output
+            // row is written once, with the six products summed in registers
             let mut cd = [[0.0; DOFS]; 6];
             for k in 0..6 {
-                for n in 0..6 {
-                    let h = s * m.hess[k][n];
-                    for p in 0..nd {
-                        cd[k][p] += h * d[n][p];
-                    }
-                }
-                let gk = s * m.grad[k];
+                let h: [f64; 6] = std::array::from_fn(|n| s * m.hess[k][n]);
+                let row = &mut cd[k];
                 for p in 0..nd {
-                    out.grad[p] += gk * d[k][p];
+                    row[p] = h[0] * d[0][p]
+                        + h[1] * d[1][p]
+                        + h[2] * d[2][p]
+                        + h[3] * d[3][p]
+                        + h[4] * d[4][p]
+                        + h[5] * d[5][p];
                 }
-                if md {
+            }
+            let gk: [f64; 6] = std::array::from_fn(|k| s * m.grad[k]);
+            for p in 0..nd {
+                out.grad[p] += gk[0] * d[0][p]
+                    + gk[1] * d[1][p]
+                    + gk[2] * d[2][p]
+                    + gk[3] * d[3][p]
+                    + gk[4] * d[4][p]
+                    + gk[5] * d[5][p];
+            }
+            if md {
+                for k in 0..6 {
                     let hk = s * m.hess[k][6];
                     for p in 0..nd {
                         u[p] += hk * d[k][p];
                     }
                 }
-            }
-            if md {
                 w_t += s * m.grad[6];
                 w_tt += s * m.hess[6][6];
             }
             // material part dᵀ cd, upper triangle only
             for p in 0..nd {
+                let dp: [f64; 6] = std::array::from_fn(|k| d[k][p]);
                 let row = &mut out.hess[p];
-                for k in 0..6 {
-                    let dkp = d[k][p];
-                    for q in p..nd {
-                        row[q] += dkp * cd[k][q];
-                    }
+                for q in p..nd {
+                    row[q] += dp[0] * cd[0][q]
+                        + dp[1] * cd[1][q]
+                        + dp[2] * cd[2][q]
+                        + dp[3] * cd[3][q]
+                        + dp[4] * cd[4][q]
+                        + dp[5] * cd[5][q];
                 }
             }
             // geometric part δ_ik Σ_IJ w_c,IJ (B_AI B_BJ + B_AJ B_BI) = δ_ik B_Aᵀ S B_B with the
