@@ -8,7 +8,8 @@
 //! The state is the reference mesh inflated radially by 10 % with a small twist (a
 //! deformed, non-symmetric state, so no term vanishes); the matrix is factorised at the
 //! reference state (p = 0, ends held: positive definite). Times are medians of repeats.
-//! Uses only APIs that predate the fast kernel, so that the same file times older trees.
+//! Uses only APIs that predate the fast kernel (except the 2-thread factorisation,
+//! `SparseCholesky::set_threads`: delete those lines to time an older tree).
 
 use sizing::assembly::Assembler;
 use sizing::problem::Problem;
@@ -120,6 +121,21 @@ fn main() {
             .expect("positive definite at the reference state");
         times.push(t.elapsed().as_secs_f64());
     }
+    let sequential = median(times);
+    let mut times = Vec::new();
+    cholesky.set_threads(2);
+    for _ in 0..3 {
+        let t = Instant::now();
+        cholesky
+            .factor(&assembled.matrix)
+            .expect("positive definite at the reference state");
+        times.push(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "numeric Cholesky on 2 rayon threads: {:.3} s (median of 3)",
+        median(times)
+    );
+    let times = vec![sequential];
     let mut rhs = assembled.grad_volume.clone();
     let t = Instant::now();
     cholesky.solve_in_place(&mut rhs);

@@ -86,6 +86,8 @@ pub struct SparseCholesky {
     factor_buffer: MemBuffer,
     solve_buffer: MemBuffer,
     factored: bool,
+    /// Parallelism of the numeric factorisation (sequential unless set).
+    par: Par,
 }
 
 impl SparseCholesky {
@@ -105,7 +107,19 @@ impl SparseCholesky {
             factor_buffer,
             solve_buffer,
             factored: false,
+            par: Par::Seq,
         }
+    }
+
+    /// Run the numeric factorisation on `threads` rayon threads (1: sequential, the
+    /// default, which the solver keeps because the cores are shared with the element
+    /// loop and other jobs; measured in notes/benchmarks.md).
+    pub fn set_threads(&mut self, threads: usize) {
+        self.par = if threads > 1 { Par::rayon(threads) } else { Par::Seq };
+        let scratch = self
+            .symbolic
+            .factorize_numeric_llt_scratch::<f64>(self.par, Default::default());
+        self.factor_buffer = MemBuffer::new(scratch);
     }
 
     pub fn pattern(&self) -> &LowerPattern {
@@ -127,7 +141,7 @@ impl SparseCholesky {
             matrix,
             Side::Lower,
             LltRegularization::default(),
-            Par::Seq,
+            self.par,
             stack,
             Default::default(),
         );

@@ -298,7 +298,7 @@ struct Volume {
 fn volume(c: &V6) -> Result<Volume, WallError> {
     let (d, dg, dh) = det_derivatives(c);
     // also rejects NaN, as the generic path does
-    if !(d > 0.0) {
+    if d.is_nan() || d <= 0.0 {
         return Err(WallError::NotPositiveDefinite { det: d });
     }
     let s = d.cbrt().recip();
