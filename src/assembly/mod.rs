@@ -5,6 +5,8 @@
 //!   Π(x), ∇Π(x), V(x), ∇V(x), and the lower triangle of K̃ = ∇²Π − p ∇²V,
 //! restricted to the free degrees of freedom. Element kernels run in parallel (rayon)
 //! into element-owned buffers; the scatter into the global arrays is one serial pass.
+//! Wall hexes keep their incompatible-mode state between assemblies and update it once
+//! per assembly (`hex8` module doc, solver protocol) unless `set_relax_modes` is on.
 
 use crate::constraint::volume::{quad_volume_derivatives, triangle_volume, triangle_volume_derivatives};
 use crate::element::hex8::{HexError, HexOut, ALPHA};

@@ -114,6 +114,9 @@ pub struct Newton<'m> {
     pub stats: SolveStats,
     /// Residual history of the last increment.
     pub history: Vec<IterationRecord>,
+    /// The last increment failed: the wall's modes were last updated at a rejected
+    /// iterate, so the next increment starts by relaxing them (`Assembler::set_relax_modes`).
+    modes_stale: bool,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -149,6 +152,7 @@ impl<'m> Newton<'m> {
             shift_floor: regularisation,
             stats: SolveStats::default(),
             history: Vec::new(),
+            modes_stale: false,
         }
     }
 
@@ -217,9 +221,25 @@ impl<'m> Newton<'m> {
         increment: f64,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
+        let result = self.solve_increment_from(state, target, increment, settings);
+        self.modes_stale = result.is_err();
+        result
+    }
+
+    fn solve_increment_from(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        increment: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
         self.history.clear();
         let mut shift = self.shift_floor;
+        // After a failure the state is reset to the last converged one, far from where the
+        // modes were last updated: relax them once rather than extrapolate from there.
+        self.assembler.set_relax_modes(self.modes_stale);
         let mut current = self.assemble(state);
+        self.assembler.set_relax_modes(false);
         let volume_scale = target.abs();
         for iteration in 0..=settings.max_newton {
             let [r, scale, volume] = current;

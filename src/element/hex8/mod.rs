@@ -55,12 +55,20 @@
 //! converged α solves r_α = 0, so any α, e.g. 0, is a valid start):
 //! 1. assemble `energy_grad_hess(x_e, α_e)` → `grad`, `hess` (24), keep the element's
 //!    `alpha_residual` a = K_αα⁻¹ r_α and `alpha_coupling` A = K_αα⁻¹ K_αx;
-//! 2. solve for δx, take x ← x + s δx (s = 1 or a line-search fraction) and
-//!    α_e ← α_e − s (a + A δx_e), the α part of the same Newton direction;
+//! 2. solve for δx, take x ← x + s δx (s = 1 or a line-search fraction) and, at the next
+//!    assembly, α_e ← α_e − a − A (x_e − x_e,last) ([`Hex8::predict_alpha`]): with s = 1
+//!    the α part of the same Newton direction, otherwise the linearised relaxed α at the
+//!    trial x. This is what `Assembler` does by default (Simo–Rifai: one element
+//!    evaluation per assembly). r* is then the gradient of Π*(x) only up to O(|r_α|²),
+//!    and K* its Hessian up to O(|r_α|), so the assembled tangent is not the exact
+//!    derivative of the assembled residual at every iterate; but each global iteration
+//!    is a full Newton step of the coupled (x, α) system, which converges quadratically
+//!    (tests/newton_convergence.rs, the tube), and at convergence r_α → 0 as well;
 //! 3. optionally `relax_alpha` (local Newton on r_α = 0 at fixed x) so that Π_e(x, α_e) is
 //!    the reduced potential Π*_e(x) = stat_α Π_e and `grad` its exact gradient: use it
 //!    when a line search or convergence test reads the energy, or to run statelessly
-//!    from α = 0 each time; K* is the exact Hessian of Π* at relaxed α.
+//!    from α = 0 each time (sensitivities: `Assembler::set_relax_modes`); K* is the exact
+//!    Hessian of Π* at relaxed α.
 
 mod kernel;
 mod reference;
