@@ -138,7 +138,7 @@ impl Hex8 {
     }
 
     #[inline(always)]
-    fn full_body(
+    pub(super) fn full_body(
         &self,
         x: &[[f64; 3]; NODES],
         alpha: &[f64; ALPHA],

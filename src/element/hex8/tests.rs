@@ -324,3 +324,32 @@ fn cost_per_element() {
         }
     }
 }
+
+#[test]
+fn vector_and_portable_kernels_agree_bit_for_bit() {
+    // The public entry takes the AVX2 path where the CPU has it; the portable body must
+    // give the same bits (same operations in the same order, no fused multiply-add), so
+    // results do not depend on the machine. Exact equality is the claim being tested.
+    let reference = reference();
+    let x = deformed(&reference);
+    for law in laws() {
+        for formulation in formulations() {
+            let hex = Hex8::with_formulation(0, [0, 1, 2, 3, 4, 5, 6, 7], &reference, formulation).unwrap();
+            let (mut fast, mut plain) = (HexFull::default(), HexFull::default());
+            hex.energy_grad_hess_full(&x, &alpha0(), &law, &mut fast).unwrap();
+            hex.full_body(&x, &alpha0(), &law, &mut plain).unwrap();
+            assert_eq!(fast.energy.to_bits(), plain.energy.to_bits());
+            assert!(fast
+                .grad
+                .iter()
+                .zip(&plain.grad)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert!(fast
+                .hess
+                .iter()
+                .flatten()
+                .zip(plain.hess.iter().flatten())
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+}
