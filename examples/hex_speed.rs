@@ -1,7 +1,7 @@
 //! Cost of the hex8 wall: element kernel per hex, assembly, and the sparse Cholesky
 //! (symbolic and numeric) of a generated tube, with the process' peak memory.
 //!
-//!   cargo run --release --example hex_speed -- [n_radial n_around n_along [inner_diameter thickness length]]
+//!   cargo run --release --example hex_speed -- [n_radial n_around n_along [inner_diameter thickness length]] [nofactor]
 //!
 //! Default: the study-test-2 tube (2 × 48 × 30 = 2,880 hexes, 20 × 1.2 × 60 mm). The
 //! 60,000-hex case of notes/benchmarks.md: `-- 4 100 150 28 1.2 90`.
@@ -34,8 +34,9 @@ fn peak_rss_mb() -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let mesh: Vec<&str> = if args.len() >= 3 {
-        args.iter().map(|s| s.as_str()).collect()
+    let numbers: Vec<&str> = args.iter().map(|s| s.as_str()).filter(|a| *a != "nofactor").collect();
+    let mesh: Vec<&str> = if numbers.len() >= 3 {
+        numbers
     } else {
         vec!["2", "48", "30"]
     };
@@ -88,6 +89,22 @@ fn main() {
         median(per_hex)
     );
 
+    // the element loop alone on rayon (what the assembly runs before its serial scatter)
+    {
+        use rayon::prelude::*;
+        let mut outs = vec![sizing::element::hex8::HexOut::default(); n_hex];
+        let mut times = Vec::new();
+        for _ in 0..5 {
+            let t = Instant::now();
+            outs.par_iter_mut().zip(wall.hexes.par_iter()).for_each(|(o, h)| {
+                let xe = h.nodes.map(|n| deformed[n]);
+                h.energy_grad_hess(&xe, &[0.0; 9], &wall.material, o).unwrap();
+            });
+            times.push(t.elapsed().as_secs_f64());
+        }
+        println!("element loop alone on rayon: {:.3} s (median of 5)", median(times));
+    }
+
     // whole assembly (rayon over the cores), repeated at the same deformed state
     let mut assembler = Assembler::new(&model);
     let mut assembled = assembler.new_output();
@@ -103,6 +120,10 @@ fn main() {
         rayon::current_num_threads()
     );
 
+    if args.iter().any(|a| a == "nofactor") {
+        println!("peak resident memory {:.0} MB", peak_rss_mb());
+        return;
+    }
     // Cholesky at the reference state
     let x0 = model.mesh.nodes.clone();
     let mut assembler = Assembler::new(&model);
