@@ -117,6 +117,9 @@ pub struct Newton<'m> {
     pub stats: SolveStats,
     /// Residual history of the last increment.
     pub history: Vec<IterationRecord>,
+    /// The last increment failed: the wall's modes were last updated at a rejected
+    /// iterate, so the next increment starts by relaxing them (`Assembler::set_relax_modes`).
+    modes_stale: bool,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -152,6 +155,7 @@ impl<'m> Newton<'m> {
             shift_floor: regularisation,
             stats: SolveStats::default(),
             history: Vec::new(),
+            modes_stale: false,
         }
     }
 
@@ -220,9 +224,25 @@ impl<'m> Newton<'m> {
         increment: f64,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
+        let result = self.solve_increment_from(state, target, increment, settings);
+        self.modes_stale = result.is_err();
+        result
+    }
+
+    fn solve_increment_from(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        increment: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
         self.history.clear();
         let mut shift = self.shift_floor;
+        // After a failure the state is reset to the last converged one, far from where the
+        // modes were last updated: relax them once rather than extrapolate from there.
+        self.assembler.set_relax_modes(self.modes_stale);
         let mut current = self.assemble(state);
+        self.assembler.set_relax_modes(false);
         let volume_scale = target.abs();
         for iteration in 0..=settings.max_newton {
             let [r, scale, volume] = current;
@@ -396,6 +416,20 @@ impl Newton<'_> {
     /// the shift ×10 (shorter steps, turning towards the area-weighted gradient) instead
     /// of backtracking along a direction that the slack zones make far too long.
     fn descend_at_pressure(&mut self, state: &mut State, settings: &ImplicitSettings) -> Result<usize, IncrementError> {
+        // The line search compares energies, so the wall's modes are relaxed at every
+        // evaluation (Π a function of x alone), not updated once along the path.
+        self.assembler.set_relax_modes(true);
+        let result = self.descend_at_pressure_relaxed(state, settings);
+        self.assembler.set_relax_modes(false);
+        self.modes_stale = result.is_err();
+        result
+    }
+
+    fn descend_at_pressure_relaxed(
+        &mut self,
+        state: &mut State,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
         let p = state.pressure;
         let mut shift = self.shift_floor.max(1e-4);
         let mut current = self.assemble(state);
@@ -580,12 +614,15 @@ impl Newton<'_> {
             }
         }
     }
-
-    /// Assemble and factor K̃ at a (converged) state for sensitivity solves; the shift is
-    /// the fixed floor only, raised ×100 while the factorisation meets non-positive
-    /// pivots. Returns the shift used.
+    /// Assemble (wall modes relaxed) and factor K̃ at a (converged) state for sensitivity
+    /// solves; the shift is the fixed floor only, raised ×100 while the factorisation
+    /// meets non-positive pivots. Returns the shift used.
     pub fn factor_at(&mut self, state: &State) -> Result<f64, NotPositiveDefinite> {
+        // The states may be far from the last assembly (successive curve points): relax
+        // the wall's modes so that the tangent is the exact reduced Hessian there.
+        self.assembler.set_relax_modes(true);
         self.assemble(state);
+        self.assembler.set_relax_modes(false);
         let mut shift = self.shift_floor;
         loop {
             match self.factor(shift) {

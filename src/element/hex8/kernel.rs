@@ -114,6 +114,37 @@ impl Hex8 {
         law: &WallMaterial,
         out: &mut HexFull,
     ) -> Result<(), HexError> {
+        // The loops over the 33 unknowns are the element's cost; with AVX2 they run four
+        // lanes wide instead of SSE2's two. Same operations in the same order (no fused
+        // multiply-add), so both paths give bit-identical results.
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.full_avx2(x, alpha, law, out) };
+        }
+        self.full_body(x, alpha, law, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn full_avx2(
+        &self,
+        x: &[[f64; 3]; NODES],
+        alpha: &[f64; ALPHA],
+        law: &WallMaterial,
+        out: &mut HexFull,
+    ) -> Result<(), HexError> {
+        self.full_body(x, alpha, law, out)
+    }
+
+    #[inline(always)]
+    pub(super) fn full_body(
+        &self,
+        x: &[[f64; 3]; NODES],
+        alpha: &[f64; ALPHA],
+        law: &WallMaterial,
+        out: &mut HexFull,
+    ) -> Result<(), HexError> {
         *out = HexFull::default();
         let na = self.generalised();
         let md = self.formulation.mean_dilatation;
@@ -122,58 +153,90 @@ impl Hex8 {
         // u = Σ_g s_g Dᵀ w_cθ, W̄_θ, W̄_θθ
         let mut u = [0.0; DOFS];
         let (mut w_t, mut w_tt) = (0.0, 0.0);
+        let nd = 3 * na;
         for g in 0..8 {
             let (f, c) = self.kinematics(g, x, alpha)?;
             let m = self.material(g, c, theta, law)?;
             let s = self.gauss[g].weight;
             let b = &self.gauss[g].b;
             out.energy += s * m.energy;
-            // d[A][m] = ∂c_m/∂q_A (a 3-vector over the components of q_A)
-            let mut d = [[[0.0; 3]; 6]; GEN];
+            // d[k][3A + l] = ∂c_k/∂q_Al, a 6 × 33 matrix: the rows are contiguous so that the
+            // products below run as vector loops over the unknowns
+            let mut d = [[0.0; DOFS]; 6];
             for a in 0..na {
                 for (k, &(i, j)) in PAIRS.iter().enumerate() {
-                    d[a][k] = std::array::from_fn(|l| b[a][i] * f[j][l] + b[a][j] * f[i][l]);
-                }
-            }
-            let mut hd = [[[0.0; 3]; 6]; GEN];
-            for a in 0..na {
-                for k in 0..6 {
-                    hd[a][k] = std::array::from_fn(|l| (0..6).map(|n| m.hess[k][n] * d[a][n][l]).sum());
-                }
-                for l in 0..3 {
-                    let p = 3 * a + l;
-                    out.grad[p] += s * (0..6).map(|k| m.grad[k] * d[a][k][l]).sum::<f64>();
-                    if md {
-                        u[p] += s * (0..6).map(|k| m.hess[k][6] * d[a][k][l]).sum::<f64>();
+                    for l in 0..3 {
+                        d[k][3 * a + l] = b[a][i] * f[j][l] + b[a][j] * f[i][l];
                     }
                 }
             }
+            // cd = s w_cc d, and the gradient s dᵀ w_c (and u = s dᵀ w_cθ); each output
+            // row is written once, with the six products summed in registers
+            let mut cd = [[0.0; DOFS]; 6];
+            for k in 0..6 {
+                let h: [f64; 6] = std::array::from_fn(|n| s * m.hess[k][n]);
+                let row = &mut cd[k];
+                for p in 0..nd {
+                    row[p] = h[0] * d[0][p]
+                        + h[1] * d[1][p]
+                        + h[2] * d[2][p]
+                        + h[3] * d[3][p]
+                        + h[4] * d[4][p]
+                        + h[5] * d[5][p];
+                }
+            }
+            let gk: [f64; 6] = std::array::from_fn(|k| s * m.grad[k]);
+            for p in 0..nd {
+                out.grad[p] += gk[0] * d[0][p]
+                    + gk[1] * d[1][p]
+                    + gk[2] * d[2][p]
+                    + gk[3] * d[3][p]
+                    + gk[4] * d[4][p]
+                    + gk[5] * d[5][p];
+            }
             if md {
+                for k in 0..6 {
+                    let hk = s * m.hess[k][6];
+                    for p in 0..nd {
+                        u[p] += hk * d[k][p];
+                    }
+                }
                 w_t += s * m.grad[6];
                 w_tt += s * m.hess[6][6];
             }
+            // material part dᵀ cd, upper triangle only
+            for p in 0..nd {
+                let dp: [f64; 6] = std::array::from_fn(|k| d[k][p]);
+                let row = &mut out.hess[p];
+                for q in p..nd {
+                    row[q] += dp[0] * cd[0][q]
+                        + dp[1] * cd[1][q]
+                        + dp[2] * cd[2][q]
+                        + dp[3] * cd[3][q]
+                        + dp[4] * cd[4][q]
+                        + dp[5] * cd[5][q];
+                }
+            }
+            // geometric part δ_ik Σ_IJ w_c,IJ (B_AI B_BJ + B_AJ B_BI) = δ_ik B_Aᵀ S B_B with the
+            // symmetric S_II = 2 w_c,II, S_IJ = w_c,IJ (I ≠ J): the second Piola stress
+            let w = m.grad.map(|v| s * v);
+            let sm = [
+                [2.0 * w[0], w[5], w[4]],
+                [w[5], 2.0 * w[1], w[3]],
+                [w[4], w[3], 2.0 * w[2]],
+            ];
             for a in 0..na {
+                let sb: [f64; 3] = std::array::from_fn(|i| dot(sm[i], b[a]));
                 for bb in a..na {
-                    let geo: f64 = PAIRS
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &(i, j))| m.grad[k] * (b[a][i] * b[bb][j] + b[a][j] * b[bb][i]))
-                        .sum();
+                    let geo = dot(sb, b[bb]);
                     for l in 0..3 {
-                        for n in 0..3 {
-                            let mut v: f64 = (0..6).map(|k| d[a][k][l] * hd[bb][k][n]).sum();
-                            if l == n {
-                                v += geo;
-                            }
-                            out.hess[3 * a + l][3 * bb + n] += s * v;
-                        }
+                        out.hess[3 * a + l][3 * bb + l] += geo;
                     }
                 }
             }
         }
-        let nd = 3 * na;
-        // blocks were accumulated for a ≤ b; mirroring the upper triangle (also within the
-        // diagonal blocks) makes the tangent exactly symmetric
+        // only the upper triangle was accumulated; mirroring it makes the tangent exactly
+        // symmetric
         for p in 0..nd {
             for q in 0..p {
                 out.hess[p][q] = out.hess[q][p];
@@ -227,19 +290,21 @@ impl Hex8 {
                 out.alpha_coupling[i][q] = sol[(i, q + 1)];
             }
         }
+        // K_xα K_αα⁻¹ K_αx is symmetric in exact arithmetic: the upper triangle, mirrored,
+        // makes it so in floating point too
         for p in 0..24 {
             let k_xa = &full.hess[p][24..];
             out.grad[p] -= (0..ALPHA).map(|i| k_xa[i] * sol[(i, 0)]).sum::<f64>();
-            for q in 0..24 {
-                out.hess[p][q] -= (0..ALPHA).map(|i| k_xa[i] * sol[(i, q + 1)]).sum::<f64>();
+            for q in p..24 {
+                let col = sol.column(q + 1);
+                let mut v = 0.0;
+                for i in 0..ALPHA {
+                    v += k_xa[i] * col[i];
+                }
+                out.hess[p][q] -= v;
             }
-        }
-        // K_xα K_αα⁻¹ K_αx is symmetric in exact arithmetic; remove the rounding asymmetry
-        for p in 0..24 {
             for q in 0..p {
-                let v = 0.5 * (out.hess[p][q] + out.hess[q][p]);
-                out.hess[p][q] = v;
-                out.hess[q][p] = v;
+                out.hess[p][q] = out.hess[q][p];
             }
         }
         Ok(())
@@ -259,6 +324,28 @@ impl Hex8 {
             .solve(&rhs)
             .filter(|s| s.iter().all(|v| v.is_finite()))
             .ok_or(HexError::SingularModes { element: self.element })
+    }
+
+    /// One static-condensation update of the modes (module doc, protocol step 2): from the
+    /// last evaluation `out` at (x_last, α), α − a − A (x − x_last), the α part of the
+    /// Newton step of the coupled (x, α) system that moved x_last to x. Returns α unchanged
+    /// without modes (a = A = 0).
+    pub fn predict_alpha(
+        &self,
+        alpha: &[f64; ALPHA],
+        out: &HexOut,
+        x_last: &[[f64; 3]; NODES],
+        x: &[[f64; 3]; NODES],
+    ) -> [f64; ALPHA] {
+        let mut dx = [0.0; 24];
+        for a in 0..NODES {
+            for l in 0..3 {
+                dx[3 * a + l] = x[a][l] - x_last[a][l];
+            }
+        }
+        std::array::from_fn(|i| {
+            alpha[i] - out.alpha_residual[i] - (0..24).map(|p| out.alpha_coupling[i][p] * dx[p]).sum::<f64>()
+        })
     }
 
     /// Local Newton on r_α(x, α) = 0 at fixed x, until a step is below `tol` × V^(1/3)
