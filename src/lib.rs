@@ -19,6 +19,8 @@
 //!   `solve::explicit`, central differences with lumped mass and a compressible fill fed
 //!   by the pump, for comparison.
 //! - `observe`: pressure, volume and section diameters.
+//! - `inverse`: recordings, sensitivities, identification, the measurement chain.
+//! - `diagnose`: baseline fit, mismatch localisation, candidate physics, model selection.
 //! - `report`: CSV/JSON writers and VTK for ParaView.
 
 // Element and material kernels index several small arrays with one loop variable;
@@ -29,6 +31,7 @@ pub mod assembly;
 pub mod closed_form;
 pub mod constraint;
 pub mod contact;
+pub mod diagnose;
 pub mod element;
 pub mod inverse;
 pub mod material;

@@ -74,6 +74,8 @@ pub struct Model {
     pub law: MembraneOgden,
     /// Reference wall thickness, mm.
     pub thickness: f64,
+    /// Per-element factor on `thickness` (empty: uniform), from `balloon.thickness_gradient`.
+    pub thickness_factor: Vec<f64>,
     /// Wall density, t/mm³ (explicit dynamics only; `balloon.density`).
     pub density: f64,
     pub dofs: DofMap,
@@ -237,6 +239,9 @@ impl Model {
         }
         let mut model = Model::new(surface, &held, law, b.thickness, problem.inflation.v0_ml)?;
         model.density = b.density;
+        if b.thickness_gradient != 0.0 {
+            model.thickness_factor = model.linear_thickness_factor(b.thickness_gradient);
+        }
         model.rigid_cylinder = problem.contact.as_ref().map(|c| {
             (
                 crate::contact::RigidCylinder {
@@ -317,6 +322,7 @@ impl Model {
             elements,
             law,
             thickness,
+            thickness_factor: Vec::new(),
             density: crate::problem::DEFAULT_DENSITY,
             dofs: DofMap::new(held),
             v_ref: 0.0,
@@ -333,6 +339,31 @@ impl Model {
         model.start = model.mesh.nodes.clone();
         model.v_start = model.v_ref;
         Ok(model)
+    }
+
+    /// Factor 1 + g ζ per membrane element, ζ ∈ [−1, 1] the reference centroid's axial
+    /// position between the mesh's end planes (a thickness gradient along the axis).
+    pub fn linear_thickness_factor(&self, g: f64) -> Vec<f64> {
+        let (z_min, z_max) = self
+            .mesh
+            .nodes
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[2]), hi.max(p[2]))
+            });
+        let (mid, half) = (0.5 * (z_min + z_max), (0.5 * (z_max - z_min)).max(f64::MIN_POSITIVE));
+        self.elements
+            .iter()
+            .map(|e| {
+                let z = 0.25 * e.nodes.iter().map(|&n| self.mesh.nodes[n][2]).sum::<f64>();
+                1.0 + g * (z - mid) / half
+            })
+            .collect()
+    }
+
+    /// Thickness of membrane element `k`, mm.
+    pub fn element_thickness(&self, k: usize) -> f64 {
+        self.thickness * self.thickness_factor.get(k).copied().unwrap_or(1.0)
     }
 
     /// Enclosed volume of the surface at node positions `x` (mm³).

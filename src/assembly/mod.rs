@@ -203,7 +203,6 @@ impl Assembler {
         pressure: f64,
         out: &mut Assembled,
     ) -> Result<(), HexError> {
-        let thickness = model.thickness;
         let law = &model.law;
         let membranes = &model.elements;
         self.work
@@ -213,7 +212,7 @@ impl Assembler {
             .for_each(|(k, (w, q))| {
                 let xe = q.map(|n| x[n]);
                 if let Some(e) = membranes.get(k) {
-                    e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
+                    e.energy_grad_hess(&xe, model.element_thickness(k), law, &mut w.membrane);
                 }
                 (w.volume, w.volume_grad, w.volume_hess) = quad_volume_derivatives(&xe);
             });

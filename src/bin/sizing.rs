@@ -6,9 +6,11 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
+use sizing::diagnose::report::write_diagnosis;
+use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{compare, ModelCurve, Noise};
 use sizing::inverse::identify::{identify_gradient, identify_grid};
-use sizing::inverse::synthetic::synthetic_recording;
+use sizing::inverse::synthetic::synthetic_observed;
 use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
 use sizing::report::run::{
@@ -93,6 +95,36 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Diagnose why a recording does not fit: baseline fit, mismatch, candidate physics
+    /// (diagnosis.json, diagnosis.md, residuals.svg).
+    Diagnose {
+        problem: PathBuf,
+        #[arg(long)]
+        recording: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Free inflation.v0_ml in the baseline as a nuisance parameter.
+        #[arg(long)]
+        v0_nuisance: bool,
+        /// Only this candidate effect (repeatable; default: every one that applies).
+        #[arg(long = "candidate", value_name = "EFFECT")]
+        candidates: Vec<String>,
+        /// Pressure noise σ in mmHg (default: estimated from the recording).
+        #[arg(long)]
+        noise_p: Option<f64>,
+        /// Diameter noise σ in mm (default: estimated from the recording).
+        #[arg(long)]
+        noise_d: Option<f64>,
+        /// Family-wise false-alarm level.
+        #[arg(long, default_value_t = sizing::diagnose::DEFAULT_ALPHA)]
+        alpha: f64,
+        /// Skip the finer control mesh that estimates the fit mesh's discretisation
+        /// error (only right when the recording was simulated on this very mesh).
+        #[arg(long)]
+        no_mesh_control: bool,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Write a synthetic recording of a problem's simulated curve with Gaussian noise.
     Synth {
         problem: PathBuf,
@@ -170,6 +202,28 @@ fn main() -> ExitCode {
             seed,
             out,
         } => load(&problem, &set).and_then(|p| synth(&p, samples, noise_p, noise_d, seed, &out)),
+        Command::Diagnose {
+            problem,
+            recording,
+            set,
+            v0_nuisance,
+            candidates,
+            noise_p,
+            noise_d,
+            alpha,
+            no_mesh_control,
+            out,
+        } => load(&problem, &set).and_then(|p| {
+            let rec = Recording::load(&recording)?;
+            let options = DiagnoseOptions {
+                v0_nuisance,
+                noise: noise_override(&rec, noise_p, noise_d),
+                alpha,
+                candidates: (!candidates.is_empty()).then_some(candidates),
+                discretisation_control: !no_mesh_control,
+            };
+            diagnose_cmd(&p, &rec, &options, &out)
+        }),
         Command::Demo { out } => Problem::from_toml(DEMO_PROBLEM, "problems/ptsx405_free.toml (bundled)", &[])
             .map_err(anyhow::Error::from)
             .and_then(|p| run(&p, "implicit", &out)),
@@ -231,6 +285,10 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
         anyhow::ensure!(
             model.wall.is_none() && !model.elements.is_empty(),
             "--solver explicit: only the free balloon is supported so far (no site, no lumen cavity)"
+        );
+        anyhow::ensure!(
+            problem.balloon.thickness_gradient == 0.0,
+            "--solver explicit: balloon.thickness_gradient is not supported (the lumped mass assumes a uniform wall)"
         );
         anyhow::ensure!(
             problem.balloon.start_radius == 0.0,
@@ -355,16 +413,7 @@ fn identify(
         paths.push(path);
         start.push(value);
     }
-    let noise = match (options.noise_p, options.noise_d) {
-        (None, None) => None,
-        (p, d) => {
-            let estimated = Noise::estimate(&rec);
-            Some(Noise {
-                pressure_mmhg: p.unwrap_or(estimated.pressure_mmhg),
-                diameter_mm: d.unwrap_or(estimated.diameter_mm),
-            })
-        }
-    };
+    let noise = noise_override(&rec, options.noise_p, options.noise_d);
     let result = match options.method.as_str() {
         "gradient" => identify_gradient(problem, &rec, &paths, &start, noise)?,
         "grid" => {
@@ -395,6 +444,62 @@ fn identify(
     eprintln!(
         "Err_p {:.3} mmHg, Err_d {:.3} mm, {} forward solves, {:.1} s",
         result.err_p_mmHg, result.err_d_mm, result.forward_solves, result.wall_s
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Noise levels from the command line, the missing ones estimated from the recording.
+fn noise_override(rec: &Recording, noise_p: Option<f64>, noise_d: Option<f64>) -> Option<Noise> {
+    match (noise_p, noise_d) {
+        (None, None) => None,
+        (p, d) => {
+            let estimated = Noise::estimate(rec);
+            Some(Noise {
+                pressure_mmhg: p.unwrap_or(estimated.pressure_mmhg),
+                diameter_mm: d.unwrap_or(estimated.diameter_mm),
+            })
+        }
+    }
+}
+
+fn diagnose_cmd(problem: &Problem, rec: &Recording, options: &DiagnoseOptions, out: &Path) -> Result<ExitCode> {
+    anyhow::ensure!(
+        options.alpha > 0.0 && options.alpha < 1.0,
+        "--alpha {}: expected a level in (0, 1)",
+        options.alpha
+    );
+    for (name, v) in [
+        ("--noise-p", options.noise.map(|n| n.pressure_mmhg)),
+        ("--noise-d", options.noise.map(|n| n.diameter_mm)),
+    ] {
+        if let Some(v) = v {
+            anyhow::ensure!(v.is_finite() && v > 0.0, "{name} {v}: expected a positive σ");
+        }
+    }
+    let d = diagnose(problem, rec, options)?;
+    write_diagnosis(out, &d)?;
+    eprintln!("baseline: {}", d.baseline.mismatch.summary);
+    for h in &d.hypotheses {
+        eprintln!(
+            "{:<18} ΔAIC {:>9.2}  LR {:>9.2}  p {:.2e}  {}",
+            h.effect,
+            h.delta_aic,
+            h.lr_statistic,
+            h.p_value,
+            if h.passes { "passes" } else { "-" }
+        );
+    }
+    eprintln!(
+        "verdict: {}{}; {} forward solves, {:.1} s; written to {}",
+        d.verdict,
+        if d.equivalent.is_empty() {
+            String::new()
+        } else {
+            format!(" (equivalent: {})", d.equivalent.join(", "))
+        },
+        d.forward_solves,
+        d.wall_s,
+        out.join("diagnosis.json").display()
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -514,7 +619,14 @@ fn synth(problem: &Problem, samples: usize, noise_p: f64, noise_d: f64, seed: u6
         anyhow::bail!("the forward solve did not reach the end: {f}");
     }
     let sens = curve_sensitivities(problem, &model, &curve, &[])?;
-    let rec = synthetic_recording(&ModelCurve::new(&curve, &sens), samples, noise_p, noise_d, seed);
+    let rec = synthetic_observed(
+        &ModelCurve::new(&curve, &sens),
+        samples,
+        noise_p,
+        noise_d,
+        seed,
+        &problem.observation,
+    );
     std::fs::write(out, rec.to_csv()).with_context(|| format!("writing {}", out.display()))?;
     eprintln!("{} samples written to {}", samples, out.display());
     Ok(ExitCode::SUCCESS)

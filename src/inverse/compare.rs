@@ -32,6 +32,9 @@ pub struct ModelCurve {
 pub struct Interpolated {
     pub pressure_mmhg: f64,
     pub diameter_mm: f64,
+    /// Slopes of the Hermite interpolants, mmHg/ml and mm/ml.
+    pub dp_dv: f64,
+    pub dd_dv: f64,
     pub dp: Vec<f64>,
     pub dd: Vec<f64>,
 }
@@ -107,6 +110,8 @@ impl ModelCurve {
         Some(Interpolated {
             pressure_mmhg: p,
             diameter_mm: d,
+            dp_dv,
+            dd_dv,
             dp,
             dd,
         })

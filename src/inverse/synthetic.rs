@@ -2,9 +2,15 @@
 //! Hermite in V, `compare::ModelCurve`) plus Gaussian noise of given standard deviations,
 //! seeded so that every recording can be made again. The pump's constant flow gives the
 //! time column: t = (V − V0)/Q with Q = 60 ml/h as in the study.
+//!
+//! Through a measurement chain (`observation`: transducer offset p0, line compliance C)
+//! the samples are evenly spaced in the *recorded* volume, from the first solved volume
+//! to V_end + C p(V_end), each read at the balloon volume that the chain maps to it.
 
 use super::compare::ModelCurve;
+use super::observation::observe;
 use super::recording::{Recording, Sample};
+use crate::problem::ObservationSpec;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
@@ -13,14 +19,28 @@ pub const PUMP_FLOW_ML_PER_S: f64 = 60.0 / 3600.0;
 
 /// `n` samples from the first to the last volume of `model`, noise σ_p (mmHg), σ_d (mm).
 pub fn synthetic_recording(model: &ModelCurve, n: usize, sigma_p: f64, sigma_d: f64, seed: u64) -> Recording {
+    synthetic_observed(model, n, sigma_p, sigma_d, seed, &ObservationSpec::default())
+}
+
+/// As `synthetic_recording`, seen through the measurement chain `obs`.
+pub fn synthetic_observed(
+    model: &ModelCurve,
+    n: usize,
+    sigma_p: f64,
+    sigma_d: f64,
+    seed: u64,
+    obs: &ObservationSpec,
+) -> Recording {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let noise_p = Normal::new(0.0, sigma_p.max(0.0)).expect("finite σ");
     let noise_d = Normal::new(0.0, sigma_d.max(0.0)).expect("finite σ");
-    let (v_first, v_last) = (model.volume_ml[0], *model.volume_ml.last().expect("a curve"));
+    let (v_first, v_end) = (model.volume_ml[0], *model.volume_ml.last().expect("a curve"));
+    let p_end = *model.pressure_mmhg.last().expect("a curve");
+    let v_last = v_end + obs.line_compliance_ml_per_mmhg * p_end;
     let samples = (0..n)
         .map(|i| {
             let v = v_first + (v_last - v_first) * i as f64 / (n - 1).max(1) as f64;
-            let m = model.at(v).expect("inside the model's range");
+            let m = observe(model, v, obs);
             Sample {
                 time_s: (v - v_first) / PUMP_FLOW_ML_PER_S,
                 volume_ml: v,

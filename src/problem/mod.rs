@@ -119,6 +119,25 @@ impl Problem {
             b.thickness.to_string(),
         )?;
         check(
+            b.thickness_gradient.is_finite() && b.thickness_gradient.abs() < 1.0,
+            "balloon.thickness_gradient",
+            "a relative gradient with |g| < 1 (the thickness must stay positive at both ends)",
+            b.thickness_gradient.to_string(),
+        )?;
+        let o = &self.observation;
+        check(
+            o.pressure_offset_mmhg.is_finite(),
+            "observation.pressure_offset_mmhg",
+            "a finite offset in mmHg",
+            o.pressure_offset_mmhg.to_string(),
+        )?;
+        check(
+            o.line_compliance_ml_per_mmhg.is_finite() && o.line_compliance_ml_per_mmhg >= 0.0,
+            "observation.line_compliance_ml_per_mmhg",
+            "a compliance >= 0 in ml/mmHg",
+            o.line_compliance_ml_per_mmhg.to_string(),
+        )?;
+        check(
             b.profile.len() >= 2,
             "balloon.profile",
             "at least two (z, r) points",

@@ -26,6 +26,22 @@ pub struct Problem {
     pub solver: SolverSpec,
     pub explicit: ExplicitSpec,
     pub output: OutputSpec,
+    /// How the instruments relate the model to the recording (diagnosis candidates).
+    pub observation: ObservationSpec,
+}
+
+/// The measurement chain between the balloon and the recording. The solver never reads
+/// it; synthetic recordings and the diagnosis apply it to the model curve:
+///   p_recorded = p(V_b) + p0,   V_recorded = V_b + C p(V_b)
+/// (a transducer zero error p0; a compliant filling line, e.g. trapped air, that takes up
+/// C ml per mmHg before reaching the balloon).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObservationSpec {
+    /// Transducer zero offset p0, mmHg.
+    pub pressure_offset_mmhg: f64,
+    /// Filling-line compliance C, ml/mmHg.
+    pub line_compliance_ml_per_mmhg: f64,
 }
 
 /// How the end rings of the balloon are held.
@@ -41,8 +57,11 @@ pub enum EndCondition {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BalloonSpec {
-    /// Uniform wall thickness in mm.
+    /// Wall thickness in mm (at the axial centre when `thickness_gradient` is not 0).
     pub thickness: f64,
+    /// Linear thickness gradient along the axis: H(z) = H (1 + g ζ), ζ = −1 at the first
+    /// end ring and +1 at the last (g = 0.1: ±10 % end to end). Dimensionless, |g| < 1.
+    pub thickness_gradient: f64,
     /// Zero-pressure, stress-free meridian as (z, r) points in mm, z increasing.
     pub profile: Vec<[f64; 2]>,
     /// Number of elements around the circumference.
@@ -247,6 +266,7 @@ impl Default for BalloonSpec {
     fn default() -> Self {
         BalloonSpec {
             thickness: 0.039857,
+            thickness_gradient: 0.0,
             profile: vec![[-34.05, 2.0], [-24.05, 20.0], [24.05, 20.0], [34.05, 2.0]],
             n_around: 64,
             element_length: 1.55,

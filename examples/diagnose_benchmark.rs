@@ -1,0 +1,199 @@
+//! Diagnosis benchmark (issue 7): recordings with planted effects, made on a finer mesh
+//! than the diagnosis uses, then diagnosed blind; prints the confusion table.
+//!
+//! `cargo run --release --example diagnose_benchmark` (env: SIZING_BENCH_REPS recordings
+//! per effect, default 2; SIZING_BENCH_CLEAN clean recordings, default 4;
+//! SIZING_BENCH_DIR, default target/diagnose_bench; SIZING_BENCH_FIT and
+//! SIZING_BENCH_TRUTH as "n_around,element_length" meshes, default "24,4.0" and "32,3.0").
+//! Effects at fixed magnitudes, sign alternating between repetitions: transducer offset
+//! ±3 mmHg, line compliance 0.005 ml/mmHg (0.5 ml at 100 mmHg), V0 off by ±1 ml,
+//! thickness gradient ±10 % end to end; noise σ = 1 mmHg and 0.2 mm, 60 samples.
+//! The recordings go to DIR/recordings/rec_NN.csv and their labels to DIR/labels.csv,
+//! which the diagnosis never reads; each diagnosis is what
+//! `sizing diagnose problems/ptsx405_free.toml --recording DIR/recordings/rec_NN.csv
+//!  --set balloon.n_around=24 --set balloon.element_length=4.0 --out DIR/out/rec_NN`
+//! writes (the same library call).
+
+use sizing::diagnose::report::write_diagnosis;
+use sizing::diagnose::{diagnose, DiagnoseOptions};
+use sizing::inverse::compare::ModelCurve;
+use sizing::inverse::curve_sensitivities;
+use sizing::inverse::synthetic::synthetic_observed;
+use sizing::inverse::Recording;
+use sizing::problem::Problem;
+use sizing::solve::ImplicitSettings;
+use sizing::{solve_implicit, Model};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+const PROBLEM: &str = include_str!("../problems/ptsx405_free.toml");
+
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}
+
+fn mesh(name: &str, default: &str) -> Vec<String> {
+    let text = std::env::var(name).unwrap_or_else(|_| default.into());
+    let (n, l) = text.split_once(',').expect("n_around,element_length");
+    vec![
+        format!("balloon.n_around={}", n.trim()),
+        format!("balloon.element_length={}", l.trim()),
+    ]
+}
+
+/// The truth's recording: solved on the truth mesh (retrying the slack start with more
+/// increments), read through its measurement chain, with noise.
+fn record(sets: &[String], seed: u64) -> Result<Recording, String> {
+    let mut last = String::new();
+    for increments in [6, 8, 10] {
+        let mut all = sets.to_vec();
+        all.push(format!("inflation.increments={increments}"));
+        let p = Problem::from_toml(PROBLEM, "ptsx405_free.toml", &all).map_err(|e| e.to_string())?;
+        let model = Model::from_problem(&p).map_err(|e| e.to_string())?;
+        let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&p), &mut |_| {});
+        if let Some(f) = &curve.failure {
+            last = f.to_string();
+            continue;
+        }
+        let sens = curve_sensitivities(&p, &model, &curve, &[]).map_err(|e| e.to_string())?;
+        let mut rec = synthetic_observed(&ModelCurve::new(&curve, &sens), 60, 1.0, 0.2, seed, &p.observation);
+        rec.source = String::new();
+        return Ok(rec);
+    }
+    Err(last)
+}
+
+fn main() {
+    let reps: usize = env_or("SIZING_BENCH_REPS", 2);
+    let n_clean: usize = env_or("SIZING_BENCH_CLEAN", 4);
+    let dir = PathBuf::from(std::env::var("SIZING_BENCH_DIR").unwrap_or_else(|_| "target/diagnose_bench".into()));
+    let fit_mesh = mesh("SIZING_BENCH_FIT", "24,4.0");
+    let truth_mesh = mesh("SIZING_BENCH_TRUTH", "32,3.0");
+    std::fs::create_dir_all(dir.join("recordings")).expect("bench dir");
+    let v0 = 69.75;
+    let v_end = 83.55;
+    let mut cases: Vec<(String, Vec<String>)> = Vec::new();
+    for r in 0..reps {
+        let sign = if r % 2 == 0 { 1.0 } else { -1.0 };
+        cases.push((
+            "pressure_offset".into(),
+            vec![format!("observation.pressure_offset_mmhg={}", 3.0 * sign)],
+        ));
+        cases.push((
+            "line_compliance".into(),
+            vec!["observation.line_compliance_ml_per_mmhg=0.005".into()],
+        ));
+        cases.push((
+            "v0".into(),
+            vec![
+                format!("inflation.v0_ml={}", v0 + sign),
+                format!("inflation.v_end_ml={}", v_end + sign),
+            ],
+        ));
+        cases.push((
+            "balloon_thickness".into(),
+            vec![format!("balloon.thickness_gradient={}", 0.1 * sign)],
+        ));
+    }
+    for _ in 0..n_clean {
+        cases.push(("none".into(), Vec::new()));
+    }
+    let mut labels = String::from("recording,effect,sets,seed\n");
+    let mut confusion: BTreeMap<(String, String), usize> = BTreeMap::new();
+    let mut rows = Vec::new();
+    let problem = Problem::from_toml(PROBLEM, "ptsx405_free.toml", &fit_mesh).expect("fit problem");
+    for (k, (effect, sets)) in cases.iter().enumerate() {
+        let name = format!("rec_{k:02}");
+        let seed = 5000 + k as u64;
+        let mut all = truth_mesh.clone();
+        all.extend(sets.iter().cloned());
+        let rec = match record(&all, seed) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("{name}: truth solve failed ({e}); skipped");
+                continue;
+            }
+        };
+        let path = dir.join("recordings").join(format!("{name}.csv"));
+        std::fs::write(&path, rec.to_csv()).expect("write recording");
+        labels.push_str(&format!("{name},{effect},{},{seed}\n", sets.join(" ")));
+        std::fs::write(dir.join("labels.csv"), &labels).expect("labels");
+        // The diagnosis sees only the file, as the CLI would.
+        let rec = Recording::load(&path).expect("read back");
+        let d = match diagnose(&problem, &rec, &DiagnoseOptions::default()) {
+            Ok(d) => d,
+            Err(e) => {
+                eprintln!("{name}: diagnosis failed: {e}");
+                *confusion.entry((effect.clone(), "error".into())).or_default() += 1;
+                continue;
+            }
+        };
+        write_diagnosis(&dir.join("out").join(&name), &d).expect("write diagnosis");
+        let best = d.hypotheses.first().map_or("-".to_string(), |h| h.effect.clone());
+        let verdict_h = d.hypotheses.iter().find(|h| h.effect == d.verdict);
+        eprintln!(
+            "{name}: truth {effect:<17} verdict {:<17} (equivalent {:?}) best ΔAIC {:<17} baseline Err_p {:.2} → {:.2} mmHg, {} solves, {:.0} s",
+            d.verdict,
+            d.equivalent,
+            best,
+            d.baseline.err_p_mmHg,
+            verdict_h.and_then(|h| h.fit.as_ref()).map_or(d.baseline.err_p_mmHg, |f| f.err_p_mmHg),
+            d.forward_solves,
+            d.wall_s
+        );
+        *confusion.entry((effect.clone(), d.verdict.clone())).or_default() += 1;
+        rows.push(format!(
+            "| {name} | {effect} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.1} |",
+            d.verdict,
+            if d.equivalent.is_empty() {
+                "-".into()
+            } else {
+                d.equivalent.join(", ")
+            },
+            d.baseline.err_p_mmHg,
+            verdict_h
+                .and_then(|h| h.fit.as_ref())
+                .map_or(d.baseline.err_p_mmHg, |f| f.err_p_mmHg),
+            d.baseline.err_d_mm,
+            verdict_h
+                .and_then(|h| h.fit.as_ref())
+                .map_or(d.baseline.err_d_mm, |f| f.err_d_mm),
+            verdict_h.map_or(0.0, |h| h.delta_aic),
+        ));
+    }
+    let effects = ["pressure_offset", "line_compliance", "v0", "balloon_thickness", "none"];
+    let named = [
+        "pressure_offset",
+        "line_compliance",
+        "v0",
+        "balloon_thickness",
+        "none",
+        "error",
+    ];
+    let mut table = format!(
+        "| truth \\ named | {} |\n|---|{}\n",
+        named.join(" | "),
+        "---|".repeat(named.len())
+    );
+    for e in effects {
+        let cells: Vec<String> = named
+            .iter()
+            .map(|n| {
+                confusion
+                    .get(&(e.to_string(), n.to_string()))
+                    .copied()
+                    .unwrap_or(0)
+                    .to_string()
+            })
+            .collect();
+        table.push_str(&format!("| {e} | {} |\n", cells.join(" | ")));
+    }
+    let report = format!(
+        "Fit mesh {:?}, truth mesh {:?}\n\n{table}\n| recording | truth | verdict | equivalent | Err_p before | Err_p after | Err_d before | Err_d after | ΔAIC |\n|---|---|---|---|---|---|---|---|---|\n{}\n",
+        fit_mesh,
+        truth_mesh,
+        rows.join("\n")
+    );
+    std::fs::write(dir.join("confusion.md"), &report).expect("write table");
+    println!("{report}");
+}

@@ -1,0 +1,64 @@
+//! The library of candidate physics: each module is one effect that the baseline model
+//! leaves out, stated as extra parameters (by path) whose null value is the baseline.
+//!
+//! A candidate enters either the forward model (`Enters::Model`: the path is a problem
+//! field that `Model::from_problem` reads, so its exact sensitivities come from the
+//! solver's KKT factor, `inverse::sensitivity`) or the measurement chain
+//! (`Enters::Observation`: the path is in `[observation]`, applied to the model curve
+//! with analytic derivatives, `inverse::observation`). Adding one is a new module with
+//! a unit struct implementing `Candidate` and a line in `all()`.
+
+mod balloon_thickness;
+mod line_compliance;
+mod pressure_offset;
+mod v0;
+
+pub use balloon_thickness::BalloonThickness;
+pub use line_compliance::LineCompliance;
+pub use pressure_offset::PressureOffset;
+pub use v0::{V0, V0_PATH};
+
+use crate::problem::Problem;
+
+/// Where a candidate's parameters act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Enters {
+    /// A field of the forward model (solved, sensitivities from the KKT factor).
+    Model,
+    /// The measurement chain between the model and the recording.
+    Observation,
+}
+
+/// One parameter of a candidate: its path, where the fit starts, the value that means
+/// "no effect", and the box the fit stays in (in the path's own unit).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CandidateParam {
+    pub path: String,
+    pub start: f64,
+    pub null: f64,
+    pub lower: f64,
+    pub upper: f64,
+}
+
+/// A candidate effect.
+pub trait Candidate: Send + Sync {
+    /// Effect id (DESIGN.md's contract names: `pressure_offset`, `line_compliance`, ...).
+    fn id(&self) -> &'static str;
+    /// One-line physical story.
+    fn story(&self) -> &'static str;
+    fn enters(&self) -> Enters;
+    /// Whether the effect can exist in this problem (a site effect needs a wall).
+    fn applies_to(&self, problem: &Problem) -> bool;
+    /// Its parameters, with starts and bounds for this problem.
+    fn params(&self, problem: &Problem) -> Vec<CandidateParam>;
+}
+
+/// Every candidate in the library.
+pub fn all() -> Vec<Box<dyn Candidate>> {
+    vec![
+        Box::new(PressureOffset),
+        Box::new(LineCompliance),
+        Box::new(V0),
+        Box::new(BalloonThickness),
+    ]
+}

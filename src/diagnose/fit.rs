@@ -1,0 +1,407 @@
+//! Weighted least squares of a recording against the model seen through the measurement
+//! chain, over a mix of model parameters (solved, exact sensitivities from the KKT
+//! factor) and observation parameters (analytic derivatives), inside bounds.
+//!
+//! Residuals r = (y_model(θ) − y_rec)/σ for every recorded pressure and diameter, where
+//! y_model = observe(model curve at θ_model, V_rec; θ_obs) (`inverse::observation`);
+//! χ² = |r|². Parameters φ are ln θ for the baseline stiffness-like paths (positive) and
+//! θ itself for candidate paths (which may cross their null). Levenberg–Marquardt (at most
+//! `MAX_EVALUATIONS` solves):
+//! (JᵀJ + μ diag JᵀJ) δ = −Jᵀr, φ' = clamp(φ + δ) into the bounds, accepted when χ²
+//! falls (μ/3), else μ×10; one forward solve per trial. It stops when the predicted
+//! decrease of χ² is below `CHI2_TOL` (AIC differences of 0.01 mean nothing).
+//! Covariance C = s² (JᵀJ)⁻¹ with s² = χ²/(n − k); 95 % intervals φ ± 1.96 √C_jj.
+
+use crate::inverse::compare::{ModelCurve, Noise};
+use crate::inverse::observation::{observe, COMPLIANCE_PATH, OFFSET_PATH};
+use crate::inverse::{curve_sensitivities, Recording, SensitivityError};
+use crate::model::Model;
+use crate::problem::{ObservationSpec, Problem, ProblemError};
+use crate::solve::{solve_implicit, ImplicitSettings};
+use nalgebra::{DMatrix, DVector};
+
+use super::locate::{Residual, Signal};
+
+/// Stop when the predicted decrease of χ² is below this.
+const CHI2_TOL: f64 = 1e-2;
+const MAX_ITERATIONS: usize = 20;
+/// Forward evaluations per fit (each is a solve with sensitivities).
+const MAX_EVALUATIONS: usize = 12;
+/// Forward-solve retries with two more increments each.
+const RETRIES: usize = 2;
+
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
+    #[error(transparent)]
+    Sensitivity(#[from] SensitivityError),
+    #[error("building the model at {params}: {message}")]
+    Model { params: String, message: String },
+    #[error("forward solve failed at {params}: {reason}")]
+    Forward { params: String, reason: String },
+    #[error("parameter `{path}` is fitted on a log scale and must be positive (start {value})")]
+    NotPositive { path: String, value: f64 },
+    #[error("the recording has no samples")]
+    Empty,
+}
+
+/// A free parameter of a fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FreeParam {
+    pub path: String,
+    pub start: f64,
+    pub lower: f64,
+    pub upper: f64,
+    /// Fitted as ln θ (θ > 0) rather than θ.
+    pub log: bool,
+}
+
+impl FreeParam {
+    fn to_phi(&self, theta: f64) -> f64 {
+        if self.log {
+            theta.ln()
+        } else {
+            theta
+        }
+    }
+    fn to_theta(&self, phi: f64) -> f64 {
+        if self.log {
+            phi.exp()
+        } else {
+            phi
+        }
+    }
+    fn clamp_phi(&self, phi: f64) -> f64 {
+        phi.clamp(self.to_phi(self.lower), self.to_phi(self.upper))
+    }
+}
+
+/// A fitted value with its 95 % interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedValue {
+    pub path: String,
+    pub value: f64,
+    pub lower95: f64,
+    pub upper95: f64,
+    /// At a bound of its box.
+    pub at_bound: bool,
+}
+
+/// Model and recording at one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    pub volume_ml: f64,
+    pub pressure_mmhg: f64,
+    pub diameter_mm: f64,
+}
+
+/// The result of a fit.
+#[derive(Debug, Clone)]
+pub struct Fit {
+    pub params: Vec<FittedValue>,
+    pub chi2: f64,
+    pub n: usize,
+    pub residuals: Vec<Residual>,
+    pub predictions: Vec<Prediction>,
+    pub err_p_mmhg: f64,
+    pub err_d_mm: f64,
+    pub forward_solves: usize,
+    pub iterations: usize,
+    /// ∂r/∂θ at the optimum (rows as `residuals`, columns as `params`).
+    pub jacobian: DMatrix<f64>,
+}
+
+impl Fit {
+    /// AIC for Gaussian residuals of unknown common scale: n ln(χ²/n) + 2k.
+    pub fn aic(&self) -> f64 {
+        let n = self.n as f64;
+        n * (self.chi2 / n).max(1e-300).ln() + 2.0 * self.params.len() as f64
+    }
+    /// Residual variance s² = χ²/(n − k).
+    pub fn s2(&self) -> f64 {
+        self.chi2 / (self.n.saturating_sub(self.params.len()).max(1)) as f64
+    }
+}
+
+/// Solved model curves and the residuals at one θ.
+struct Evaluation {
+    theta: Vec<f64>,
+    residuals: Vec<f64>,
+    /// ∂r/∂θ, one row per residual.
+    jacobian: DMatrix<f64>,
+    meta: Vec<Residual>,
+    predictions: Vec<Prediction>,
+    err: (f64, f64),
+}
+
+/// The fit's problem: what is free and what the data are.
+pub struct FitProblem<'a> {
+    pub problem: &'a Problem,
+    pub recording: &'a Recording,
+    pub noise: Noise,
+    pub free: Vec<FreeParam>,
+    pub forward_solves: usize,
+}
+
+impl FitProblem<'_> {
+    fn describe(&self, theta: &[f64]) -> String {
+        self.free
+            .iter()
+            .zip(theta)
+            .map(|(p, v)| format!("{}={v:.6e}", p.path))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    fn evaluate(&mut self, theta: &[f64]) -> Result<Evaluation, FitError> {
+        let v_last = self.recording.samples.last().ok_or(FitError::Empty)?.volume_ml;
+        let mut obs = self.problem.observation.clone();
+        let mut sets = Vec::new();
+        let mut model_paths = Vec::new();
+        for (p, v) in self.free.iter().zip(theta) {
+            match p.path.as_str() {
+                OFFSET_PATH => obs.pressure_offset_mmhg = *v,
+                COMPLIANCE_PATH => obs.line_compliance_ml_per_mmhg = *v,
+                path => {
+                    sets.push(format!("{path}={v:e}"));
+                    model_paths.push(path.to_string());
+                }
+            }
+        }
+        sets.push(format!("inflation.v_end_ml={v_last:e}"));
+        let problem = self.problem.with_overrides(&sets, "problem")?;
+        let model = Model::from_problem(&problem).map_err(|e| FitError::Model {
+            params: self.describe(theta),
+            message: e.to_string(),
+        })?;
+        // The slack start sometimes stalls for one increment count and not for another
+        // (notes/status.md): retry with more increments before giving up. The curve is
+        // path independent, so the retry changes nothing but the work.
+        let mut problem = problem;
+        let mut model = model;
+        let mut curve;
+        let mut attempt = 0;
+        loop {
+            self.forward_solves += 1;
+            curve = solve_implicit(&model, &ImplicitSettings::from_problem(&problem), &mut |_| {});
+            let Some(f) = &curve.failure else { break };
+            attempt += 1;
+            if attempt > RETRIES {
+                return Err(FitError::Forward {
+                    params: self.describe(theta),
+                    reason: f.to_string(),
+                });
+            }
+            problem.inflation.increments += 2;
+            model = Model::from_problem(&problem).map_err(|e| FitError::Model {
+                params: self.describe(theta),
+                message: e.to_string(),
+            })?;
+        }
+        let sens = curve_sensitivities(&problem, &model, &curve, &model_paths)?;
+        let mc = ModelCurve::new(&curve, &sens);
+        Ok(self.residuals(&mc, &obs, theta))
+    }
+
+    /// Residuals and Jacobian columns in the order of `free`: model paths come from the
+    /// curve's parameters (same order), observation paths from the chain's last two.
+    fn residuals(&self, mc: &ModelCurve, obs: &ObservationSpec, theta: &[f64]) -> Evaluation {
+        let k = self.free.len();
+        let n_model = mc.params.len();
+        let column = |j: usize, model_index: &mut usize| -> usize {
+            match self.free[j].path.as_str() {
+                OFFSET_PATH => n_model,
+                COMPLIANCE_PATH => n_model + 1,
+                _ => {
+                    *model_index += 1;
+                    *model_index - 1
+                }
+            }
+        };
+        let mut model_index = 0;
+        let columns: Vec<usize> = (0..k).map(|j| column(j, &mut model_index)).collect();
+        let (sp, sd) = (self.noise.pressure_mmhg, self.noise.diameter_mm);
+        let mut rows_p: Vec<(f64, Vec<f64>, Residual)> = Vec::new();
+        let mut rows_d: Vec<(f64, Vec<f64>, Residual)> = Vec::new();
+        let mut predictions = Vec::new();
+        let (mut ssp, mut ssd) = (0.0, 0.0);
+        for s in &self.recording.samples {
+            let o = observe(mc, s.volume_ml, obs);
+            predictions.push(Prediction {
+                volume_ml: s.volume_ml,
+                pressure_mmhg: o.pressure_mmhg,
+                diameter_mm: o.diameter_mm,
+            });
+            let e = o.pressure_mmhg - s.pressure_mmhg;
+            ssp += e * e;
+            rows_p.push((
+                e / sp,
+                columns.iter().map(|&c| o.dp[c] / sp).collect(),
+                Residual {
+                    signal: Signal::Pressure,
+                    volume_ml: s.volume_ml,
+                    weighted: e / sp,
+                    sigma: sp,
+                },
+            ));
+            if let Some(d) = s.diameter_mm {
+                let e = o.diameter_mm - d;
+                ssd += e * e;
+                rows_d.push((
+                    e / sd,
+                    columns.iter().map(|&c| o.dd[c] / sd).collect(),
+                    Residual {
+                        signal: Signal::Diameter,
+                        volume_ml: s.volume_ml,
+                        weighted: e / sd,
+                        sigma: sd,
+                    },
+                ));
+            }
+        }
+        let n_d = rows_d.len();
+        let n_p = rows_p.len().max(1);
+        rows_p.extend(rows_d);
+        let jacobian = DMatrix::from_fn(rows_p.len(), k, |i, j| rows_p[i].1[j]);
+        Evaluation {
+            theta: theta.to_vec(),
+            residuals: rows_p.iter().map(|r| r.0).collect(),
+            jacobian,
+            meta: rows_p.iter().map(|r| r.2).collect(),
+            predictions,
+            err: (
+                (ssp / n_p as f64).sqrt(),
+                if n_d > 0 { (ssd / n_d as f64).sqrt() } else { f64::NAN },
+            ),
+        }
+    }
+
+    /// Weighted residuals and their Jacobian ∂r/∂θ at θ (one forward solve).
+    pub fn residuals_at(&mut self, theta: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>), FitError> {
+        let e = self.evaluate(theta)?;
+        Ok((e.residuals, e.jacobian))
+    }
+
+    /// The model's predictions at θ, one per recorded sample.
+    pub fn predict(&mut self, theta: &[f64]) -> Result<Vec<Prediction>, FitError> {
+        Ok(self.evaluate(theta)?.predictions)
+    }
+
+    /// Jacobian with respect to φ.
+    fn jacobian_phi(&self, e: &Evaluation) -> DMatrix<f64> {
+        let mut j = e.jacobian.clone();
+        for (c, p) in self.free.iter().enumerate() {
+            if p.log {
+                let scale = e.theta[c];
+                j.column_mut(c).scale_mut(scale);
+            }
+        }
+        j
+    }
+
+    /// Levenberg–Marquardt from the free parameters' starts.
+    pub fn fit(&mut self) -> Result<Fit, FitError> {
+        for p in &self.free {
+            if p.log && p.start <= 0.0 {
+                return Err(FitError::NotPositive {
+                    path: p.path.clone(),
+                    value: p.start,
+                });
+            }
+        }
+        let start: Vec<f64> = self.free.iter().map(|p| p.start).collect();
+        let mut best = self.evaluate(&start)?;
+        let mut phi: Vec<f64> = self.free.iter().zip(&start).map(|(p, v)| p.to_phi(*v)).collect();
+        let chi2 = |e: &Evaluation| e.residuals.iter().map(|r| r * r).sum::<f64>();
+        let mut mu = 1e-3;
+        let mut iterations = 0;
+        'outer: for _ in 0..MAX_ITERATIONS {
+            iterations += 1;
+            let j = self.jacobian_phi(&best);
+            let r = DVector::from_column_slice(&best.residuals);
+            let jtj = j.transpose() * &j;
+            let g = j.transpose() * &r;
+            let f0 = chi2(&best);
+            loop {
+                if mu > 1e10 || self.forward_solves >= MAX_EVALUATIONS {
+                    break 'outer;
+                }
+                let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| mu * d.max(1e-12)));
+                let Some(step) = damped.cholesky().map(|c| c.solve(&(-&g))) else {
+                    mu *= 10.0;
+                    continue;
+                };
+                let trial_phi: Vec<f64> = self
+                    .free
+                    .iter()
+                    .zip(phi.iter().zip(step.iter()))
+                    .map(|(p, (f, s))| p.clamp_phi(f + s))
+                    .collect();
+                let taken = DVector::from_iterator(phi.len(), trial_phi.iter().zip(&phi).map(|(a, b)| a - b));
+                // Predicted decrease of χ² = |r|² for the (clamped) step.
+                let predicted = -(2.0 * g.dot(&taken) + (&jtj * &taken).dot(&taken));
+                if predicted < CHI2_TOL || taken.amax() < 1e-9 {
+                    break 'outer;
+                }
+                let theta: Vec<f64> = self.free.iter().zip(&trial_phi).map(|(p, f)| p.to_theta(*f)).collect();
+                match self.evaluate(&theta) {
+                    Ok(trial) if chi2(&trial) < f0 => {
+                        let gain = f0 - chi2(&trial);
+                        phi = trial_phi;
+                        best = trial;
+                        mu = (mu / 3.0).max(1e-9);
+                        if gain < CHI2_TOL {
+                            break 'outer;
+                        }
+                        break;
+                    }
+                    _ => mu *= 10.0,
+                }
+            }
+        }
+        Ok(self.finish(best, iterations))
+    }
+
+    fn finish(&self, best: Evaluation, iterations: usize) -> Fit {
+        let j = self.jacobian_phi(&best);
+        let n = best.residuals.len();
+        let k = self.free.len();
+        let chi2: f64 = best.residuals.iter().map(|r| r * r).sum();
+        let s2 = chi2 / n.saturating_sub(k).max(1) as f64;
+        let cov = (j.transpose() * &j)
+            .try_inverse()
+            .map(|c| c * s2)
+            .unwrap_or_else(|| DMatrix::from_element(k, k, f64::INFINITY));
+        let params = self
+            .free
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let phi = p.to_phi(best.theta[i]);
+                let half = 1.96 * cov[(i, i)].max(0.0).sqrt();
+                let half = if half.is_finite() { half } else { f64::INFINITY };
+                let at_bound = (phi - p.to_phi(p.lower)).abs() < 1e-9 || (phi - p.to_phi(p.upper)).abs() < 1e-9;
+                FittedValue {
+                    path: p.path.clone(),
+                    value: best.theta[i],
+                    lower95: p.to_theta(phi - half),
+                    upper95: p.to_theta(phi + half),
+                    at_bound,
+                }
+            })
+            .collect();
+        Fit {
+            params,
+            chi2,
+            n,
+            residuals: best.meta,
+            predictions: best.predictions,
+            err_p_mmhg: best.err.0,
+            err_d_mm: best.err.1,
+            forward_solves: self.forward_solves,
+            iterations,
+            jacobian: best.jacobian,
+        }
+    }
+}

@@ -1,0 +1,586 @@
+//! Diagnosis: why a recording does not fit the model, among a library of candidate
+//! physics.
+//!
+//! 1. Fit the baseline (free: `site.wall.E` with a site, else `balloon.thickness`; plus
+//!    `inflation.v0_ml` as a nuisance when asked) and locate its mismatch (`locate`).
+//! 2. For every candidate that applies (`candidates`), refit baseline + candidate from
+//!    the baseline's optimum (`fit`).
+//! 3. Compare with the baseline, q = the candidate's number of parameters, n residuals:
+//!    - ΔAIC = AIC_c − AIC_b, AIC = n ln(χ²/n) + 2k (Gaussian, common scale unknown);
+//!    - likelihood ratio Λ = (χ²_b − χ²_c)/s²_c with s²_c = χ²_c/(n − k_c): the F form,
+//!      robust to a misestimated σ and to a scale error common to all residuals, tested
+//!      against χ²_q at α/m (Bonferroni over the m candidates tried: family-wise α);
+//!      — and not against the central χ²_q but the noncentral χ²_q(λ), where λ is the
+//!      LR that the fit mesh's own discretisation error e(V) alone would give the
+//!      candidate (the part of e/σ in the candidate's Jacobian column orthogonal to the
+//!      baseline's, over s²_c); e(V) = (y_h − y_c) r²/(r² − 1) from the baseline optimum
+//!      solved on the fit mesh h and on a finer control mesh c = h/r (r = 1.5): the fit
+//!      mesh's error for second-order convergence (y_c's own error is 1/r² of it).
+//!      Without it a mesh coarser than the truth's names `v0` on clean data
+//!      (notes/diagnosis.md); a coarser control overestimated the error fourfold
+//!      (pre-asymptotic coarse meshes), so the control is finer;
+//!    - the candidate's 95 % interval must exclude its null value;
+//!    - whether its refit leaves residuals consistent with the noise (`locate`).
+//! 4. Verdict: the best ΔAIC among candidates that pass both the gate and the interval
+//!    check, else "none". Equivalent: other passing candidates within `EQUIVALENT_AIC` of
+//!    it; for each, where their fitted predictions differ most relative to the noise
+//!    (the measurement that would separate them).
+
+pub mod candidates;
+pub mod fit;
+pub mod locate;
+pub mod report;
+pub mod stats;
+
+use crate::inverse::compare::Noise;
+use crate::inverse::Recording;
+use crate::problem::Problem;
+use candidates::{Candidate, Enters};
+use fit::{Fit, FitError, FitProblem, FreeParam};
+use locate::{locate, Mismatch, Signal};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Family-wise false-alarm level of the verdict.
+pub const DEFAULT_ALPHA: f64 = 0.05;
+/// Two candidates whose ΔAIC differ by less than this explain the data equally well
+/// (Burnham & Anderson's rule of thumb for "substantial support").
+pub const EQUIVALENT_AIC: f64 = 2.0;
+/// Control mesh: elements this much shorter than the fit mesh's.
+pub const CONTROL_RATIO: f64 = 1.5;
+
+#[derive(Debug, thiserror::Error)]
+pub enum DiagnoseError {
+    #[error("baseline fit: {0}")]
+    Baseline(#[from] FitError),
+    #[error("baseline parameter `{path}`: {message}")]
+    BaselineParam { path: String, message: String },
+    #[error("--candidate {0}: unknown effect; known: {1}")]
+    UnknownCandidate(String, String),
+}
+
+/// How to run a diagnosis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiagnoseOptions {
+    /// Free `inflation.v0_ml` in the baseline (then the `v0` candidate is not tried).
+    pub v0_nuisance: bool,
+    /// Noise levels (default: estimated from the recording).
+    pub noise: Option<Noise>,
+    /// Family-wise level of the verdict.
+    pub alpha: f64,
+    /// Only these candidates (default: all that apply).
+    pub candidates: Option<Vec<String>>,
+    /// Estimate the fit mesh's discretisation error on a finer control mesh and test
+    /// against it (off only when the recording comes from the fit mesh itself).
+    pub discretisation_control: bool,
+}
+
+impl Default for DiagnoseOptions {
+    fn default() -> Self {
+        DiagnoseOptions {
+            v0_nuisance: false,
+            noise: None,
+            alpha: DEFAULT_ALPHA,
+            candidates: None,
+            discretisation_control: true,
+        }
+    }
+}
+
+/// Parameters and statistics of one fit (JSON).
+#[allow(non_snake_case)] // unit suffixes are the JSON contract's
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitSummary {
+    pub params: BTreeMap<String, f64>,
+    pub intervals95: BTreeMap<String, [f64; 2]>,
+    pub chi2: f64,
+    pub n_residuals: usize,
+    pub aic: f64,
+    pub err_p_mmHg: f64,
+    pub err_d_mm: f64,
+    pub forward_solves: usize,
+    pub mismatch: Mismatch,
+}
+
+impl FitSummary {
+    fn new(fit: &Fit) -> FitSummary {
+        FitSummary {
+            params: fit.params.iter().map(|p| (p.path.clone(), p.value)).collect(),
+            intervals95: fit
+                .params
+                .iter()
+                .map(|p| (p.path.clone(), [p.lower95, p.upper95]))
+                .collect(),
+            chi2: fit.chi2,
+            n_residuals: fit.n,
+            aic: fit.aic(),
+            err_p_mmHg: fit.err_p_mmhg,
+            err_d_mm: fit.err_d_mm,
+            forward_solves: fit.forward_solves,
+            mismatch: locate(&fit.residuals),
+        }
+    }
+}
+
+/// One candidate's refit and its comparison with the baseline.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Hypothesis {
+    pub effect: String,
+    pub story: String,
+    /// The candidate's own parameters at the refit (the baseline's refit values are in
+    /// `fit.params`).
+    pub params: BTreeMap<String, f64>,
+    pub intervals95: BTreeMap<String, [f64; 2]>,
+    pub delta_aic: f64,
+    pub lr_statistic: f64,
+    /// Noncentrality: the LR the fit mesh's discretisation error alone would give.
+    pub discretisation_lambda: f64,
+    pub p_value: f64,
+    /// α/m: the Bonferroni level the p-value must beat.
+    pub p_threshold: f64,
+    pub significant: bool,
+    /// Every candidate parameter's 95 % interval excludes its null value.
+    pub away_from_null: bool,
+    /// The refit's residuals are consistent with the noise.
+    pub removes_mismatch: bool,
+    pub passes: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit: Option<FitSummary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// Where two equivalent explanations differ most.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Separation {
+    pub effects: [String; 2],
+    pub signal: Signal,
+    pub volume_ml: f64,
+    pub difference: f64,
+    pub difference_sigma: f64,
+    pub recorded: bool,
+    pub advice: String,
+}
+
+/// `diagnosis.json`.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnosis {
+    pub verdict: String,
+    pub equivalent: Vec<String>,
+    pub hypotheses: Vec<Hypothesis>,
+    pub baseline: FitSummary,
+    pub separation: Vec<Separation>,
+    pub alpha_family: f64,
+    pub candidates_tried: usize,
+    pub noise_pressure_mmHg: f64,
+    pub noise_diameter_mm: f64,
+    /// RMS of the estimated discretisation error over σ (pressure, diameter), if known.
+    pub discretisation_rms_sigma: Option<[f64; 2]>,
+    pub recording: String,
+    pub forward_solves: usize,
+    pub wall_s: f64,
+    pub notes: Vec<String>,
+    /// The fits themselves (residual plots).
+    #[serde(skip)]
+    pub fits: Vec<(String, Fit)>,
+}
+
+fn numeric(problem: &Problem, path: &str) -> Result<f64, DiagnoseError> {
+    problem
+        .params()
+        .into_iter()
+        .find(|e| e.path == path)
+        .and_then(|e| e.value.parse().ok())
+        .ok_or_else(|| DiagnoseError::BaselineParam {
+            path: path.into(),
+            message: "not a numeric parameter of this problem".into(),
+        })
+}
+
+/// The baseline's free parameters for a problem.
+pub fn baseline_params(problem: &Problem, v0_nuisance: bool) -> Result<Vec<FreeParam>, DiagnoseError> {
+    let path = if problem.site.is_some() {
+        "site.wall.E"
+    } else {
+        "balloon.thickness"
+    };
+    let value = numeric(problem, path)?;
+    if !(value > 0.0) {
+        return Err(DiagnoseError::BaselineParam {
+            path: path.into(),
+            message: format!("{value} must be positive"),
+        });
+    }
+    let mut free = vec![FreeParam {
+        path: path.into(),
+        start: value,
+        lower: value / 20.0,
+        upper: value * 20.0,
+        log: true,
+    }];
+    if v0_nuisance {
+        let v0 = problem.inflation.v0_ml;
+        free.push(FreeParam {
+            path: candidates::V0_PATH.into(),
+            start: v0,
+            lower: v0 - 6.0,
+            upper: v0 + 6.0,
+            log: false,
+        });
+    }
+    Ok(free)
+}
+
+/// Run the diagnosis of `recording` against `problem`.
+pub fn diagnose(
+    problem: &Problem,
+    recording: &Recording,
+    options: &DiagnoseOptions,
+) -> Result<Diagnosis, DiagnoseError> {
+    let clock = Instant::now();
+    let noise = options.noise.unwrap_or_else(|| Noise::estimate(recording));
+    let library = candidates::all();
+    if let Some(only) = &options.candidates {
+        for id in only {
+            if !library.iter().any(|c| c.id() == id) {
+                let known: Vec<&str> = library.iter().map(|c| c.id()).collect();
+                return Err(DiagnoseError::UnknownCandidate(id.clone(), known.join(", ")));
+            }
+        }
+    }
+    let base_free = baseline_params(problem, options.v0_nuisance)?;
+    let mut base_problem = FitProblem {
+        problem,
+        recording,
+        noise,
+        free: base_free.clone(),
+        forward_solves: 0,
+    };
+    let baseline = base_problem.fit()?;
+    let mut forward_solves = baseline.forward_solves;
+    let mut notes = Vec::new();
+    let theta_b: Vec<f64> = baseline.params.iter().map(|p| p.value).collect();
+    let bias = match options
+        .discretisation_control
+        .then(|| discretisation_bias(problem, recording, noise, &base_free, &theta_b, &baseline))
+        .transpose()
+    {
+        Ok(b) => {
+            forward_solves += usize::from(matches!(b, Some(Some(_))));
+            b.flatten()
+        }
+        Err(e) => {
+            notes.push(format!("no discretisation control: {e}"));
+            None
+        }
+    };
+    let chosen: Vec<&dyn Candidate> = library
+        .iter()
+        .map(|c| c.as_ref())
+        .filter(|c| c.applies_to(problem))
+        .filter(|c| !(options.v0_nuisance && c.id() == "v0"))
+        .filter(|c| {
+            options
+                .candidates
+                .as_ref()
+                .is_none_or(|o| o.iter().any(|x| x == c.id()))
+        })
+        .collect();
+    let m = chosen.len().max(1);
+    let threshold = options.alpha / m as f64;
+    let mut hypotheses = Vec::new();
+    let mut fits = vec![("baseline".to_string(), baseline.clone())];
+    for candidate in &chosen {
+        let cparams = candidate.params(problem);
+        // Warm start: the baseline's optimum plus the candidate's own start.
+        let mut free: Vec<FreeParam> = base_free
+            .iter()
+            .zip(&baseline.params)
+            .map(|(p, v)| FreeParam {
+                start: v.value,
+                ..p.clone()
+            })
+            .collect();
+        free.extend(cparams.iter().map(|c| FreeParam {
+            path: c.path.clone(),
+            start: c.start,
+            lower: c.lower,
+            upper: c.upper,
+            log: false,
+        }));
+        debug_assert!(candidate.enters() == Enters::Model || candidate.enters() == Enters::Observation);
+        let mut fp = FitProblem {
+            problem,
+            recording,
+            noise,
+            free,
+            forward_solves: 0,
+        };
+        let result = fp.fit();
+        forward_solves += fp.forward_solves;
+        let hypothesis = match result {
+            Ok(fit) => {
+                let h = judge(*candidate, &cparams, &baseline, &fit, threshold, bias.as_ref());
+                fits.push((candidate.id().to_string(), fit));
+                h
+            }
+            Err(e) => Hypothesis {
+                effect: candidate.id().into(),
+                story: candidate.story().into(),
+                params: BTreeMap::new(),
+                intervals95: BTreeMap::new(),
+                delta_aic: f64::NAN,
+                lr_statistic: f64::NAN,
+                discretisation_lambda: f64::NAN,
+                p_value: f64::NAN,
+                p_threshold: threshold,
+                significant: false,
+                away_from_null: false,
+                removes_mismatch: false,
+                passes: false,
+                fit: None,
+                error: Some(e.to_string()),
+            },
+        };
+        hypotheses.push(hypothesis);
+    }
+    // Best first; failed fits last.
+    hypotheses.sort_by(|a, b| {
+        let key = |h: &Hypothesis| {
+            if h.delta_aic.is_finite() {
+                h.delta_aic
+            } else {
+                f64::INFINITY
+            }
+        };
+        key(a).total_cmp(&key(b))
+    });
+    let verdict = hypotheses.iter().find(|h| h.passes);
+    let equivalent: Vec<String> = match verdict {
+        Some(v) => hypotheses
+            .iter()
+            .filter(|h| h.passes && h.effect != v.effect && h.delta_aic - v.delta_aic < EQUIVALENT_AIC)
+            .map(|h| h.effect.clone())
+            .collect(),
+        None => Vec::new(),
+    };
+    let fit_of = |id: &str| fits.iter().find(|(k, _)| k == id).map(|(_, f)| f);
+    let mut separation = Vec::new();
+    if let Some(v) = verdict {
+        for other in &equivalent {
+            if let (Some(a), Some(b)) = (fit_of(&v.effect), fit_of(other)) {
+                separation.extend(separate([&v.effect, other], a, b, noise, recording));
+            }
+        }
+    }
+    let base_summary = FitSummary::new(&baseline);
+    if base_summary.mismatch.present && verdict.is_none() {
+        notes.push(
+            "the baseline's residuals are more than noise but no candidate passes the gate: an effect outside the library, or a combination".into(),
+        );
+    }
+    if let Some(v) = verdict {
+        if !v.removes_mismatch {
+            notes.push(format!(
+                "`{}` is the best explanation tried, but its refit still leaves residuals beyond the noise",
+                v.effect
+            ));
+        }
+    }
+    Ok(Diagnosis {
+        verdict: verdict.map_or("none".into(), |v| v.effect.clone()),
+        equivalent,
+        hypotheses,
+        baseline: base_summary,
+        separation,
+        alpha_family: options.alpha,
+        candidates_tried: chosen.len(),
+        noise_pressure_mmHg: noise.pressure_mmhg,
+        noise_diameter_mm: noise.diameter_mm,
+        discretisation_rms_sigma: bias.as_ref().map(|b| b.rms_sigma),
+        recording: recording.source.clone(),
+        forward_solves,
+        wall_s: clock.elapsed().as_secs_f64(),
+        notes,
+        fits,
+    })
+}
+
+/// The fit mesh's estimated discretisation error, weighted like the residuals.
+pub struct Bias {
+    pub weighted: DVector<f64>,
+    pub rms_sigma: [f64; 2],
+}
+
+/// The control problem: the balloon's mesh refined by `CONTROL_RATIO` (n_around kept
+/// even); None for a site (its wall mesh would need its own control, not built).
+fn control_problem(problem: &Problem) -> Option<Problem> {
+    if problem.site.is_some() {
+        return None;
+    }
+    let mut p = problem.clone();
+    p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * CONTROL_RATIO / 2.0).round() as usize).max(4);
+    p.balloon.element_length /= CONTROL_RATIO;
+    Some(p)
+}
+
+fn discretisation_bias(
+    problem: &Problem,
+    recording: &Recording,
+    noise: Noise,
+    free: &[FreeParam],
+    theta: &[f64],
+    baseline: &Fit,
+) -> Result<Option<Bias>, FitError> {
+    let Some(control) = control_problem(problem) else {
+        return Ok(None);
+    };
+    let mut fp = FitProblem {
+        problem: &control,
+        recording,
+        noise,
+        free: free.to_vec(),
+        forward_solves: 0,
+    };
+    let fine = fp.predict(theta)?;
+    let r2 = CONTROL_RATIO * CONTROL_RATIO;
+    let scale = r2 / (r2 - 1.0);
+    let mut rows = Vec::with_capacity(baseline.n);
+    for (h, c) in baseline.predictions.iter().zip(&fine) {
+        rows.push(scale * (h.pressure_mmhg - c.pressure_mmhg) / noise.pressure_mmhg);
+    }
+    for ((h, c), s) in baseline.predictions.iter().zip(&fine).zip(&recording.samples) {
+        if s.diameter_mm.is_some() {
+            rows.push(scale * (h.diameter_mm - c.diameter_mm) / noise.diameter_mm);
+        }
+    }
+    let n_p = recording.samples.len();
+    let rms = |r: &[f64]| (r.iter().map(|v| v * v).sum::<f64>() / r.len().max(1) as f64).sqrt();
+    Ok(Some(Bias {
+        rms_sigma: [rms(&rows[..n_p]), rms(&rows[n_p..])],
+        weighted: DVector::from_vec(rows),
+    }))
+}
+
+/// |P_full b|² − |P_base b|²: the χ² decrease that fitting the bias b alone would give
+/// when the columns after the first `k_base` are added (linearised at the refit).
+fn projected_gain(j: &DMatrix<f64>, k_base: usize, b: &DVector<f64>) -> f64 {
+    let explained = |cols: DMatrix<f64>| -> f64 {
+        let jtb = cols.transpose() * b;
+        (cols.transpose() * &cols)
+            .cholesky()
+            .map_or(0.0, |c| jtb.dot(&c.solve(&jtb)))
+    };
+    if j.nrows() != b.len() {
+        return 0.0;
+    }
+    (explained(j.clone()) - explained(j.columns(0, k_base).into_owned())).max(0.0)
+}
+
+fn judge(
+    candidate: &dyn Candidate,
+    cparams: &[candidates::CandidateParam],
+    baseline: &Fit,
+    fit: &Fit,
+    threshold: f64,
+    bias: Option<&Bias>,
+) -> Hypothesis {
+    let q = cparams.len();
+    let lr = ((baseline.chi2 - fit.chi2) / fit.s2()).max(0.0);
+    let lambda = bias.map_or(0.0, |b| {
+        projected_gain(&fit.jacobian, baseline.params.len(), &b.weighted) / fit.s2()
+    });
+    let p_value = stats::noncentral_chi2_sf(lr, q, lambda);
+    let own: Vec<&fit::FittedValue> = fit
+        .params
+        .iter()
+        .filter(|p| cparams.iter().any(|c| c.path == p.path))
+        .collect();
+    let away = own.iter().all(|p| {
+        let null = cparams.iter().find(|c| c.path == p.path).map_or(0.0, |c| c.null);
+        // A value stuck at its box has no trustworthy interval.
+        !p.at_bound && (p.lower95 > null || p.upper95 < null)
+    });
+    let summary = FitSummary::new(fit);
+    let significant = p_value < threshold;
+    Hypothesis {
+        effect: candidate.id().into(),
+        story: candidate.story().into(),
+        params: own.iter().map(|p| (p.path.clone(), p.value)).collect(),
+        intervals95: own.iter().map(|p| (p.path.clone(), [p.lower95, p.upper95])).collect(),
+        delta_aic: fit.aic() - baseline.aic(),
+        lr_statistic: lr,
+        discretisation_lambda: lambda,
+        p_value,
+        p_threshold: threshold,
+        significant,
+        away_from_null: away,
+        removes_mismatch: !summary.mismatch.present,
+        passes: significant && away,
+        fit: Some(summary),
+        error: None,
+    }
+}
+
+/// Per signal, the recorded volume where two fits' predictions differ most, relative to
+/// the noise.
+fn separate(effects: [&String; 2], a: &Fit, b: &Fit, noise: Noise, rec: &Recording) -> Vec<Separation> {
+    let has_d = rec.samples.iter().any(|s| s.diameter_mm.is_some());
+    let mut out = Vec::new();
+    for (signal, sigma, recorded) in [
+        (Signal::Pressure, noise.pressure_mmhg, true),
+        (Signal::Diameter, noise.diameter_mm, has_d),
+    ] {
+        let best = a
+            .predictions
+            .iter()
+            .zip(&b.predictions)
+            .map(|(x, y)| {
+                let d = match signal {
+                    Signal::Pressure => x.pressure_mmhg - y.pressure_mmhg,
+                    Signal::Diameter => x.diameter_mm - y.diameter_mm,
+                };
+                (x.volume_ml, d)
+            })
+            .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()));
+        if let Some((v, d)) = best {
+            let z = d.abs() / sigma;
+            let advice = if z >= 3.0 && !recorded {
+                format!(
+                    "record the {} (they differ by {:.2} {} at {v:.2} ml)",
+                    signal.name(),
+                    d.abs(),
+                    signal.unit()
+                )
+            } else if z >= 3.0 {
+                format!(
+                    "the {} near {v:.2} ml separates them ({:.2} {}, {z:.1} σ per sample); more samples there or a lower-noise {} would decide",
+                    signal.name(),
+                    d.abs(),
+                    signal.unit(),
+                    signal.name()
+                )
+            } else {
+                format!(
+                    "the {} cannot separate them in this volume range (at most {:.2} σ per sample)",
+                    signal.name(),
+                    z
+                )
+            };
+            out.push(Separation {
+                effects: [effects[0].clone(), effects[1].clone()],
+                signal,
+                volume_ml: v,
+                difference: d,
+                difference_sigma: z,
+                recorded,
+                advice,
+            });
+        }
+    }
+    out
+}

@@ -1,0 +1,198 @@
+//! Diagnosis output: `diagnosis.json` (DESIGN.md's contract), a short human report
+//! `diagnosis.md`, and `residuals.svg` (weighted residuals against recorded volume, per
+//! signal, for the baseline and the verdict's refit; drawn as plain SVG elements).
+
+use super::fit::Fit;
+use super::locate::Signal;
+use super::Diagnosis;
+use std::fmt::Write as _;
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("writing {file}: {message}")]
+    Io { file: String, message: String },
+    #[error("serialising the diagnosis: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+fn write(path: &Path, text: &str) -> Result<(), ReportError> {
+    std::fs::write(path, text).map_err(|e| ReportError::Io {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Write diagnosis.json, diagnosis.md and residuals.svg into `dir` (created).
+pub fn write_diagnosis(dir: &Path, d: &Diagnosis) -> Result<(), ReportError> {
+    std::fs::create_dir_all(dir).map_err(|e| ReportError::Io {
+        file: dir.display().to_string(),
+        message: e.to_string(),
+    })?;
+    // JSON has no NaN/∞: serde_json writes them as null, which is what a reader expects.
+    write(&dir.join("diagnosis.json"), &(serde_json::to_string_pretty(d)? + "\n"))?;
+    write(&dir.join("diagnosis.md"), &markdown(d))?;
+    write(&dir.join("residuals.svg"), &residual_svg(d))?;
+    Ok(())
+}
+
+/// The human report.
+pub fn markdown(d: &Diagnosis) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Diagnosis of {}\n", d.recording);
+    let _ = writeln!(
+        s,
+        "**Verdict: {}**{}\n",
+        d.verdict,
+        if d.equivalent.is_empty() {
+            String::new()
+        } else {
+            format!(" (equally good: {})", d.equivalent.join(", "))
+        }
+    );
+    let b = &d.baseline;
+    let params: Vec<String> = b.params.iter().map(|(k, v)| format!("{k} = {v:.6}")).collect();
+    let _ = writeln!(
+        s,
+        "Baseline ({}): Err_p {:.3} mmHg, Err_d {:.3} mm, χ² {:.1} over {} residuals (noise σ_p {:.3} mmHg, σ_d {:.3} mm).\n",
+        params.join(", "),
+        b.err_p_mmHg,
+        b.err_d_mm,
+        b.chi2,
+        b.n_residuals,
+        d.noise_pressure_mmHg,
+        d.noise_diameter_mm
+    );
+    let _ = writeln!(s, "Mismatch of the baseline: {}.\n", b.mismatch.summary);
+    let _ = writeln!(
+        s,
+        "Candidates tried: {}; a candidate passes when its likelihood-ratio p-value is below α/m = {:.4} (family-wise α = {}) and its parameter's 95 % interval excludes the null value.\n",
+        d.candidates_tried,
+        d.alpha_family / d.candidates_tried.max(1) as f64,
+        d.alpha_family
+    );
+    let _ = writeln!(
+        s,
+        "| effect | parameters (95 % interval) | ΔAIC | LR | p | passes | residuals then noise-like | Err_p mmHg | Err_d mm |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for h in &d.hypotheses {
+        let params: Vec<String> = h
+            .params
+            .iter()
+            .map(|(k, v)| {
+                let [lo, hi] = h.intervals95[k];
+                format!("{k} = {v:.5} ({lo:.5} … {hi:.5})")
+            })
+            .collect();
+        let (ep, ed) = h
+            .fit
+            .as_ref()
+            .map_or((f64::NAN, f64::NAN), |f| (f.err_p_mmHg, f.err_d_mm));
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2} | {:.2} | {:.2e} | {} | {} | {:.3} | {:.3} |",
+            h.effect,
+            h.error
+                .as_deref()
+                .map_or(params.join("; "), |e| format!("fit failed: {e}")),
+            h.delta_aic,
+            h.lr_statistic,
+            h.p_value,
+            if h.passes { "yes" } else { "no" },
+            if h.removes_mismatch { "yes" } else { "no" },
+            ep,
+            ed
+        );
+    }
+    if !d.separation.is_empty() {
+        let _ = writeln!(s, "\nTo separate the equivalent explanations:\n");
+        for sep in &d.separation {
+            let _ = writeln!(s, "- {} vs {}: {}", sep.effects[0], sep.effects[1], sep.advice);
+        }
+    }
+    for n in &d.notes {
+        let _ = writeln!(s, "\nNote: {n}.");
+    }
+    let _ = writeln!(
+        s,
+        "\n{} forward solves, {:.1} s. Residual plot: residuals.svg.",
+        d.forward_solves, d.wall_s
+    );
+    s
+}
+
+/// Two panels (pressure, diameter): weighted residuals against volume, baseline in grey
+/// and the verdict's refit in blue, with ±2σ lines.
+pub fn residual_svg(d: &Diagnosis) -> String {
+    let (w, h, margin) = (720.0, 260.0, 50.0);
+    let verdict_fit = d.fits.iter().find(|(k, _)| *k == d.verdict).map(|(_, f)| f);
+    let baseline = d.fits.iter().find(|(k, _)| k == "baseline").map(|(_, f)| f);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{}" font-family="sans-serif" font-size="12">"#,
+        2.0 * h
+    );
+    for (panel, signal) in [Signal::Pressure, Signal::Diameter].into_iter().enumerate() {
+        let y0 = panel as f64 * h;
+        let series: Vec<(&str, &Fit)> = [("#999999", baseline), ("#1f5fbf", verdict_fit)]
+            .into_iter()
+            .filter_map(|(c, f)| f.map(|f| (c, f)))
+            .collect();
+        let points = |f: &Fit| -> Vec<(f64, f64)> {
+            f.residuals
+                .iter()
+                .filter(|r| r.signal == signal)
+                .map(|r| (r.volume_ml, r.weighted))
+                .collect()
+        };
+        let all: Vec<(f64, f64)> = series.iter().flat_map(|(_, f)| points(f)).collect();
+        if all.is_empty() {
+            continue;
+        }
+        let (vmin, vmax) = all
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let rmax = all.iter().fold(3.0f64, |a, p| a.max(p.1.abs())) * 1.05;
+        let sx = |v: f64| margin + (v - vmin) / (vmax - vmin).max(1e-12) * (w - 2.0 * margin);
+        let sy = |r: f64| y0 + h / 2.0 - r / rmax * (h / 2.0 - 25.0);
+        let _ = writeln!(
+            s,
+            r#"<text x="{margin}" y="{}">{} residual (model − recording)/σ against volume, ml ({:.2} … {:.2}); grey: baseline, blue: {}</text>"#,
+            y0 + 15.0,
+            signal.name(),
+            vmin,
+            vmax,
+            d.verdict
+        );
+        for level in [-2.0, 0.0, 2.0] {
+            let _ = writeln!(
+                s,
+                r#"<line x1="{margin}" x2="{}" y1="{y:.1}" y2="{y:.1}" stroke="{}" stroke-dasharray="{}"/>"#,
+                w - margin,
+                if level == 0.0 { "#000" } else { "#c33" },
+                if level == 0.0 { "none" } else { "4 3" },
+                y = sy(level)
+            );
+        }
+        let _ = writeln!(
+            s,
+            r#"<text x="5" y="{:.1}">+2σ</text><text x="5" y="{:.1}">−2σ</text>"#,
+            sy(2.0) + 4.0,
+            sy(-2.0) + 4.0
+        );
+        for (colour, f) in &series {
+            for (v, r) in points(f) {
+                let _ = writeln!(
+                    s,
+                    r#"<circle cx="{:.1}" cy="{:.1}" r="2" fill="{colour}"/>"#,
+                    sx(v),
+                    sy(r)
+                );
+            }
+        }
+    }
+    s.push_str("</svg>\n");
+    s
+}

@@ -1,0 +1,210 @@
+//! Diagnosis (issue 7): the candidates' models and sensitivities, and the pipeline.
+//!
+//! Source: issue 7. Goals: (1) every candidate parameter's residual derivative, as the
+//! fit uses it (exact sensitivities from the KKT factor for model paths, the
+//! measurement chain's analytic derivatives for observation paths), equals a central
+//! difference of whole forward solves; (2) the thickness gradient is a per-element
+//! thickness H (1 + g ζ) that leaves the uniform model untouched at g = 0; (3) the pipeline
+//! names a planted effect and names none on clean data.
+//! Set-up: the coarse free inflation of tests/cli.rs (16 around, 6 mm along: ~0.3 s a
+//! solve), samples at the solved volumes so that the linearly interpolated parameter
+//! sensitivities (compare.rs) are exact there, noise σ = 1 mmHg and 0.2 mm.
+
+use sizing::diagnose::fit::{FitProblem, FreeParam};
+use sizing::diagnose::{diagnose, DiagnoseOptions};
+use sizing::inverse::compare::{ModelCurve, Noise};
+use sizing::inverse::curve_sensitivities;
+use sizing::inverse::synthetic::synthetic_observed;
+use sizing::inverse::{Recording, Sample};
+use sizing::problem::{ObservationSpec, Problem};
+use sizing::solve::ImplicitSettings;
+use sizing::{solve_implicit, Model};
+
+fn coarse(extra: &[String]) -> Problem {
+    let mut sets: Vec<String> = vec!["balloon.n_around=16".into(), "balloon.element_length=6".into()];
+    sets.extend(extra.iter().cloned());
+    Problem::from_toml(
+        include_str!("../problems/ptsx405_free.toml"),
+        "ptsx405_free.toml",
+        &sets,
+    )
+    .unwrap()
+}
+
+fn model_curve(problem: &Problem) -> ModelCurve {
+    let model = Model::from_problem(problem).unwrap();
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    let sens = curve_sensitivities(problem, &model, &curve, &[]).unwrap();
+    ModelCurve::new(&curve, &sens)
+}
+
+#[test]
+fn thickness_gradient_is_a_per_element_factor_and_zero_leaves_the_model_alone() {
+    let uniform = Model::from_problem(&coarse(&[])).unwrap();
+    assert!(uniform.thickness_factor.is_empty());
+    let graded = Model::from_problem(&coarse(&["balloon.thickness_gradient=0.1".into()])).unwrap();
+    let f = &graded.thickness_factor;
+    assert_eq!(f.len(), graded.elements.len());
+    // Element centroids lie inside the end planes: factors within 1 ± 0.1, both signs
+    // of ζ present, and the mean 1 by the balloon's symmetry.
+    let (lo, hi) = f
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(*v), b.max(*v)));
+    assert!(lo >= 0.9 && hi <= 1.1 && lo < 0.95 && hi > 1.05, "{lo} {hi}");
+    let mean = f.iter().sum::<f64>() / f.len() as f64;
+    assert!((mean - 1.0).abs() < 1e-12, "{mean}");
+    // Out of range is bad input naming the field, not a panic.
+    let err = Problem::from_toml(
+        include_str!("../problems/ptsx405_free.toml"),
+        "p.toml",
+        &["balloon.thickness_gradient=1.2".into()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("balloon.thickness_gradient"), "{err}");
+}
+
+/// A recording at the solved volumes of `problem` (values offset so residuals are not 0).
+fn recording_at_solved_volumes(problem: &Problem) -> Recording {
+    let mc = model_curve(problem);
+    let samples = mc
+        .volume_ml
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(i, &v)| Sample {
+            time_s: i as f64,
+            volume_ml: v,
+            pressure_mmhg: mc.pressure_mmhg[i] + 0.7,
+            diameter_mm: Some(mc.diameter_mm[i] - 0.1),
+            diameter_ap_mm: None,
+            diameter_lat_mm: None,
+        })
+        .collect();
+    Recording {
+        source: "solved volumes".into(),
+        samples,
+    }
+}
+
+#[test]
+fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
+    let problem = coarse(&["balloon.thickness_gradient=0.1".into()]);
+    let rec = recording_at_solved_volumes(&problem);
+    let free = |path: &str, v: f64| FreeParam {
+        path: path.into(),
+        start: v,
+        lower: -1e9,
+        upper: 1e9,
+        log: false,
+    };
+    // At the recording's own solved volumes and C = 0, where the model paths'
+    // interpolated sensitivities are exact; the chain off the solved volumes (C > 0) is
+    // checked on an analytic curve in inverse::observation's unit tests.
+    let theta = [0.039857, 0.1, 69.75, 1.5, 0.0];
+    let mut fp = FitProblem {
+        problem: &problem,
+        recording: &rec,
+        noise: Noise {
+            pressure_mmhg: 1.0,
+            diameter_mm: 0.2,
+        },
+        free: vec![
+            free("balloon.thickness", theta[0]),
+            free("balloon.thickness_gradient", theta[1]),
+            free("inflation.v0_ml", theta[2]),
+            free("observation.pressure_offset_mmhg", theta[3]),
+            free("observation.line_compliance_ml_per_mmhg", theta[4]),
+        ],
+        forward_solves: 0,
+    };
+    let (r0, jac) = fp.residuals_at(&theta).unwrap();
+    let steps = [1e-5, 1e-3, 1e-3, 1e-3, 1e-6];
+    for (j, h) in steps.iter().enumerate() {
+        let (mut plus, mut minus) = (theta, theta);
+        plus[j] += h;
+        minus[j] -= h;
+        let (rp, _) = fp.residuals_at(&plus).unwrap();
+        let (rm, _) = fp.residuals_at(&minus).unwrap();
+        let scale = jac.column(j).amax().max(1e-12);
+        for i in 0..r0.len() {
+            let fd = (rp[i] - rm[i]) / (2.0 * h);
+            // Whole solves converge to newton_tol 1e-9; central steps are chosen so
+            // that truncation and solver noise stay below 1e-4 of the column's size.
+            assert!(
+                (jac[(i, j)] - fd).abs() <= 2e-4 * scale,
+                "{}: residual {i}: exact {} vs FD {fd}",
+                fp.free[j].path,
+                jac[(i, j)]
+            );
+        }
+    }
+}
+
+fn planted(extra: &[String], obs: ObservationSpec, seed: u64) -> Recording {
+    synthetic_observed(&model_curve(&coarse(extra)), 50, 1.0, 0.2, seed, &obs)
+}
+
+#[test]
+fn the_pipeline_names_a_planted_offset_and_nothing_on_clean_data() {
+    let problem = coarse(&[]);
+    let offset = planted(
+        &[],
+        ObservationSpec {
+            pressure_offset_mmhg: 3.0,
+            line_compliance_ml_per_mmhg: 0.0,
+        },
+        11,
+    );
+    // The recordings come from the fit mesh itself: no discretisation error to allow for.
+    let options = DiagnoseOptions {
+        discretisation_control: false,
+        ..DiagnoseOptions::default()
+    };
+    let d = diagnose(&problem, &offset, &options).unwrap();
+    assert_eq!(d.verdict, "pressure_offset", "{:#?}", d.hypotheses);
+    let p0 = d.hypotheses[0].params["observation.pressure_offset_mmhg"];
+    assert!((p0 - 3.0).abs() < 1.0, "{p0}");
+    assert!(d.baseline.mismatch.present, "{:?}", d.baseline.mismatch);
+    let clean = planted(&[], ObservationSpec::default(), 12);
+    let d = diagnose(&problem, &clean, &options).unwrap();
+    assert_eq!(d.verdict, "none", "{:#?}", d.hypotheses);
+    assert!(d.equivalent.is_empty());
+    // The JSON contract's keys.
+    let json: serde_json::Value = serde_json::to_value(&d).unwrap();
+    for key in ["verdict", "equivalent", "hypotheses"] {
+        assert!(json.get(key).is_some(), "{key}");
+    }
+    let h = &json["hypotheses"][0];
+    assert!(h["effect"].is_string() && h["params"].is_object() && h["delta_aic"].is_number());
+}
+
+#[test]
+fn an_unknown_candidate_is_bad_input_before_any_solve() {
+    let problem = coarse(&[]);
+    let rec = planted(&[], ObservationSpec::default(), 1);
+    let options = DiagnoseOptions {
+        candidates: Some(vec!["gremlins".into()]),
+        ..DiagnoseOptions::default()
+    };
+    let err = diagnose(&problem, &rec, &options).unwrap_err().to_string();
+    assert!(err.contains("gremlins") && err.contains("pressure_offset"), "{err}");
+}
+
+#[test]
+fn the_cli_names_a_missing_recording_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sizing"))
+        .arg("diagnose")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/ptsx405_free.toml"))
+        .arg("--recording")
+        .arg(dir.path().join("nowhere.csv"))
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("nowhere.csv"), "{err}");
+}
