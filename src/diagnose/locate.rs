@@ -8,10 +8,12 @@
 //! - Runs (Wald–Wolfowitz) on the signs: with n₊, n₋ signs and n = n₊ + n₋,
 //!   E R = 2n₊n₋/n + 1, Var R = 2n₊n₋(2n₊n₋ − n)/(n²(n − 1)); too few runs (z ≪ 0) means
 //!   structure. It does not depend on σ.
+//!
 //! The shape is the least-squares fit of r on Legendre polynomials of the scaled volume
 //! x ∈ [−1, 1]: r ≈ c₀ + c₁x + c₂(3x² − 1)/2 (offset, slope, curvature); each coefficient's
 //! t = c_j/√[(AᵀA)⁻¹]_jj for unit-variance residuals. The range is the contiguous run of
 //! samples with the largest |Σ r_i| (Kadane on r and −r), with z = Σ r_i/√m.
+//!
 //! A signal's mismatch is significant when the smaller of its two p-values is below
 //! α/(2 × number of signals) (Bonferroni over both tests and all signals).
 

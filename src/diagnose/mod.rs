@@ -209,7 +209,7 @@ pub fn baseline_params(problem: &Problem, v0_nuisance: bool) -> Result<Vec<FreeP
         "balloon.thickness"
     };
     let value = numeric(problem, path)?;
-    if !(value > 0.0) {
+    if value.is_nan() || value <= 0.0 {
         return Err(DiagnoseError::BaselineParam {
             path: path.into(),
             message: format!("{value} must be positive"),

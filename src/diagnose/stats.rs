@@ -82,7 +82,7 @@ pub fn chi2_sf(x: f64, k: usize) -> f64 {
 /// known bias b, λ = |projected b|²): the Poisson mixture
 ///   Σ_j e^{−λ/2} (λ/2)^j / j! · Q(q/2 + j, x/2).
 pub fn noncentral_chi2_sf(x: f64, q: usize, lambda: f64) -> f64 {
-    if !(lambda > 0.0) {
+    if lambda.is_nan() || lambda <= 0.0 {
         return chi2_sf(x, q);
     }
     let half = 0.5 * lambda;
