@@ -27,8 +27,8 @@ const CHI2_TOL: f64 = 1e-2;
 const MAX_ITERATIONS: usize = 20;
 /// Forward evaluations per fit (each is a solve with sensitivities).
 const MAX_EVALUATIONS: usize = 12;
-/// Forward-solve retries with two more increments each.
-const RETRIES: usize = 2;
+/// Increment counts (relative to the problem's) tried when a forward solve stalls.
+const RETRY_INCREMENTS: [i64; 3] = [2, -1, 4];
 
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
@@ -171,6 +171,7 @@ impl FitProblem<'_> {
         }
         sets.push(format!("inflation.v_end_ml={v_last:e}"));
         let problem = self.problem.with_overrides(&sets, "problem")?;
+        // The increment count does not enter the model: built once for every retry.
         let model = Model::from_problem(&problem).map_err(|e| FitError::Model {
             params: self.describe(theta),
             message: e.to_string(),
@@ -178,26 +179,27 @@ impl FitProblem<'_> {
         // The slack start sometimes stalls for one increment count and not for another
         // (notes/status.md): retry with more increments before giving up. The curve is
         // path independent, so the retry changes nothing but the work.
+        let base_increments = problem.inflation.increments;
         let mut problem = problem;
-        let mut model = model;
         let mut curve;
         let mut attempt = 0;
         loop {
             self.forward_solves += 1;
             curve = solve_implicit(&model, &ImplicitSettings::from_problem(&problem), &mut |_| {});
             let Some(f) = &curve.failure else { break };
+            let next = RETRY_INCREMENTS
+                .iter()
+                .skip(attempt)
+                .map(|d| base_increments as i64 + d)
+                .find(|n| *n >= 3);
             attempt += 1;
-            if attempt > RETRIES {
+            let Some(n) = next.filter(|_| attempt <= RETRY_INCREMENTS.len()) else {
                 return Err(FitError::Forward {
                     params: self.describe(theta),
                     reason: f.to_string(),
                 });
-            }
-            problem.inflation.increments += 2;
-            model = Model::from_problem(&problem).map_err(|e| FitError::Model {
-                params: self.describe(theta),
-                message: e.to_string(),
-            })?;
+            };
+            problem.inflation.increments = n as usize;
         }
         let sens = curve_sensitivities(&problem, &model, &curve, &model_paths)?;
         let mc = ModelCurve::new(&curve, &sens);

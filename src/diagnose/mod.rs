@@ -14,7 +14,8 @@
 //!      LR that the fit mesh's own discretisation error e(V) alone would give the
 //!      candidate (the part of e/σ in the candidate's Jacobian column orthogonal to the
 //!      baseline's, over s²_c); e(V) = (y_h − y_c) r²/(r² − 1) from the baseline optimum
-//!      solved on the fit mesh h and on a finer control mesh c = h/r (r = 1.5): the fit
+//!      solved on the fit mesh h and on a finer control mesh c = h/r (r = 1.5, or 4/3 when
+//!      that mesh does not solve): the fit
 //!      mesh's error for second-order convergence (y_c's own error is 1/r² of it).
 //!      Without it a mesh coarser than the truth's names `v0` on clean data
 //!      (notes/diagnosis.md); a coarser control overestimated the error fourfold
@@ -50,6 +51,8 @@ pub const DEFAULT_ALPHA: f64 = 0.05;
 pub const EQUIVALENT_AIC: f64 = 2.0;
 /// Control mesh: elements this much shorter than the fit mesh's.
 pub const CONTROL_RATIO: f64 = 1.5;
+/// The control's refinement when the first control mesh does not solve.
+pub const FALLBACK_RATIO: f64 = 4.0 / 3.0;
 
 #[derive(Debug, thiserror::Error)]
 pub enum DiagnoseError {
@@ -418,13 +421,13 @@ pub struct Bias {
 
 /// The control problem: the balloon's mesh refined by `CONTROL_RATIO` (n_around kept
 /// even); None for a site (its wall mesh would need its own control, not built).
-fn control_problem(problem: &Problem) -> Option<Problem> {
+fn control_problem(problem: &Problem, ratio: f64) -> Option<Problem> {
     if problem.site.is_some() {
         return None;
     }
     let mut p = problem.clone();
-    p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * CONTROL_RATIO / 2.0).round() as usize).max(4);
-    p.balloon.element_length /= CONTROL_RATIO;
+    p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * ratio / 2.0).round() as usize).max(4);
+    p.balloon.element_length /= ratio;
     Some(p)
 }
 
@@ -436,18 +439,33 @@ fn discretisation_bias(
     theta: &[f64],
     baseline: &Fit,
 ) -> Result<Option<Bias>, FitError> {
-    let Some(control) = control_problem(problem) else {
-        return Ok(None);
+    // The slack start stalls on some meshes whatever the increments (notes/status.md):
+    // a second, milder refinement is the fallback.
+    let mut last_error = None;
+    let mut found = None;
+    for ratio in [CONTROL_RATIO, FALLBACK_RATIO] {
+        let Some(control) = control_problem(problem, ratio) else {
+            return Ok(None);
+        };
+        let mut fp = FitProblem {
+            problem: &control,
+            recording,
+            noise,
+            free: free.to_vec(),
+            forward_solves: 0,
+        };
+        match fp.predict(theta) {
+            Ok(fine) => {
+                found = Some((ratio, fine));
+                break;
+            }
+            Err(e) => last_error = Some(e),
+        }
+    }
+    let Some((ratio, fine)) = found else {
+        return Err(last_error.expect("a control was tried"));
     };
-    let mut fp = FitProblem {
-        problem: &control,
-        recording,
-        noise,
-        free: free.to_vec(),
-        forward_solves: 0,
-    };
-    let fine = fp.predict(theta)?;
-    let r2 = CONTROL_RATIO * CONTROL_RATIO;
+    let r2 = ratio * ratio;
     let scale = r2 / (r2 - 1.0);
     let mut rows = Vec::with_capacity(baseline.n);
     for (h, c) in baseline.predictions.iter().zip(&fine) {
