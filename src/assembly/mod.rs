@@ -270,7 +270,7 @@ impl Assembler {
         pressure: f64,
         out: &mut Assembled,
     ) -> Result<(), AssemblyError> {
-        let thickness = model.membrane_thickness();
+        let stabilised = 1.0 - model.stabiliser.as_ref().map_or(0.0, |s| s.fraction);
         let law = &model.law;
         let membranes = &model.elements;
         let stabiliser = model.stabiliser.as_ref();
@@ -281,7 +281,7 @@ impl Assembler {
             .for_each(|(k, (w, q))| {
                 let xe = q.map(|n| x[n]);
                 if let Some(e) = membranes.get(k) {
-                    e.energy_grad_hess(&xe, thickness, law, &mut w.membrane);
+                    e.energy_grad_hess(&xe, stabilised * model.element_thickness(k), law, &mut w.membrane);
                 }
                 if let Some(s) = stabiliser {
                     s.elements[k].energy_grad_hess(&xe, s.thickness, &s.law, &mut w.stabiliser);
