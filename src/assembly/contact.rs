@@ -116,6 +116,7 @@ impl ContactTerm {
 
     /// Evaluate every slave at positions `x` (parallel), then add Ψ, ∇Ψ and ∇²Ψ into the
     /// global arrays (serial). Fails only on a degenerate lumen face.
+    #[allow(clippy::too_many_arguments)]
     pub fn add(
         &mut self,
         model: &Model,

@@ -575,7 +575,7 @@ impl Newton<'_> {
             let mut b = self.assembled.grad_volume.clone();
             self.cholesky.solve_in_place(&mut b);
             let dv_dp = dot(&self.assembled.grad_volume, &b);
-            if !(dv_dp > 0.0) {
+            if dv_dp.is_nan() || dv_dp <= 0.0 {
                 return Err(IncrementError::NoConvergence);
             }
             let dp = error / dv_dp;
