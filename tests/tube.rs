@@ -70,9 +70,17 @@ fn wall_laws_agree_at_small_strain_and_differ_at_large() {
 }
 
 #[test]
-fn balloon_in_a_site_is_reported_as_not_built() {
+fn balloon_outside_the_lumen_is_a_clear_error() {
+    // The 40 mm balloon unfolded in the 20 mm tube: its nodes start inside the wall.
     let err = Model::from_problem(&tube(&["inflation.cavity=balloon"])).unwrap_err();
-    assert!(err.to_string().contains("contact"), "{err}");
+    let text = err.to_string();
+    assert!(
+        text.contains("outside the site's lumen") && text.contains("balloon.start_radius"),
+        "{text}"
+    );
+    // Folded onto 9.5 mm it fits the 10 mm lumen (faceted at 48 around: 9.98 mm).
+    let model = Model::from_problem(&tube(&["inflation.cavity=balloon", "balloon.start_radius=9.5"])).unwrap();
+    assert!(model.wall_contact.is_some() && model.stabiliser.is_some());
 }
 
 /// A site read from a Gmsh file (the generated tube written with groups "held" and
