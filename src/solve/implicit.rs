@@ -395,21 +395,7 @@ impl Newton<'_> {
         state: &mut State,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
-        let mut iterations = self.descend_at_pressure(state, settings)?;
-        let Some(c) = self.model.wall_contact.as_ref() else {
-            return Ok(iterations);
-        };
-        for _ in 0..c.max_updates {
-            if self.contact_summary().unwrap_or_default().max_penetration_mm <= c.penetration_tol {
-                break;
-            }
-            if let Some(term) = &mut self.assembler.contact {
-                term.update_multipliers(c);
-            }
-            self.stats.contact_updates += 1;
-            iterations += self.descend_at_pressure(state, settings)?;
-        }
-        Ok(iterations)
+        self.with_multiplier_updates(state, |newton, state| newton.descend_at_pressure(state, settings))
     }
 
     /// Levenberg–Marquardt descent on Π − pV: a step that does not lower the energy raises
@@ -515,20 +501,32 @@ impl Newton<'_> {
         increment: f64,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
-        let mut iterations = self.solve_increment_or_by_pressure(state, target, increment, settings)?;
+        self.with_multiplier_updates(state, |newton, state| {
+            newton.solve_increment_or_by_pressure(state, target, increment, settings)
+        })
+    }
+
+    /// Run `solve`, then, with wall contact, update the multipliers λ̂ ← max(0, λ̂ − kg) and
+    /// run it again until the largest penetration is below the tolerance (augmented
+    /// Lagrangian); the iterations of all solves.
+    fn with_multiplier_updates(
+        &mut self,
+        state: &mut State,
+        mut solve: impl FnMut(&mut Self, &mut State) -> Result<usize, IncrementError>,
+    ) -> Result<usize, IncrementError> {
+        let mut iterations = solve(self, state)?;
         let Some(c) = self.model.wall_contact.as_ref() else {
             return Ok(iterations);
         };
         for _ in 0..c.max_updates {
-            let summary = self.contact_summary().unwrap_or_default();
-            if summary.max_penetration_mm <= c.penetration_tol {
+            if self.contact_summary().unwrap_or_default().max_penetration_mm <= c.penetration_tol {
                 break;
             }
             if let Some(term) = &mut self.assembler.contact {
                 term.update_multipliers(c);
             }
             self.stats.contact_updates += 1;
-            iterations += self.solve_increment_or_by_pressure(state, target, increment, settings)?;
+            iterations += solve(self, state)?;
         }
         Ok(iterations)
     }

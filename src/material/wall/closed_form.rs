@@ -24,7 +24,7 @@
 //! symmetric functions e of Z = Y² (each e_k an independent variable, so every step costs
 //! a few multiply-adds), then composed with e(J).
 
-use super::hencky::{TERMS, Y_VALID};
+use super::hencky::{B, TERMS, Y_VALID};
 use super::{sym, WallError, WallEval, WallLaw, WallMaterial};
 
 type V6 = [f64; 6];
@@ -32,24 +32,6 @@ type M6 = [[f64; 6]; 6];
 
 const DELTA: V6 = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
 const MULT: V6 = [1.0, 1.0, 1.0, 2.0, 2.0, 2.0];
-
-/// b_n of the series (same values as `hencky`'s private table).
-const fn coefficients() -> [f64; TERMS] {
-    let mut b = [0.0; TERMS];
-    let mut n = 1;
-    while n <= TERMS {
-        let mut s = 0.0;
-        let mut k = 0;
-        while k < n {
-            s += 1.0 / ((2 * k + 1) * (2 * (n - 1 - k) + 1)) as f64;
-            k += 1;
-        }
-        b[n - 1] = s;
-        n += 1;
-    }
-    b
-}
-const B: [f64; TERMS] = coefficients();
 
 /// det A with its gradient and Hessian in the c convention.
 pub fn det_derivatives(a: &V6) -> (f64, V6, M6) {

@@ -70,8 +70,8 @@ const fn coefficients() -> [f64; TERMS] {
     b
 }
 
-/// b_n, n = 1..=N, at index n − 1.
-const B: [f64; TERMS] = coefficients();
+/// b_n, n = 1..=N, at index n − 1 (also used by `closed_form`).
+pub(super) const B: [f64; TERMS] = coefficients();
 
 /// |dev ln U|² = ¼ tr((ln C̄)²) for C with determinant `det` (> 0, checked by the caller).
 pub fn dev_log_norm_sq<D: DualNum<Primitive = f64> + Copy>(c: [D; 6], det: D) -> Result<D, WallError> {
