@@ -147,6 +147,8 @@ pub struct WallContact {
     /// Largest penetration accepted after the multiplier updates (mm).
     pub penetration_tol: f64,
     pub max_updates: usize,
+    /// Gaps to the lumen smoothed through its nodal normals (else to the flat faces).
+    pub smooth: bool,
 }
 
 /// The wall of a tube site, with its lumen as a closed surface (the cavity of test 2).
@@ -372,6 +374,7 @@ impl Model {
             search_radius: spec.search_radius,
             penetration_tol: spec.penetration_tol,
             max_updates: spec.max_updates,
+            smooth: spec.surface == "smooth",
         }
     }
 

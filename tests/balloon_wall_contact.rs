@@ -3,7 +3,9 @@
 //! Set-up shared by the tests: a membrane cylinder (R = 10 mm, 60 mm long, 24 around,
 //! ends held axially only, H = 0.05 mm, PTS-X405 law) inside a hex8 tube of 21 mm inner
 //! diameter, 1.2 mm wall, 70 mm long, 48 around so that every balloon node faces a lumen
-//! vertex (radial contact by symmetry), E = 0.55 MPa (the study's material).
+//! vertex (radial contact by symmetry), E = 0.55 MPa (the study's material). Gaps are
+//! measured to the smoothed lumen (`site.contact.surface = "smooth"`, the default) unless
+//! a test says otherwise.
 
 mod common;
 use sizing::assembly::Assembler;
@@ -93,8 +95,8 @@ fn contact_multipliers_are_nonnegative_and_complementary() {
 /// the penalty. Goal: pressure and diameter at the end do not depend on the penalty (10
 /// and 100 N/mm) nor on the regularisation (1e-8 and 1e-6). Expected: equal to the
 /// penetration tolerance's effect, δp/p ≈ (dp/dV) A_contact δg / p < 1e-4 with δg = 1e-6 mm.
+/// (On the faceted lumen the 100 N/mm run stalls at 21.18 ml: notes/status.md.)
 #[test]
-#[ignore = "fails today: the 100 N/mm run stalls at 21.18 ml (notes/status.md); run with --ignored"]
 fn pressure_does_not_depend_on_penalty_or_regularisation() {
     let runs: Vec<(f64, f64)> = [
         ["site.contact.penalty=10", "solver.regularisation=1e-8"],
@@ -119,10 +121,17 @@ fn pressure_does_not_depend_on_penalty_or_regularisation() {
 /// membrane parts, matches central differences. Set-up: the balloon pushed radially to
 /// 10.6 mm (0.1 mm into the lumen's vertices), multipliers λ̂ = 0.02 N. Expected: the
 /// directional derivative to 1e-6 relative (central differences at h = 1e-6 mm have
-/// O(h²) truncation ~1e-12 and rounding ~1e-16/h ~ 1e-10 of the forces).
+/// O(h²) truncation ~1e-12 and rounding ~1e-16/h ~ 1e-10 of the forces), on the smoothed
+/// and on the faceted lumen.
 #[test]
 fn contact_tangent_matches_finite_differences() {
-    let problem = cylinder_in_tube(&[]);
+    for surface in ["site.contact.surface=smooth", "site.contact.surface=faceted"] {
+        check_contact_tangent(surface);
+    }
+}
+
+fn check_contact_tangent(surface: &str) {
+    let problem = cylinder_in_tube(&[surface]);
     let model = Model::from_problem(&problem).unwrap();
     let contact = model.wall_contact.as_ref().unwrap();
     let mut x = model.start.clone();
@@ -180,6 +189,6 @@ fn contact_tangent_matches_finite_differences() {
         .sum::<f64>()
         .sqrt();
     let size = product.iter().map(|a| a * a).sum::<f64>().sqrt();
-    assert!(err < 1e-6 * size, "tangent error {err:e} of {size:e}");
+    assert!(err < 1e-6 * size, "{surface}: tangent error {err:e} of {size:e}");
     assert_eq!(assembler.contact.as_ref().unwrap().pattern_misses, 0);
 }

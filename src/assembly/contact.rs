@@ -17,16 +17,29 @@
 //! hold to the tolerance, so the λ are the nodal forces of the exact constraint and k
 //! only sets how fast the updates converge.
 //!
+//! With `WallContact::smooth` the gap is measured to the lumen smoothed through its nodal
+//! normals (`contact::smooth`; the flat faces still pick the face and start the
+//! projection); the normals are taken from the positions when the term is made and at
+//! `refresh_normals` (each increment) and held fixed in between, so Ψ stays a potential.
+//!
 //! The matrix pattern couples each slave with the lumen nodes near it when the pattern is
 //! built (within twice the search radius). A slave that meets a face outside its
 //! candidates during an increment still gets its exact residual; the coupling entries
 //! outside the pattern are dropped from that iteration's tangent and counted, and the
 //! solver rebuilds the pattern from the current positions before the next increment.
 
+use crate::contact::smooth::{nodal_normals, smooth_gap, smooth_gap_derivatives};
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
 use crate::solve::linear::LowerPattern;
 use rayon::prelude::*;
+
+/// Where a slave's gap derivatives come from: the smoothed lumen at its projection, or
+/// the flat face (already computed with the gap).
+enum Derivatives {
+    Smooth([f64; 2]),
+    Faceted(Box<([f64; 15], [[f64; 15]; 15])>),
+}
 
 /// A closed contact of one slave at the last assembly.
 #[derive(Debug, Clone)]
@@ -63,6 +76,8 @@ pub struct ContactTerm {
     closed: Vec<Option<Closed>>,
     /// Coupling entries dropped at the last assembly because the pattern lacked them.
     pub pattern_misses: usize,
+    /// Unit normal per node of the smoothed lumen (empty when the lumen is faceted).
+    normals: Vec<[f64; 3]>,
 }
 
 /// For each slave, the lumen nodes of faces whose search box holds it at positions `x`.
@@ -81,15 +96,40 @@ pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<V
 }
 
 impl ContactTerm {
-    pub fn new(contact: &WallContact, candidates: Vec<Vec<usize>>) -> ContactTerm {
+    /// Term with zero multipliers, the pattern's `candidates` and, for a smoothed lumen,
+    /// the nodal normals at positions `x`.
+    pub fn new(contact: &WallContact, candidates: Vec<Vec<usize>>, x: &[[f64; 3]]) -> ContactTerm {
         let n = contact.slaves.len();
-        ContactTerm {
+        let mut term = ContactTerm {
             multipliers: vec![0.0; n],
             candidates,
             gaps: vec![f64::INFINITY; n],
             closed: vec![None; n],
             pattern_misses: 0,
+            normals: Vec::new(),
+        };
+        term.refresh_normals(contact, x);
+        term
+    }
+
+    /// Take the smoothed lumen's nodal normals at positions `x` (no-op when faceted);
+    /// returns the largest change of a normal component.
+    pub fn refresh_normals(&mut self, contact: &WallContact, x: &[[f64; 3]]) -> f64 {
+        if !contact.smooth {
+            return 0.0;
         }
+        let fresh = nodal_normals(x, &contact.faces);
+        let change = if self.normals.len() == fresh.len() {
+            self.normals
+                .iter()
+                .zip(&fresh)
+                .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+                .fold(0.0, f64::max)
+        } else {
+            f64::INFINITY
+        };
+        self.normals = fresh;
+        change
     }
 
     /// Lower-triangle entries that couple each slave with its candidate lumen nodes.
@@ -138,17 +178,39 @@ impl ContactTerm {
                     return Ok((f64::INFINITY, None));
                 };
                 let face = contact.faces[near.face];
-                let patch = Patch::new(&face.map(|n| x[n]));
-                let g = gap_derivatives_at(x[s], &patch, near.projection);
-                let force = lambda_hat - k * g.gap;
+                let nodes = face.map(|n| x[n]);
+                let (gap, derivatives) = match self.smooth_gap(x[s], &face, &nodes, near.projection.xi) {
+                    Some((gap, zeta)) => (gap, Derivatives::Smooth(zeta)),
+                    None => {
+                        let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
+                        (g.gap, Derivatives::Faceted(Box::new((g.grad, g.hess))))
+                    }
+                };
+                let force = lambda_hat - k * gap;
+                if force <= 0.0 {
+                    return Ok((gap, None));
+                }
+                let (grad, hess) = match derivatives {
+                    Derivatives::Faceted(gh) => *gh,
+                    Derivatives::Smooth(zeta) => {
+                        let normals = face.map(|n| self.normals[n]);
+                        match smooth_gap_derivatives(x[s], &nodes, &normals, zeta) {
+                            Some((_, grad, hess)) => (grad, hess),
+                            None => {
+                                let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
+                                (g.grad, g.hess)
+                            }
+                        }
+                    }
+                };
                 Ok((
-                    g.gap,
-                    (force > 0.0).then_some(Closed {
+                    gap,
+                    Some(Closed {
                         face: near.face,
-                        gap: g.gap,
+                        gap,
                         force,
-                        grad: g.grad,
-                        hess: g.hess,
+                        grad,
+                        hess,
                     }),
                 ))
             })
@@ -177,6 +239,21 @@ impl ContactTerm {
             self.closed[i] = closed;
         }
         Ok(())
+    }
+
+    /// Gap to the smoothed lumen and its closest point, started from the flat face's
+    /// projection `start`; None when faceted or when that projection fails.
+    fn smooth_gap(
+        &self,
+        xs: [f64; 3],
+        face: &[usize; 4],
+        nodes: &[[f64; 3]; 4],
+        start: [f64; 2],
+    ) -> Option<(f64, [f64; 2])> {
+        if self.normals.is_empty() {
+            return None;
+        }
+        smooth_gap(xs, nodes, &face.map(|n| self.normals[n]), start)
     }
 
     #[allow(clippy::too_many_arguments)]

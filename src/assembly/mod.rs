@@ -132,7 +132,7 @@ impl Assembler {
         let contact = model.wall_contact.as_ref().map(|c| {
             // A degenerate lumen face is caught by the mesh checks when the model is built.
             let candidates = contact_candidates(c, x).unwrap_or_else(|_| vec![Vec::new(); c.slaves.len()]);
-            ContactTerm::new(c, candidates)
+            ContactTerm::new(c, candidates, x)
         });
         Assembler::with_contact(model, contact)
     }

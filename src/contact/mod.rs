@@ -21,6 +21,7 @@ pub mod patch;
 pub mod projection;
 pub mod qp;
 pub mod search;
+pub mod smooth;
 use crate::vec3;
 
 #[cfg(test)]

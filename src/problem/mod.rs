@@ -366,6 +366,12 @@ impl Problem {
                 "a positive distance in mm",
                 c.penetration_tol.to_string(),
             )?;
+            check(
+                ["smooth", "faceted"].contains(&c.surface.as_str()),
+                "site.contact.surface",
+                "one of \"smooth\", \"faceted\"",
+                format!("\"{}\"", c.surface),
+            )?;
         }
         let s = &self.solver;
         check(

@@ -44,7 +44,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "explicit.damping" => "1/s",
         "explicit.target_dt" => "s",
         "explicit.taut_pressure_mmhg" => "mmHg",
-        "site.wall.law" | "balloon.ends" | "title" | "balloon.relaxed" => "choice",
+        "site.wall.law" | "site.contact.surface" | "balloon.ends" | "title" | "balloon.relaxed" => "choice",
         _ => "-",
     }
 }

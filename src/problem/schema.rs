@@ -256,6 +256,9 @@ pub struct WallContactSpec {
     pub penetration_tol: f64,
     /// Most multiplier updates per increment.
     pub max_updates: usize,
+    /// Lumen surface the gaps are measured to: "smooth" (bulged through the wall's nodal
+    /// normals, `contact::smooth`) or "faceted" (the flat faces).
+    pub surface: String,
 }
 
 impl Default for WallContactSpec {
@@ -265,6 +268,7 @@ impl Default for WallContactSpec {
             search_radius: 3.0,
             penetration_tol: 1e-3,
             max_updates: 20,
+            surface: "smooth".to_string(),
         }
     }
 }

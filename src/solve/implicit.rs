@@ -38,6 +38,11 @@ const STALL_FACTOR: f64 = 100.0;
 /// Iterations of an increment in which the merit may grow (up to 4×).
 const LENIENT_ITERATIONS: usize = 8;
 
+/// The smoothed lumen's normals are retaken after a solve until no component moves by
+/// more than this (a change δn moves the surface by about δn × element size²/8, 1e-9 mm
+/// for 2 mm faces).
+const NORMAL_TOL: f64 = 1e-8;
+
 /// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
 const MAX_SHIFT: f64 = 1e3;
 
@@ -336,11 +341,13 @@ impl<'m> Newton<'m> {
 impl Newton<'_> {
     /// Rebuild the matrix pattern (and the factor's symbolic analysis) when the lumen
     /// nodes near the balloon's nodes at `state` differ from those of the pattern.
+    /// The smoothed lumen's normals are retaken at `state` either way.
     pub fn refresh_contact_pattern(&mut self, state: &State) {
-        let (Some(term), Some(c)) = (&self.assembler.contact, &self.model.wall_contact) else {
+        let (Some(term), Some(c)) = (&mut self.assembler.contact, &self.model.wall_contact) else {
             return;
         };
         let x = self.model.positions(&state.u);
+        term.refresh_normals(c, &x);
         let Ok(fresh) = crate::assembly::contact_candidates(c, &x) else {
             return;
         };
@@ -508,7 +515,9 @@ impl Newton<'_> {
 
     /// Run `solve`, then, with wall contact, update the multipliers λ̂ ← max(0, λ̂ − kg) and
     /// run it again until the largest penetration is below the tolerance (augmented
-    /// Lagrangian); the iterations of all solves.
+    /// Lagrangian) and the smoothed lumen's normals, retaken at the solution, have stopped
+    /// moving (so that the result does not depend on where the increment started); the
+    /// iterations of all solves.
     fn with_multiplier_updates(
         &mut self,
         state: &mut State,
@@ -519,13 +528,17 @@ impl Newton<'_> {
             return Ok(iterations);
         };
         for _ in 0..c.max_updates {
-            if self.contact_summary().unwrap_or_default().max_penetration_mm <= c.penetration_tol {
+            let penetrated = self.contact_summary().unwrap_or_default().max_penetration_mm > c.penetration_tol;
+            let x = self.model.positions(&state.u);
+            let Some(term) = &mut self.assembler.contact else { break };
+            let turned = term.refresh_normals(c, &x) > NORMAL_TOL;
+            if !penetrated && !turned {
                 break;
             }
-            if let Some(term) = &mut self.assembler.contact {
+            if penetrated {
                 term.update_multipliers(c);
+                self.stats.contact_updates += 1;
             }
-            self.stats.contact_updates += 1;
             iterations += solve(self, state)?;
         }
         Ok(iterations)
