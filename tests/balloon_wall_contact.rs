@@ -192,3 +192,39 @@ fn check_contact_tangent(surface: &str) {
     assert!(err < 1e-6 * size, "{surface}: tangent error {err:e} of {size:e}");
     assert_eq!(assembler.contact.as_ref().unwrap().pattern_misses, 0);
 }
+
+/// Source: issue 4 (sensitivities with the active contact gaps as equality rows). Goal:
+/// ∂p/∂E and ∂d/∂E of the wall at the end point, from the factored tangent with the
+/// closed set held, against central differences of converged solves at E(1 ± 1e-3).
+/// Expected: agreement to 5e-4 relative. Truncation (1e-3)² ~ 1e-6, the solves'
+/// residual 1e-9 × p over the 0.01 mmHg that the step changes p ~ 1e-4 × 1e-3, the
+/// stiffened penalty's k_wall/(1e4 k) ~ 1e-7 — and the smoothed lumen's normals, which
+/// the solves retake at their end state (the surface moves with the wall) while the
+/// tangent holds them fixed: measured, ∂p/∂E is 1.4e-4 low here, whereas on the faceted
+/// lumen (no normals) it agrees to better than 1e-4 (session 3, notes/status.md). The penetration tolerance is 1e-10 mm
+/// here: a leftover gap δg moves p by (dp/dV) A δg ≈ 0.2 mmHg/mm³ × 3770 mm² × δg, which
+/// at the default 1e-6 mm would be 7 % of the difference. No contact is weakly active
+/// (all 312 nodes press on the wall).
+#[test]
+fn wall_modulus_sensitivity_in_contact_matches_finite_differences() {
+    const TIGHT: &str = "site.contact.penetration_tol=1e-10";
+    let e = 0.55;
+    let h = 1e-3 * e;
+    let end = |value: f64| {
+        let (_, curve) = common::solve(&cylinder_in_tube(&[&format!("site.wall.E={value}"), TIGHT]));
+        let p = curve.points.last().unwrap();
+        (p.pressure_mmhg, p.diameter_mm)
+    };
+    let problem = cylinder_in_tube(&[TIGHT]);
+    let (model, curve) = common::solve(&problem);
+    let s = sizing::inverse::sensitivity::curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()])
+        .unwrap();
+    let last = curve.points.len() - 1;
+    assert_eq!(s.weakly_active[last], 0);
+    let ((pp, dp), (pm, dm)) = (end(e + h), end(e - h));
+    let fd_p = (pp - pm) / (2.0 * h);
+    let fd_d = (dp - dm) / (2.0 * h);
+    let (an_p, an_d) = (s.params[0].pressure_mmhg[last], s.params[0].diameter_mm[last]);
+    assert!((an_p / fd_p - 1.0).abs() < 5e-4, "dp/dE {an_p} vs FD {fd_p}");
+    assert!((an_d / fd_d - 1.0).abs() < 5e-4, "dd/dE {an_d} vs FD {fd_d}");
+}

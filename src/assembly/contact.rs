@@ -78,6 +78,9 @@ pub struct ContactTerm {
     pub pattern_misses: usize,
     /// Unit normal per node of the smoothed lumen (empty when the lumen is faceted).
     normals: Vec<[f64; 3]>,
+    /// Factor on every penalty (1 while solving; large for sensitivities, see
+    /// `hold_active_set`).
+    penalty_scale: f64,
 }
 
 /// For each slave, the lumen nodes of faces whose search box holds it at positions `x`.
@@ -107,6 +110,7 @@ impl ContactTerm {
             closed: vec![None; n],
             pattern_misses: 0,
             normals: Vec::new(),
+            penalty_scale: 1.0,
         };
         term.refresh_normals(contact, x);
         term
@@ -174,6 +178,7 @@ impl ContactTerm {
             .zip(&self.multipliers)
             .zip(&contact.penalty)
             .map(|((&s, &lambda_hat), &k)| {
+                let k = k * self.penalty_scale;
                 let Some(near) = grid.nearest(x[s])? else {
                     return Ok((f64::INFINITY, None));
                 };
@@ -219,7 +224,7 @@ impl ContactTerm {
         for (i, result) in results.into_iter().enumerate() {
             let (gap, closed) = result?;
             self.gaps[i] = gap;
-            let (lambda_hat, k) = (self.multipliers[i], contact.penalty[i]);
+            let (lambda_hat, k) = (self.multipliers[i], contact.penalty[i] * self.penalty_scale);
             match &closed {
                 None => *energy -= lambda_hat * lambda_hat / (2.0 * k),
                 Some(c) => {
@@ -292,6 +297,31 @@ impl ContactTerm {
         for ((lambda, &g), &k) in self.multipliers.iter_mut().zip(&self.gaps).zip(&contact.penalty) {
             *lambda = if g.is_finite() { (*lambda - k * g).max(0.0) } else { 0.0 };
         }
+    }
+
+    /// Make the tangent that of the active contacts held as equality constraints, the
+    /// limit the sensitivities need (a converged AL state has g ≈ 0 on its closed set
+    /// whatever θ does): penalties × `scale`, and λ̂ = λ + k·scale·g at the gaps of the
+    /// last assembly so that the forces stay the solve's `forces`; open slaves (λ = 0)
+    /// stay open. The residual is unchanged; the tangent's constraint part is scale × k,
+    /// which leaves an error of about k_wall/(scale × k) in the sensitivities.
+    pub fn hold_active_set(&mut self, contact: &WallContact, forces: &[f64], scale: f64) {
+        self.penalty_scale = scale;
+        for (i, lambda) in self.multipliers.iter_mut().enumerate() {
+            let g = if self.gaps[i].is_finite() { self.gaps[i] } else { 0.0 };
+            *lambda = if forces[i] > 0.0 {
+                forces[i] + contact.penalty[i] * scale * g
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// Slaves whose force is positive but below `fraction` of the largest: contacts
+    /// where strict complementarity nearly fails (the sensitivity is one-sided there).
+    pub fn weakly_active(forces: &[f64], fraction: f64) -> usize {
+        let largest = forces.iter().cloned().fold(0.0, f64::max);
+        forces.iter().filter(|&&f| f > 0.0 && f < fraction * largest).count()
     }
 
     /// Totals of the last assembly.

@@ -14,8 +14,14 @@
 //! dV̄/dV0 = −1 ml and ∂r/∂θ = 0. The diameter derivative follows the current extreme
 //! points of the section (`observe::extreme`). At the start point (p = 0, slack) all
 //! sensitivities are reported as zero.
+//!
+//! With balloon–wall contact, the closed contacts of the converged point are held as
+//! equality constraints g = 0 (the converged augmented-Lagrangian state has g ≈ 0 on
+//! them whatever θ does): K̃ gains the constraint rows as a stiff penalty
+//! (`Newton::factor_at_with_contact`), valid while the active set does not change
+//! (strict complementarity); nodes with small forces are counted in `weakly_active`.
 
-use crate::assembly::Assembler;
+use crate::assembly::{Assembler, ContactTerm};
 use crate::model::Model;
 use crate::observe::extreme::{diameter_derivatives, extreme_points};
 use crate::observe::section::{mesh_size, SECTION_REL_TOL};
@@ -42,7 +48,14 @@ pub struct CurveSensitivities {
     pub dp_dv: Vec<f64>,
     /// dd/dV along the curve, mm per ml.
     pub dd_dv: Vec<f64>,
+    /// Balloon nodes in contact with less than `WEAK_CONTACT` of the largest nodal force,
+    /// per point: where these are many, the active set may change within a small
+    /// parameter change and the derivative is one-sided.
+    pub weakly_active: Vec<usize>,
 }
+
+/// Contacts below this fraction of the largest nodal force count as weakly active.
+pub const WEAK_CONTACT: f64 = 1e-3;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SensitivityError {
@@ -165,6 +178,7 @@ pub fn curve_sensitivities(
             .collect(),
         dp_dv: vec![0.0; n_points],
         dd_dv: vec![0.0; n_points],
+        weakly_active: vec![0; n_points],
     };
     let mut newton = Newton::new(model, problem.solver.regularisation);
     let tol = SECTION_REL_TOL * mesh_size(&model.mesh.nodes, &model.edges);
@@ -172,9 +186,14 @@ pub fn curve_sensitivities(
         let x = &curve.states[k];
         let pressure = mmhg_to_mpa(curve.points[k].pressure_mmhg);
         let state = state_from_positions(model, x, pressure);
-        newton
-            .factor_at(&state)
-            .map_err(|_| SensitivityError::Indefinite { point: k })?;
+        let factored = match curve.contact_forces.get(k) {
+            Some(forces) => {
+                result.weakly_active[k] = ContactTerm::weakly_active(forces, WEAK_CONTACT);
+                newton.factor_at_with_contact(&state, forces)
+            }
+            None => newton.factor_at(&state),
+        };
+        factored.map_err(|_| SensitivityError::Indefinite { point: k })?;
         let grad_v = newton.assembled().grad_volume.clone();
         let mut b = grad_v.clone();
         newton.solve_factored(&mut b);

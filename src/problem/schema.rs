@@ -360,6 +360,9 @@ pub struct SolverSpec {
     pub max_cutbacks: usize,
     /// Fixed diagonal regularisation, relative to the membrane's stiffness scale.
     pub regularisation: f64,
+    /// Wall-time budget, s: past it the run stops before its next increment and returns
+    /// the curve so far (status `time_limit`); 0: none.
+    pub max_wall_s: f64,
 }
 
 /// Explicit dynamics (`--solver explicit`): central differences, lumped mass, the balloon
@@ -453,6 +456,7 @@ impl Default for SolverSpec {
             max_newton: 40,
             max_cutbacks: 10,
             regularisation: 1e-8,
+            max_wall_s: 0.0,
         }
     }
 }

@@ -43,6 +43,14 @@ const LENIENT_ITERATIONS: usize = 8;
 /// for 2 mm faces).
 const NORMAL_TOL: f64 = 1e-8;
 
+/// Penalty factor that turns the closed contacts into equality constraints for the
+/// sensitivities: the wall's nodal stiffness is ~1e-2 N/mm against 10 N/mm penalties,
+/// so × 1e4 leaves ~1e-7 relative, while K̃'s conditioning grows by the same 1e4.
+const ACTIVE_SET_STIFFENING: f64 = 1e4;
+
+/// Refinement steps of a sensitivity solve on a factor shifted above the floor.
+const MAX_REFINEMENTS: usize = 30;
+
 /// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
 const MAX_SHIFT: f64 = 1e3;
 
@@ -73,6 +81,8 @@ pub struct ImplicitSettings {
     pub p_stop_mmhg: f64,
     /// Seat the start state at this pressure first, mmHg (0: none).
     pub seat_pressure_mmhg: f64,
+    /// Wall-time budget, s (0: none).
+    pub max_wall_s: f64,
 }
 
 impl ImplicitSettings {
@@ -89,6 +99,7 @@ impl ImplicitSettings {
             trace: false,
             p_stop_mmhg: problem.inflation.p_stop_mmhg,
             seat_pressure_mmhg: problem.inflation.seat_pressure_mmhg,
+            max_wall_s: s.max_wall_s,
         }
     }
 }
@@ -125,6 +136,8 @@ pub struct Newton<'m> {
     /// The last increment failed: the wall's modes were last updated at a rejected
     /// iterate, so the next increment starts by relaxing them (`Assembler::set_relax_modes`).
     modes_stale: bool,
+    /// Shift of the last `factor_at` (for `solve_factored`'s refinement).
+    factor_shift: f64,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -161,6 +174,7 @@ impl<'m> Newton<'m> {
             stats: SolveStats::default(),
             history: Vec::new(),
             modes_stale: false,
+            factor_shift: regularisation,
         }
     }
 
@@ -637,17 +651,62 @@ impl Newton<'_> {
         let mut shift = self.shift_floor;
         loop {
             match self.factor(shift) {
-                Ok(()) => return Ok(shift),
+                Ok(()) => {
+                    self.factor_shift = shift;
+                    return Ok(shift);
+                }
                 Err(e) if shift * 100.0 > MAX_SHIFT => return Err(e),
                 Err(_) => shift *= 100.0,
             }
         }
     }
 
-    /// Solve K̃ y = rhs in place with the last factor.
+    /// `factor_at` for a model with wall contact, at a converged state whose nodal
+    /// contact forces were `forces`: normals retaken at the state, the closed set held
+    /// as equality constraints (`ContactTerm::hold_active_set`, penalties × 1e4).
+    pub fn factor_at_with_contact(&mut self, state: &State, forces: &[f64]) -> Result<f64, NotPositiveDefinite> {
+        let (Some(term), Some(c)) = (&mut self.assembler.contact, &self.model.wall_contact) else {
+            return self.factor_at(state);
+        };
+        term.multipliers.copy_from_slice(forces);
+        term.refresh_normals(c, &self.model.positions(&state.u));
+        self.assemble(state);
+        if let (Some(term), Some(c)) = (&mut self.assembler.contact, &self.model.wall_contact) {
+            term.hold_active_set(c, forces, ACTIVE_SET_STIFFENING);
+        }
+        self.factor_at(state)
+    }
+
+    /// Solve K̃ y = rhs in place with the factor of `factor_at`. Where that factor needed
+    /// a shift σ above the floor (a soft or slightly indefinite mode, e.g. a balloon free
+    /// to turn in a tube), the answer is refined towards K̃ with the floor shift: y ←
+    /// y + (K̃ + σM)⁻¹(rhs − K̃y). Each mode's error shrinks by (σ − σ0)/(λ + σ), so the
+    /// modes a right-hand side excites converge, and one the shift made positive (|λ| <
+    /// σ/2 if negative) grows only from rounding; stop when the residual stops falling.
     pub fn solve_factored(&mut self, rhs: &mut [f64]) {
         let t = Instant::now();
+        let b = rhs.to_vec();
         self.cholesky.solve_in_place(rhs);
+        if self.factor_shift > self.shift_floor {
+            let size = norm(&b);
+            let mut last = f64::INFINITY;
+            for _ in 0..MAX_REFINEMENTS {
+                let mut r = vec![0.0; b.len()];
+                self.cholesky
+                    .pattern()
+                    .symmetric_mul(&self.assembled.matrix, rhs, &mut r);
+                for (i, ri) in r.iter_mut().enumerate() {
+                    *ri = b[i] - *ri - self.shift_floor * self.shift_weights[i] * rhs[i];
+                }
+                let residual = norm(&r);
+                if residual <= 1e-13 * size || residual >= 0.5 * last {
+                    break;
+                }
+                last = residual;
+                self.cholesky.solve_in_place(&mut r);
+                rhs.iter_mut().zip(&r).for_each(|(y, d)| *y += d);
+            }
+        }
         self.stats.solve_s += t.elapsed().as_secs_f64();
     }
 
@@ -777,6 +836,12 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
     let mut previous: Option<(State, f64)> = None;
     let mut cutbacks = 0;
     while delivered < delivered_end * (1.0 - 1e-12) {
+        let wall_s = start.elapsed().as_secs_f64();
+        if settings.max_wall_s > 0.0 && wall_s > settings.max_wall_s {
+            let volume_ml = curve.points.last().map_or(model.v0_ml, |p| p.volume_ml);
+            curve.failure = Some(Failure::TimeLimit { volume_ml, wall_s });
+            break;
+        }
         let remaining = delivered_end - delivered;
         // A remainder far below the increment would be a step at the rounding floor of V.
         let this_step = if remaining - step < 1e-3 * full_step {

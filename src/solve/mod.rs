@@ -48,6 +48,9 @@ pub enum Failure {
     /// The folded balloon could not be seated at `inflation.seat_pressure_mmhg`.
     #[error("the folded balloon could not be seated at {pressure_mmhg} mmHg")]
     SeatingFailed { pressure_mmhg: f64 },
+    /// Implicit: the wall-time budget (`solver.max_wall_s`) ran out.
+    #[error("stopped at {volume_ml:.4} ml after {wall_s:.0} s (solver.max_wall_s)")]
+    TimeLimit { volume_ml: f64, wall_s: f64 },
     /// Explicit dynamics: the step budget (`explicit.max_steps`) ran out.
     #[error("explicit run stopped after {steps} time steps at {volume_ml:.4} ml")]
     StepLimit { volume_ml: f64, steps: usize },
@@ -62,6 +65,7 @@ impl Failure {
             Failure::StepLimit { .. } => "step_limit",
             Failure::SeatingFailed { .. } => "seating_failed",
             Failure::Unstable { .. } => "unstable",
+            Failure::TimeLimit { .. } => "time_limit",
         }
     }
 }
