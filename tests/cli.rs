@@ -206,7 +206,7 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         .args(COARSE)
         .arg("--recording")
         .arg(&rec)
-        .args(["--param", "balloon.thickness=0.03"])
+        .args(["--param", "balloon.thickness=0.03", "--profile"])
         .arg("--out")
         .arg(dir.path())
         .output()
@@ -216,9 +216,20 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("identify.json")).unwrap()).unwrap();
     let p = &json["parameters"][0];
     assert_eq!(p["path"], "balloon.thickness");
-    for key in ["value", "lower95", "upper95"] {
+    for key in ["value", "lower95", "upper95", "profile_lower95", "profile_upper95"] {
         assert!(p[key].is_number(), "{key}");
     }
+    // The mesh control (on by default) only widens the noise interval.
+    let f = |key: &str| p[key].as_f64().unwrap();
+    assert!(f("lower95") <= f("noise_lower95") && f("noise_upper95") <= f("upper95"));
+    assert!(json["mesh_control"]["rms_pressure_sigma"].is_number());
+    let pd = json["pressure_diameter"].as_array().unwrap();
+    assert!(
+        pd.len() > 3
+            && pd
+                .iter()
+                .all(|q| q["pressure_lower95"].as_f64() <= q["pressure_upper95"].as_f64())
+    );
     for key in ["err_p_mmHg", "err_d_mm", "forward_solves", "wall_s"] {
         assert!(json[key].is_number(), "{key}");
     }

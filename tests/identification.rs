@@ -10,7 +10,7 @@
 
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
-use sizing::inverse::identify::{identify_gradient, identify_grid};
+use sizing::inverse::identify::{identify_grid, identify_with, IdentifyOptions};
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::inverse::Recording;
 use sizing::problem::Problem;
@@ -31,16 +31,31 @@ fn coarse(extra: &[&str]) -> Problem {
 }
 
 fn recording(seed: u64, v0_ml: f64) -> Recording {
-    let truth = coarse(&[
-        &format!("balloon.thickness={H_TRUE}"),
-        "inflation.increments=9",
-        &format!("inflation.v0_ml={v0_ml}"),
-    ]);
+    recording_on(seed, v0_ml, &[], 1.0)
+}
+
+/// A recording made on the coarse mesh changed by `mesh`, pressure noise σ_p.
+fn recording_on(seed: u64, v0_ml: f64, mesh: &[&str], sigma_p: f64) -> Recording {
+    let mut sets = vec![
+        format!("balloon.thickness={H_TRUE}"),
+        "inflation.increments=9".to_string(),
+        format!("inflation.v0_ml={v0_ml}"),
+    ];
+    sets.extend(mesh.iter().map(|s| s.to_string()));
+    let truth = coarse(&sets.iter().map(String::as_str).collect::<Vec<_>>());
     let model = Model::from_problem(&truth).unwrap();
     let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&truth), &mut |_| {});
     assert!(curve.failure.is_none());
     let sens = curve_sensitivities(&truth, &model, &curve, &[]).unwrap();
-    synthetic_recording(&ModelCurve::new(&curve, &sens), 60, 1.0, 0.2, seed)
+    synthetic_recording(&ModelCurve::new(&curve, &sens), 60, sigma_p, 0.2, seed)
+}
+
+fn with(profile: bool, mesh_control: bool) -> IdentifyOptions {
+    IdentifyOptions {
+        noise: None,
+        profile,
+        mesh_control,
+    }
 }
 
 #[test]
@@ -48,10 +63,23 @@ fn gradient_fit_recovers_the_thickness_with_an_interval_that_covers_it() {
     let rec = recording(7, 69.75);
     let problem = coarse(&[]);
     let paths = vec!["balloon.thickness".to_string()];
-    let fit = identify_gradient(&problem, &rec, &paths, &[0.03], None).unwrap();
+    let fit = identify_with(&problem, &rec, &paths, &[0.03], &with(true, false)).unwrap();
     let h = &fit.parameters[0];
     assert!((h.value / H_TRUE - 1.0).abs() < 0.02, "{h:?}");
     assert!(h.lower95 <= H_TRUE && H_TRUE <= h.upper95, "{h:?}");
+    // Without the mesh control the reported interval is the noise interval.
+    assert_eq!((h.lower95, h.upper95), (h.noise_lower95, h.noise_upper95));
+    // p ∝ H at fixed shape, so the residuals are e^φ f − y in φ = ln H: the profile is
+    // quadratic up to terms of relative size σ_φ ≈ 1e-3, far inside the 10 % flag; its
+    // ends bracket the estimate and agree with Gauss–Newton's to 10 % of the width.
+    let (lo, hi) = (h.profile_lower95.unwrap(), h.profile_upper95.unwrap());
+    let width = h.noise_upper95 - h.noise_lower95;
+    assert!(lo < h.value && h.value < hi, "{h:?}");
+    assert!((lo - h.noise_lower95).abs() < 0.1 * width && (hi - h.noise_upper95).abs() < 0.1 * width);
+    assert!(!h.nonlinear, "{h:?}");
+    // One parameter: each profile point is one solve; the Gauss–Newton end is within
+    // Q_TOL of the root or one Illinois step away: ≤ 3 per side.
+    assert!(fit.profile_forward_solves <= 6, "{}", fit.profile_forward_solves);
     // Noise estimated from the recording itself is near the σ it was made with: the
     // sampling error of a variance from 60 samples is √(2/60) ≈ 18 %, and correlated
     // second differences widen it, so ±35 % (about two standard errors).
@@ -62,7 +90,8 @@ fn gradient_fit_recovers_the_thickness_with_an_interval_that_covers_it() {
     );
     // Gauss–Newton on a one-parameter problem that is nearly linear in ln H (p ∝ H):
     // a handful of solves; 10 leaves room for a rejected Levenberg–Marquardt trial or two.
-    assert!(fit.forward_solves <= 10, "{} forward solves", fit.forward_solves);
+    let fit_solves = fit.forward_solves - fit.profile_forward_solves;
+    assert!(fit_solves <= 10, "{fit_solves} forward solves");
     // The fitted curve's band brackets the curve itself.
     let end = fit.curve.last().unwrap();
     assert!(end.pressure_lower95 < end.pressure_mmHg && end.pressure_mmHg < end.pressure_upper95);
@@ -89,10 +118,54 @@ fn v0_freed_as_a_nuisance_parameter_is_recovered_with_the_thickness() {
     // curve bends sharply and V0 acts.
     let problem = coarse(&["inflation.increments=8"]);
     let paths = vec!["balloon.thickness".to_string(), "inflation.v0_ml".to_string()];
-    let fit = identify_gradient(&problem, &rec, &paths, &[0.035, 69.75], None).unwrap();
+    let fit = identify_with(&problem, &rec, &paths, &[0.035, 69.75], &with(true, false)).unwrap();
     let (h, v0) = (&fit.parameters[0], &fit.parameters[1]);
     assert!((h.value / H_TRUE - 1.0).abs() < 0.02, "{h:?}");
     assert!((v0.value - 71.0).abs() < 0.1, "{v0:?}");
     assert!(v0.lower95 <= 71.0 && 71.0 <= v0.upper95, "{v0:?}");
     assert_eq!(fit.correlations.len(), 2);
+    // The profile with the other parameter re-optimised: both ends found and around
+    // the estimate (their agreement with Gauss–Newton is reported, not asserted: V0
+    // acts through the curve's bend at the slack start, where nonlinearity is allowed).
+    for p in [h, v0] {
+        let (lo, hi) = (p.profile_lower95.unwrap(), p.profile_upper95.unwrap());
+        assert!(lo < p.value && p.value < hi, "{p:?}");
+    }
+    eprintln!("V0 nuisance: {fit:#?}", fit = fit.parameters);
+    eprintln!(
+        "profile solves {} of {}",
+        fit.profile_forward_solves, fit.forward_solves
+    );
+}
+
+#[test]
+fn mesh_control_widens_the_interval_to_cover_a_truth_from_a_finer_mesh() {
+    // Truth on a finer mesh (32 around, 3 mm; 6 increments: with 9, or on 36 × 2.67 mm,
+    // the slack start stalls, notes/status.md) with small pressure noise (0.2 mmHg), fit
+    // on the coarse mesh (24, 4 mm): the fit is biased by the coarse mesh's error. The
+    // control (36 around) stalls the same way and falls back to 32 around (ratio 4/3).
+    let fine = [
+        "balloon.n_around=32",
+        "balloon.element_length=3.0",
+        "inflation.increments=6",
+    ];
+    let rec = recording_on(11, 69.75, &fine, 0.2);
+    let problem = coarse(&[]);
+    let paths = vec!["balloon.thickness".to_string()];
+    let fit = identify_with(&problem, &rec, &paths, &[0.03], &with(false, true)).unwrap();
+    let h = &fit.parameters[0];
+    eprintln!("{h:?} {:?}", fit.mesh_control);
+    let control = fit.mesh_control.as_ref().unwrap();
+    assert!(control.forward_solves >= 1);
+    let bias = h.discretisation_bias.unwrap();
+    // The control estimates the coarse mesh's error against the converged solution; the
+    // truth's mesh is the control's, so the error that matters is 1 − (3/4)² ≈ 0.44 of it:
+    // the estimated bias has the sign of the actual error and is larger in magnitude.
+    let actual = h.value - H_TRUE;
+    assert!(
+        bias.signum() == actual.signum() && bias.abs() > actual.abs(),
+        "{bias} vs {actual}"
+    );
+    assert!(h.lower95 < h.noise_lower95 && h.noise_upper95 < h.upper95, "{h:?}");
+    assert!(h.lower95 <= H_TRUE && H_TRUE <= h.upper95, "{h:?}");
 }

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{compare, ModelCurve, Noise};
-use sizing::inverse::identify::{identify_gradient, identify_grid};
+use sizing::inverse::identify::{identify_grid_with, identify_with, IdentifyOptions as FitOptions};
 use sizing::inverse::synthetic::synthetic_observed;
 use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
@@ -79,6 +79,14 @@ enum Command {
         /// Grid method: stop when the step is below this (default start/60).
         #[arg(long)]
         grid_precision: Option<f64>,
+        /// Profile-likelihood intervals beside the Gauss–Newton ones (a few forward
+        /// solves per parameter and side; notes/identification.md).
+        #[arg(long)]
+        profile: bool,
+        /// Skip the finer control mesh whose discretisation-error estimate widens the
+        /// intervals (only right when the recording was simulated on this very mesh).
+        #[arg(long)]
+        no_mesh_control: bool,
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
@@ -175,6 +183,8 @@ fn main() -> ExitCode {
             noise_d,
             grid_step,
             grid_precision,
+            profile,
+            no_mesh_control,
             out,
         } => load(&problem, &set).and_then(|p| {
             let options = IdentifyOptions {
@@ -183,6 +193,8 @@ fn main() -> ExitCode {
                 noise_d,
                 grid_step,
                 grid_precision,
+                profile,
+                mesh_control: !no_mesh_control,
             };
             identify(&p, &recording, &params, &options, &out)
         }),
@@ -368,6 +380,8 @@ struct IdentifyOptions {
     noise_d: Option<f64>,
     grid_step: Option<f64>,
     grid_precision: Option<f64>,
+    profile: bool,
+    mesh_control: bool,
 }
 
 /// Current value of a numeric parameter path.
@@ -413,9 +427,13 @@ fn identify(
         paths.push(path);
         start.push(value);
     }
-    let noise = noise_override(&rec, options.noise_p, options.noise_d);
+    let fit_options = FitOptions {
+        noise: noise_override(&rec, options.noise_p, options.noise_d),
+        profile: options.profile,
+        mesh_control: options.mesh_control,
+    };
     let result = match options.method.as_str() {
-        "gradient" => identify_gradient(problem, &rec, &paths, &start, noise)?,
+        "gradient" => identify_with(problem, &rec, &paths, &start, &fit_options)?,
         "grid" => {
             anyhow::ensure!(
                 paths.len() == 1,
@@ -424,7 +442,7 @@ fn identify(
             );
             let step = options.grid_step.unwrap_or(start[0].abs() / 3.0);
             let precision = options.grid_precision.unwrap_or(start[0].abs() / 60.0);
-            identify_grid(problem, &rec, &paths[0], start[0], step, precision, noise)?
+            identify_grid_with(problem, &rec, &paths[0], start[0], step, precision, &fit_options)?
         }
         other => anyhow::bail!("--method {other}: expected `gradient` or `grid`"),
     };
@@ -434,9 +452,12 @@ fn identify(
         .with_context(|| format!("writing {}", path.display()))?;
     for p in &result.parameters {
         eprintln!(
-            "{} = {:.6} (95 % {:.6} .. {:.6})",
-            p.path, p.value, p.lower95, p.upper95
+            "{} = {:.6} (95 % {:.6} .. {:.6}; noise only {:.6} .. {:.6})",
+            p.path, p.value, p.lower95, p.upper95, p.noise_lower95, p.noise_upper95
         );
+        if let (Some(lo), Some(hi)) = (p.profile_lower95, p.profile_upper95) {
+            eprintln!("  profile likelihood 95 % {lo:.6} .. {hi:.6}");
+        }
     }
     for w in &result.warnings {
         eprintln!("warning: {w}");

@@ -1,20 +1,27 @@
 //! Identification of parameters (by path) from a recording: Gauss–Newton with a
 //! Levenberg–Marquardt trust region on log-parameters, intervals from the Gauss–Newton
-//! Hessian, correlations and identifiability warnings; and the study's grid search as the
-//! baseline.
+//! Hessian, profile-likelihood intervals (`profile`), the fit mesh's discretisation error
+//! as a model-error covariance (`discretisation`), correlations and identifiability
+//! warnings, the site's pressure–diameter band (`band`); and the study's grid search as
+//! the baseline.
 //!
 //! Parameters φ_j = ln θ_j (θ > 0), except `inflation.v0_ml` (additive, φ = V0). With
 //! weighted residuals r(φ) and Jacobian J (exact sensitivities, `sensitivity`), each
 //! iteration solves (JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr, accepts δ when ½|r|² decreases (μ /= 3)
 //! and otherwise raises μ ×10 — one forward solve per trial. It stops when the predicted
 //! decrease is below 1e-6 of the cost or the step is below 1e-6 in φ.
-//! Covariance: C = s² (JᵀJ)⁻¹ with s² = |r|²/(n − k) (the residual scale; with the
-//! noise levels right s² ≈ 1). 95 % interval: φ ± 1.96 √C_jj, mapped back through exp.
+//! Covariance from the noise: C_n = s² (JᵀJ)⁻¹ with s² = |r|²/(n − k) (the residual
+//! scale; with the noise levels right s² ≈ 1). With the mesh control on, the reported
+//! covariance is C = C_n + C_m (C_m from `discretisation`). 95 % interval: φ ± 1.96 √C_jj,
+//! mapped back through exp; `noise_lower95`/`noise_upper95` keep the C_n interval.
 //! argmin 0.11's trust-region solver never reports convergence (its `terminate` is
 //! always "not terminated"), so every extra iteration would cost a forward solve; the
 //! loop is therefore written out here (notes/decisions.md).
 
+use super::band::{pressure_diameter_band, PdBandPoint};
 use super::compare::{compare, Comparison, ModelCurve, Noise};
+use super::discretisation::{model_error, ModelError};
+use super::profile::{profile_interval, ProfileSide};
 use super::recording::Recording;
 use super::sensitivity::{curve_sensitivities, SensitivityError};
 use crate::model::Model;
@@ -24,7 +31,12 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use std::time::Instant;
 
-const V0_PATH: &str = "inflation.v0_ml";
+pub(crate) const V0_PATH: &str = "inflation.v0_ml";
+/// z of the two-sided 95 % normal interval.
+pub(crate) const Z95: f64 = 1.959964;
+/// Profile and Gauss–Newton intervals differing by more than this fraction of the
+/// Gauss–Newton width (at either end) flag the parameter as nonlinear.
+pub const NONLINEAR_FRACTION: f64 = 0.10;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IdentifyError {
@@ -40,6 +52,22 @@ pub enum IdentifyError {
     NotPositive { path: String, value: f64 },
     #[error("no recorded sample lies within the simulated volume range")]
     NoOverlap,
+    #[error("{0} parameter paths but {1} start values")]
+    StartCount(usize, usize),
+    #[error("no parameter to fit")]
+    NoParameters,
+}
+
+/// What to compute beyond the fit and its Gauss–Newton interval.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct IdentifyOptions {
+    /// Noise levels (None: estimated from the recording).
+    pub noise: Option<Noise>,
+    /// Profile-likelihood intervals (`profile`): a few forward solves per parameter side.
+    pub profile: bool,
+    /// Solve once on a refined mesh at the optimum and add the fit mesh's estimated
+    /// discretisation error to the intervals (`discretisation`).
+    pub mesh_control: bool,
 }
 
 /// One fitted parameter.
@@ -47,9 +75,24 @@ pub enum IdentifyError {
 pub struct FittedParam {
     pub path: String,
     pub value: f64,
+    /// The reported 95 % interval: Gauss–Newton, widened by the discretisation error
+    /// when the mesh control ran.
     pub lower95: f64,
     pub upper95: f64,
     pub start: f64,
+    /// Gauss–Newton 95 % interval from the noise alone.
+    pub noise_lower95: f64,
+    pub noise_upper95: f64,
+    /// Profile-likelihood 95 % interval (widened like `lower95` when the mesh control
+    /// ran); null when not computed or when the profile does not close on that side.
+    pub profile_lower95: Option<f64>,
+    pub profile_upper95: Option<f64>,
+    /// Profile and Gauss–Newton (noise-only) ends differ by more than 10 % of the
+    /// Gauss–Newton width: the objective is not quadratic there, use the profile interval.
+    pub nonlinear: bool,
+    /// Estimated bias of `value` from the fit mesh's discretisation error (value minus
+    /// the value a converged mesh would give); null without the mesh control.
+    pub discretisation_bias: Option<f64>,
 }
 
 /// A point of the fitted curve with its 95 % band.
@@ -75,20 +118,28 @@ pub struct Identification {
     pub err_d_mm: f64,
     pub objective: f64,
     pub forward_solves: usize,
+    /// Of `forward_solves`: those spent on the profile intervals.
+    pub profile_forward_solves: usize,
     pub iterations: usize,
     pub wall_s: f64,
     pub noise_pressure_mmHg: f64,
     pub noise_diameter_mm: f64,
     pub correlations: Vec<Vec<f64>>,
     pub warnings: Vec<String>,
+    /// The fitted model's pressure and diameter against volume, with 95 % bands.
     pub curve: Vec<BandPoint>,
+    /// The site's pressure–diameter response at the identified parameters with its 95 %
+    /// band (pressure at fixed diameter, delta method; `band`).
+    pub pressure_diameter: Vec<PdBandPoint>,
+    /// The fit mesh's discretisation control, when it ran.
+    pub mesh_control: Option<ModelError>,
 }
 
 /// Evaluates the model at parameter values (one forward solve + sensitivities each).
 pub struct Evaluator<'a> {
-    problem: &'a Problem,
-    recording: &'a Recording,
-    paths: Vec<String>,
+    pub(crate) problem: &'a Problem,
+    pub(crate) recording: &'a Recording,
+    pub(crate) paths: Vec<String>,
     noise: Noise,
     pub forward_solves: usize,
 }
@@ -99,7 +150,6 @@ pub struct Evaluation {
     pub model_curve: ModelCurve,
     pub comparison: Comparison,
 }
-
 impl<'a> Evaluator<'a> {
     pub fn new(
         problem: &'a Problem,
@@ -161,7 +211,7 @@ impl<'a> Evaluator<'a> {
     }
 }
 
-fn to_phi(paths: &[String], theta: &[f64]) -> Result<Vec<f64>, IdentifyError> {
+pub(crate) fn to_phi(paths: &[String], theta: &[f64]) -> Result<Vec<f64>, IdentifyError> {
     paths
         .iter()
         .zip(theta)
@@ -180,7 +230,7 @@ fn to_phi(paths: &[String], theta: &[f64]) -> Result<Vec<f64>, IdentifyError> {
         .collect()
 }
 
-fn to_theta(paths: &[String], phi: &[f64]) -> Vec<f64> {
+pub(crate) fn to_theta(paths: &[String], phi: &[f64]) -> Vec<f64> {
     paths
         .iter()
         .zip(phi)
@@ -188,20 +238,122 @@ fn to_theta(paths: &[String], phi: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Jacobian with respect to φ (dθ/dφ = θ on the log scale).
-fn jacobian_phi(paths: &[String], eval: &Evaluation) -> DMatrix<f64> {
-    let c = &eval.comparison;
-    DMatrix::from_fn(c.residuals.len(), paths.len(), |i, j| {
-        let scale = if paths[j] == V0_PATH { 1.0 } else { eval.theta[j] };
-        c.jacobian[i][j] * scale
-    })
+/// dθ/dφ: θ on the log scale, 1 for the additive V0.
+pub(crate) fn dtheta_dphi(paths: &[String], theta: &[f64]) -> Vec<f64> {
+    paths
+        .iter()
+        .zip(theta)
+        .map(|(p, &t)| if p == V0_PATH { 1.0 } else { t })
+        .collect()
 }
 
-fn cost(eval: &Evaluation) -> f64 {
+/// Jacobian with respect to φ.
+pub(crate) fn jacobian_phi(paths: &[String], eval: &Evaluation) -> DMatrix<f64> {
+    let c = &eval.comparison;
+    let scale = dtheta_dphi(paths, &eval.theta);
+    DMatrix::from_fn(c.residuals.len(), paths.len(), |i, j| c.jacobian[i][j] * scale[j])
+}
+
+/// ½|r|².
+pub(crate) fn cost(eval: &Evaluation) -> f64 {
     0.5 * eval.comparison.residuals.iter().map(|r| r * r).sum::<f64>()
 }
 
-/// Gauss–Newton/Levenberg–Marquardt fit of `paths` from `start`.
+enum Step {
+    Accepted {
+        eval: Box<Evaluation>,
+        phi: Vec<f64>,
+        small: bool,
+    },
+    Stop,
+}
+
+/// One Levenberg–Marquardt iteration over the parameters `free`: trials with rising
+/// damping until one lowers the cost (a trial whose forward solve fails is rejected).
+/// A step predicted to gain less than `enough` (in ½χ²) is not tried at all.
+fn lm_step(ev: &mut Evaluator, phi: &[f64], free: &[usize], best: &Evaluation, mu: &mut f64, enough: f64) -> Step {
+    let j = jacobian_phi(&ev.paths, best).select_columns(free);
+    let r = DVector::from_column_slice(&best.comparison.residuals);
+    let jtj = j.transpose() * &j;
+    let g = j.transpose() * &r;
+    let f0 = cost(best);
+    while *mu < 1e8 {
+        let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| *mu * d.max(1e-12)));
+        let Some(step) = damped.cholesky().map(|c| c.solve(&(-&g))) else {
+            *mu *= 10.0;
+            continue;
+        };
+        let predicted = -(g.dot(&step) + 0.5 * (&jtj * &step).dot(&step));
+        if predicted < enough {
+            return Step::Stop;
+        }
+        let mut trial_phi = phi.to_vec();
+        for (&i, s) in free.iter().zip(step.iter()) {
+            trial_phi[i] += s;
+        }
+        let small = step.amax() < 1e-6 || predicted < 1e-6 * f0.max(1e-300);
+        let theta = to_theta(&ev.paths, &trial_phi);
+        match ev.evaluate(&theta, true) {
+            Ok(trial) if cost(&trial) < f0 => {
+                *mu = (*mu / 3.0).max(1e-9);
+                return Step::Accepted {
+                    eval: Box::new(trial),
+                    phi: trial_phi,
+                    small,
+                };
+            }
+            _ if small => return Step::Stop,
+            _ => *mu *= 10.0,
+        }
+    }
+    Step::Stop
+}
+
+/// Levenberg–Marquardt over the parameters `free` (indices into the paths), the others
+/// held at their values in `phi`; `first` is the evaluation at `phi`; steps predicted to
+/// gain less than `enough` in ½χ² are not taken (0: converge fully). Returns the best
+/// evaluation, its φ and the number of iterations.
+pub(crate) fn levenberg_marquardt(
+    ev: &mut Evaluator,
+    mut phi: Vec<f64>,
+    free: &[usize],
+    first: Evaluation,
+    enough: f64,
+) -> (Evaluation, Vec<f64>, usize) {
+    let mut best = first;
+    let mut mu = 1e-3;
+    let mut iterations = 0;
+    if free.is_empty() {
+        return (best, phi, 0);
+    }
+    for _ in 0..25 {
+        iterations += 1;
+        match lm_step(ev, &phi, free, &best, &mut mu, enough) {
+            Step::Accepted { eval, phi: p, small } => {
+                best = *eval;
+                phi = p;
+                if small {
+                    break;
+                }
+            }
+            Step::Stop => break,
+        }
+    }
+    (best, phi, iterations)
+}
+
+fn check_start(paths: &[String], start: &[f64]) -> Result<(), IdentifyError> {
+    if paths.is_empty() {
+        return Err(IdentifyError::NoParameters);
+    }
+    if paths.len() != start.len() {
+        return Err(IdentifyError::StartCount(paths.len(), start.len()));
+    }
+    Ok(())
+}
+
+/// Gauss–Newton/Levenberg–Marquardt fit of `paths` from `start` (no profile, no mesh
+/// control; `identify_with` for those).
 pub fn identify_gradient(
     problem: &Problem,
     recording: &Recording,
@@ -209,49 +361,30 @@ pub fn identify_gradient(
     start: &[f64],
     noise: Option<Noise>,
 ) -> Result<Identification, IdentifyError> {
+    let options = IdentifyOptions {
+        noise,
+        ..IdentifyOptions::default()
+    };
+    identify_with(problem, recording, paths, start, &options)
+}
+
+/// Gauss–Newton/Levenberg–Marquardt fit with the intervals `options` ask for.
+pub fn identify_with(
+    problem: &Problem,
+    recording: &Recording,
+    paths: &[String],
+    start: &[f64],
+    options: &IdentifyOptions,
+) -> Result<Identification, IdentifyError> {
+    check_start(paths, start)?;
     let clock = Instant::now();
-    let mut evaluator = Evaluator::new(problem, recording, paths.to_vec(), noise);
-    let mut phi = to_phi(paths, start)?;
-    let mut best = evaluator.evaluate(start, true)?;
-    let mut mu = 1e-3;
-    let mut iterations = 0;
-    for _ in 0..25 {
-        iterations += 1;
-        let j = jacobian_phi(paths, &best);
-        let r = DVector::from_vec(best.comparison.residuals.clone());
-        let jtj = j.transpose() * &j;
-        let g = j.transpose() * &r;
-        let f0 = cost(&best);
-        let mut accepted = false;
-        while mu < 1e8 {
-            let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| mu * d.max(1e-12)));
-            let Some(step) = damped.cholesky().map(|c| c.solve(&(-&g))) else {
-                mu *= 10.0;
-                continue;
-            };
-            let predicted = -(g.dot(&step) + 0.5 * (&jtj * &step).dot(&step));
-            let trial_phi: Vec<f64> = phi.iter().zip(step.iter()).map(|(p, s)| p + s).collect();
-            let small = step.amax() < 1e-6 || predicted < 1e-6 * f0.max(1e-300);
-            match evaluator.evaluate(&to_theta(paths, &trial_phi), true) {
-                Ok(trial) if cost(&trial) < f0 => {
-                    phi = trial_phi;
-                    best = trial;
-                    mu = (mu / 3.0).max(1e-9);
-                    accepted = true;
-                    if small {
-                        return finish(&mut evaluator, paths, start, best, iterations, clock, "gradient");
-                    }
-                    break;
-                }
-                _ if small => return finish(&mut evaluator, paths, start, best, iterations, clock, "gradient"),
-                _ => mu *= 10.0,
-            }
-        }
-        if !accepted {
-            break;
-        }
-    }
-    finish(&mut evaluator, paths, start, best, iterations, clock, "gradient")
+    let mut evaluator = Evaluator::new(problem, recording, paths.to_vec(), options.noise);
+    let phi = to_phi(paths, start)?;
+    let first = evaluator.evaluate(start, true)?;
+    let free: Vec<usize> = (0..paths.len()).collect();
+    let (best, phi, iterations) = levenberg_marquardt(&mut evaluator, phi, &free, first, 0.0);
+    let opt = Optimum::new(paths, best, phi);
+    finish(&mut evaluator, start, opt, iterations, clock, "gradient", options)
 }
 
 /// The study's search: from θ0, evaluate θ ± Δ, move to the best, halve Δ, until Δ is
@@ -265,9 +398,27 @@ pub fn identify_grid(
     precision: f64,
     noise: Option<Noise>,
 ) -> Result<Identification, IdentifyError> {
+    let options = IdentifyOptions {
+        noise,
+        ..IdentifyOptions::default()
+    };
+    identify_grid_with(problem, recording, path, start, first_step, precision, &options)
+}
+
+/// The grid search with the intervals `options` ask for (computed at its optimum).
+pub fn identify_grid_with(
+    problem: &Problem,
+    recording: &Recording,
+    path: &str,
+    start: f64,
+    first_step: f64,
+    precision: f64,
+    options: &IdentifyOptions,
+) -> Result<Identification, IdentifyError> {
     let clock = Instant::now();
     let paths = vec![path.to_string()];
-    let mut evaluator = Evaluator::new(problem, recording, paths.clone(), noise);
+    to_phi(&paths, &[start])?;
+    let mut evaluator = Evaluator::new(problem, recording, paths.clone(), options.noise);
     let objective = |e: &Evaluation| {
         let c = &e.comparison;
         if c.err_d_mm.is_finite() {
@@ -279,7 +430,7 @@ pub fn identify_grid(
     let mut centre = evaluator.evaluate(&[start], false)?;
     let mut step = first_step;
     let mut iterations = 0;
-    while step >= precision * 0.999 {
+    while step >= precision * 0.999 && step > 0.0 {
         iterations += 1;
         let mut moved = false;
         for candidate in [centre.theta[0] - step, centre.theta[0] + step] {
@@ -298,45 +449,67 @@ pub fn identify_grid(
     }
     let best = evaluator.evaluate(&centre.theta, true)?;
     evaluator.forward_solves -= 1; // the re-evaluation only adds the Jacobian for the interval
-    finish(&mut evaluator, &paths, &[start], best, iterations, clock, "grid")
+    let phi = to_phi(&paths, &best.theta)?;
+    let opt = Optimum::new(&paths, best, phi);
+    finish(&mut evaluator, &[start], opt, iterations, clock, "grid", options)
 }
 
-fn finish(
-    evaluator: &mut Evaluator,
-    paths: &[String],
-    start: &[f64],
-    best: Evaluation,
-    iterations: usize,
-    clock: Instant,
-    method: &str,
-) -> Result<Identification, IdentifyError> {
-    let j = jacobian_phi(paths, &best);
-    let n = best.comparison.residuals.len();
-    let k = paths.len();
-    let chi2 = 2.0 * cost(&best);
-    let s2 = if n > k { chi2 / (n - k) as f64 } else { 1.0 };
-    let jtj = j.transpose() * &j;
-    let mut warnings = Vec::new();
-    let cov = match jtj.clone().try_inverse() {
-        Some(inv) => inv * s2,
-        None => {
-            warnings.push(
-                "the Gauss–Newton Hessian is singular: the parameters are not identifiable from these signals".into(),
-            );
-            DMatrix::from_element(k, k, f64::NAN)
+/// The optimum with its Gauss–Newton statistics.
+pub(crate) struct Optimum {
+    pub best: Evaluation,
+    pub phi: Vec<f64>,
+    /// χ² = |r|² at the optimum.
+    pub chi2: f64,
+    /// Residual scale s² = χ²/(n − k).
+    pub s2: f64,
+    /// Weighted Jacobian in φ at the optimum.
+    pub jacobian: DMatrix<f64>,
+    /// Noise covariance C_n of φ (NaN when JᵀJ is singular).
+    pub cov: DMatrix<f64>,
+    pub warnings: Vec<String>,
+}
+
+impl Optimum {
+    pub(crate) fn new(paths: &[String], best: Evaluation, phi: Vec<f64>) -> Optimum {
+        let j = jacobian_phi(paths, &best);
+        let (n, k) = (best.comparison.residuals.len(), paths.len());
+        let chi2 = 2.0 * cost(&best);
+        let s2 = if n > k { chi2 / (n - k) as f64 } else { 1.0 };
+        let jtj = j.transpose() * &j;
+        let mut warnings = Vec::new();
+        let cov = match jtj.clone().try_inverse() {
+            Some(inv) => inv * s2,
+            None => {
+                warnings.push(
+                    "the Gauss–Newton Hessian is singular: the parameters are not identifiable from these signals"
+                        .into(),
+                );
+                DMatrix::from_element(k, k, f64::NAN)
+            }
+        };
+        let eig = jtj.symmetric_eigen().eigenvalues;
+        let (lo, hi) = (eig.min(), eig.max());
+        if lo <= 1e-10 * hi {
+            warnings.push(format!(
+                "ill-conditioned fit (eigenvalue ratio {:.1e}): some combination of parameters is not determined",
+                lo / hi
+            ));
         }
-    };
-    let eig = jtj.symmetric_eigen().eigenvalues;
-    let (lo, hi) = (eig.min(), eig.max());
-    if lo <= 1e-10 * hi {
-        warnings.push(format!(
-            "ill-conditioned fit (eigenvalue ratio {:.1e}): some combination of parameters is not determined",
-            lo / hi
-        ));
+        Optimum {
+            best,
+            phi,
+            chi2,
+            s2,
+            jacobian: j,
+            cov,
+            warnings,
+        }
     }
-    let corr = DMatrix::from_fn(k, k, |a, b| cov[(a, b)] / (cov[(a, a)] * cov[(b, b)]).sqrt());
-    for a in 0..k {
-        for b in a + 1..k {
+}
+
+fn correlation_warnings(paths: &[String], corr: &DMatrix<f64>, warnings: &mut Vec<String>) {
+    for a in 0..paths.len() {
+        for b in a + 1..paths.len() {
             if corr[(a, b)].abs() > 0.95 {
                 warnings.push(format!(
                     "`{}` and `{}` are correlated ({:.3}): not separately identifiable from these signals",
@@ -347,37 +520,75 @@ fn finish(
             }
         }
     }
-    let phi = to_phi(paths, &best.theta)?;
-    let parameters = paths
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let half = 1.96 * cov[(i, i)].sqrt();
-            let bounds = to_theta(&[p.clone(), p.clone()], &[phi[i] - half, phi[i] + half]);
-            FittedParam {
-                path: p.clone(),
-                value: best.theta[i],
-                lower95: bounds[0],
-                upper95: bounds[1],
-                start: start[i],
-            }
-        })
-        .collect();
-    let mc = &best.model_curve;
-    // Half-width 1.96 √(gᵀ C g) with g = ∂y/∂φ at solved point m; `derivative(j, m)` is
-    // ∂y/∂θ_j there.
-    let band = |derivative: &dyn Fn(usize, usize) -> f64, m: usize| -> f64 {
-        let g = DVector::from_fn(k, |j, _| {
-            let scale = if paths[j] == V0_PATH { 1.0 } else { best.theta[j] };
-            derivative(j, m) * scale
-        });
-        1.96 * (g.dot(&(&cov * &g))).max(0.0).sqrt()
+}
+
+/// The widened half-width √(h² + z² C_m,jj) of a φ interval end at distance h.
+fn widen(h: f64, model_var: f64) -> f64 {
+    (h * h + Z95 * Z95 * model_var).sqrt()
+}
+
+/// One parameter's intervals: Gauss–Newton (noise, reported), profile, nonlinearity flag.
+fn fitted_param(
+    j: usize,
+    paths: &[String],
+    opt: &Optimum,
+    start: f64,
+    profile: Option<&[ProfileSide; 2]>,
+    control: Option<&ModelError>,
+    warnings: &mut Vec<String>,
+) -> FittedParam {
+    let path = &paths[j];
+    let one = |phi: f64| to_theta(std::slice::from_ref(path), &[phi])[0];
+    let phi = opt.phi[j];
+    let half = Z95 * opt.cov[(j, j)].sqrt();
+    let model_var = control.map_or(0.0, |m| m.cov_phi[(j, j)]);
+    let (noise_lo, noise_hi) = (one(phi - half), one(phi + half));
+    let wide = widen(half, model_var);
+    let ends = profile.map(|sides| sides.each_ref().map(|s| s.bound));
+    let mut nonlinear = false;
+    if let Some([lo, hi]) = ends {
+        let width = noise_hi - noise_lo;
+        let off = |end: Option<f64>, gn: f64| end.is_none_or(|e| (one(e) - gn).abs() > NONLINEAR_FRACTION * width);
+        nonlinear = off(lo, noise_lo) || off(hi, noise_hi);
+        if nonlinear {
+            warnings.push(format!(
+                "`{path}`: the profile-likelihood interval differs from the Gauss–Newton one by more than {:.0} % of its width (nonlinear: use the profile interval)",
+                100.0 * NONLINEAR_FRACTION
+            ));
+        }
+    }
+    let profile_end = |end: Option<Option<f64>>| {
+        end.flatten()
+            .map(|e| one(phi + (e - phi).signum() * widen((e - phi).abs(), model_var)))
     };
-    let dp = |j: usize, m: usize| mc.params[j].1[m];
-    let dd = |j: usize, m: usize| mc.params[j].2[m];
-    let curve = (0..mc.volume_ml.len())
+    FittedParam {
+        path: path.clone(),
+        value: opt.best.theta[j],
+        lower95: one(phi - wide),
+        upper95: one(phi + wide),
+        start,
+        noise_lower95: noise_lo,
+        noise_upper95: noise_hi,
+        profile_lower95: profile_end(ends.map(|e| e[0])),
+        profile_upper95: profile_end(ends.map(|e| e[1])),
+        nonlinear,
+        discretisation_bias: control.map(|m| opt.best.theta[j] - one(phi - m.bias_phi[j])),
+    }
+}
+
+/// The fitted curve against volume with its 95 % band: half-width 1.96 √(gᵀ C g) with
+/// g = ∂y/∂φ at each solved point.
+fn volume_band(paths: &[String], best: &Evaluation, cov: &DMatrix<f64>) -> Vec<BandPoint> {
+    let mc = &best.model_curve;
+    let scale = dtheta_dphi(paths, &best.theta);
+    let half = |derivative: &dyn Fn(usize) -> f64| -> f64 {
+        let g = DVector::from_fn(paths.len(), |j, _| derivative(j) * scale[j]);
+        Z95 * (g.dot(&(cov * &g))).max(0.0).sqrt()
+    };
+    (0..mc.volume_ml.len())
         .map(|m| {
-            let (bp, bd) = (band(&dp, m), band(&dd, m));
+            let bp = half(&|j| mc.params[j].1[m]);
+            let bd = half(&|j| mc.params[j].2[m]);
             BandPoint {
                 volume_ml: mc.volume_ml[m],
                 pressure_mmHg: mc.pressure_mmhg[m],
@@ -388,21 +599,85 @@ fn finish(
                 diameter_upper95: mc.diameter_mm[m] + bd,
             }
         })
+        .collect()
+}
+
+/// The profiles (when asked) and the mesh control (when asked), with their warnings.
+fn extras(
+    evaluator: &mut Evaluator,
+    opt: &Optimum,
+    options: &IdentifyOptions,
+    warnings: &mut Vec<String>,
+) -> (Option<Vec<[ProfileSide; 2]>>, usize, Option<ModelError>) {
+    let before = evaluator.forward_solves;
+    let profiles = options.profile.then(|| {
+        (0..opt.phi.len())
+            .map(|j| profile_interval(evaluator, opt, j))
+            .collect::<Vec<_>>()
+    });
+    for side in profiles.iter().flatten().flatten() {
+        warnings.extend(side.note.clone());
+    }
+    let profile_solves = evaluator.forward_solves - before;
+    let control = if options.mesh_control {
+        match model_error(evaluator, opt) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                warnings.push(format!("no discretisation control: {e}"));
+                None
+            }
+        }
+    } else {
+        None
+    };
+    (profiles, profile_solves, control)
+}
+
+fn finish(
+    evaluator: &mut Evaluator,
+    start: &[f64],
+    opt: Optimum,
+    iterations: usize,
+    clock: Instant,
+    method: &str,
+    options: &IdentifyOptions,
+) -> Result<Identification, IdentifyError> {
+    let paths = evaluator.paths.clone();
+    let k = paths.len();
+    let mut warnings = opt.warnings.clone();
+    let (profiles, profile_forward_solves, control) = extras(evaluator, &opt, options, &mut warnings);
+    let cov = match &control {
+        Some(m) => &opt.cov + &m.cov_phi,
+        None => opt.cov.clone(),
+    };
+    let corr = DMatrix::from_fn(k, k, |a, b| {
+        opt.cov[(a, b)] / (opt.cov[(a, a)] * opt.cov[(b, b)]).sqrt()
+    });
+    correlation_warnings(&paths, &corr, &mut warnings);
+    let parameters = (0..k)
+        .map(|j| {
+            let profile = profiles.as_ref().map(|p| &p[j]);
+            fitted_param(j, &paths, &opt, start[j], profile, control.as_ref(), &mut warnings)
+        })
         .collect();
+    let best = &opt.best;
     let noise = evaluator.noise();
     Ok(Identification {
         method: method.into(),
         parameters,
         err_p_mmHg: best.comparison.err_p_mmhg,
         err_d_mm: best.comparison.err_d_mm,
-        objective: chi2,
+        objective: opt.chi2,
         forward_solves: evaluator.forward_solves,
+        profile_forward_solves,
         iterations,
         wall_s: clock.elapsed().as_secs_f64(),
         noise_pressure_mmHg: noise.pressure_mmhg,
         noise_diameter_mm: noise.diameter_mm,
         correlations: (0..k).map(|a| (0..k).map(|b| corr[(a, b)]).collect()).collect(),
         warnings,
-        curve,
+        curve: volume_band(&paths, best, &cov),
+        pressure_diameter: pressure_diameter_band(&best.model_curve, &best.theta, &paths, &cov),
+        mesh_control: control,
     })
 }

@@ -1,0 +1,231 @@
+//! The fit mesh's discretisation error as a model error in the intervals.
+//!
+//! At the optimum θ̂ the model is solved once more on a control mesh refined by r
+//! (`CONTROL_RATIO` = 1.5, or `FALLBACK_RATIO` = 4/3 when that mesh does not solve). For
+//! a method of order q, the fit mesh's error at each recorded sample is estimated by
+//! Richardson as
+//!   e = (y_h − y_c) r^q/(r^q − 1),
+//! (q = 2 for the membrane, measured 2.05 in pressure; q = 1.44 for the hex8 tube, its
+//! measured order in ΔV: notes/verification.md). Weighted like the residuals,
+//! e_w = e/σ = (r_h − r_c) r^q/(r^q − 1) (same recording, so the data cancel).
+//! Fitting the data with a model that is off by e shifts the estimate, to first order, by
+//!   b = −(JᵀJ)⁻¹ Jᵀ e_w        (in φ: log θ, V0 additive),
+//! the bias of θ̂ (reported as `discretisation_bias`). The intervals take it as a model
+//! error whose standard uncertainty is the estimate itself (a GUM type-B term, fully
+//! correlated across samples): C_m = b bᵀ, added to the noise covariance. The 1.96 that
+//! multiplies √C_m then plays the role of the safety factor of a grid-convergence index
+//! (1.25–3), which the Richardson estimate needs on pre-asymptotic meshes. Why a
+//! variance and not a bias bound (or a bias correction): notes/decisions.md.
+//!
+//! The control also has r times as many volume increments when that solves (the Hermite
+//! interpolation between solved volumes is the curve's other discretisation).
+//! Control meshes exist for the free balloon (n_around and element length refined) and
+//! for the generated tube with the lumen as the cavity (n_around, n_along, n_radial);
+//! a balloon inside a site is not supported yet (its sensitivities need contact).
+
+use super::identify::{Evaluator, IdentifyError, Optimum};
+use crate::problem::{Cavity, Problem};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// Control mesh: elements this much shorter than the fit mesh's.
+pub const CONTROL_RATIO: f64 = 1.5;
+/// The control's refinement when the first control mesh does not solve.
+pub const FALLBACK_RATIO: f64 = 4.0 / 3.0;
+/// Convergence order of the membrane balloon (pressure 2.05, notes/verification.md).
+pub const MEMBRANE_ORDER: f64 = 2.0;
+/// Convergence order of the hex8 tube (ΔV 1.44, notes/tube.md); the lower order gives
+/// the larger (safer) Richardson factor.
+pub const TUBE_ORDER: f64 = 1.44;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    #[error("no control mesh for this problem: {0}")]
+    Unsupported(&'static str),
+    #[error("the control mesh ({mesh}) did not solve: {source}")]
+    Solve {
+        mesh: String,
+        #[source]
+        source: Box<IdentifyError>,
+    },
+    #[error("the control covers {control} residuals, the fit {fit}: the volume ranges differ")]
+    Mismatch { control: usize, fit: usize },
+}
+
+/// The fit mesh's estimated discretisation error and what it does to the estimate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelError {
+    /// The control mesh, e.g. "balloon 72 around, element 1.38 mm".
+    pub control_mesh: String,
+    pub ratio: f64,
+    pub order: f64,
+    /// RMS of the estimated error over σ, pressure and diameter samples.
+    pub rms_pressure_sigma: f64,
+    pub rms_diameter_sigma: f64,
+    pub forward_solves: usize,
+    /// b (φ), the first-order shift of the estimate.
+    #[serde(skip)]
+    pub bias_phi: Vec<f64>,
+    /// C_m = b bᵀ (φ).
+    #[serde(skip)]
+    pub cov_phi: DMatrix<f64>,
+}
+
+fn refined(n: usize, ratio: f64) -> usize {
+    ((n as f64 * ratio).round() as usize).max(n + 1)
+}
+
+/// The problem on a mesh refined by `ratio`, its convergence order and a description.
+pub fn control_problem(problem: &Problem, ratio: f64) -> Result<(Problem, f64, String), ControlError> {
+    let mut p = problem.clone();
+    match (&mut p.site, problem.inflation.cavity) {
+        (None, _) => {
+            // n_around kept even (the mesh generator's symmetry).
+            p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * ratio / 2.0).round() as usize).max(4);
+            p.balloon.element_length /= ratio;
+            let mesh = format!(
+                "balloon {} around, element {:.3} mm",
+                p.balloon.n_around, p.balloon.element_length
+            );
+            Ok((p, MEMBRANE_ORDER, mesh))
+        }
+        (Some(site), Cavity::Lumen) => {
+            if !site.mesh_file.is_empty() || !site.surface_file.is_empty() || site.rvot.is_some() {
+                return Err(ControlError::Unsupported("only the generated tube is refined"));
+            }
+            let t = &mut site.tube;
+            t.n_around = refined(t.n_around, ratio);
+            t.n_along = refined(t.n_along, ratio);
+            t.n_radial = refined(t.n_radial, ratio);
+            let mesh = format!("tube {} × {} × {}", t.n_around, t.n_along, t.n_radial);
+            Ok((p, TUBE_ORDER, mesh))
+        }
+        (Some(_), Cavity::Balloon) => Err(ControlError::Unsupported(
+            "a balloon inside a site (sensitivities with contact are not valid yet)",
+        )),
+    }
+}
+
+/// Weighted residuals of the control at θ̂, with its ratio, order and mesh. The control
+/// first has r times the increments too (the Hermite interpolation between solved
+/// volumes is part of the curve's discretisation; it is O(h⁴), so the order-q factor
+/// overestimates it); when that does not solve (the slack start stalls on some
+/// mesh/increment pairs, notes/status.md), the fit's increments, then the fallback ratio.
+fn control_residuals(ev: &mut Evaluator, theta: &[f64]) -> Result<(Vec<f64>, f64, f64, String), ControlError> {
+    let mut last = None;
+    let increments = ev.problem.inflation.increments;
+    let attempts =
+        [CONTROL_RATIO, FALLBACK_RATIO].map(|r| [(r, (increments as f64 * r).ceil() as usize), (r, increments)]);
+    for (ratio, steps) in attempts.into_iter().flatten() {
+        let (mut control, order, mesh) = control_problem(ev.problem, ratio)?;
+        control.inflation.increments = steps;
+        let mesh = format!("{mesh}, {steps} increments");
+        let mut c = Evaluator::new(&control, ev.recording, ev.paths.clone(), Some(ev.noise()));
+        let result = c.evaluate(theta, false);
+        ev.forward_solves += c.forward_solves;
+        match result {
+            Ok(e) => return Ok((e.comparison.residuals, ratio, order, mesh)),
+            Err(source) => {
+                last = Some(ControlError::Solve {
+                    mesh,
+                    source: Box::new(source),
+                })
+            }
+        }
+    }
+    Err(last.expect("a control was tried"))
+}
+
+/// The fit mesh's model error at the optimum (one or two forward solves on a finer mesh).
+pub(crate) fn model_error(ev: &mut Evaluator, opt: &Optimum) -> Result<ModelError, ControlError> {
+    let before = ev.forward_solves;
+    let (fine, ratio, order, control_mesh) = control_residuals(ev, &opt.best.theta)?;
+    let coarse = &opt.best.comparison.residuals;
+    if fine.len() != coarse.len() {
+        return Err(ControlError::Mismatch {
+            control: fine.len(),
+            fit: coarse.len(),
+        });
+    }
+    let rq = ratio.powf(order);
+    let e_w = DVector::from_iterator(
+        coarse.len(),
+        coarse.iter().zip(&fine).map(|(h, c)| (h - c) * rq / (rq - 1.0)),
+    );
+    let bias = bias_phi(&opt.jacobian, &e_w);
+    let n_p = ev.recording.samples.len().min(e_w.len());
+    let rms = |r: &[f64]| (r.iter().map(|v| v * v).sum::<f64>() / r.len().max(1) as f64).sqrt();
+    Ok(ModelError {
+        control_mesh,
+        ratio,
+        order,
+        rms_pressure_sigma: rms(&e_w.as_slice()[..n_p]),
+        rms_diameter_sigma: rms(&e_w.as_slice()[n_p..]),
+        forward_solves: ev.forward_solves - before,
+        cov_phi: &bias * bias.transpose(),
+        bias_phi: bias.iter().copied().collect(),
+    })
+}
+
+/// b = −(JᵀJ)⁻¹ Jᵀ e_w: the least-squares shift that a model error e_w causes (NaN when
+/// JᵀJ is singular).
+pub fn bias_phi(j: &DMatrix<f64>, e_w: &DVector<f64>) -> DVector<f64> {
+    let jtj = j.transpose() * j;
+    match jtj.cholesky() {
+        Some(c) => -c.solve(&(j.transpose() * e_w)),
+        None => DVector::from_element(j.ncols(), f64::NAN),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bias_is_zero_without_mesh_difference_and_linear_in_it() {
+        // Two parameters, five residuals: J of full rank.
+        let j = DMatrix::from_row_slice(5, 2, &[1.0, 0.0, 1.0, 1.0, 1.0, 2.0, 1.0, 3.0, 1.0, 4.0]);
+        let zero = bias_phi(&j, &DVector::zeros(5));
+        assert!(zero.iter().all(|b| *b == 0.0));
+        // An error in the column space of J is absorbed exactly: e = J·(0.2, −0.1)
+        // gives b = −(0.2, −0.1); doubling e doubles b (rounding only: 1e-14).
+        let e = &j * DVector::from_vec(vec![0.2, -0.1]);
+        let b = bias_phi(&j, &e);
+        assert!((b[0] + 0.2).abs() < 1e-14 && (b[1] - 0.1).abs() < 1e-14, "{b}");
+        let b2 = bias_phi(&j, &(&e * 2.0));
+        assert!((&b2 - &b * 2.0).amax() < 1e-14);
+        // An error orthogonal to J moves nothing.
+        let ortho = DVector::from_vec(vec![1.0, -2.0, 1.0, 0.0, 0.0]);
+        assert!(bias_phi(&j, &ortho).amax() < 1e-14);
+    }
+
+    #[test]
+    fn control_meshes_refine_the_balloon_and_the_tube_and_refuse_the_rest() {
+        let free = Problem::from_toml(
+            include_str!("../../problems/ptsx405_free.toml"),
+            "ptsx405_free.toml",
+            &[],
+        )
+        .unwrap();
+        let (c, order, _) = control_problem(&free, CONTROL_RATIO).unwrap();
+        assert_eq!(c.balloon.n_around, 96);
+        assert!((c.balloon.element_length * 1.5 - free.balloon.element_length).abs() < 1e-12);
+        assert_eq!(order, MEMBRANE_ORDER);
+        let tube = Problem::from_toml(
+            include_str!("../../problems/tube_compliance.toml"),
+            "tube_compliance.toml",
+            &[],
+        )
+        .unwrap();
+        let (c, order, _) = control_problem(&tube, CONTROL_RATIO).unwrap();
+        let t = &c.site.as_ref().unwrap().tube;
+        assert_eq!((t.n_around, t.n_along, t.n_radial), (72, 45, 3));
+        assert_eq!(order, TUBE_ORDER);
+        let mut inside = tube.clone();
+        inside.inflation.cavity = Cavity::Balloon;
+        assert!(matches!(
+            control_problem(&inside, CONTROL_RATIO),
+            Err(ControlError::Unsupported(_))
+        ));
+    }
+}
