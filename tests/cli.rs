@@ -230,6 +230,8 @@ fn synth_identify_and_sweep_write_their_contract_files() {
                 .iter()
                 .all(|q| q["pressure_lower95"].as_f64() <= q["pressure_upper95"].as_f64())
     );
+    let csv = std::fs::read_to_string(dir.path().join("pressure_diameter.csv")).unwrap();
+    assert_eq!(csv.lines().count(), pd.len() + 1);
     for key in ["err_p_mmHg", "err_d_mm", "forward_solves", "wall_s"] {
         assert!(json[key].is_number(), "{key}");
     }

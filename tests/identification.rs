@@ -166,6 +166,10 @@ fn mesh_control_widens_the_interval_to_cover_a_truth_from_a_finer_mesh() {
         bias.signum() == actual.signum() && bias.abs() > actual.abs(),
         "{bias} vs {actual}"
     );
+    // Before: the noise interval misses the truth (measured: a −1.5 % bias against a
+    // ±0.12 % half-width with σ = 0.2 mmHg, a margin of 12 half-widths, so this holds
+    // for any seed). After: the widened interval covers it.
+    assert!(!(h.noise_lower95 <= H_TRUE && H_TRUE <= h.noise_upper95), "{h:?}");
     assert!(h.lower95 < h.noise_lower95 && h.noise_upper95 < h.upper95, "{h:?}");
     assert!(h.lower95 <= H_TRUE && H_TRUE <= h.upper95, "{h:?}");
 }

@@ -450,6 +450,7 @@ fn identify(
     let path = out.join("identify.json");
     std::fs::write(&path, serde_json::to_string_pretty(&result)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;
+    write_pressure_diameter(out, &result.pressure_diameter)?;
     for p in &result.parameters {
         eprintln!(
             "{} = {:.6} (95 % {:.6} .. {:.6}; noise only {:.6} .. {:.6})",
@@ -467,6 +468,19 @@ fn identify(
         result.err_p_mmHg, result.err_d_mm, result.forward_solves, result.wall_s
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The site's pressure–diameter curve with its band, as CSV beside identify.json.
+fn write_pressure_diameter(out: &Path, points: &[sizing::inverse::band::PdBandPoint]) -> Result<()> {
+    let mut text = String::from("diameter_mm,pressure_mmHg,pressure_lower95,pressure_upper95,volume_ml\n");
+    for q in points {
+        text.push_str(&format!(
+            "{:.6},{:.6},{:.6},{:.6},{:.6}\n",
+            q.diameter_mm, q.pressure_mmHg, q.pressure_lower95, q.pressure_upper95, q.volume_ml
+        ));
+    }
+    let path = out.join("pressure_diameter.csv");
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Noise levels from the command line, the missing ones estimated from the recording.
