@@ -546,8 +546,10 @@ fn fitted_param(
     let wide = widen(half, model_var);
     let ends = profile.map(|sides| sides.each_ref().map(|s| s.bound));
     let mut nonlinear = false;
-    if let Some([lo, hi]) = ends {
-        let width = noise_hi - noise_lo;
+    let width = noise_hi - noise_lo;
+    // Without a finite Gauss–Newton width there is nothing to compare (the singular-
+    // Hessian warning already says why).
+    if let Some([lo, hi]) = ends.filter(|_| width.is_finite()) {
         let off = |end: Option<f64>, gn: f64| end.is_none_or(|e| (one(e) - gn).abs() > NONLINEAR_FRACTION * width);
         nonlinear = off(lo, noise_lo) || off(hi, noise_hi);
         if nonlinear {
