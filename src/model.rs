@@ -46,6 +46,8 @@ pub struct Wall {
     /// balloon is inside the site; 0 when the lumen is the cavity). `hexes` carry global
     /// node numbers, `mesh` its own.
     pub first_node: usize,
+    /// Wall density, t/mm³ (explicit dynamics only; `site.wall.density`).
+    pub density: f64,
 }
 
 /// Which degrees of freedom (3 per node) are unknowns, and their equation numbers.
@@ -258,6 +260,7 @@ fn wall_from_mesh(site: &SiteSpec, hex_mesh: HexMesh, thickness: f64) -> Result<
         material,
         thickness,
         first_node: 0,
+        density: site.wall.density,
     })
 }
 

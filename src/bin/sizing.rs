@@ -281,10 +281,16 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
         model.v0_ml
     );
     if solver == "explicit" {
-        // The explicit variant integrates the balloon from its stress-free shape only.
+        // The explicit variant integrates from the stress-free shape: the free balloon or
+        // a site's lumen filled directly.
         anyhow::ensure!(
-            model.wall.is_none() && !model.elements.is_empty(),
-            "--solver explicit: only the free balloon is supported so far (no site, no lumen cavity)"
+            model.wall_contact.is_none(),
+            "--solver explicit: a balloon inside a site (inflation.cavity = \"balloon\" with a [site]) \
+             is not supported yet; use inflation.cavity = \"lumen\" or the implicit solver"
+        );
+        anyhow::ensure!(
+            model.rigid_cylinder.is_none(),
+            "--solver explicit: [contact] (rigid cylinder) is not supported"
         );
         anyhow::ensure!(
             problem.balloon.thickness_gradient == 0.0,

@@ -227,6 +227,12 @@ impl Problem {
                 w.nu.to_string(),
             )?;
             check(
+                positive(w.density),
+                "site.wall.density",
+                "a positive density in t/mm^3 (1.1e-9 = 1100 kg/m^3)",
+                w.density.to_string(),
+            )?;
+            check(
                 ["hencky", "svk", "neo_hookean"].contains(&w.law.as_str()),
                 "site.wall.law",
                 "one of \"hencky\", \"svk\", \"neo_hookean\"",
@@ -491,6 +497,7 @@ mod tests {
             ("[explicit]\ntime_scale = 2.0\n", "explicit.time_scale"),
             ("[explicit]\ncourant = 1.5\n", "explicit.courant"),
             ("[explicit]\nmass_scale = 0.5\n", "explicit.mass_scale"),
+            ("[site.wall]\ndensity = -1e-9\n", "site.wall.density"),
         ] {
             let err = Problem::from_toml(text, "p.toml", &[]).unwrap_err();
             assert!(err.to_string().contains(field), "{err}");
@@ -530,5 +537,11 @@ mod tests {
         ] {
             assert!(entries.iter().any(|e| e.path == path && e.unit == unit), "{path}");
         }
+        // A site's paths are listed once the problem has a site.
+        let tube = Problem::from_toml("[site.tube]\n", "t.toml", &[]).unwrap();
+        assert!(tube
+            .params()
+            .iter()
+            .any(|e| e.path == "site.wall.density" && e.unit == "t/mm^3"));
     }
 }

@@ -39,7 +39,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "inflation.cavity" => "choice",
         "inflation.v0_ml" | "inflation.v_end_ml" => "ml",
         "inflation.flow_ml_per_h" => "ml/h",
-        "balloon.density" => "t/mm^3",
+        "balloon.density" | "site.wall.density" => "t/mm^3",
         "explicit.fill_bulk_modulus" => "MPa",
         "explicit.damping" => "1/s",
         "explicit.target_dt" => "s",

@@ -282,6 +282,8 @@ pub struct WallSpec {
     pub incompatible_modes: bool,
     /// Mean dilatation against volumetric locking.
     pub mean_dilatation: bool,
+    /// Wall density in t/mm³; only explicit dynamics uses it (lumped wall mass).
+    pub density: f64,
 }
 
 /// A straight tube along z, centred at z = 0, ends held.
@@ -305,6 +307,10 @@ impl Default for WallSpec {
             law: "hencky".into(),
             incompatible_modes: true,
             mean_dilatation: false,
+            // Cured acrylic photopolymers are ~1.1-1.2 g/cm³; 1100 kg/m³ as for the
+            // balloon. The quasi-static curve does not depend on it (it sets the
+            // explicit step, the damping lag and the inertia only).
+            density: DEFAULT_DENSITY,
         }
     }
 }

@@ -55,7 +55,10 @@ pub struct ExplicitSummary {
     /// Stable step of the membrane alone and of the fill alone (smallest over the run), s.
     pub dt_membrane_s: f64,
     pub dt_fill_s: f64,
-    /// "membrane" or "fill": the smaller of the two.
+    /// The same for the site's wall and for penalty contact (null without them).
+    pub dt_wall_s: Option<f64>,
+    pub dt_contact_s: Option<f64>,
+    /// "membrane", "fill", "wall" or "contact": the smallest of them.
     pub dt_limit: String,
     /// Textbook estimate L_min / c_d of the membrane's step, s (for comparison).
     pub dt_wave_s: f64,
@@ -86,6 +89,8 @@ impl ExplicitSummary {
             dt_max_s: s.dt_max_s,
             dt_membrane_s: s.dt_membrane_s,
             dt_fill_s: s.dt_fill_s,
+            dt_wall_s: s.dt_wall_s.is_finite().then_some(s.dt_wall_s),
+            dt_contact_s: s.dt_contact_s.is_finite().then_some(s.dt_contact_s),
             dt_limit: run.step_limit().to_string(),
             dt_wave_s: run.dt_wave_s,
             time_scale: e.time_scale,

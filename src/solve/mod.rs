@@ -95,6 +95,9 @@ pub struct SolveStats {
     /// alone, s (the smaller one limits the step).
     pub dt_membrane_s: f64,
     pub dt_fill_s: f64,
+    /// Explicit: the same for the site's wall and for penalty contact (∞ without them).
+    pub dt_wall_s: f64,
+    pub dt_contact_s: f64,
     /// Explicit: uniform density factor, and the mass added by selective scaling as a
     /// fraction of the wall's mass.
     pub mass_scale: f64,

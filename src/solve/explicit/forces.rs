@@ -3,7 +3,8 @@
 //! for further conservative forces such as penalty contact.
 //!
 //! Π(x) = Σ_e Π_e (element energies, `element::membrane`), V(x) = Σ_quads V_q + Σ_caps V_t
-//! (`constraint::volume`). The element kernels (gradient only: no tangent is needed) run
+//! (`constraint::volume`) over the cavity's quads: the balloon's (quad k is membrane
+//! element k) or a site's lumen (no membrane elements; the wall's forces are `wall`). The element kernels (gradient only: no tangent is needed) run
 //! in parallel into element-owned buffers; the scatter is one serial pass in element
 //! order, so a run is reproducible bit for bit.
 
@@ -53,7 +54,7 @@ impl MembraneForces {
             volume_grad: [0.0; 12],
         };
         MembraneForces {
-            work: vec![blank; model.elements.len()],
+            work: vec![blank; model.mesh.quads.len()],
         }
     }
 
@@ -66,22 +67,27 @@ impl MembraneForces {
         grad_volume: &mut [[f64; 3]],
     ) -> Evaluation {
         let (thickness, law) = (model.thickness, &model.law);
+        let membranes = &model.elements;
         self.work
             .par_iter_mut()
-            .zip(model.elements.par_iter())
-            .for_each(|(w, e)| {
-                let xe = e.nodes.map(|n| x[n]);
-                w.energy = e.energy_grad(&xe, thickness, law, &mut w.grad);
+            .zip(model.mesh.quads.par_iter())
+            .enumerate()
+            .for_each(|(k, (w, q))| {
+                let xe = q.map(|n| x[n]);
+                // A lumen cavity has no membrane: its quads carry the volume only.
+                if let Some(e) = membranes.get(k) {
+                    w.energy = e.energy_grad(&xe, thickness, law, &mut w.grad);
+                }
                 (w.volume, w.volume_grad) = quad_volume_gradient(&xe);
             });
         grad_energy.fill([0.0; 3]);
         grad_volume.fill([0.0; 3]);
         let mut energy = 0.0;
         let mut volume = 0.0;
-        for (w, e) in self.work.iter().zip(&model.elements) {
+        for (w, q) in self.work.iter().zip(&model.mesh.quads) {
             energy += w.energy;
             volume += w.volume;
-            for (k, &a) in e.nodes.iter().enumerate() {
+            for (k, &a) in q.iter().enumerate() {
                 for i in 0..3 {
                     grad_energy[a][i] += w.grad[3 * k + i];
                     grad_volume[a][i] += w.volume_grad[3 * k + i];

@@ -6,6 +6,11 @@
 //! consistent mass gives the same quarters on a parallelogram, and the total mass is
 //! exact on any quad. Held degrees of freedom get inverse mass 0: they never move.
 //!
+//! Wall hexes (a site): hex h of reference volume V_h carries m_h = σ ρ_w V_h (ρ_w the
+//! wall's density, `site.wall.density`), an eighth on each of its nodes (row-sum lumping
+//! of the trilinear consistent mass gives eighths on a parallelepiped). Selective
+//! scaling acts on the membrane only.
+//!
 //! Selective scaling: an element whose own stable step Δt_e is below the target Δt* gets
 //! s_e = (Δt*/Δt_e)², since Δt_e ∝ √m_e (see `stable`). It adds mass where the mesh is
 //! finest, which changes the dynamics there and nowhere else; the added mass is reported.
@@ -16,9 +21,11 @@ use crate::model::Model;
 #[derive(Debug, Clone, PartialEq)]
 pub struct LumpedMass {
     pub element: Vec<f64>,
+    /// Mass of each wall hex (empty without a site), t.
+    pub hex: Vec<f64>,
     pub node: Vec<f64>,
     pub inverse: Vec<[f64; 3]>,
-    /// Σ m_e without selective scaling (with the uniform scale), t.
+    /// Σ m_e (membrane and wall) without selective scaling (with the uniform scale), t.
     pub unscaled_total: f64,
 }
 
@@ -33,10 +40,20 @@ impl LumpedMass {
         } else {
             unscaled.iter().zip(factors).map(|(m, s)| m * s).collect()
         };
+        let hex: Vec<f64> = model.wall.as_ref().map_or(Vec::new(), |w| {
+            w.hexes.iter().map(|h| scale * w.density * h.volume).collect()
+        });
         let mut node = vec![0.0; model.mesh.nodes.len()];
         for (e, m) in model.elements.iter().zip(&element) {
             for &a in &e.nodes {
                 node[a] += 0.25 * m;
+            }
+        }
+        if let Some(w) = &model.wall {
+            for (h, m) in w.hexes.iter().zip(&hex) {
+                for &a in &h.nodes {
+                    node[a] += 0.125 * m;
+                }
             }
         }
         let inverse = node
@@ -54,15 +71,16 @@ impl LumpedMass {
             .collect();
         LumpedMass {
             element,
+            unscaled_total: unscaled.iter().sum::<f64>() + hex.iter().sum::<f64>(),
+            hex,
             node,
             inverse,
-            unscaled_total: unscaled.iter().sum(),
         }
     }
 
-    /// Mass added by selective scaling as a fraction of the (uniformly scaled) wall mass.
+    /// Mass added by selective scaling as a fraction of the (uniformly scaled) total mass.
     pub fn added_fraction(&self) -> f64 {
-        self.element.iter().sum::<f64>() / self.unscaled_total - 1.0
+        (self.element.iter().sum::<f64>() + self.hex.iter().sum::<f64>()) / self.unscaled_total - 1.0
     }
 }
 

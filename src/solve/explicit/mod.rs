@@ -55,11 +55,13 @@ pub mod cavity;
 pub mod forces;
 pub mod mass;
 pub mod stable;
+pub mod wall;
 
 use self::cavity::Cavity;
 use self::forces::{MembraneForces, NodalForce};
 use self::mass::LumpedMass;
 use self::stable::{element_bounds, step_of, wave_speed_step};
+use self::wall::{wall_wave_step, WallForces};
 use super::{Curve, Failure, SolveStats};
 use crate::model::Model;
 use crate::observe::observe_point;
@@ -106,6 +108,9 @@ pub struct ExplicitSettings {
     pub samples: usize,
     /// Fill pressure (MPa) from which the balloon counts as taut and KE/IE is judged.
     pub taut_pressure: f64,
+    /// The run ends at the first output point at or above this pressure (MPa; 0: none),
+    /// as the implicit solver's `inflation.p_stop_mmhg`.
+    pub p_stop: f64,
 }
 
 impl ExplicitSettings {
@@ -131,6 +136,7 @@ impl ExplicitSettings {
             max_steps: e.max_steps,
             samples: 400,
             taut_pressure: mmhg_to_mpa(e.taut_pressure_mmhg),
+            p_stop: mmhg_to_mpa(inf.p_stop_mmhg),
         }
     }
 }
@@ -165,28 +171,39 @@ pub struct ExplicitRun {
 }
 
 impl ExplicitRun {
-    /// Which bound limits the step: "membrane" or "fill" (the smaller stable step over the run).
+    /// Which bound limits the step: "membrane", "fill", "wall" or "contact" (the smallest
+    /// stable step of one part alone over the run).
     pub fn step_limit(&self) -> &'static str {
-        if self.curve.stats.dt_membrane_s <= self.curve.stats.dt_fill_s {
-            "membrane"
-        } else {
-            "fill"
-        }
+        let s = &self.curve.stats;
+        [
+            (s.dt_membrane_s, "membrane"),
+            (s.dt_fill_s, "fill"),
+            (s.dt_wall_s, "wall"),
+            (s.dt_contact_s, "contact"),
+        ]
+        .into_iter()
+        .fold(
+            (f64::INFINITY, "membrane"),
+            |best, c| if c.0 < best.0 { c } else { best },
+        )
+        .1
     }
 }
 
-/// Eigenvalue bounds (1/s²) of the three stiffness parts at one state.
+/// Eigenvalue bounds (1/s²) of the stiffness parts at one state (`other`: the added
+/// forces, penalty contact).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     pub membrane: f64,
     pub fill: f64,
+    pub wall: f64,
     pub other: f64,
 }
 
 impl Limits {
-    /// The step used: Courant factor × 2/√(λ_membrane + λ_fill + λ_other).
+    /// The step used: Courant factor × 2/√(λ_membrane + λ_fill + λ_wall + λ_other).
     pub fn step(&self, courant: f64) -> f64 {
-        courant * step_of(self.membrane + self.fill + self.other)
+        courant * step_of(self.membrane + self.fill + self.wall + self.other)
     }
 }
 
@@ -197,6 +214,7 @@ pub struct Explicit<'m> {
     cavity: Cavity,
     mass: LumpedMass,
     forces: MembraneForces,
+    wall: Option<WallForces>,
     extra: Vec<Box<dyn NodalForce + 'm>>,
 }
 
@@ -233,6 +251,7 @@ impl<'m> Explicit<'m> {
             },
             mass,
             forces: MembraneForces::new(model),
+            wall: model.wall.as_ref().map(|w| WallForces::new(w, &model.mesh.nodes)),
             extra: Vec::new(),
         }
     }
@@ -246,13 +265,19 @@ impl<'m> Explicit<'m> {
         &self.mass
     }
 
-    /// Stable-step eigenvalue bounds at positions `x` with volume `volume` and gradient `grad_v`.
+    /// Stable-step eigenvalue bounds at positions `x` with volume `volume` and gradient
+    /// `grad_v`; the wall's from the tangents of the last evaluation (which was at `x`).
     pub fn limits(&self, x: &[[f64; 3]], volume: f64, grad_v: &[[f64; 3]]) -> Limits {
         let membrane = element_bounds(self.model, x, &self.mass.element)
             .into_iter()
             .fold(0.0, f64::max);
+        let wall = match (&self.wall, &self.model.wall) {
+            (Some(forces), Some(w)) => forces.stiffness_bound(self.model, w, &self.mass.hex),
+            _ => 0.0,
+        };
         Limits {
             membrane,
+            wall,
             fill: self.cavity.stiffness_bound(volume, grad_v, &self.mass.inverse),
             other: self
                 .extra
@@ -262,7 +287,8 @@ impl<'m> Explicit<'m> {
         }
     }
 
-    /// Membrane energy, volume and all gradients at `x`; extra forces into `other`.
+    /// Membrane and wall energy, volume and all gradients at `x`; extra forces into
+    /// `other`. An inverted wall element makes the energy NaN (the run stops as non-finite).
     fn evaluate(
         &mut self,
         x: &[[f64; 3]],
@@ -270,7 +296,10 @@ impl<'m> Explicit<'m> {
         grad_volume: &mut [[f64; 3]],
         other: &mut [[f64; 3]],
     ) -> (f64, f64) {
-        let eval = self.forces.evaluate(self.model, x, grad_energy, grad_volume);
+        let mut eval = self.forces.evaluate(self.model, x, grad_energy, grad_volume);
+        if let (Some(forces), Some(w)) = (&mut self.wall, &self.model.wall) {
+            eval.energy += forces.evaluate(w, x, grad_energy).unwrap_or(f64::NAN);
+        }
         other.fill([0.0; 3]);
         let extra: f64 = self.extra.iter_mut().map(|f| f.add_force(x, other)).sum();
         (eval.energy + extra, eval.volume)
@@ -313,8 +342,9 @@ impl<'m> Explicit<'m> {
         let mut limits = self.limits(&x, volume, &gv);
         let mut dt = limits.step(s.courant);
         let (mut dt_membrane, mut dt_fill) = (step_of(limits.membrane), step_of(limits.fill));
+        let (mut dt_wall, mut dt_other) = (step_of(limits.wall), step_of(limits.other));
         let (mut dt_min, mut dt_max) = (dt, dt);
-        let dt_wave_s = wave_speed_step(model, s.mass_scale);
+        let dt_wave_s = self.wave_step();
         let expected_steps = cavity.time_for(delivered_end) / dt;
         let sample_every = ((expected_steps / s.samples as f64) as usize).max(1);
         let mut next_recompute = cavity.v_ref + RECOMPUTE_FRACTION * delivered_end;
@@ -426,6 +456,10 @@ impl<'m> Explicit<'m> {
                 curve.points.push(observe_point(model, &xs, ps, 0));
                 curve.states.push(xs);
                 next_point += 1;
+                if s.p_stop > 0.0 && ps >= s.p_stop {
+                    // As the implicit solver: the first point at or above p_stop ends the run.
+                    next_point = s.output_points + 1;
+                }
             }
             internal = internal_next;
             volume = volume_next;
@@ -438,6 +472,8 @@ impl<'m> Explicit<'m> {
                 dt = limits.step(s.courant);
                 dt_membrane = dt_membrane.min(step_of(limits.membrane));
                 dt_fill = dt_fill.min(step_of(limits.fill));
+                dt_wall = dt_wall.min(step_of(limits.wall));
+                dt_other = dt_other.min(step_of(limits.other));
                 dt_min = dt_min.min(dt);
                 dt_max = dt_max.max(dt);
                 while next_recompute <= volume {
@@ -451,6 +487,8 @@ impl<'m> Explicit<'m> {
         stats.dt_max_s = dt_max;
         stats.dt_membrane_s = dt_membrane;
         stats.dt_fill_s = dt_fill;
+        stats.dt_wall_s = dt_wall;
+        stats.dt_contact_s = dt_other;
         stats.simulated_time_s = time;
         stats.max_kinetic_internal_ratio = max_ratio;
         stats.energy_balance_error = max_balance;
@@ -462,6 +500,24 @@ impl<'m> Explicit<'m> {
             dt_wave_s,
             taut_volume_ml,
         }
+    }
+}
+
+impl Explicit<'_> {
+    /// Textbook step of the membrane (L_min/c_d) and of the wall (L_min/c_p), the smaller.
+    fn wave_step(&self) -> f64 {
+        let model = self.model;
+        let s = self.settings.mass_scale;
+        let membrane = if model.elements.is_empty() {
+            f64::INFINITY
+        } else {
+            wave_speed_step(model, s)
+        };
+        let wall = model
+            .wall
+            .as_ref()
+            .map_or(f64::INFINITY, |w| wall_wave_step(w, &model.mesh.nodes, s));
+        membrane.min(wall)
     }
 }
 
