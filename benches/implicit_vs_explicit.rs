@@ -16,6 +16,15 @@
 //! RMS differences of pressure and diameter are taken at the implicit curve's volumes
 //! (explicit interpolated linearly in volume; the start, equal by construction, left out).
 //!
+//! Then the compliant tube (study test 2, lumen cavity, stopped at 99.24 mmHg) on the
+//! 1 × 24 × 15 and the default 2 × 48 × 30 hex8 wall: implicit against explicit runs with a
+//! 10 MPa fill (500× the tube's V dp/dV) on a ladder of inflation times 4, 8, 16 ms
+//! (time_scale 5e-6, 1e-5, 2e-5) with the damping scaled with them (α = 125, 250, 500 /s),
+//! which keeps the damping pressure α Q S (tests/explicit_tube.rs) at ~0.9 mmHg; the
+//! schema's defaults (water, α = 2600 /s) on the coarse wall only (fill-limited step, and
+//! a ~5 mmHg damping pressure on this heavy wall). SIZING_BENCH_TUBE=0 skips the tube,
+//! SIZING_BENCH_FREE=0 the balloon.
+//!
 //! Run: `cargo bench --bench implicit_vs_explicit`. SIZING_BENCH_RUNS sets the implicit
 //! runs (default 5), SIZING_BENCH_EXPLICIT_RUNS the explicit runs on the coarse mesh
 //! (default 3); the default mesh's explicit runs take minutes each and run once unless
@@ -46,8 +55,10 @@ fn at_volume(curve: &[CurvePoint], volume_ml: f64) -> (f64, f64) {
 /// RMS differences (pressure mmHg, diameter mm) of `other` against `reference`.
 fn rms(reference: &Curve, other: &Curve) -> (f64, f64) {
     let (mut sp, mut sd) = (0.0, 0.0);
-    let points = &reference.points[1..];
-    for p in points {
+    // Only where both curves are: a run stopped at p_stop may end a point earlier.
+    let end = other.points.last().map_or(0.0, |p| p.volume_ml) + 1e-9;
+    let points: Vec<&CurvePoint> = reference.points[1..].iter().filter(|p| p.volume_ml <= end).collect();
+    for p in &points {
         let (pe, de) = at_volume(&other.points, p.volume_ml);
         sp += (pe - p.pressure_mmhg).powi(2);
         sd += (de - p.diameter_mm).powi(2);
@@ -80,6 +91,15 @@ fn explicit_runs(model: &Model, problem: &Problem, runs: usize, reference: &Curv
 }
 
 fn main() {
+    if env_usize("SIZING_BENCH_FREE", 1) != 0 {
+        free_inflation();
+    }
+    if env_usize("SIZING_BENCH_TUBE", 1) != 0 {
+        tube();
+    }
+}
+
+fn free_inflation() {
     let implicit_runs = env_usize("SIZING_BENCH_RUNS", 5);
     let coarse_runs = env_usize("SIZING_BENCH_EXPLICIT_RUNS", 3);
     let fine_runs = env_usize("SIZING_BENCH_FINE_RUNS", 1);
@@ -180,5 +200,103 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     for (name, quads, imp, def, mat, steps) in &summary {
         println!("| {name} | {quads} | {imp:.3} | {def:.2} | {mat:.2} | {steps} |");
+    }
+}
+
+/// One explicit run's table row against the implicit wall time.
+fn row(m: &Measured, implicit_wall: f64) {
+    let s = &m.run.curve.stats;
+    let dt = |v: f64| {
+        if v.is_finite() {
+            format!("{v:.3e}")
+        } else {
+            "–".into()
+        }
+    };
+    println!(
+        "| {} | {} | {:.2} | {:.1} | {:.3} | {:.4} | {} | {:.3e} | {} | {} | {} | {:.0} | {:.2e} | {:.1e} |",
+        m.label,
+        m.run.curve.status(),
+        m.wall_s,
+        m.wall_s / implicit_wall,
+        m.rms_p,
+        m.rms_d,
+        s.steps,
+        s.dt_min_s,
+        dt(s.dt_wall_s),
+        dt(s.dt_fill_s),
+        m.run.step_limit(),
+        1e6 * s.assembly_s / s.steps as f64,
+        s.max_kinetic_internal_ratio,
+        s.energy_balance_error
+    );
+}
+
+/// The tube (lumen cavity) at two resolutions; see the module doc.
+fn tube() {
+    let implicit_runs = env_usize("SIZING_BENCH_RUNS", 5);
+    let coarse_runs = env_usize("SIZING_BENCH_EXPLICIT_RUNS", 3);
+    let fine_runs = env_usize("SIZING_BENCH_FINE_RUNS", 1);
+    let mut meshes = vec![("1 x 24 x 15 (coarse)", [1usize, 24, 15], implicit_runs, coarse_runs)];
+    if env_usize("SIZING_BENCH_FINE", 1) != 0 {
+        meshes.push(("2 x 48 x 30 (default)", [2, 48, 30], implicit_runs.min(3), fine_runs));
+    }
+    let text = include_str!("../problems/tube_compliance.toml");
+    for (name, [radial, around, along], imp_runs, runs) in meshes {
+        let base = vec![
+            format!("site.tube.n_radial={radial}"),
+            format!("site.tube.n_around={around}"),
+            format!("site.tube.n_along={along}"),
+        ];
+        let problem = Problem::from_toml(text, "tube_compliance.toml", &base).unwrap();
+        let model = Model::from_problem(&problem).unwrap();
+        let settings = ImplicitSettings::from_problem(&problem);
+        let implicit: Vec<Curve> = (0..imp_runs)
+            .map(|_| solve_implicit(&model, &settings, &mut |_| {}))
+            .collect();
+        let implicit_wall = median(implicit.iter().map(|c| c.stats.wall_s).collect());
+        let reference = &implicit[0];
+        println!(
+            "\n## tube {name}: {} hexes, {} unknowns; implicit {} ({} increments, {} Newton iterations), median {:.3} s",
+            model.wall.as_ref().map_or(0, |w| w.hexes.len()),
+            model.dofs.n_free,
+            reference.status(),
+            reference.stats.increments,
+            reference.stats.newton_iterations,
+            implicit_wall
+        );
+        let mut measured = Vec::new();
+        if radial == 1 {
+            measured.push(explicit_runs(
+                &model,
+                &problem,
+                1,
+                reference,
+                "defaults (water, α 2600)",
+            ));
+        }
+        for (scale, alpha) in [(5e-6, 125.0), (1e-5, 250.0), (2e-5, 500.0)] {
+            let mut sets = base.clone();
+            sets.extend([
+                "explicit.fill_bulk_modulus=10".to_string(),
+                format!("explicit.damping={alpha}"),
+                format!("explicit.time_scale={scale}"),
+            ]);
+            let p = Problem::from_toml(text, "tube_compliance.toml", &sets).unwrap();
+            let label = format!("time_scale {scale:.1e}, α {alpha}");
+            measured.push(explicit_runs(&model, &p, runs, reference, &label));
+        }
+        println!(
+            "| run | status | wall s | × implicit | RMS Δp mmHg | RMS Δd mm | steps | dt s | dt wall s | dt fill s | limit | µs per step | max KE/IE taut | balance |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!(
+            "| implicit | {} | {implicit_wall:.3} | 1 | 0 | 0 | | | | | | | | |",
+            reference.status()
+        );
+        for m in &measured {
+            row(m, implicit_wall);
+        }
+        println!("textbook wall step L_min/c_p: {:.3e} s", measured[0].run.dt_wave_s);
     }
 }

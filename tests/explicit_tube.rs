@@ -192,3 +192,116 @@ fn the_wall_step_limit_is_sharp() {
         unstable.curve.failure
     );
 }
+
+/// A stress-free PTS-X405 (16 × 17 quads) inside a 42 mm tube (1 × 16 × 15 hex8): the
+/// balloon meets the lumen near 74 ml and presses the tube out to ~43 mm by 80 ml.
+const BALLOON_IN_TUBE: &str = r#"
+title = "PTS-X405 (stress-free) in a 42 mm tube, coarse"
+[balloon]
+thickness = 0.039857
+profile = [[-34.05, 2.0], [-24.05, 20.0], [24.05, 20.0], [34.05, 2.0]]
+n_around = 16
+element_length = 6.0
+relaxed = true
+compression_stiffness = 1e-3
+ends = "fixed"
+[balloon.ogden]
+mu = [-1183.29, 470.70, 789.63]
+alpha = [-2.73, -0.74, -4.96]
+d = [0.0056, 0.0, 0.0]
+[site.tube]
+inner_diameter = 42.0
+thickness = 1.2
+length = 90.0
+n_radial = 1
+n_around = 16
+n_along = 15
+[site.contact]
+penalty = 10.0
+search_radius = 3.0
+[inflation]
+cavity = "balloon"
+v0_ml = 69.75
+v_end_ml = 80.0
+increments = 6
+[explicit]
+time_scale = 1e-5
+fill_bulk_modulus = 50.0
+"#;
+
+/// Penalty contact against the implicit solver's augmented Lagrangian, at equal volume,
+/// once the balloon presses on the tube. The explicit run carries the damping force
+/// α m v of every moving node, now including the tube's, 30 times heavier per area than
+/// the balloon: the fill pays p_d = α Q S (S over balloon and wall nodes, as in the tube
+/// test), and in the contact band the wall's damping load α m_a v_a must come through the
+/// contact, so the total contact force exceeds the implicit one by about
+/// F_d = α Q Σ_wall m_a (dx_a/dV)·r̂_a (all wall nodes: outside the band they move much
+/// less). Other differences: the penalty's penetration (≤ 0.01 mm, against 1e-3 mm for the
+/// augmented Lagrangian) moves the balloon out by a few µm at equal volume, negligible
+/// against the 1–3 mm of radial growth; inertia, 0.05 mmHg. Tolerances: 15 % of p_d on the
+/// pressure and 30 % of F_d plus 0.5 N on the force (S and its wall part from differences
+/// over 1.7 ml, where contact spreads along the body between points). Measured at 78.3 and
+/// 80 ml: Δp 6.5, 7.5 mmHg against p_d 6.2, 6.9; ΔF 5.1, 5.4 N against F_d 4.1, 4.7 N (the
+/// contact force itself: 9.6, 12.2 N explicit, 4.5, 6.8 N implicit).
+#[test]
+fn balloon_in_tube_contact_carries_the_pressure_and_the_wall_damping() {
+    let problem = Problem::from_toml(BALLOON_IN_TUBE, "balloon_in_tube.toml", &[]).unwrap();
+    let model = Model::from_problem(&problem).unwrap();
+    let reference = implicit(&problem, &model);
+    let settings = ExplicitSettings::from_problem(&problem);
+    let run = explicit(&model, &settings);
+    let curve = &run.curve;
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    assert_eq!(curve.points.len(), reference.points.len());
+    let s = mobility(&model, &settings, &reference);
+    let mass = Explicit::new(&model, &settings).mass().node.clone();
+    let first_wall = model.wall.as_ref().unwrap().first_node;
+    let first_contact = reference
+        .points
+        .iter()
+        .position(|p| p.contact.force_n > 0.0)
+        .expect("the balloon reaches the tube");
+    let mut checked = 0;
+    for k in 1..curve.points.len() {
+        let (e, i) = (&curve.points[k], &reference.points[k]);
+        assert!((e.volume_ml - i.volume_ml).abs() < 1e-6);
+        // The interval before point k (the last one's rate; the next is not there at the end).
+        let (x0, x1) = (&reference.states[k - 1], &reference.states[k]);
+        let dv = ml_to_mm3(i.volume_ml - reference.points[k - 1].volume_ml);
+        let radial: f64 = (first_wall..mass.len())
+            .map(|a| {
+                let r = x1[a][0].hypot(x1[a][1]);
+                let d = [x1[a][0] - x0[a][0], x1[a][1] - x0[a][1]];
+                mass[a] * (d[0] * x1[a][0] + d[1] * x1[a][1]) / (r * dv)
+            })
+            .sum();
+        let p_d = mpa_to_mmhg(settings.damping * settings.flow * s[k - 1]);
+        let f_d = settings.damping * settings.flow * radial;
+        let dp = e.pressure_mmhg - i.pressure_mmhg;
+        let df = e.contact.force_n - i.contact.force_n;
+        eprintln!(
+            "{:.3} ml: Δp {dp:.3} p_d {p_d:.3} mmHg; F {:.3} vs {:.3} N, ΔF {df:.3} F_d {f_d:.3} N; pen {:.2e} mm",
+            i.volume_ml, e.contact.force_n, i.contact.force_n, e.contact.max_penetration_mm
+        );
+        // The balloon hits the wall at ~300 mm/s and the impact rings the tube (measured
+        // here: Δp 7.2 and 4.0 mmHg at the first two contact points against p_d 0.4 and
+        // 6.0); it decays at α/2 = 1300 /s, e^{−2.6} over the two 1 ms intervals to the
+        // points that are checked.
+        if k < first_contact + 2 {
+            continue;
+        }
+        checked += 1;
+        assert!(
+            (dp - p_d).abs() < 0.15 * p_d,
+            "at {:.3} ml: Δp {dp:.3}, p_d {p_d:.3}",
+            i.volume_ml
+        );
+        assert!(
+            (df - f_d).abs() < 0.3 * f_d + 0.5,
+            "at {:.3} ml: ΔF {df:.3} N, F_d {f_d:.3} N",
+            i.volume_ml
+        );
+        assert!(e.contact.max_penetration_mm < 0.02);
+    }
+    assert!(checked >= 2, "the balloon pressed on the tube at {checked} points");
+}

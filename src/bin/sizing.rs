@@ -281,13 +281,8 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
         model.v0_ml
     );
     if solver == "explicit" {
-        // The explicit variant integrates from the stress-free shape: the free balloon or
-        // a site's lumen filled directly.
-        anyhow::ensure!(
-            model.wall_contact.is_none(),
-            "--solver explicit: a balloon inside a site (inflation.cavity = \"balloon\" with a [site]) \
-             is not supported yet; use inflation.cavity = \"lumen\" or the implicit solver"
-        );
+        // The explicit variant: the free balloon, a site's lumen filled directly, or a
+        // balloon inside a site with penalty contact (deflated start included).
         anyhow::ensure!(
             model.rigid_cylinder.is_none(),
             "--solver explicit: [contact] (rigid cylinder) is not supported"
@@ -295,10 +290,6 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
         anyhow::ensure!(
             problem.balloon.thickness_gradient == 0.0,
             "--solver explicit: balloon.thickness_gradient is not supported (the lumped mass assumes a uniform wall)"
-        );
-        anyhow::ensure!(
-            problem.balloon.start_radius == 0.0,
-            "--solver explicit: balloon.start_radius (deflated start) is not supported"
         );
     }
     let bar = progress_bar();

@@ -13,20 +13,26 @@ use crate::model::Model;
 use rayon::prelude::*;
 
 /// A conservative nodal force besides the membrane and the fill, E(x) its potential.
-/// Penalty contact will be one: E = ½ k Σ ⟨−g⟩² over the gaps g, its stable-step bound
-/// k |∇g|²/m per contact node.
+/// Penalty contact is one (`contact`): E = ½ k Σ ⟨−g⟩² over the gaps g.
 pub trait NodalForce: Send {
     /// Add −∂E/∂x at positions `x` into `force` (per node); return E (N·mm).
     fn add_force(&mut self, x: &[[f64; 3]], force: &mut [[f64; 3]]) -> f64;
     /// An upper bound of λ_max(M⁻¹ ∂²E/∂x²) (1/s²) for lumped inverse masses `inverse_mass`
     /// (per dof, 0 where held); it enters the stable step.
     fn stiffness_bound(&self, x: &[[f64; 3]], inverse_mass: &[[f64; 3]]) -> f64;
+    /// Contact totals and per-slave forces (N) of the last evaluation, if this is contact.
+    fn contact(&self) -> Option<(crate::assembly::ContactSummary, &[f64])> {
+        None
+    }
 }
 
 #[derive(Clone, Copy)]
 struct ElementWork {
     energy: f64,
     grad: [f64; 12],
+    /// The deflated start's stabiliser on the same nodes (zero without one).
+    stabiliser_energy: f64,
+    stabiliser_grad: [f64; 12],
     volume: f64,
     volume_grad: [f64; 12],
 }
@@ -50,6 +56,8 @@ impl MembraneForces {
         let blank = ElementWork {
             energy: 0.0,
             grad: [0.0; 12],
+            stabiliser_energy: 0.0,
+            stabiliser_grad: [0.0; 12],
             volume: 0.0,
             volume_grad: [0.0; 12],
         };
@@ -66,7 +74,11 @@ impl MembraneForces {
         grad_energy: &mut [[f64; 3]],
         grad_volume: &mut [[f64; 3]],
     ) -> Evaluation {
-        let (thickness, law) = (model.thickness, &model.law);
+        // With a deflated start the law's residual stiffness ε is carried by the
+        // stabiliser, referred to the start (model::Stabiliser): (1 − ε) H on the law.
+        let stabiliser = model.stabiliser.as_ref();
+        let thickness = model.thickness * (1.0 - stabiliser.map_or(0.0, |s| s.fraction));
+        let law = &model.law;
         let membranes = &model.elements;
         self.work
             .par_iter_mut()
@@ -78,6 +90,9 @@ impl MembraneForces {
                 if let Some(e) = membranes.get(k) {
                     w.energy = e.energy_grad(&xe, thickness, law, &mut w.grad);
                 }
+                if let Some(s) = stabiliser {
+                    w.stabiliser_energy = s.elements[k].energy_grad(&xe, s.thickness, &s.law, &mut w.stabiliser_grad);
+                }
                 (w.volume, w.volume_grad) = quad_volume_gradient(&xe);
             });
         grad_energy.fill([0.0; 3]);
@@ -85,11 +100,11 @@ impl MembraneForces {
         let mut energy = 0.0;
         let mut volume = 0.0;
         for (w, q) in self.work.iter().zip(&model.mesh.quads) {
-            energy += w.energy;
+            energy += w.energy + w.stabiliser_energy;
             volume += w.volume;
             for (k, &a) in q.iter().enumerate() {
                 for i in 0..3 {
-                    grad_energy[a][i] += w.grad[3 * k + i];
+                    grad_energy[a][i] += w.grad[3 * k + i] + w.stabiliser_grad[3 * k + i];
                     grad_volume[a][i] += w.volume_grad[3 * k + i];
                 }
             }

@@ -52,12 +52,14 @@
 //! wall stiffens and the cavity grows as the balloon inflates.
 
 pub mod cavity;
+pub mod contact;
 pub mod forces;
 pub mod mass;
 pub mod stable;
 pub mod wall;
 
 use self::cavity::Cavity;
+use self::contact::PenaltyContact;
 use self::forces::{MembraneForces, NodalForce};
 use self::mass::LumpedMass;
 use self::stable::{element_bounds, step_of, wave_speed_step};
@@ -251,8 +253,12 @@ impl<'m> Explicit<'m> {
             },
             mass,
             forces: MembraneForces::new(model),
-            wall: model.wall.as_ref().map(|w| WallForces::new(w, &model.mesh.nodes)),
-            extra: Vec::new(),
+            wall: model.wall.as_ref().map(|w| WallForces::new(w, &model.start)),
+            extra: model
+                .wall_contact
+                .iter()
+                .map(|c| Box::new(PenaltyContact::new(c)) as Box<dyn NodalForce + 'm>)
+                .collect(),
         }
     }
 
@@ -311,7 +317,9 @@ impl<'m> Explicit<'m> {
         let model = self.model;
         let s = self.settings.clone();
         let n = model.mesh.nodes.len();
-        let mut x = model.mesh.nodes.clone();
+        // The start: the stress-free reference, or a deflated start whose stabiliser is
+        // referred to it (its membrane law stores no energy there).
+        let mut x = model.start.clone();
         let mut v = vec![[0.0; 3]; n];
         let (mut ge, mut gv, mut fo) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
         let mut stats = SolveStats {
@@ -335,6 +343,9 @@ impl<'m> Explicit<'m> {
             stats: SolveStats::default(),
             contact_forces: Vec::new(),
         };
+        if let Some((_, forces)) = self.contact() {
+            curve.contact_forces.push(vec![0.0; forces.len()]);
+        }
         let delivered_end = ml_to_mm3(s.v_end_ml - model.v0_ml);
         let target = |k: usize| cavity.v_ref + delivered_end * k as f64 / s.output_points as f64;
         let mut next_point = 1;
@@ -361,7 +372,7 @@ impl<'m> Explicit<'m> {
         loop {
             if steps >= s.max_steps {
                 curve.failure = Some(Failure::StepLimit {
-                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                     steps,
                 });
                 break;
@@ -388,12 +399,17 @@ impl<'m> Explicit<'m> {
             dissipated += alpha * h * twice_kinetic;
             let balance = kinetic + internal + dissipated - work;
             let scale = work.max(kinetic + internal + dissipated);
-            if scale > energy_floor {
+            // Not before the pump's start-up is over: energies growing as t³ and up are
+            // integrated with an O(1) relative error in the first few steps of a short
+            // start-up (a 4 ms tube run tripped the 5 % mark at its 4th step); an unstable
+            // mode that grows during the start-up is still caught right after it, or
+            // ends the run as non-finite.
+            if scale > energy_floor && time >= cavity.ramp {
                 let error = balance.abs() / scale;
                 max_balance = max_balance.max(error);
                 if error > UNSTABLE_BALANCE {
                     curve.failure = Some(Failure::Unstable {
-                        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                         time_s: time,
                         error,
                     });
@@ -404,7 +420,7 @@ impl<'m> Explicit<'m> {
                 max_ratio = max_ratio.max(kinetic / internal);
             }
             if taut_volume_ml.is_none() && pressure >= s.taut_pressure {
-                taut_volume_ml = Some(model.v0_ml + mm3_to_ml(volume - model.v_ref));
+                taut_volume_ml = Some(model.v0_ml + mm3_to_ml(volume - model.v_start));
             }
             if steps.is_multiple_of(sample_every) {
                 progress((volume - cavity.v_ref) / delivered_end);
@@ -413,7 +429,7 @@ impl<'m> Explicit<'m> {
                     time_s: time,
                     step: steps,
                     dt_s: dt,
-                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                     fluid_volume_ml: model.v0_ml + mm3_to_ml(fluid - cavity.v_ref),
                     pressure_mmhg: mpa_to_mmhg(pressure),
                     kinetic,
@@ -438,7 +454,7 @@ impl<'m> Explicit<'m> {
             let pressure_next = cavity.pressure(volume_next, cavity.fluid_volume(time));
             if !(volume_next.is_finite() && internal_next.is_finite() && pressure_next.is_finite()) {
                 curve.failure = Some(Failure::NonFinite {
-                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                 });
                 break;
             }
@@ -453,7 +469,13 @@ impl<'m> Explicit<'m> {
                     .map(|(xa, va)| std::array::from_fn(|i| xa[i] - back * va[i]))
                     .collect();
                 let ps = pressure + theta * (pressure_next - pressure);
-                curve.points.push(observe_point(model, &xs, ps, 0));
+                let mut point = observe_point(model, &xs, ps, 0);
+                // Contact at step n+1 (not interpolated: a node closes within a step).
+                if let Some((summary, forces)) = self.contact() {
+                    point.contact = summary;
+                    curve.contact_forces.push(forces.to_vec());
+                }
+                curve.points.push(point);
                 curve.states.push(xs);
                 next_point += 1;
                 if s.p_stop > 0.0 && ps >= s.p_stop {
@@ -504,6 +526,11 @@ impl<'m> Explicit<'m> {
 }
 
 impl Explicit<'_> {
+    /// Contact totals and per-slave forces of the last evaluation, if the model has contact.
+    fn contact(&self) -> Option<(crate::assembly::ContactSummary, &[f64])> {
+        self.extra.iter().find_map(|f| f.contact())
+    }
+
     /// Textbook step of the membrane (L_min/c_d) and of the wall (L_min/c_p), the smaller.
     fn wave_step(&self) -> f64 {
         let model = self.model;

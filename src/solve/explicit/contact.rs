@@ -1,0 +1,178 @@
+//! Penalty contact between the balloon's nodes and the site's lumen faces, forces only.
+//!
+//! Slave i (a free balloon node) meets its nearest lumen face (`contact::FaceGrid`, the
+//! implicit solver's search) at the closest point y(ζ*) (`contact::project`), with the
+//! node-to-surface gap of `contact::gap`: g = r·n on the face, g = sign(r·n)|r| on an edge
+//! or corner, r = y(ζ*) − x_s, n the face normal into the wall. Its gradient over
+//! (x_s, x_0..x_3) is [−ν, N_a ν], ν = n (face) or r/g (edge, corner). The penalty is
+//!
+//! ```text
+//!   E = Σ_i ½ k_i ⟨−g_i⟩²,   f = −∂E/∂x = −k_i g_i ∇g_i   (g_i < 0 only),
+//! ```
+//!
+//! k_i = `site.contact.penalty` × (slave area / mean area), so that a uniform penetration
+//! is a uniform contact pressure; the contact force of a slave is λ_i = −k_i g_i ≥ 0.
+//! Penalty, not the implicit solver's augmented Lagrangian: explicit steps have no
+//! iterations to update multipliers in, and the penetration λ/k is reported
+//! (`max_penetration_mm`).
+//!
+//! Stable step: the tangent k ∇g∇gᵀ (the curvature term k g ∇²g is smaller by g/R and left
+//! to the Courant factor). With v_i = M^{−1/2}∇g_i, λ_max(Σ_i k_i v_i v_iᵀ) is bounded by
+//! Gershgorin's row sums max_p Σ_i k_i |v_ip| Σ_q |v_iq|, taken over every slave that has a
+//! face within the search radius (closed or not: a node may close before the next
+//! refresh). For one slave against a heavy wall it is ≈ k_i/m_i, the slave on its spring.
+
+use super::forces::NodalForce;
+use crate::assembly::ContactSummary;
+use crate::contact::patch::shape;
+use crate::contact::{FaceGrid, Patch, Region};
+use crate::model::WallContact;
+use rayon::prelude::*;
+
+/// One slave against its nearest face: the gap and its gradient's pieces.
+#[derive(Debug, Clone, Copy)]
+struct SlaveGap {
+    face: usize,
+    gap: f64,
+    /// ν, the gradient's direction.
+    direction: [f64; 3],
+    /// N_a at the closest point.
+    weights: [f64; 4],
+}
+
+/// Penalty contact of one balloon-in-site model.
+pub struct PenaltyContact<'m> {
+    contact: &'m WallContact,
+    /// Contact force −k g of each slave at the last evaluation (N, 0 where open).
+    forces: Vec<f64>,
+    summary: ContactSummary,
+}
+
+impl<'m> PenaltyContact<'m> {
+    pub fn new(contact: &'m WallContact) -> PenaltyContact<'m> {
+        PenaltyContact {
+            contact,
+            forces: vec![0.0; contact.slaves.len()],
+            summary: ContactSummary::default(),
+        }
+    }
+
+    /// Gaps of every slave with a face within the search radius at `x` (None otherwise, or
+    /// where the search fails on a degenerate face).
+    fn gaps(&self, x: &[[f64; 3]]) -> Vec<Option<SlaveGap>> {
+        let c = self.contact;
+        let Ok(grid) = FaceGrid::new(x, &c.faces, c.search_radius) else {
+            return vec![None; c.slaves.len()];
+        };
+        c.slaves
+            .par_iter()
+            .map(|&s| {
+                let near = grid.nearest(x[s]).ok()??;
+                let face = c.faces[near.face];
+                let patch = Patch::new(&face.map(|n| x[n]));
+                Some(slave_gap(x[s], &patch, &near.projection, near.face))
+            })
+            .collect()
+    }
+}
+
+/// The gap of `contact::gap` and its gradient direction at a projection already found.
+fn slave_gap(xs: [f64; 3], patch: &Patch, pr: &crate::contact::Projection, face: usize) -> SlaveGap {
+    let r = std::array::from_fn(|i| pr.point[i] - xs[i]);
+    let (n, _) = patch.normal(pr.xi[0], pr.xi[1]);
+    let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+    let (gap, direction) = match pr.region {
+        Region::Interior => (rn, n),
+        _ => {
+            let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+            let g = rn.signum() * len;
+            // At r = 0 the slave sits on the edge: the face normal is the limit direction.
+            let nu = if len > 0.0 { r.map(|v| v / g) } else { n };
+            (g, nu)
+        }
+    };
+    SlaveGap {
+        face,
+        gap,
+        direction,
+        weights: shape(pr.xi[0], pr.xi[1]),
+    }
+}
+
+impl NodalForce for PenaltyContact<'_> {
+    fn add_force(&mut self, x: &[[f64; 3]], force: &mut [[f64; 3]]) -> f64 {
+        let c = self.contact;
+        let gaps = self.gaps(x);
+        let mut energy = 0.0;
+        self.summary = ContactSummary::default();
+        for (i, g) in gaps.iter().enumerate() {
+            self.forces[i] = 0.0;
+            let Some(g) = g.filter(|g| g.gap < 0.0) else { continue };
+            let k = c.penalty[i];
+            let lambda = -k * g.gap;
+            energy += 0.5 * k * g.gap * g.gap;
+            // f = −k g ∇g = λ ∇g: −λν on the slave, +λ N_a ν on the face's nodes.
+            let face = c.faces[g.face];
+            for d in 0..3 {
+                force[c.slaves[i]][d] -= lambda * g.direction[d];
+                for (a, &node) in face.iter().enumerate() {
+                    force[node][d] += lambda * g.weights[a] * g.direction[d];
+                }
+            }
+            self.forces[i] = lambda;
+            self.summary.force_n += lambda;
+            self.summary.area_mm2 += c.areas[i];
+            self.summary.closed_nodes += 1;
+            self.summary.max_penetration_mm = self.summary.max_penetration_mm.max(-g.gap);
+        }
+        energy
+    }
+
+    fn stiffness_bound(&self, x: &[[f64; 3]], inverse_mass: &[[f64; 3]]) -> f64 {
+        let c = self.contact;
+        let mut rows = vec![[0.0f64; 3]; x.len()];
+        for (i, g) in self.gaps(x).iter().enumerate() {
+            let Some(g) = g else { continue };
+            let face = c.faces[g.face];
+            let nodes = [c.slaves[i], face[0], face[1], face[2], face[3]];
+            let coef = [-1.0, g.weights[0], g.weights[1], g.weights[2], g.weights[3]];
+            // |v_p| = |coef_a ν_d| / √m over the 15 dofs (0 where held).
+            let v = |a: usize, d: usize| (coef[a] * g.direction[d]).abs() * inverse_mass[nodes[a]][d].sqrt();
+            let sum: f64 = (0..15).map(|p| v(p / 3, p % 3)).sum();
+            for p in 0..15 {
+                rows[nodes[p / 3]][p % 3] += c.penalty[i] * v(p / 3, p % 3) * sum;
+            }
+        }
+        rows.iter().flatten().fold(0.0, |m, &r| m.max(r))
+    }
+
+    fn contact(&self) -> Option<(ContactSummary, &[f64])> {
+        Some((self.summary, &self.forces))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{gap_derivatives, project};
+
+    /// The forces-only gap is the contact module's gap: the same value and gradient
+    /// [−ν, N_a ν] on the face, at an edge and at a corner of a warped patch (same
+    /// formulas, so to rounding).
+    #[test]
+    fn gap_and_gradient_match_the_contact_kernels() {
+        let nodes = [[0.0, 0.0, 0.0], [2.0, 0.0, 0.1], [2.0, 2.0, -0.1], [0.0, 2.0, 0.05]];
+        let patch = Patch::new(&nodes);
+        for xs in [[0.7, 1.1, -0.05], [2.3, 1.0, 0.2], [2.4, 2.5, -0.3], [1.0, 1.0, 0.3]] {
+            let pr = project(xs, &patch).unwrap();
+            let mine = slave_gap(xs, &patch, &pr, 0);
+            let reference = gap_derivatives(xs, &nodes).unwrap();
+            assert!((mine.gap - reference.gap).abs() < 1e-12, "{xs:?}");
+            let coef = [-1.0, mine.weights[0], mine.weights[1], mine.weights[2], mine.weights[3]];
+            for p in 0..15 {
+                let g = coef[p / 3] * mine.direction[p % 3];
+                assert!((g - reference.grad[p]).abs() < 1e-12, "{xs:?} dof {p}");
+            }
+        }
+    }
+}
