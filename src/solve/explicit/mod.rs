@@ -399,15 +399,19 @@ impl<'m> Explicit<'m> {
             dissipated += alpha * h * twice_kinetic;
             let balance = kinetic + internal + dissipated - work;
             let scale = work.max(kinetic + internal + dissipated);
-            // Not before the pump's start-up is over: energies growing as t³ and up are
-            // integrated with an O(1) relative error in the first few steps of a short
-            // start-up (a 4 ms tube run tripped the 5 % mark at its 4th step); an unstable
-            // mode that grows during the start-up is still caught right after it, or
-            // ends the run as non-finite.
-            if scale > energy_floor && time >= cavity.ramp {
+            // During the pump's start-up the mark is ten times higher: energies growing as
+            // t³ and up are integrated with an O(1) relative error in the first steps of a
+            // short start-up (a 4 ms tube run reached 0.12 at its 4th step), while an
+            // unstable mode, growing by > 2 a step, passes 0.5 a few steps later.
+            if scale > energy_floor {
                 let error = balance.abs() / scale;
                 max_balance = max_balance.max(error);
-                if error > UNSTABLE_BALANCE {
+                let mark = if time < cavity.ramp {
+                    10.0 * UNSTABLE_BALANCE
+                } else {
+                    UNSTABLE_BALANCE
+                };
+                if error > mark {
                     curve.failure = Some(Failure::Unstable {
                         volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                         time_s: time,
