@@ -296,3 +296,50 @@ fn tube_run_stops_at_the_pressure_and_writes_the_wall() {
         .lines()
         .any(|l| l.starts_with("site.wall.law ") && l.contains("hencky")));
 }
+
+#[test]
+fn explicit_tube_run_names_the_wall_step_and_stops_at_the_pressure() {
+    let dir = tempfile::tempdir().unwrap();
+    let tube = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/tube_compliance.toml");
+    let sets = [
+        "site.tube.n_radial=1",
+        "site.tube.n_around=16",
+        "site.tube.n_along=8",
+        "inflation.increments=6",
+        "explicit.fill_bulk_modulus=10",
+        "explicit.time_scale=1e-5",
+        "explicit.damping=250",
+    ];
+    let out = sizing()
+        .arg("run")
+        .arg(&tube)
+        .args(sets.iter().flat_map(|s| ["--set", s]))
+        .args(["--solver", "explicit", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["solver"], "explicit");
+    assert_eq!(summary["dt_limit"], "wall");
+    assert!(summary["dt_wall_s"].is_number() && summary["dt_fill_s"].is_number());
+    // A lumen cavity has no membrane, and there is no contact: no step of their own.
+    assert!(summary["dt_membrane_s"].is_null() && summary["dt_contact_s"].is_null());
+    assert!(summary["end_pressure_mmHg"].as_f64().unwrap() >= 99.24);
+    assert!(dir.path().join("wall.pvd").exists());
+
+    // A rigid cylinder is not supported by the explicit solver: exit 1, naming it.
+    let text = std::fs::read_to_string(problem()).unwrap() + "\n[contact]\nrigid_cylinder_radius = 21.0\n";
+    let with_cylinder = dir.path().join("cylinder.toml");
+    std::fs::write(&with_cylinder, text).unwrap();
+    let out = sizing()
+        .arg("run")
+        .arg(&with_cylinder)
+        .args(COARSE)
+        .args(["--solver", "explicit"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("[contact]"));
+}
