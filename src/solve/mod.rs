@@ -107,7 +107,7 @@ pub struct SolveStats {
     /// Explicit: largest kinetic/internal energy ratio once the balloon is taut.
     pub max_kinetic_internal_ratio: f64,
     /// Explicit: largest |KE + IE + D − W| / max(W, KE + IE + D) over the run (W the fill
-    /// pressure's work), once the energies are above rounding.
+    /// pressure's work), once the energies are above rounding (start-up included).
     pub energy_balance_error: f64,
 }
 

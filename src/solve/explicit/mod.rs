@@ -1,14 +1,19 @@
-//! Explicit dynamics of the balloon filled by the pump: central differences, lumped mass,
-//! a cavity of compressible fill (notes/explicit.md has the choices and the numbers).
+//! Explicit dynamics of a model filled by the pump: central differences, lumped mass,
+//! a cavity of compressible fill (notes/explicit.md has the choices and the numbers). The
+//! cavity is the balloon (free, or inside a site with penalty contact against the lumen)
+//! or a site's lumen filled directly.
 //!
-//! Equations of motion, M the lumped mass (`mass`), α the mass-proportional damping:
+//! Equations of motion, M the lumped mass (`mass`: membrane and wall), α the
+//! mass-proportional damping:
 //!
 //! ```text
 //!   M ẍ + α M ẋ = p ∇V(x) − ∇Π(x) + f_other(x),    p = K_f ln(V_f(t) / V(x)),
 //! ```
 //!
-//! V_f(t) the fill delivered by the pump (`cavity`), Π the membrane energy, f_other the
-//! seam for penalty contact ([`forces::NodalForce`]; none yet). Central differences with
+//! V_f(t) the fill delivered by the pump (`cavity`), Π the membrane energy (with a deflated
+//! start's stabiliser, `forces`) plus the hex8 wall's (`wall`), f_other the added forces
+//! ([`forces::NodalForce`]: penalty contact, `contact`). The run starts at rest from the
+//! model's start positions (the reference, or the deflated start). Central differences with
 //! velocities at half steps and a step Δt_{n+1/2} that may change between steps:
 //!
 //! ```text
@@ -48,8 +53,9 @@
 //! is V0 + (V(x) − V_ref) as for the implicit solver; the pump has then delivered slightly
 //! more, V(x) (e^{p/K_f} − 1) of fill compression (0.0014 ml for water at 330 mmHg).
 //!
-//! The stable step (`stable`) is recomputed every 2 % of the delivered volume, since the
-//! wall stiffens and the cavity grows as the balloon inflates.
+//! The stable step (`stable`; the wall's in `wall`, contact's in `contact`) is recomputed
+//! every 2 % of the delivered volume, since the membrane stiffens, the hex wall thins and
+//! the cavity grows as the balloon inflates.
 
 pub mod cavity;
 pub mod contact;
@@ -209,6 +215,47 @@ impl Limits {
     }
 }
 
+/// Smallest stable step of each part alone and the range of steps used, over a run (s).
+struct StepRecord {
+    membrane: f64,
+    fill: f64,
+    wall: f64,
+    other: f64,
+    min: f64,
+    max: f64,
+}
+
+impl StepRecord {
+    fn new(limits: &Limits, dt: f64) -> StepRecord {
+        StepRecord {
+            membrane: step_of(limits.membrane),
+            fill: step_of(limits.fill),
+            wall: step_of(limits.wall),
+            other: step_of(limits.other),
+            min: dt,
+            max: dt,
+        }
+    }
+
+    fn note(&mut self, limits: &Limits, dt: f64) {
+        self.membrane = self.membrane.min(step_of(limits.membrane));
+        self.fill = self.fill.min(step_of(limits.fill));
+        self.wall = self.wall.min(step_of(limits.wall));
+        self.other = self.other.min(step_of(limits.other));
+        self.min = self.min.min(dt);
+        self.max = self.max.max(dt);
+    }
+
+    fn write(&self, stats: &mut SolveStats) {
+        stats.dt_min_s = self.min;
+        stats.dt_max_s = self.max;
+        stats.dt_membrane_s = self.membrane;
+        stats.dt_fill_s = self.fill;
+        stats.dt_wall_s = self.wall;
+        stats.dt_contact_s = self.other;
+    }
+}
+
 /// The explicit solver of one model: masses, buffers and the force terms.
 pub struct Explicit<'m> {
     model: &'m Model,
@@ -350,11 +397,9 @@ impl<'m> Explicit<'m> {
         let target = |k: usize| cavity.v_ref + delivered_end * k as f64 / s.output_points as f64;
         let mut next_point = 1;
 
-        let mut limits = self.limits(&x, volume, &gv);
+        let limits = self.limits(&x, volume, &gv);
         let mut dt = limits.step(s.courant);
-        let (mut dt_membrane, mut dt_fill) = (step_of(limits.membrane), step_of(limits.fill));
-        let (mut dt_wall, mut dt_other) = (step_of(limits.wall), step_of(limits.other));
-        let (mut dt_min, mut dt_max) = (dt, dt);
+        let mut record = StepRecord::new(&limits, dt);
         let dt_wave_s = self.wave_step();
         let expected_steps = cavity.time_for(delivered_end) / dt;
         let sample_every = ((expected_steps / s.samples as f64) as usize).max(1);
@@ -466,21 +511,8 @@ impl<'m> Explicit<'m> {
             while next_point <= s.output_points && volume_next >= target(next_point) {
                 // Linear in time between steps n and n+1: x_n = x_{n+1} − Δt v_{n+1/2}.
                 let theta = (target(next_point) - volume) / (volume_next - volume);
-                let back = (1.0 - theta) * dt;
-                let xs: Vec<[f64; 3]> = x
-                    .iter()
-                    .zip(&v)
-                    .map(|(xa, va)| std::array::from_fn(|i| xa[i] - back * va[i]))
-                    .collect();
                 let ps = pressure + theta * (pressure_next - pressure);
-                let mut point = observe_point(model, &xs, ps, 0);
-                // Contact at step n+1 (not interpolated: a node closes within a step).
-                if let Some((summary, forces)) = self.contact() {
-                    point.contact = summary;
-                    curve.contact_forces.push(forces.to_vec());
-                }
-                curve.points.push(point);
-                curve.states.push(xs);
+                self.record_point(&mut curve, &x, &v, (1.0 - theta) * dt, ps);
                 next_point += 1;
                 if s.p_stop > 0.0 && ps >= s.p_stop {
                     // As the implicit solver: the first point at or above p_stop ends the run.
@@ -494,14 +526,9 @@ impl<'m> Explicit<'m> {
                 break;
             }
             if volume >= next_recompute {
-                limits = self.limits(&x, volume, &gv);
+                let limits = self.limits(&x, volume, &gv);
                 dt = limits.step(s.courant);
-                dt_membrane = dt_membrane.min(step_of(limits.membrane));
-                dt_fill = dt_fill.min(step_of(limits.fill));
-                dt_wall = dt_wall.min(step_of(limits.wall));
-                dt_other = dt_other.min(step_of(limits.other));
-                dt_min = dt_min.min(dt);
-                dt_max = dt_max.max(dt);
+                record.note(&limits, dt);
                 while next_recompute <= volume {
                     next_recompute += RECOMPUTE_FRACTION * delivered_end;
                 }
@@ -509,12 +536,7 @@ impl<'m> Explicit<'m> {
         }
         stats.increments = curve.points.len() - 1;
         stats.steps = steps;
-        stats.dt_min_s = dt_min;
-        stats.dt_max_s = dt_max;
-        stats.dt_membrane_s = dt_membrane;
-        stats.dt_fill_s = dt_fill;
-        stats.dt_wall_s = dt_wall;
-        stats.dt_contact_s = dt_other;
+        record.write(&mut stats);
         stats.simulated_time_s = time;
         stats.max_kinetic_internal_ratio = max_ratio;
         stats.energy_balance_error = max_balance;
@@ -530,6 +552,24 @@ impl<'m> Explicit<'m> {
 }
 
 impl Explicit<'_> {
+    /// Add the curve point at positions `x` − `back` `v` (linear in time between two steps)
+    /// with pressure `pressure` (MPa).
+    fn record_point(&self, curve: &mut Curve, x: &[[f64; 3]], v: &[[f64; 3]], back: f64, pressure: f64) {
+        let xs: Vec<[f64; 3]> = x
+            .iter()
+            .zip(v)
+            .map(|(xa, va)| std::array::from_fn(|i| xa[i] - back * va[i]))
+            .collect();
+        let mut point = observe_point(self.model, &xs, pressure, 0);
+        // Contact at step n+1 (not interpolated: a node closes within a step).
+        if let Some((summary, forces)) = self.contact() {
+            point.contact = summary;
+            curve.contact_forces.push(forces.to_vec());
+        }
+        curve.points.push(point);
+        curve.states.push(xs);
+    }
+
     /// Contact totals and per-slave forces of the last evaluation, if the model has contact.
     fn contact(&self) -> Option<(crate::assembly::ContactSummary, &[f64])> {
         self.extra.iter().find_map(|f| f.contact())
