@@ -293,18 +293,15 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
         model.v0_ml
     );
     if solver == "explicit" {
-        // The explicit variant integrates the balloon from its stress-free shape only.
+        // The explicit variant: the free balloon, a site's lumen filled directly, or a
+        // balloon inside a site with penalty contact (deflated start included).
         anyhow::ensure!(
-            model.wall.is_none() && !model.elements.is_empty(),
-            "--solver explicit: only the free balloon is supported so far (no site, no lumen cavity)"
+            model.rigid_cylinder.is_none(),
+            "--solver explicit: [contact] (rigid cylinder) is not supported"
         );
         anyhow::ensure!(
             problem.balloon.thickness_gradient == 0.0,
             "--solver explicit: balloon.thickness_gradient is not supported (the lumped mass assumes a uniform wall)"
-        );
-        anyhow::ensure!(
-            problem.balloon.start_radius == 0.0,
-            "--solver explicit: balloon.start_radius (deflated start) is not supported"
         );
     }
     let bar = progress_bar();

@@ -99,6 +99,9 @@ pub struct SolveStats {
     /// alone, s (the smaller one limits the step).
     pub dt_membrane_s: f64,
     pub dt_fill_s: f64,
+    /// Explicit: the same for the site's wall and for penalty contact (∞ without them).
+    pub dt_wall_s: f64,
+    pub dt_contact_s: f64,
     /// Explicit: uniform density factor, and the mass added by selective scaling as a
     /// fraction of the wall's mass.
     pub mass_scale: f64,
@@ -108,7 +111,7 @@ pub struct SolveStats {
     /// Explicit: largest kinetic/internal energy ratio once the balloon is taut.
     pub max_kinetic_internal_ratio: f64,
     /// Explicit: largest |KE + IE + D − W| / max(W, KE + IE + D) over the run (W the fill
-    /// pressure's work), once the energies are above rounding.
+    /// pressure's work), once the energies are above rounding (start-up included).
     pub energy_balance_error: f64,
 }
 

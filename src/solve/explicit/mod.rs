@@ -1,14 +1,19 @@
-//! Explicit dynamics of the balloon filled by the pump: central differences, lumped mass,
-//! a cavity of compressible fill (notes/explicit.md has the choices and the numbers).
+//! Explicit dynamics of a model filled by the pump: central differences, lumped mass,
+//! a cavity of compressible fill (notes/explicit.md has the choices and the numbers). The
+//! cavity is the balloon (free, or inside a site with penalty contact against the lumen)
+//! or a site's lumen filled directly.
 //!
-//! Equations of motion, M the lumped mass (`mass`), α the mass-proportional damping:
+//! Equations of motion, M the lumped mass (`mass`: membrane and wall), α the
+//! mass-proportional damping:
 //!
 //! ```text
 //!   M ẍ + α M ẋ = p ∇V(x) − ∇Π(x) + f_other(x),    p = K_f ln(V_f(t) / V(x)),
 //! ```
 //!
-//! V_f(t) the fill delivered by the pump (`cavity`), Π the membrane energy, f_other the
-//! seam for penalty contact ([`forces::NodalForce`]; none yet). Central differences with
+//! V_f(t) the fill delivered by the pump (`cavity`), Π the membrane energy (with a deflated
+//! start's stabiliser, `forces`) plus the hex8 wall's (`wall`), f_other the added forces
+//! ([`forces::NodalForce`]: penalty contact, `contact`). The run starts at rest from the
+//! model's start positions (the reference, or the deflated start). Central differences with
 //! velocities at half steps and a step Δt_{n+1/2} that may change between steps:
 //!
 //! ```text
@@ -48,18 +53,23 @@
 //! is V0 + (V(x) − V_ref) as for the implicit solver; the pump has then delivered slightly
 //! more, V(x) (e^{p/K_f} − 1) of fill compression (0.0014 ml for water at 330 mmHg).
 //!
-//! The stable step (`stable`) is recomputed every 2 % of the delivered volume, since the
-//! wall stiffens and the cavity grows as the balloon inflates.
+//! The stable step (`stable`; the wall's in `wall`, contact's in `contact`) is recomputed
+//! every 2 % of the delivered volume, since the membrane stiffens, the hex wall thins and
+//! the cavity grows as the balloon inflates.
 
 pub mod cavity;
+pub mod contact;
 pub mod forces;
 pub mod mass;
 pub mod stable;
+pub mod wall;
 
 use self::cavity::Cavity;
+use self::contact::PenaltyContact;
 use self::forces::{MembraneForces, NodalForce};
 use self::mass::LumpedMass;
 use self::stable::{element_bounds, step_of, wave_speed_step};
+use self::wall::{wall_wave_step, WallForces};
 use super::{Curve, Failure, SolveStats};
 use crate::model::Model;
 use crate::observe::observe_point;
@@ -106,6 +116,9 @@ pub struct ExplicitSettings {
     pub samples: usize,
     /// Fill pressure (MPa) from which the balloon counts as taut and KE/IE is judged.
     pub taut_pressure: f64,
+    /// The run ends at the first output point at or above this pressure (MPa; 0: none),
+    /// as the implicit solver's `inflation.p_stop_mmhg`.
+    pub p_stop: f64,
 }
 
 impl ExplicitSettings {
@@ -131,6 +144,7 @@ impl ExplicitSettings {
             max_steps: e.max_steps,
             samples: 400,
             taut_pressure: mmhg_to_mpa(e.taut_pressure_mmhg),
+            p_stop: mmhg_to_mpa(inf.p_stop_mmhg),
         }
     }
 }
@@ -165,28 +179,80 @@ pub struct ExplicitRun {
 }
 
 impl ExplicitRun {
-    /// Which bound limits the step: "membrane" or "fill" (the smaller stable step over the run).
+    /// Which bound limits the step: "membrane", "fill", "wall" or "contact" (the smallest
+    /// stable step of one part alone over the run).
     pub fn step_limit(&self) -> &'static str {
-        if self.curve.stats.dt_membrane_s <= self.curve.stats.dt_fill_s {
-            "membrane"
-        } else {
-            "fill"
-        }
+        let s = &self.curve.stats;
+        [
+            (s.dt_membrane_s, "membrane"),
+            (s.dt_fill_s, "fill"),
+            (s.dt_wall_s, "wall"),
+            (s.dt_contact_s, "contact"),
+        ]
+        .into_iter()
+        .fold(
+            (f64::INFINITY, "membrane"),
+            |best, c| if c.0 < best.0 { c } else { best },
+        )
+        .1
     }
 }
 
-/// Eigenvalue bounds (1/s²) of the three stiffness parts at one state.
+/// Eigenvalue bounds (1/s²) of the stiffness parts at one state (`other`: the added
+/// forces, penalty contact).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     pub membrane: f64,
     pub fill: f64,
+    pub wall: f64,
     pub other: f64,
 }
 
 impl Limits {
-    /// The step used: Courant factor × 2/√(λ_membrane + λ_fill + λ_other).
+    /// The step used: Courant factor × 2/√(λ_membrane + λ_fill + λ_wall + λ_other).
     pub fn step(&self, courant: f64) -> f64 {
-        courant * step_of(self.membrane + self.fill + self.other)
+        courant * step_of(self.membrane + self.fill + self.wall + self.other)
+    }
+}
+
+/// Smallest stable step of each part alone and the range of steps used, over a run (s).
+struct StepRecord {
+    membrane: f64,
+    fill: f64,
+    wall: f64,
+    other: f64,
+    min: f64,
+    max: f64,
+}
+
+impl StepRecord {
+    fn new(limits: &Limits, dt: f64) -> StepRecord {
+        StepRecord {
+            membrane: step_of(limits.membrane),
+            fill: step_of(limits.fill),
+            wall: step_of(limits.wall),
+            other: step_of(limits.other),
+            min: dt,
+            max: dt,
+        }
+    }
+
+    fn note(&mut self, limits: &Limits, dt: f64) {
+        self.membrane = self.membrane.min(step_of(limits.membrane));
+        self.fill = self.fill.min(step_of(limits.fill));
+        self.wall = self.wall.min(step_of(limits.wall));
+        self.other = self.other.min(step_of(limits.other));
+        self.min = self.min.min(dt);
+        self.max = self.max.max(dt);
+    }
+
+    fn write(&self, stats: &mut SolveStats) {
+        stats.dt_min_s = self.min;
+        stats.dt_max_s = self.max;
+        stats.dt_membrane_s = self.membrane;
+        stats.dt_fill_s = self.fill;
+        stats.dt_wall_s = self.wall;
+        stats.dt_contact_s = self.other;
     }
 }
 
@@ -197,6 +263,7 @@ pub struct Explicit<'m> {
     cavity: Cavity,
     mass: LumpedMass,
     forces: MembraneForces,
+    wall: Option<WallForces>,
     extra: Vec<Box<dyn NodalForce + 'm>>,
 }
 
@@ -233,7 +300,12 @@ impl<'m> Explicit<'m> {
             },
             mass,
             forces: MembraneForces::new(model),
-            extra: Vec::new(),
+            wall: model.wall.as_ref().map(|w| WallForces::new(w, &model.start)),
+            extra: model
+                .wall_contact
+                .iter()
+                .map(|c| Box::new(PenaltyContact::new(c)) as Box<dyn NodalForce + 'm>)
+                .collect(),
         }
     }
 
@@ -246,13 +318,19 @@ impl<'m> Explicit<'m> {
         &self.mass
     }
 
-    /// Stable-step eigenvalue bounds at positions `x` with volume `volume` and gradient `grad_v`.
+    /// Stable-step eigenvalue bounds at positions `x` with volume `volume` and gradient
+    /// `grad_v`; the wall's from the tangents of the last evaluation (which was at `x`).
     pub fn limits(&self, x: &[[f64; 3]], volume: f64, grad_v: &[[f64; 3]]) -> Limits {
         let membrane = element_bounds(self.model, x, &self.mass.element)
             .into_iter()
             .fold(0.0, f64::max);
+        let wall = match (&self.wall, &self.model.wall) {
+            (Some(forces), Some(w)) => forces.stiffness_bound(self.model, w, &self.mass.hex),
+            _ => 0.0,
+        };
         Limits {
             membrane,
+            wall,
             fill: self.cavity.stiffness_bound(volume, grad_v, &self.mass.inverse),
             other: self
                 .extra
@@ -262,7 +340,8 @@ impl<'m> Explicit<'m> {
         }
     }
 
-    /// Membrane energy, volume and all gradients at `x`; extra forces into `other`.
+    /// Membrane and wall energy, volume and all gradients at `x`; extra forces into
+    /// `other`. An inverted wall element makes the energy NaN (the run stops as non-finite).
     fn evaluate(
         &mut self,
         x: &[[f64; 3]],
@@ -270,7 +349,10 @@ impl<'m> Explicit<'m> {
         grad_volume: &mut [[f64; 3]],
         other: &mut [[f64; 3]],
     ) -> (f64, f64) {
-        let eval = self.forces.evaluate(self.model, x, grad_energy, grad_volume);
+        let mut eval = self.forces.evaluate(self.model, x, grad_energy, grad_volume);
+        if let (Some(forces), Some(w)) = (&mut self.wall, &self.model.wall) {
+            eval.energy += forces.evaluate(w, x, grad_energy).unwrap_or(f64::NAN);
+        }
         other.fill([0.0; 3]);
         let extra: f64 = self.extra.iter_mut().map(|f| f.add_force(x, other)).sum();
         (eval.energy + extra, eval.volume)
@@ -282,7 +364,9 @@ impl<'m> Explicit<'m> {
         let model = self.model;
         let s = self.settings.clone();
         let n = model.mesh.nodes.len();
-        let mut x = model.mesh.nodes.clone();
+        // The start: the stress-free reference, or a deflated start whose stabiliser is
+        // referred to it (its membrane law stores no energy there).
+        let mut x = model.start.clone();
         let mut v = vec![[0.0; 3]; n];
         let (mut ge, mut gv, mut fo) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
         let mut stats = SolveStats {
@@ -306,15 +390,17 @@ impl<'m> Explicit<'m> {
             stats: SolveStats::default(),
             contact_forces: Vec::new(),
         };
+        if let Some((_, forces)) = self.contact() {
+            curve.contact_forces.push(vec![0.0; forces.len()]);
+        }
         let delivered_end = ml_to_mm3(s.v_end_ml - model.v0_ml);
         let target = |k: usize| cavity.v_ref + delivered_end * k as f64 / s.output_points as f64;
         let mut next_point = 1;
 
-        let mut limits = self.limits(&x, volume, &gv);
+        let limits = self.limits(&x, volume, &gv);
         let mut dt = limits.step(s.courant);
-        let (mut dt_membrane, mut dt_fill) = (step_of(limits.membrane), step_of(limits.fill));
-        let (mut dt_min, mut dt_max) = (dt, dt);
-        let dt_wave_s = wave_speed_step(model, s.mass_scale);
+        let mut record = StepRecord::new(&limits, dt);
+        let dt_wave_s = self.wave_step();
         let expected_steps = cavity.time_for(delivered_end) / dt;
         let sample_every = ((expected_steps / s.samples as f64) as usize).max(1);
         let mut next_recompute = cavity.v_ref + RECOMPUTE_FRACTION * delivered_end;
@@ -331,7 +417,7 @@ impl<'m> Explicit<'m> {
         loop {
             if steps >= s.max_steps {
                 curve.failure = Some(Failure::StepLimit {
-                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                     steps,
                 });
                 break;
@@ -358,12 +444,21 @@ impl<'m> Explicit<'m> {
             dissipated += alpha * h * twice_kinetic;
             let balance = kinetic + internal + dissipated - work;
             let scale = work.max(kinetic + internal + dissipated);
+            // During the pump's start-up the mark is ten times higher: energies growing as
+            // t³ and up are integrated with an O(1) relative error in the first steps of a
+            // short start-up (a 4 ms tube run reached 0.12 at its 4th step), while an
+            // unstable mode, growing by > 2 a step, passes 0.5 a few steps later.
             if scale > energy_floor {
                 let error = balance.abs() / scale;
                 max_balance = max_balance.max(error);
-                if error > UNSTABLE_BALANCE {
+                let mark = if time < cavity.ramp {
+                    10.0 * UNSTABLE_BALANCE
+                } else {
+                    UNSTABLE_BALANCE
+                };
+                if error > mark {
                     curve.failure = Some(Failure::Unstable {
-                        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                        volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                         time_s: time,
                         error,
                     });
@@ -374,7 +469,7 @@ impl<'m> Explicit<'m> {
                 max_ratio = max_ratio.max(kinetic / internal);
             }
             if taut_volume_ml.is_none() && pressure >= s.taut_pressure {
-                taut_volume_ml = Some(model.v0_ml + mm3_to_ml(volume - model.v_ref));
+                taut_volume_ml = Some(model.v0_ml + mm3_to_ml(volume - model.v_start));
             }
             if steps.is_multiple_of(sample_every) {
                 progress((volume - cavity.v_ref) / delivered_end);
@@ -383,7 +478,7 @@ impl<'m> Explicit<'m> {
                     time_s: time,
                     step: steps,
                     dt_s: dt,
-                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                     fluid_volume_ml: model.v0_ml + mm3_to_ml(fluid - cavity.v_ref),
                     pressure_mmhg: mpa_to_mmhg(pressure),
                     kinetic,
@@ -408,7 +503,7 @@ impl<'m> Explicit<'m> {
             let pressure_next = cavity.pressure(volume_next, cavity.fluid_volume(time));
             if !(volume_next.is_finite() && internal_next.is_finite() && pressure_next.is_finite()) {
                 curve.failure = Some(Failure::NonFinite {
-                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_ref),
+                    volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
                 });
                 break;
             }
@@ -416,16 +511,13 @@ impl<'m> Explicit<'m> {
             while next_point <= s.output_points && volume_next >= target(next_point) {
                 // Linear in time between steps n and n+1: x_n = x_{n+1} − Δt v_{n+1/2}.
                 let theta = (target(next_point) - volume) / (volume_next - volume);
-                let back = (1.0 - theta) * dt;
-                let xs: Vec<[f64; 3]> = x
-                    .iter()
-                    .zip(&v)
-                    .map(|(xa, va)| std::array::from_fn(|i| xa[i] - back * va[i]))
-                    .collect();
                 let ps = pressure + theta * (pressure_next - pressure);
-                curve.points.push(observe_point(model, &xs, ps, 0));
-                curve.states.push(xs);
+                self.record_point(&mut curve, &x, &v, (1.0 - theta) * dt, ps);
                 next_point += 1;
+                if s.p_stop > 0.0 && ps >= s.p_stop {
+                    // As the implicit solver: the first point at or above p_stop ends the run.
+                    next_point = s.output_points + 1;
+                }
             }
             internal = internal_next;
             volume = volume_next;
@@ -434,12 +526,9 @@ impl<'m> Explicit<'m> {
                 break;
             }
             if volume >= next_recompute {
-                limits = self.limits(&x, volume, &gv);
+                let limits = self.limits(&x, volume, &gv);
                 dt = limits.step(s.courant);
-                dt_membrane = dt_membrane.min(step_of(limits.membrane));
-                dt_fill = dt_fill.min(step_of(limits.fill));
-                dt_min = dt_min.min(dt);
-                dt_max = dt_max.max(dt);
+                record.note(&limits, dt);
                 while next_recompute <= volume {
                     next_recompute += RECOMPUTE_FRACTION * delivered_end;
                 }
@@ -447,10 +536,7 @@ impl<'m> Explicit<'m> {
         }
         stats.increments = curve.points.len() - 1;
         stats.steps = steps;
-        stats.dt_min_s = dt_min;
-        stats.dt_max_s = dt_max;
-        stats.dt_membrane_s = dt_membrane;
-        stats.dt_fill_s = dt_fill;
+        record.write(&mut stats);
         stats.simulated_time_s = time;
         stats.max_kinetic_internal_ratio = max_ratio;
         stats.energy_balance_error = max_balance;
@@ -462,6 +548,47 @@ impl<'m> Explicit<'m> {
             dt_wave_s,
             taut_volume_ml,
         }
+    }
+}
+
+impl Explicit<'_> {
+    /// Add the curve point at positions `x` − `back` `v` (linear in time between two steps)
+    /// with pressure `pressure` (MPa).
+    fn record_point(&self, curve: &mut Curve, x: &[[f64; 3]], v: &[[f64; 3]], back: f64, pressure: f64) {
+        let xs: Vec<[f64; 3]> = x
+            .iter()
+            .zip(v)
+            .map(|(xa, va)| std::array::from_fn(|i| xa[i] - back * va[i]))
+            .collect();
+        let mut point = observe_point(self.model, &xs, pressure, 0);
+        // Contact at step n+1 (not interpolated: a node closes within a step).
+        if let Some((summary, forces)) = self.contact() {
+            point.contact = summary;
+            curve.contact_forces.push(forces.to_vec());
+        }
+        curve.points.push(point);
+        curve.states.push(xs);
+    }
+
+    /// Contact totals and per-slave forces of the last evaluation, if the model has contact.
+    fn contact(&self) -> Option<(crate::assembly::ContactSummary, &[f64])> {
+        self.extra.iter().find_map(|f| f.contact())
+    }
+
+    /// Textbook step of the membrane (L_min/c_d) and of the wall (L_min/c_p), the smaller.
+    fn wave_step(&self) -> f64 {
+        let model = self.model;
+        let s = self.settings.mass_scale;
+        let membrane = if model.elements.is_empty() {
+            f64::INFINITY
+        } else {
+            wave_speed_step(model, s)
+        };
+        let wall = model
+            .wall
+            .as_ref()
+            .map_or(f64::INFINITY, |w| wall_wave_step(w, &model.mesh.nodes, s));
+        membrane.min(wall)
     }
 }
 
