@@ -47,7 +47,21 @@
 use super::vec3::{cross, dot, norm, scale, sub, Vec3};
 use crate::material::DualScalar;
 use nalgebra::{U1, U15};
-use num_dual::Dual2SVec64;
+
+/// Gap and gradient over u = (x_s, x0..x3) only (explicit dynamics needs no Hessian).
+pub fn smooth_gap_gradient(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], zeta: [f64; 2]) -> Option<(f64, [f64; 15])> {
+    type D = DualSVec64<15>;
+    let var = |node: usize, c: usize, value: f64| D::from_re(value).derivative(3 * node + c);
+    let xs_d: V<D> = std::array::from_fn(|c| var(0, c, xs[c]));
+    let x_d: [V<D>; 4] = std::array::from_fn(|a| std::array::from_fn(|c| var(a + 1, c, x[a][c])));
+    let patch = SmoothPatch::new(x_d, normals);
+    // One Newton step from the converged ζ* makes its first derivatives exact.
+    let z = patch.newton_step(xs_d, [D::from_re(zeta[0]), D::from_re(zeta[1])])?;
+    let g = patch.gap_at(xs_d, z);
+    let grad = g.eps.unwrap_generic(U15, U1);
+    Some((g.re, std::array::from_fn(|i| grad[i])))
+}
+use num_dual::{Dual2SVec64, DualSVec64};
 
 /// The projection is rejected beyond this in ζ (the face search then picks another face).
 const ZETA_LIMIT: f64 = 1.5;
@@ -315,6 +329,22 @@ mod tests {
                     hess[i][j]
                 );
             }
+        }
+    }
+
+    /// Source: the gradient is the Hessian path's first derivatives. Goal: the first-order
+    /// path (one dual Newton step) gives the same gap and gradient as the second-order one.
+    /// Expected: equal to rounding (1e-14 relative).
+    #[test]
+    fn gradient_path_matches_the_hessian_path() {
+        let (x, n) = cylinder_face(14.0, 0.1, 0.35, -1.0, 1.5);
+        let xs = [12.9, 2.3, 0.4];
+        let (_, z) = smooth_gap(xs, &x, &n, [0.0, 0.0]).unwrap();
+        let (g1, grad1) = smooth_gap_gradient(xs, &x, &n, z).unwrap();
+        let (g2, grad2, _) = smooth_gap_derivatives(xs, &x, &n, z).unwrap();
+        assert!((g1 - g2).abs() < 1e-14);
+        for i in 0..15 {
+            assert!((grad1[i] - grad2[i]).abs() < 1e-14, "{i}");
         }
     }
 

@@ -1,10 +1,13 @@
 //! Penalty contact between the balloon's nodes and the site's lumen faces, forces only.
 //!
 //! Slave i (a free balloon node) meets its nearest lumen face (`contact::FaceGrid`, the
-//! implicit solver's search) at the closest point y(ζ*) (`contact::project`), with the
-//! node-to-surface gap of `contact::gap`: g = r·n on the face, g = sign(r·n)|r| on an edge
-//! or corner, r = y(ζ*) − x_s, n the face normal into the wall. Its gradient over
-//! (x_s, x_0..x_3) is [−ν, N_a ν], ν = n (face) or r/g (edge, corner). The penalty is
+//! implicit solver's search) at the closest point y(ζ*) (`contact::project`). On a
+//! smoothed lumen (`WallContact::smooth`, the default) the gap is the implicit solver's,
+//! `contact::smooth`, with the nodal normals retaken at every evaluation; on a faceted
+//! one it is the node-to-surface gap of `contact::gap`: g = r·n on the face,
+//! g = sign(r·n)|r| on an edge or corner, r = y(ζ*) − x_s, n the face normal into the
+//! wall, with gradient [−ν, N_a ν] over (x_s, x_0..x_3), ν = n (face) or r/g (edge,
+//! corner). The penalty is
 //!
 //! ```text
 //!   E = Σ_i ½ k_i ⟨−g_i⟩²,   f = −∂E/∂x = −k_i g_i ∇g_i   (g_i < 0 only),
@@ -25,19 +28,17 @@
 use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
+use crate::contact::smooth::{nodal_normals, smooth_gap, smooth_gap_gradient};
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
 use rayon::prelude::*;
 
-/// One slave against its nearest face: the gap and its gradient's pieces.
+/// One slave against its nearest face: the gap and its gradient over (x_s, x_0..x_3).
 #[derive(Debug, Clone, Copy)]
 struct SlaveGap {
     face: usize,
     gap: f64,
-    /// ν, the gradient's direction.
-    direction: [f64; 3],
-    /// N_a at the closest point.
-    weights: [f64; 4],
+    grad: [f64; 15],
 }
 
 /// Penalty contact of one balloon-in-site model.
@@ -64,13 +65,22 @@ impl<'m> PenaltyContact<'m> {
         let Ok(grid) = FaceGrid::new(x, &c.faces, c.search_radius) else {
             return vec![None; c.slaves.len()];
         };
+        let normals = if c.smooth { nodal_normals(x, &c.faces) } else { Vec::new() };
         c.slaves
             .par_iter()
             .map(|&s| {
                 let near = grid.nearest(x[s]).ok()??;
                 let face = c.faces[near.face];
-                let patch = Patch::new(&face.map(|n| x[n]));
-                Some(slave_gap(x[s], &patch, &near.projection, near.face))
+                let nodes = face.map(|n| x[n]);
+                if c.smooth {
+                    let n = face.map(|a| normals[a]);
+                    if let Some((_, zeta)) = smooth_gap(x[s], &nodes, &n, near.projection.xi) {
+                        if let Some((gap, grad)) = smooth_gap_gradient(x[s], &nodes, &n, zeta) {
+                            return Some(SlaveGap { face: near.face, gap, grad });
+                        }
+                    }
+                }
+                Some(slave_gap(x[s], &Patch::new(&nodes), &near.projection, near.face))
             })
             .collect()
     }
@@ -91,11 +101,12 @@ fn slave_gap(xs: [f64; 3], patch: &Patch, pr: &crate::contact::Projection, face:
             (g, nu)
         }
     };
+    let weights = shape(pr.xi[0], pr.xi[1]);
+    let coef = [-1.0, weights[0], weights[1], weights[2], weights[3]];
     SlaveGap {
         face,
         gap,
-        direction,
-        weights: shape(pr.xi[0], pr.xi[1]),
+        grad: std::array::from_fn(|p| coef[p / 3] * direction[p % 3]),
     }
 }
 
@@ -111,13 +122,11 @@ impl NodalForce for PenaltyContact<'_> {
             let k = c.penalty[i];
             let lambda = -k * g.gap;
             energy += 0.5 * k * g.gap * g.gap;
-            // f = −k g ∇g = λ ∇g: −λν on the slave, +λ N_a ν on the face's nodes.
+            // f = −∂E/∂x = λ ∇g (on a faceted lumen −λν on the slave, +λ N_a ν on the face).
             let face = c.faces[g.face];
-            for d in 0..3 {
-                force[c.slaves[i]][d] -= lambda * g.direction[d];
-                for (a, &node) in face.iter().enumerate() {
-                    force[node][d] += lambda * g.weights[a] * g.direction[d];
-                }
+            let nodes = [c.slaves[i], face[0], face[1], face[2], face[3]];
+            for p in 0..15 {
+                force[nodes[p / 3]][p % 3] += lambda * g.grad[p];
             }
             self.forces[i] = lambda;
             self.summary.force_n += lambda;
@@ -135,9 +144,8 @@ impl NodalForce for PenaltyContact<'_> {
             let Some(g) = g else { continue };
             let face = c.faces[g.face];
             let nodes = [c.slaves[i], face[0], face[1], face[2], face[3]];
-            let coef = [-1.0, g.weights[0], g.weights[1], g.weights[2], g.weights[3]];
-            // |v_p| = |coef_a ν_d| / √m over the 15 dofs (0 where held).
-            let v = |a: usize, d: usize| (coef[a] * g.direction[d]).abs() * inverse_mass[nodes[a]][d].sqrt();
+            // |v_p| = |∂g/∂u_p| / √m over the 15 dofs (0 where held).
+            let v = |a: usize, d: usize| g.grad[3 * a + d].abs() * inverse_mass[nodes[a]][d].sqrt();
             let sum: f64 = (0..15).map(|p| v(p / 3, p % 3)).sum();
             for p in 0..15 {
                 rows[nodes[p / 3]][p % 3] += c.penalty[i] * v(p / 3, p % 3) * sum;
@@ -168,10 +176,8 @@ mod tests {
             let mine = slave_gap(xs, &patch, &pr, 0);
             let reference = gap_derivatives(xs, &nodes).unwrap();
             assert!((mine.gap - reference.gap).abs() < 1e-12, "{xs:?}");
-            let coef = [-1.0, mine.weights[0], mine.weights[1], mine.weights[2], mine.weights[3]];
             for p in 0..15 {
-                let g = coef[p / 3] * mine.direction[p % 3];
-                assert!((g - reference.grad[p]).abs() < 1e-12, "{xs:?} dof {p}");
+                assert!((mine.grad[p] - reference.grad[p]).abs() < 1e-12, "{xs:?} dof {p}");
             }
         }
     }
