@@ -40,6 +40,7 @@ pub mod model;
 pub mod observe;
 pub mod problem;
 pub mod report;
+pub mod site;
 pub mod solve;
 pub mod units;
 pub mod vec3;

@@ -46,6 +46,15 @@ pub struct Wall {
     /// balloon is inside the site; 0 when the lumen is the cavity). `hexes` carry global
     /// node numbers, `mesh` its own.
     pub first_node: usize,
+    /// Per-hex law with site terms (`site`), empty: `material` everywhere.
+    pub element_materials: Vec<WallMaterial>,
+}
+
+impl Wall {
+    /// The law of hex `k`.
+    pub fn material_of(&self, k: usize) -> &WallMaterial {
+        self.element_materials.get(k).unwrap_or(&self.material)
+    }
 }
 
 /// Which degrees of freedom (3 per node) are unknowns, and their equation numbers.
@@ -104,6 +113,8 @@ pub struct Model {
     pub stabiliser: Option<Stabiliser>,
     /// Balloon-wall contact (a balloon inside a site).
     pub wall_contact: Option<WallContact>,
+    /// Perivascular springs on the wall's outer surface (`site::support`).
+    pub support: Option<crate::site::support::Support>,
 }
 
 /// The residual stiffness ε W_ps of the relaxed law, referred to the start state of a
@@ -258,6 +269,7 @@ fn wall_from_mesh(site: &SiteSpec, hex_mesh: HexMesh, thickness: f64) -> Result<
         material,
         thickness,
         first_node: 0,
+        element_materials: Vec::new(),
     })
 }
 
@@ -307,6 +319,15 @@ fn norm3(v: [f64; 3]) -> f64 {
 impl Model {
     /// Build the balloon model of a problem.
     pub fn from_problem(problem: &Problem) -> Result<Model, ModelError> {
+        let mut model = Model::without_site_terms(problem)?;
+        if let Some(site) = &problem.site {
+            let straight = site.mesh_file.is_empty() && site.surface_file.is_empty() && site.rvot.is_none();
+            crate::site::apply(&mut model, site, straight)?;
+        }
+        Ok(model)
+    }
+
+    fn without_site_terms(problem: &Problem) -> Result<Model, ModelError> {
         match (&problem.site, problem.inflation.cavity) {
             (None, _) => Model::balloon_alone(problem),
             (Some(site), Cavity::Lumen) => {
@@ -550,6 +571,7 @@ impl Model {
             rigid_cylinder: None,
             stabiliser: None,
             wall_contact: None,
+            support: None,
         };
         model.v_ref = model.enclosed_volume(&model.mesh.nodes);
         model.start = model.mesh.nodes.clone();

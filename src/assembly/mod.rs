@@ -16,6 +16,7 @@ use crate::solve::linear::LowerPattern;
 use rayon::prelude::*;
 
 mod contact;
+mod support;
 pub use contact::{contact_candidates, ContactSummary, ContactTerm};
 
 const SKIP: usize = usize::MAX;
@@ -79,6 +80,8 @@ pub struct Assembler {
     obstacle_nodes: Vec<ObstacleNode>,
     /// Balloon–wall contact: multipliers, pattern candidates, last results.
     pub contact: Option<ContactTerm>,
+    /// Perivascular springs' scatter data (`site::support`).
+    support: Option<support::SupportBlocks>,
 }
 
 /// Why an assembly failed (the caller rejects that trial state).
@@ -217,7 +220,6 @@ impl Assembler {
             volume_hess: [[0.0; 12]; 12],
         };
         Assembler {
-            pattern,
             quad_maps,
             quad_dofs,
             caps,
@@ -232,6 +234,11 @@ impl Assembler {
             hex_dofs,
             hex_maps,
             obstacle_nodes,
+            support: model
+                .support
+                .as_ref()
+                .map(|s| support::SupportBlocks::new(model, s, &pattern)),
+            pattern,
             contact,
         }
     }
@@ -295,14 +302,16 @@ impl Assembler {
                 .zip(self.hex_alpha.par_iter_mut())
                 .zip(self.hex_x.par_iter_mut())
                 .zip(wall.hexes.par_iter())
-                .try_for_each(|(((w, alpha), x_last), h)| {
+                .enumerate()
+                .try_for_each(|(k, (((w, alpha), x_last), h))| {
                     let xe = h.nodes.map(|n| x[n]);
+                    let material = wall.material_of(k);
                     let mut next = h.predict_alpha(alpha, w, x_last, &xe);
                     if relax {
-                        h.relax_alpha(&xe, &mut next, &wall.material, ALPHA_TOL)?;
+                        h.relax_alpha(&xe, &mut next, material, ALPHA_TOL)?;
                     }
                     // the state (α, x_last, a, A) changes only on a successful evaluation
-                    h.energy_grad_hess(&xe, &next, &wall.material, w)?;
+                    h.energy_grad_hess(&xe, &next, material, w)?;
                     (*alpha, *x_last) = (next, xe);
                     Ok::<(), HexError>(())
                 })?;
@@ -342,6 +351,9 @@ impl Assembler {
                     }
                 }
             }
+        }
+        if let (Some(blocks), Some(s)) = (&self.support, &model.support) {
+            blocks.add(model, s, x, out);
         }
         if let Some((cylinder, k)) = &model.rigid_cylinder {
             self.add_obstacle_penalty(cylinder, *k, x, out);

@@ -9,7 +9,9 @@
 //! The same factor gives dp/dV = 1/(∇Vᵀb) and dx/dV = b/(∇Vᵀb) (for Hermite
 //! interpolation between solved volumes). ∂r/∂θ is the partial derivative at fixed
 //! (x, p): by central differences of the assembled residual in θ (step 1e-6 relative,
-//! truncation ~1e-12 relative; exact for the thickness, on which r is linear).
+//! truncation ~1e-12 relative; exact for the thickness, on which r is linear). A parameter
+//! at the lower end of its valid range (a support k = 0, stiffening β = 0) takes the
+//! forward difference (r(θ + h) − r(θ))/h instead: exact for those, on which r is linear.
 //! `inflation.v0_ml` only moves the target: V̄ = V_ref + (V_recorded − V0), so
 //! dV̄/dV0 = −1 ml and ∂r/∂θ = 0. The diameter derivative follows the current extreme
 //! points of the section (`observe::extreme`). At the start point (p = 0, slack) all
@@ -62,6 +64,7 @@ const V0_PATH: &str = "inflation.v0_ml";
 
 /// A parameter's perturbed models for the central difference of the residual.
 struct Perturbed {
+    /// The difference's denominator: 2h central, h forward.
     step: f64,
     models: Option<(Model, Model, Assembler, Assembler)>,
 }
@@ -93,7 +96,15 @@ fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, S
             message: e.to_string(),
         })
     };
-    let (plus, minus) = (build(value + step)?, build(value - step)?);
+    // Below the valid range (θ − h rejected as input): forward difference from θ.
+    let (plus, (minus, span)) = (
+        build(value + step)?,
+        match build(value - step) {
+            Ok(m) => (m, 2.0 * step),
+            Err(SensitivityError::Problem(_)) => (build(value)?, step),
+            Err(e) => return Err(e),
+        },
+    );
     if plus.mesh.nodes != base.mesh.nodes || minus.mesh.nodes != base.mesh.nodes {
         return Err(SensitivityError::ChangesMesh { path: path.into() });
     }
@@ -103,7 +114,7 @@ fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, S
     ap.set_relax_modes(true);
     am.set_relax_modes(true);
     Ok(Perturbed {
-        step,
+        step: span,
         models: Some((plus, minus, ap, am)),
     })
 }
@@ -123,7 +134,7 @@ fn residual_derivative(p: &mut Perturbed, x: &[[f64; 3]], pressure: f64) -> Resu
         .map(|i| {
             let rp = out_p.grad_energy[i] - pressure * out_p.grad_volume[i];
             let rm = out_m.grad_energy[i] - pressure * out_m.grad_volume[i];
-            (rp - rm) / (2.0 * p.step)
+            (rp - rm) / p.step
         })
         .collect())
 }

@@ -7,6 +7,7 @@
 
 pub mod params;
 pub mod schema;
+mod site_checks;
 
 pub use params::{param_entries, set_param, split_assignment, ParamEntry};
 pub use schema::*;
@@ -213,6 +214,7 @@ impl Problem {
             inf.increments.to_string(),
         )?;
         if let Some(site) = &self.site {
+            site_checks::check_site_terms(site, file)?;
             let w = &site.wall;
             check(
                 positive(w.e),

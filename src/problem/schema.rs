@@ -149,6 +149,12 @@ pub struct SiteSpec {
     pub wall_layers: usize,
     /// Contact of the balloon with the wall's lumen (inflation.cavity = "balloon").
     pub contact: WallContactSpec,
+    /// Perivascular elastic foundation on the wall's outer surface (`site::support`).
+    pub support: SupportSpec,
+    /// A stiffer band of the wall along z (`site::band`).
+    pub band: BandSpec,
+    /// Axial pre-stretch λ_z of the site before inflation, ends held (`site::prestretch`).
+    pub prestretch: f64,
 }
 
 impl Default for SiteSpec {
@@ -162,6 +168,35 @@ impl Default for SiteSpec {
             wall_thickness: 1.2,
             wall_layers: 2,
             contact: WallContactSpec::default(),
+            support: SupportSpec::default(),
+            band: BandSpec::default(),
+            prestretch: 1.0,
+        }
+    }
+}
+
+/// Normal springs on the wall's outer surface: stiffness per area k, MPa/mm (0: none).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SupportSpec {
+    pub k: f64,
+}
+
+/// E(z) = E (1 + factor s(z)), s a smooth plateau of centre `z_mm` and width `width_mm`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BandSpec {
+    pub factor: f64,
+    pub z_mm: f64,
+    pub width_mm: f64,
+}
+
+impl Default for BandSpec {
+    fn default() -> Self {
+        BandSpec {
+            factor: 0.0,
+            z_mm: 0.0,
+            width_mm: 10.0,
         }
     }
 }
@@ -282,6 +317,8 @@ pub struct WallSpec {
     pub incompatible_modes: bool,
     /// Mean dilatation against volumetric locking.
     pub mean_dilatation: bool,
+    /// Strain stiffening β: W += β E (tr E²)², E the Green–Lagrange strain (`site::stiffening`).
+    pub stiffening: f64,
 }
 
 /// A straight tube along z, centred at z = 0, ends held.
@@ -305,6 +342,7 @@ impl Default for WallSpec {
             law: "hencky".into(),
             incompatible_modes: true,
             mean_dilatation: false,
+            stiffening: 0.0,
         }
     }
 }

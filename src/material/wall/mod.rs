@@ -38,6 +38,7 @@
 mod closed_form;
 pub mod hencky;
 pub mod neo_hookean;
+pub mod site_terms;
 pub mod svk;
 pub mod sym;
 
@@ -46,6 +47,7 @@ mod tests;
 
 use nalgebra::{Const, U1};
 use num_dual::{Dual2SVec64, DualNum};
+pub use site_terms::SiteTerms;
 use std::fmt;
 use std::str::FromStr;
 
@@ -127,6 +129,8 @@ pub struct WallMaterial {
     mu: f64,
     kappa: f64,
     lambda: f64,
+    /// Stiffening, pre-stretch and modulus factor of a site (`site_terms`).
+    terms: SiteTerms,
 }
 
 impl WallMaterial {
@@ -147,7 +151,19 @@ impl WallMaterial {
             mu,
             kappa,
             lambda: kappa - 2.0 * mu / 3.0,
+            terms: SiteTerms::IDENTITY,
         })
+    }
+
+    /// The same law with site terms (`site_terms`): W = f/det G [W₀(GCG) + β E (tr E²)²].
+    /// The mean-dilatation variant takes the factor f only (the model rejects the rest).
+    pub fn with_terms(mut self, terms: SiteTerms) -> Self {
+        self.terms = terms;
+        self
+    }
+
+    pub fn terms(&self) -> SiteTerms {
+        self.terms
     }
 
     pub fn law(&self) -> WallLaw {
@@ -169,8 +185,18 @@ impl WallMaterial {
         self.lambda
     }
 
-    /// W(c) for any scalar (f64 or a num-dual number).
+    /// W(c) for any scalar (f64 or a num-dual number), site terms included.
     pub fn energy<D: DualNum<Primitive = f64> + Copy>(&self, c: [D; 6]) -> Result<D, WallError> {
+        if self.terms.is_identity() {
+            return self.base_energy(c);
+        }
+        let ce = self.terms.elastic_c(c);
+        let i2 = site_terms::tr_e2(ce);
+        Ok((self.base_energy(ce)? + i2 * i2 * (self.terms.stiffening * self.e)) * self.terms.weight())
+    }
+
+    /// W₀(c) of the base law alone.
+    fn base_energy<D: DualNum<Primitive = f64> + Copy>(&self, c: [D; 6]) -> Result<D, WallError> {
         let det = positive_det(c)?;
         let ln_j = det.ln() * 0.5;
         match self.law {
@@ -187,11 +213,12 @@ impl WallMaterial {
     pub fn energy_dilated<D: DualNum<Primitive = f64> + Copy>(&self, c: [D; 6], theta: D) -> Result<D, WallError> {
         let det = positive_det(c)?;
         let ln_theta = positive_ln(theta)?;
-        match self.law {
-            WallLaw::Hencky => Ok(hencky::isochoric(self.mu, c, det)? + self.volumetric(ln_theta)),
-            WallLaw::NeoHookean => Ok(neo_hookean::isochoric(self.mu, c, det) + self.volumetric(ln_theta)),
-            WallLaw::Svk => Ok(svk::energy(self.lambda, self.mu, modified(c, det, theta))),
-        }
+        let w = match self.law {
+            WallLaw::Hencky => hencky::isochoric(self.mu, c, det)? + self.volumetric(ln_theta),
+            WallLaw::NeoHookean => neo_hookean::isochoric(self.mu, c, det) + self.volumetric(ln_theta),
+            WallLaw::Svk => svk::energy(self.lambda, self.mu, modified(c, det, theta)),
+        };
+        Ok(w * self.terms.factor)
     }
 
     /// W(C̃) evaluated literally for every law: the reference that
@@ -199,7 +226,7 @@ impl WallMaterial {
     pub fn energy_modified<D: DualNum<Primitive = f64> + Copy>(&self, c: [D; 6], theta: D) -> Result<D, WallError> {
         let det = positive_det(c)?;
         positive_ln(theta)?;
-        self.energy(modified(c, det, theta))
+        Ok(self.base_energy(modified(c, det, theta))? * self.terms.factor)
     }
 
     /// (κ/2)(ln J)² from ln J.
@@ -210,7 +237,10 @@ impl WallMaterial {
     /// W, ∂W/∂c, ∂²W/∂c² (convention in the module doc), by the closed forms of
     /// `closed_form` (the hex8 wall's hot path).
     pub fn energy_grad_hess(&self, c: [f64; 6]) -> Result<WallEval<6>, WallError> {
-        self.closed_form(c)
+        if self.terms.is_identity() {
+            return self.closed_form(c);
+        }
+        site_terms::compose(&self.terms, self.e, c, |ce| self.closed_form(ce))
     }
 
     /// The same by second-order duals through [`Self::energy`]: the reference that the
