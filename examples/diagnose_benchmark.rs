@@ -13,6 +13,16 @@
 //! `sizing diagnose problems/ptsx405_free.toml --recording DIR/recordings/rec_NN.csv
 //!  --set balloon.n_around=24 --set balloon.element_length=4.0 --out DIR/out/rec_NN`
 //! writes (the same library call).
+//!
+//! `SIZING_BENCH_SITE=1` benchmarks the site candidates instead, on the lumen-filled tube
+//! of study test 2 (problems/tube_compliance.toml, filled to 99.24 mmHg; the balloon in
+//! the site waits for robust contact): fit mesh SIZING_BENCH_FIT, truth SIZING_BENCH_TRUTH
+//! as "n_around,n_along,n_radial" (default "24,20,2" and "32,30,3"); effects per
+//! repetition r = 0, 1: support k = 0.0005, 0.001 MPa/mm (8 %, 15 % of the wall's
+//! E h/R² = 0.0066), stiffening β = 0.1, 0.2, a stiff band of factor 0.5 at the section /
+//! 1.0 centred 8 mm from it (width 10 mm), pre-stretch λ = 1.15, 1.3. Each diagnosis is
+//! `sizing diagnose problems/tube_compliance.toml --recording REC --set
+//! site.tube.n_around=24 --set site.tube.n_along=20 --set site.tube.n_radial=2`.
 
 use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{diagnose, DiagnoseOptions};
@@ -27,6 +37,60 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 const PROBLEM: &str = include_str!("../problems/ptsx405_free.toml");
+const TUBE: &str = include_str!("../problems/tube_compliance.toml");
+
+/// The benchmark's problem file and its name.
+fn problem_text() -> (&'static str, &'static str) {
+    if site_mode() {
+        (TUBE, "tube_compliance.toml")
+    } else {
+        (PROBLEM, "ptsx405_free.toml")
+    }
+}
+
+fn site_mode() -> bool {
+    std::env::var("SIZING_BENCH_SITE").is_ok_and(|v| v == "1")
+}
+
+/// Tube mesh overrides from "n_around,n_along,n_radial".
+fn tube_mesh(name: &str, default: &str) -> Vec<String> {
+    let text = std::env::var(name).unwrap_or_else(|_| default.into());
+    let v: Vec<&str> = text.split(',').map(str::trim).collect();
+    assert_eq!(v.len(), 3, "{name}: n_around,n_along,n_radial");
+    vec![
+        format!("site.tube.n_around={}", v[0]),
+        format!("site.tube.n_along={}", v[1]),
+        format!("site.tube.n_radial={}", v[2]),
+        "output.vtk_every=0".into(),
+    ]
+}
+
+/// The site candidates' planted effects (DESIGN.md ids) at repetition `r`.
+fn site_cases(r: usize) -> Vec<(String, Vec<String>)> {
+    let pick = |a: f64, b: f64| if r.is_multiple_of(2) { a } else { b };
+    let band_z = pick(0.0, 8.0);
+    vec![
+        (
+            "support".into(),
+            vec![format!("site.support.k={}", pick(0.0005, 0.001))],
+        ),
+        (
+            "stiffening".into(),
+            vec![format!("site.wall.stiffening={}", pick(0.1, 0.2))],
+        ),
+        (
+            "stiff_band".into(),
+            vec![
+                format!("site.band.factor={}", pick(0.5, 1.0)),
+                format!("site.band.z_mm={band_z}"),
+            ],
+        ),
+        (
+            "prestretch".into(),
+            vec![format!("site.prestretch={}", pick(1.15, 1.3))],
+        ),
+    ]
+}
 
 fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
     std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
@@ -45,10 +109,12 @@ fn mesh(name: &str, default: &str) -> Vec<String> {
 /// increments), read through its measurement chain, with noise.
 fn record(sets: &[String], seed: u64) -> Result<Recording, String> {
     let mut last = String::new();
-    for increments in [6, 8, 10] {
+    let tries: &[usize] = if site_mode() { &[30, 40, 24] } else { &[6, 8, 10] };
+    for &increments in tries {
         let mut all = sets.to_vec();
         all.push(format!("inflation.increments={increments}"));
-        let p = Problem::from_toml(PROBLEM, "ptsx405_free.toml", &all).map_err(|e| e.to_string())?;
+        let (text, name) = problem_text();
+        let p = Problem::from_toml(text, name, &all).map_err(|e| e.to_string())?;
         let model = Model::from_problem(&p).map_err(|e| e.to_string())?;
         let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&p), &mut |_| {});
         if let Some(f) = &curve.failure {
@@ -63,17 +129,16 @@ fn record(sets: &[String], seed: u64) -> Result<Recording, String> {
     Err(last)
 }
 
-fn main() {
-    let reps: usize = env_or("SIZING_BENCH_REPS", 2);
-    let n_clean: usize = env_or("SIZING_BENCH_CLEAN", 4);
-    let dir = PathBuf::from(std::env::var("SIZING_BENCH_DIR").unwrap_or_else(|_| "target/diagnose_bench".into()));
-    let fit_mesh = mesh("SIZING_BENCH_FIT", "24,4.0");
-    let truth_mesh = mesh("SIZING_BENCH_TRUTH", "32,3.0");
-    std::fs::create_dir_all(dir.join("recordings")).expect("bench dir");
+/// The planted effects (label, overrides), `reps` per effect, then `n_clean` clean ones.
+fn cases(reps: usize, n_clean: usize) -> Vec<(String, Vec<String>)> {
     let v0 = 69.75;
     let v_end = 83.55;
     let mut cases: Vec<(String, Vec<String>)> = Vec::new();
     for r in 0..reps {
+        if site_mode() {
+            cases.extend(site_cases(r));
+            continue;
+        }
         let sign = if r % 2 == 0 { 1.0 } else { -1.0 };
         cases.push((
             "pressure_offset".into(),
@@ -98,10 +163,27 @@ fn main() {
     for _ in 0..n_clean {
         cases.push(("none".into(), Vec::new()));
     }
+    cases
+}
+
+fn main() {
+    let reps: usize = env_or("SIZING_BENCH_REPS", 2);
+    let n_clean: usize = env_or("SIZING_BENCH_CLEAN", 4);
+    let dir = PathBuf::from(std::env::var("SIZING_BENCH_DIR").unwrap_or_else(|_| "target/diagnose_bench".into()));
+    let (fit_mesh, truth_mesh) = if site_mode() {
+        let mut fit = tube_mesh("SIZING_BENCH_FIT", "24,20,2");
+        fit.push("inflation.increments=12".into());
+        (fit, tube_mesh("SIZING_BENCH_TRUTH", "32,30,3"))
+    } else {
+        (mesh("SIZING_BENCH_FIT", "24,4.0"), mesh("SIZING_BENCH_TRUTH", "32,3.0"))
+    };
+    std::fs::create_dir_all(dir.join("recordings")).expect("bench dir");
+    let cases = cases(reps, n_clean);
     let mut labels = String::from("recording,effect,sets,seed\n");
     let mut confusion: BTreeMap<(String, String), usize> = BTreeMap::new();
     let mut rows = Vec::new();
-    let problem = Problem::from_toml(PROBLEM, "ptsx405_free.toml", &fit_mesh).expect("fit problem");
+    let (text, file) = problem_text();
+    let problem = Problem::from_toml(text, file, &fit_mesh).expect("fit problem");
     for (k, (effect, sets)) in cases.iter().enumerate() {
         let name = format!("rec_{k:02}");
         let seed = 5000 + k as u64;
@@ -161,15 +243,22 @@ fn main() {
             verdict_h.map_or(0.0, |h| h.delta_aic),
         ));
     }
-    let effects = ["pressure_offset", "line_compliance", "v0", "balloon_thickness", "none"];
-    let named = [
-        "pressure_offset",
-        "line_compliance",
-        "v0",
-        "balloon_thickness",
-        "none",
-        "error",
-    ];
+    let site = ["support", "stiffening", "stiff_band", "prestretch"];
+    let observed = ["pressure_offset", "line_compliance", "v0"];
+    let effects: Vec<&str> = if site_mode() {
+        site.iter().chain(&["none"]).copied().collect()
+    } else {
+        observed.iter().chain(&["balloon_thickness", "none"]).copied().collect()
+    };
+    let named: Vec<&str> = if site_mode() {
+        site.iter()
+            .chain(&observed)
+            .chain(&["none", "error"])
+            .copied()
+            .collect()
+    } else {
+        effects.iter().chain(&["error"]).copied().collect()
+    };
     let mut table = format!(
         "| truth \\ named | {} |\n|---|{}\n",
         named.join(" | "),

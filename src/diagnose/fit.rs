@@ -169,7 +169,9 @@ impl FitProblem<'_> {
                 }
             }
         }
+        // Up to the recording's last volume, whatever pressure the trial needs there.
         sets.push(format!("inflation.v_end_ml={v_last:e}"));
+        sets.push("inflation.p_stop_mmhg=0".into());
         let problem = self.problem.with_overrides(&sets, "problem")?;
         // The increment count does not enter the model: built once for every retry.
         let model = Model::from_problem(&problem).map_err(|e| FitError::Model {

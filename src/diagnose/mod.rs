@@ -419,15 +419,26 @@ pub struct Bias {
     pub rms_sigma: [f64; 2],
 }
 
-/// The control problem: the balloon's mesh refined by `CONTROL_RATIO` (n_around kept
-/// even); None for a site (its wall mesh would need its own control, not built).
+/// The control problem: the mesh refined by `ratio` — the balloon's (n_around kept
+/// even), or a generated tube's wall (n_around a multiple of 4 so that nodes stay on the
+/// AP and LAT axes, n_along and n_radial scaled); None for other sites (an imported or
+/// phantom wall would need its own refinement rule, not built).
 fn control_problem(problem: &Problem, ratio: f64) -> Option<Problem> {
-    if problem.site.is_some() {
-        return None;
-    }
     let mut p = problem.clone();
-    p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * ratio / 2.0).round() as usize).max(4);
-    p.balloon.element_length /= ratio;
+    let scale = |n: usize, multiple: usize| multiple * ((n as f64 * ratio / multiple as f64).round() as usize).max(1);
+    match &mut p.site {
+        None => {
+            p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * ratio / 2.0).round() as usize).max(4);
+            p.balloon.element_length /= ratio;
+        }
+        Some(site) if site.mesh_file.is_empty() && site.surface_file.is_empty() && site.rvot.is_none() => {
+            let t = &mut site.tube;
+            t.n_around = scale(t.n_around, 4).max(8);
+            t.n_along = scale(t.n_along, 1);
+            t.n_radial = scale(t.n_radial, 1);
+        }
+        Some(_) => return None,
+    }
     Some(p)
 }
 
@@ -521,7 +532,7 @@ fn judge(
     let away = own.iter().all(|p| {
         let null = cparams.iter().find(|c| c.path == p.path).map_or(0.0, |c| c.null);
         // A value stuck at its box has no trustworthy interval.
-        !p.at_bound && (p.lower95 > null || p.upper95 < null)
+        !p.at_bound && (null.is_nan() || p.lower95 > null || p.upper95 < null)
     });
     let summary = FitSummary::new(fit);
     let significant = p_value < threshold;

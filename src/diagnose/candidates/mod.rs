@@ -11,11 +11,19 @@
 mod balloon_thickness;
 mod line_compliance;
 mod pressure_offset;
+mod prestretch;
+mod stiff_band;
+mod stiffening;
+mod support;
 mod v0;
 
 pub use balloon_thickness::BalloonThickness;
 pub use line_compliance::LineCompliance;
 pub use pressure_offset::PressureOffset;
+pub use prestretch::{Prestretch, PRESTRETCH_PATH};
+pub use stiff_band::{StiffBand, FACTOR_PATH};
+pub use stiffening::{Stiffening, STIFFENING_PATH};
+pub use support::{Support, SUPPORT_PATH};
 pub use v0::{V0, V0_PATH};
 
 use crate::problem::Problem;
@@ -30,7 +38,8 @@ pub enum Enters {
 }
 
 /// One parameter of a candidate: its path, where the fit starts, the value that means
-/// "no effect", and the box the fit stays in (in the path's own unit).
+/// "no effect" (NaN for a location such as a band's centre, which has none), and the
+/// box the fit stays in (in the path's own unit).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CandidateParam {
     pub path: String,
@@ -60,5 +69,9 @@ pub fn all() -> Vec<Box<dyn Candidate>> {
         Box::new(LineCompliance),
         Box::new(V0),
         Box::new(BalloonThickness),
+        Box::new(Support),
+        Box::new(Stiffening),
+        Box::new(StiffBand),
+        Box::new(Prestretch),
     ]
 }
