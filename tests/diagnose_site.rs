@@ -1,0 +1,130 @@
+//! Diagnosis of site effects (issue 7) on the lumen-filled tube (balloon-in-site contact
+//! is not robust yet).
+//!
+//! Source: issue 7. Goals: the pipeline names a planted stiff band (the site effect with
+//! its own signature: the diameter lags while the pressure barely changes), keeps a
+//! planted perivascular support among the explanations it cannot tell apart, and names
+//! nothing on clean data (sensitivities: tests/site_sensitivities.rs).
+//! Set-up: a coarse tube (16 around, 12 along, 1 through the wall: ~0.15 s a curve) filled
+//! from 18.8 to 30 ml in 6 increments; recordings made on that mesh (no discretisation
+//! control), σ = 1 mmHg and 0.2 mm.
+
+use sizing::diagnose::{diagnose, DiagnoseOptions};
+use sizing::inverse::compare::ModelCurve;
+use sizing::inverse::curve_sensitivities;
+use sizing::inverse::synthetic::synthetic_observed;
+use sizing::inverse::Recording;
+use sizing::problem::{ObservationSpec, Problem};
+use sizing::solve::ImplicitSettings;
+use sizing::{solve_implicit, Curve, Model};
+
+fn tube(extra: &[String]) -> Problem {
+    let mut sets: Vec<String> = [
+        "site.tube.n_around=16",
+        "site.tube.n_along=12",
+        "site.tube.n_radial=1",
+        // to ~100 mmHg without a site effect (K̃ stays positive definite, so the Jacobian
+        // is exact: tests/site_sensitivities.rs)
+        "inflation.v_end_ml=28",
+        "inflation.p_stop_mmhg=0",
+        "inflation.increments=6",
+        "solver.newton_tol=1e-11",
+        "solver.volume_tol=1e-13",
+        "output.vtk_every=0",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    sets.extend_from_slice(extra);
+    Problem::from_toml(
+        include_str!("../problems/tube_compliance.toml"),
+        "tube_compliance.toml",
+        &sets,
+    )
+    .unwrap()
+}
+
+fn solve(problem: &Problem) -> (Model, Curve) {
+    let model = Model::from_problem(problem).unwrap();
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    (model, curve)
+}
+
+fn recording(extra: &[String], seed: u64) -> Recording {
+    let problem = tube(extra);
+    let (model, curve) = solve(&problem);
+    let sens = curve_sensitivities(&problem, &model, &curve, &[]).unwrap();
+    synthetic_observed(
+        &ModelCurve::new(&curve, &sens),
+        50,
+        1.0,
+        0.2,
+        seed,
+        &ObservationSpec::default(),
+    )
+}
+
+/// The recordings come from the fit mesh itself: no discretisation error to allow for.
+fn options() -> DiagnoseOptions {
+    DiagnoseOptions {
+        discretisation_control: false,
+        ..DiagnoseOptions::default()
+    }
+}
+
+fn summary(d: &sizing::diagnose::Diagnosis) -> Vec<(String, f64, bool)> {
+    d.hypotheses
+        .iter()
+        .map(|h| (h.effect.clone(), h.delta_aic, h.passes))
+        .collect()
+}
+
+#[test]
+fn the_pipeline_names_a_planted_stiff_band_and_nothing_on_clean_data() {
+    let problem = tube(&[]);
+    // Twice as stiff over 10 mm at the section: the section's diameter lags by ~0.8 mm
+    // (4 σ) at 22 ml while the pressure rises by a few mmHg.
+    let rec = recording(&["site.band.factor=1".into()], 31);
+    let d = diagnose(&problem, &rec, &options()).unwrap();
+    eprintln!(
+        "band: verdict {} equivalent {:?}: {:?}",
+        d.verdict,
+        d.equivalent,
+        summary(&d)
+    );
+    assert_eq!(d.verdict, "stiff_band", "{:?}", summary(&d));
+    let h = &d.hypotheses[0];
+    let a = h.params["site.band.factor"];
+    assert!((a - 1.0).abs() < 0.2, "fitted factor {a}");
+    let clean = recording(&[], 32);
+    let d = diagnose(&problem, &clean, &options()).unwrap();
+    eprintln!("clean: verdict {}: {:?}", d.verdict, summary(&d));
+    assert_eq!(d.verdict, "none", "{:?}", summary(&d));
+}
+
+#[test]
+fn a_planted_support_is_named_or_kept_equivalent_with_a_separating_measurement() {
+    let problem = tube(&[]);
+    // k = 0.003 MPa/mm, 45 % of this wall's E h/R² at small strain. With E refitted, what
+    // is left of a linear foundation is an upward bend of p(V), which strain stiffening
+    // also makes: the two may come out equivalent; then the report must say where they
+    // differ.
+    let rec = recording(&["site.support.k=0.003".into()], 21);
+    let d = diagnose(&problem, &rec, &options()).unwrap();
+    eprintln!(
+        "support: verdict {} equivalent {:?}: {:?}",
+        d.verdict,
+        d.equivalent,
+        summary(&d)
+    );
+    let named = d.verdict == "support" || d.equivalent.iter().any(|e| e == "support");
+    assert!(named, "{:?}", summary(&d));
+    if d.verdict == "support" {
+        let k = d.hypotheses[0].params["site.support.k"];
+        assert!((k / 0.003 - 1.0).abs() < 0.3, "fitted k = {k}");
+    }
+    if !d.equivalent.is_empty() {
+        assert!(!d.separation.is_empty(), "equivalent without a separating measurement");
+    }
+}
