@@ -22,6 +22,8 @@
 //! - `inverse`: recordings, sensitivities, identification, the measurement chain.
 //! - `diagnose`: baseline fit, mismatch localisation, candidate physics, model selection.
 //! - `report`: CSV/JSON writers and VTK for ParaView.
+//! - `site`: site physics by path: perivascular support, stiff band, pre-stretch (strain
+//!   stiffening lives with the wall laws, `material::wall::site_terms`).
 
 // Element and material kernels index several small arrays with one loop variable;
 // iterator chains would hide the tensor index notation of the module docs.

@@ -5,7 +5,7 @@
 //! `site.prestretch`) equal finite differences of whole solves, also at the null values
 //! where the sensitivity takes a forward difference (k = 0, β = 0).
 //! Set-up: a coarse tube (16 around, 12 along, 1 through the wall: ~0.15 s a curve) filled
-//! from 18.8 to 28 ml in 6 increments.
+//! from 18.8 to 30 ml in 6 increments.
 
 use sizing::inverse::curve_sensitivities;
 use sizing::problem::Problem;
@@ -17,10 +17,10 @@ fn tube(extra: &[String]) -> Problem {
         "site.tube.n_around=16",
         "site.tube.n_along=12",
         "site.tube.n_radial=1",
-        // Up to 28 ml (~110 mmHg with k = 0.002): beyond, K̃ turns indefinite on this
-        // tube and the sensitivities' Cholesky needs a shift of 1e-2, which makes them
-        // inexact (5 % in dd/dk at 30 ml, measured; notes/diagnosis.md).
-        "inflation.v_end_ml=28",
+        // Past ~28 ml (~110 mmHg with k = 0.002) K̃ turns indefinite on this tube: the
+        // last points check the MINRES path of the sensitivities (without it dd/dk was
+        // 5 % off at 30 ml, measured).
+        "inflation.v_end_ml=30",
         "inflation.p_stop_mmhg=0",
         "inflation.increments=6",
         "solver.newton_tol=1e-11",

@@ -4,6 +4,7 @@
 pub mod compare;
 pub mod identify;
 pub mod laplace;
+pub mod minres;
 pub mod observation;
 pub mod recording;
 pub mod sensitivity;

@@ -16,13 +16,20 @@
 //! dV̄/dV0 = −1 ml and ∂r/∂θ = 0. The diameter derivative follows the current extreme
 //! points of the section (`observe::extreme`). At the start point (p = 0, slack) all
 //! sensitivities are reported as zero.
+//!
+//! Where K̃ is indefinite (a tube past its pressure-control limit point: the bordered
+//! system is still regular under volume control) the Cholesky factor needs a shift larger
+//! than the floor; the solves with K̃ are then MINRES iterations preconditioned by that
+//! shifted factor (`minres`), so the sensitivities stay exact.
 
+use super::minres::minres;
 use crate::assembly::Assembler;
 use crate::model::Model;
 use crate::observe::extreme::{diameter_derivatives, extreme_points};
 use crate::observe::section::{mesh_size, SECTION_REL_TOL};
 use crate::problem::{Problem, ProblemError};
 use crate::solve::implicit::{state_from_positions, Newton};
+use crate::solve::linear::LowerPattern;
 use crate::solve::Curve;
 use crate::units::{mmhg_to_mpa, mpa_to_mmhg, MM3_PER_ML};
 
@@ -153,6 +160,28 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// K̃⁻¹ rhs in place at the last factor: directly when it is K̃'s own (floor shift), else
+/// by MINRES preconditioned with the shifted factor (K̃ indefinite).
+fn solve_tangent(newton: &mut Newton, pattern: &LowerPattern, shifted: bool, rhs: &mut [f64]) {
+    if !shifted {
+        newton.solve_factored(rhs);
+        return;
+    }
+    let matrix = newton.assembled().matrix.clone();
+    let x = minres(
+        rhs,
+        &mut |v: &[f64], out: &mut [f64]| pattern.symmetric_mul(&matrix, v, out),
+        &mut |r: &mut [f64]| newton.solve_factored(r),
+        MINRES_TOL,
+        MINRES_MAX_ITER,
+    );
+    rhs.copy_from_slice(&x);
+}
+
+/// MINRES stops at this relative preconditioned residual (the solves' own accuracy).
+const MINRES_TOL: f64 = 1e-13;
+const MINRES_MAX_ITER: usize = 200;
+
 /// Sensitivities of every point of `curve` (solved on `model`, built from `problem`).
 pub fn curve_sensitivities(
     problem: &Problem,
@@ -178,17 +207,19 @@ pub fn curve_sensitivities(
         dd_dv: vec![0.0; n_points],
     };
     let mut newton = Newton::new(model, problem.solver.regularisation);
+    let pattern = Assembler::new(model).pattern().clone();
     let tol = SECTION_REL_TOL * mesh_size(&model.mesh.nodes, &model.edges);
     for k in 1..n_points {
         let x = &curve.states[k];
         let pressure = mmhg_to_mpa(curve.points[k].pressure_mmhg);
         let state = state_from_positions(model, x, pressure);
-        newton
+        let shift = newton
             .factor_at(&state)
             .map_err(|_| SensitivityError::Indefinite { point: k })?;
+        let shifted = shift > problem.solver.regularisation;
         let grad_v = newton.assembled().grad_volume.clone();
         let mut b = grad_v.clone();
-        newton.solve_factored(&mut b);
+        solve_tangent(&mut newton, &pattern, shifted, &mut b);
         let gb = dot(&grad_v, &b);
         let extremes = extreme_points(x, &model.edges, model.section_z, tol);
         let diameter_change = |dx_free: &[f64]| -> f64 {
@@ -205,7 +236,7 @@ pub fn curve_sensitivities(
                 (vec![0.0; b.len()], -MM3_PER_ML)
             } else {
                 let mut a: Vec<f64> = residual_derivative(param, x, pressure)?.iter().map(|v| -v).collect();
-                newton.solve_factored(&mut a);
+                solve_tangent(&mut newton, &pattern, shifted, &mut a);
                 (a, 0.0)
             };
             let dp = (target_change - dot(&grad_v, &a)) / gb;
