@@ -134,7 +134,8 @@ fn cases(reps: usize, n_clean: usize) -> Vec<(String, Vec<String>)> {
     let v0 = 69.75;
     let v_end = 83.55;
     let mut cases: Vec<(String, Vec<String>)> = Vec::new();
-    for r in 0..reps {
+    // SIZING_BENCH_REP_FROM skips the first repetitions (to extend a run).
+    for r in env_or("SIZING_BENCH_REP_FROM", 0usize)..reps {
         if site_mode() {
             cases.extend(site_cases(r));
             continue;
