@@ -9,7 +9,9 @@
 //! The same factor gives dp/dV = 1/(∇Vᵀb) and dx/dV = b/(∇Vᵀb) (for Hermite
 //! interpolation between solved volumes). ∂r/∂θ is the partial derivative at fixed
 //! (x, p): by central differences of the assembled residual in θ (step 1e-6 relative,
-//! truncation ~1e-12 relative; exact for the thickness, on which r is linear).
+//! truncation ~1e-12 relative; exact for the thickness, on which r is linear). A parameter
+//! at the lower end of its valid range (a support k = 0, stiffening β = 0) takes the
+//! forward difference (r(θ + h) − r(θ))/h instead: exact for those, on which r is linear.
 //! `inflation.v0_ml` only moves the target: V̄ = V_ref + (V_recorded − V0), so
 //! dV̄/dV0 = −1 ml and ∂r/∂θ = 0. The diameter derivative follows the current extreme
 //! points of the section (`observe::extreme`). At the start point (p = 0, slack) all
@@ -20,13 +22,21 @@
 //! them whatever θ does): K̃ gains the constraint rows as a stiff penalty
 //! (`Newton::factor_at_with_contact`), valid while the active set does not change
 //! (strict complementarity); nodes with small forces are counted in `weakly_active`.
+//!
+//! Where K̃ is indefinite (a tube past its pressure-control limit point: the bordered
+//! system is still regular under volume control; a balloon free to turn in a tube) the
+//! Cholesky factor needs a shift larger than the floor; the solves with K̃ are then MINRES
+//! iterations preconditioned by that shifted factor (`minres`), so the sensitivities stay
+//! exact.
 
+use super::minres::minres;
 use crate::assembly::{Assembler, ContactTerm};
 use crate::model::Model;
 use crate::observe::extreme::{diameter_derivatives, extreme_points};
 use crate::observe::section::{mesh_size, SECTION_REL_TOL};
 use crate::problem::{Problem, ProblemError};
 use crate::solve::implicit::{state_from_positions, Newton};
+use crate::solve::linear::LowerPattern;
 use crate::solve::Curve;
 use crate::units::{mmhg_to_mpa, mpa_to_mmhg, MM3_PER_ML};
 
@@ -75,6 +85,7 @@ const V0_PATH: &str = "inflation.v0_ml";
 
 /// A parameter's perturbed models for the central difference of the residual.
 struct Perturbed {
+    /// The difference's denominator: 2h central, h forward.
     step: f64,
     models: Option<(Model, Model, Assembler, Assembler)>,
 }
@@ -106,7 +117,15 @@ fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, S
             message: e.to_string(),
         })
     };
-    let (plus, minus) = (build(value + step)?, build(value - step)?);
+    // Below the valid range (θ − h rejected as input): forward difference from θ.
+    let (plus, (minus, span)) = (
+        build(value + step)?,
+        match build(value - step) {
+            Ok(m) => (m, 2.0 * step),
+            Err(SensitivityError::Problem(_)) => (build(value)?, step),
+            Err(e) => return Err(e),
+        },
+    );
     if plus.mesh.nodes != base.mesh.nodes || minus.mesh.nodes != base.mesh.nodes {
         return Err(SensitivityError::ChangesMesh { path: path.into() });
     }
@@ -116,7 +135,7 @@ fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, S
     ap.set_relax_modes(true);
     am.set_relax_modes(true);
     Ok(Perturbed {
-        step,
+        step: span,
         models: Some((plus, minus, ap, am)),
     })
 }
@@ -136,7 +155,7 @@ fn residual_derivative(p: &mut Perturbed, x: &[[f64; 3]], pressure: f64) -> Resu
         .map(|i| {
             let rp = out_p.grad_energy[i] - pressure * out_p.grad_volume[i];
             let rm = out_m.grad_energy[i] - pressure * out_m.grad_volume[i];
-            (rp - rm) / (2.0 * p.step)
+            (rp - rm) / p.step
         })
         .collect())
 }
@@ -154,6 +173,30 @@ fn nodal(model: &Model, free: &[f64]) -> Vec<[f64; 3]> {
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
+
+/// K̃⁻¹ rhs in place at the last factor: directly when it is K̃'s own (floor shift), else
+/// by MINRES preconditioned with the shifted factor (K̃ indefinite).
+fn solve_tangent(newton: &mut Newton, shifted: bool, rhs: &mut [f64]) {
+    if !shifted {
+        newton.solve_factored(rhs);
+        return;
+    }
+    // The Newton's own pattern: with contact it is rebuilt for each point's neighbours.
+    let pattern: LowerPattern = newton.pattern().clone();
+    let matrix = newton.assembled().matrix.clone();
+    let x = minres(
+        rhs,
+        &mut |v: &[f64], out: &mut [f64]| pattern.symmetric_mul(&matrix, v, out),
+        &mut |r: &mut [f64]| newton.solve_factored(r),
+        MINRES_TOL,
+        MINRES_MAX_ITER,
+    );
+    rhs.copy_from_slice(&x);
+}
+
+/// MINRES stops at this relative preconditioned residual (the solves' own accuracy).
+const MINRES_TOL: f64 = 1e-13;
+const MINRES_MAX_ITER: usize = 200;
 
 /// Sensitivities of every point of `curve` (solved on `model`, built from `problem`).
 pub fn curve_sensitivities(
@@ -193,10 +236,11 @@ pub fn curve_sensitivities(
             }
             None => newton.factor_at(&state),
         };
-        factored.map_err(|_| SensitivityError::Indefinite { point: k })?;
+        let shift = factored.map_err(|_| SensitivityError::Indefinite { point: k })?;
+        let shifted = shift > problem.solver.regularisation;
         let grad_v = newton.assembled().grad_volume.clone();
         let mut b = grad_v.clone();
-        newton.solve_factored(&mut b);
+        solve_tangent(&mut newton, shifted, &mut b);
         let gb = dot(&grad_v, &b);
         let extremes = extreme_points(x, &model.edges, model.section_z, tol);
         let diameter_change = |dx_free: &[f64]| -> f64 {
@@ -213,7 +257,7 @@ pub fn curve_sensitivities(
                 (vec![0.0; b.len()], -MM3_PER_ML)
             } else {
                 let mut a: Vec<f64> = residual_derivative(param, x, pressure)?.iter().map(|v| -v).collect();
-                newton.solve_factored(&mut a);
+                solve_tangent(&mut newton, shifted, &mut a);
                 (a, 0.0)
             };
             let dp = (target_change - dot(&grad_v, &a)) / gb;

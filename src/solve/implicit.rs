@@ -48,9 +48,6 @@ const NORMAL_TOL: f64 = 1e-8;
 /// so × 1e4 leaves ~1e-7 relative, while K̃'s conditioning grows by the same 1e4.
 const ACTIVE_SET_STIFFENING: f64 = 1e4;
 
-/// Refinement steps of a sensitivity solve on a factor shifted above the floor.
-const MAX_REFINEMENTS: usize = 30;
-
 /// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
 const MAX_SHIFT: f64 = 1e3;
 
@@ -136,8 +133,6 @@ pub struct Newton<'m> {
     /// The last increment failed: the wall's modes were last updated at a rejected
     /// iterate, so the next increment starts by relaxing them (`Assembler::set_relax_modes`).
     modes_stale: bool,
-    /// Shift of the last `factor_at` (for `solve_factored`'s refinement).
-    factor_shift: f64,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -174,7 +169,6 @@ impl<'m> Newton<'m> {
             stats: SolveStats::default(),
             history: Vec::new(),
             modes_stale: false,
-            factor_shift: regularisation,
         }
     }
 
@@ -651,10 +645,7 @@ impl Newton<'_> {
         let mut shift = self.shift_floor;
         loop {
             match self.factor(shift) {
-                Ok(()) => {
-                    self.factor_shift = shift;
-                    return Ok(shift);
-                }
+                Ok(()) => return Ok(shift),
                 Err(e) if shift * 100.0 > MAX_SHIFT => return Err(e),
                 Err(_) => shift *= 100.0,
             }
@@ -665,11 +656,11 @@ impl Newton<'_> {
     /// contact forces were `forces`: normals retaken at the state, the closed set held
     /// as equality constraints (`ContactTerm::hold_active_set`, penalties × 1e4).
     pub fn factor_at_with_contact(&mut self, state: &State, forces: &[f64]) -> Result<f64, NotPositiveDefinite> {
-        let (Some(term), Some(c)) = (&mut self.assembler.contact, &self.model.wall_contact) else {
+        let Some(term) = &mut self.assembler.contact else {
             return self.factor_at(state);
         };
         term.multipliers.copy_from_slice(forces);
-        term.refresh_normals(c, &self.model.positions(&state.u));
+        self.refresh_contact_pattern(state);
         self.assemble(state);
         if let (Some(term), Some(c)) = (&mut self.assembler.contact, &self.model.wall_contact) {
             term.hold_active_set(c, forces, ACTIVE_SET_STIFFENING);
@@ -677,37 +668,16 @@ impl Newton<'_> {
         self.factor_at(state)
     }
 
-    /// Solve K̃ y = rhs in place with the factor of `factor_at`. Where that factor needed
-    /// a shift σ above the floor (a soft or slightly indefinite mode, e.g. a balloon free
-    /// to turn in a tube), the answer is refined towards K̃ with the floor shift: y ←
-    /// y + (K̃ + σM)⁻¹(rhs − K̃y). Each mode's error shrinks by (σ − σ0)/(λ + σ), so the
-    /// modes a right-hand side excites converge, and one the shift made positive (|λ| <
-    /// σ/2 if negative) grows only from rounding; stop when the residual stops falling.
+    /// Solve K̃ y = rhs in place with the last factor.
     pub fn solve_factored(&mut self, rhs: &mut [f64]) {
         let t = Instant::now();
-        let b = rhs.to_vec();
         self.cholesky.solve_in_place(rhs);
-        if self.factor_shift > self.shift_floor {
-            let size = norm(&b);
-            let mut last = f64::INFINITY;
-            for _ in 0..MAX_REFINEMENTS {
-                let mut r = vec![0.0; b.len()];
-                self.cholesky
-                    .pattern()
-                    .symmetric_mul(&self.assembled.matrix, rhs, &mut r);
-                for (i, ri) in r.iter_mut().enumerate() {
-                    *ri = b[i] - *ri - self.shift_floor * self.shift_weights[i] * rhs[i];
-                }
-                let residual = norm(&r);
-                if residual <= 1e-13 * size || residual >= 0.5 * last {
-                    break;
-                }
-                last = residual;
-                self.cholesky.solve_in_place(&mut r);
-                rhs.iter_mut().zip(&r).for_each(|(y, d)| *y += d);
-            }
-        }
         self.stats.solve_s += t.elapsed().as_secs_f64();
+    }
+
+    /// Matrix pattern of the assembled K̃ (rebuilt when the contact neighbours change).
+    pub fn pattern(&self) -> &crate::solve::linear::LowerPattern {
+        self.cholesky.pattern()
     }
 
     /// Arrays of the last assembly (∇Π, ∇V, K̃ values).
