@@ -222,8 +222,8 @@ search_radius = 3.0
 [inflation]
 cavity = "balloon"
 v0_ml = 69.75
-v_end_ml = 80.0
-increments = 6
+v_end_ml = 83.41666666666667
+increments = 8
 [explicit]
 time_scale = 1e-5
 fill_bulk_modulus = 50.0
@@ -240,9 +240,10 @@ fill_bulk_modulus = 50.0
 /// augmented Lagrangian) moves the balloon out by a few µm at equal volume, negligible
 /// against the 1–3 mm of radial growth; inertia, 0.05 mmHg. Tolerances: 15 % of p_d on the
 /// pressure and 30 % of F_d plus 0.5 N on the force (S and its wall part from differences
-/// over 1.7 ml, where contact spreads along the body between points). Measured at 78.3 and
-/// 80 ml: Δp 6.5, 7.5 mmHg against p_d 6.2, 6.9; ΔF 5.1, 5.4 N against F_d 4.1, 4.7 N (the
-/// contact force itself: 9.6, 12.2 N explicit, 4.5, 6.8 N implicit).
+/// over 1.7 ml, where contact spreads along the body between points). Both solvers measure
+/// the gap to the smoothed lumen; contact starts at 78.3 ml. Measured (session 3) at 81.7
+/// and 83.4 ml: Δp 7.17, 7.21 mmHg against p_d 7.13, 7.35; ΔF 4.80, 4.77 N against F_d
+/// 4.42, 4.56 N (the contact force itself: 10.5, 12.6 N explicit, 5.7, 7.9 N implicit).
 #[test]
 fn balloon_in_tube_contact_carries_the_pressure_and_the_wall_damping() {
     let problem = Problem::from_toml(BALLOON_IN_TUBE, "balloon_in_tube.toml", &[]).unwrap();

@@ -75,3 +75,12 @@ pub fn all() -> Vec<Box<dyn Candidate>> {
         Box::new(Prestretch),
     ]
 }
+
+/// Whether the problem's site is the generated straight tube (axis z), where the
+/// candidates defined along z apply.
+pub fn on_generated_tube(problem: &Problem) -> bool {
+    problem
+        .site
+        .as_ref()
+        .is_some_and(|s| s.mesh_file.is_empty() && s.surface_file.is_empty() && s.rvot.is_none())
+}

@@ -21,10 +21,7 @@ impl Candidate for Prestretch {
     }
     fn applies_to(&self, problem: &Problem) -> bool {
         // Defined along z for the generated straight tube (`site::prestretch`).
-        problem
-            .site
-            .as_ref()
-            .is_some_and(|s| s.mesh_file.is_empty() && s.surface_file.is_empty() && s.rvot.is_none())
+        super::on_generated_tube(problem)
     }
     fn params(&self, problem: &Problem) -> Vec<CandidateParam> {
         let l = problem.site.as_ref().map_or(1.0, |s| s.prestretch);

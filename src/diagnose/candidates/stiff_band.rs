@@ -26,10 +26,7 @@ impl Candidate for StiffBand {
     }
     fn applies_to(&self, problem: &Problem) -> bool {
         // A band along z of the generated tube (`site::band` measures z globally).
-        problem
-            .site
-            .as_ref()
-            .is_some_and(|s| s.mesh_file.is_empty() && s.surface_file.is_empty() && s.rvot.is_none())
+        super::on_generated_tube(problem)
     }
     fn params(&self, problem: &Problem) -> Vec<CandidateParam> {
         let Some(site) = &problem.site else { return Vec::new() };

@@ -65,7 +65,11 @@ impl<'m> PenaltyContact<'m> {
         let Ok(grid) = FaceGrid::new(x, &c.faces, c.search_radius) else {
             return vec![None; c.slaves.len()];
         };
-        let normals = if c.smooth { nodal_normals(x, &c.faces) } else { Vec::new() };
+        let normals = if c.smooth {
+            nodal_normals(x, &c.faces)
+        } else {
+            Vec::new()
+        };
         c.slaves
             .par_iter()
             .map(|&s| {
@@ -76,7 +80,11 @@ impl<'m> PenaltyContact<'m> {
                     let n = face.map(|a| normals[a]);
                     if let Some((_, zeta)) = smooth_gap(x[s], &nodes, &n, near.projection.xi) {
                         if let Some((gap, grad)) = smooth_gap_gradient(x[s], &nodes, &n, zeta) {
-                            return Some(SlaveGap { face: near.face, gap, grad });
+                            return Some(SlaveGap {
+                                face: near.face,
+                                gap,
+                                grad,
+                            });
                         }
                     }
                 }

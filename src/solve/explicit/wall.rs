@@ -103,26 +103,11 @@ pub fn hex_bound(hess: &[[f64; 24]; 24], free: &[bool; 24], node_mass: f64) -> f
 pub fn wall_wave_step(wall: &Wall, reference: &[[f64; 3]], mass_scale: f64) -> f64 {
     let m = &wall.material;
     let c = ((m.lame_lambda() + 2.0 * m.shear_modulus()) / (mass_scale * wall.density)).sqrt();
-    // The 12 edges of a hex8 in the usual node order (bottom face 0-3, top face 4-7).
-    const EDGES: [[usize; 2]; 12] = [
-        [0, 1],
-        [1, 2],
-        [2, 3],
-        [3, 0],
-        [4, 5],
-        [5, 6],
-        [6, 7],
-        [7, 4],
-        [0, 4],
-        [1, 5],
-        [2, 6],
-        [3, 7],
-    ];
     let l_min = wall
         .hexes
         .iter()
         .flat_map(|h| {
-            EDGES.iter().map(move |&[a, b]| {
+            crate::mesh::solid::hex::EDGES.iter().map(move |&[a, b]| {
                 let (p, q) = (reference[h.nodes[a]], reference[h.nodes[b]]);
                 ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
             })
