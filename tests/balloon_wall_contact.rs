@@ -48,6 +48,12 @@ fn cylinder_in_tube(extra: &[&str]) -> Problem {
     problem
 }
 
+/// The cylinder in the tube at the defaults, solved once for the tests that share it.
+fn base_solve() -> &'static (Model, sizing::Curve) {
+    static BASE: std::sync::OnceLock<(Model, sizing::Curve)> = std::sync::OnceLock::new();
+    BASE.get_or_init(|| common::solve(&cylinder_in_tube(&[])))
+}
+
 /// Source: the contact conditions g ≥ 0, λ ≥ 0, λg = 0 that the multiplier updates
 /// enforce. Goal: at the converged end point every multiplier is non-negative, every
 /// closed node sits within the penetration tolerance (1e-6 mm) and every node with a gap
@@ -59,8 +65,7 @@ fn cylinder_in_tube(extra: &[&str]) -> Problem {
 /// stretch not exactly 1 in the middle) would explain it, but that is not checked.
 #[test]
 fn contact_multipliers_are_nonnegative_and_complementary() {
-    let problem = cylinder_in_tube(&[]);
-    let (model, curve) = common::solve(&problem);
+    let (model, curve) = base_solve();
     let end = curve.points.last().unwrap();
     let x = curve.states.last().unwrap();
     let contact = model.wall_contact.as_ref().unwrap();
@@ -98,18 +103,15 @@ fn contact_multipliers_are_nonnegative_and_complementary() {
 /// (On the faceted lumen the 100 N/mm run stalls at 21.18 ml: notes/status.md.)
 #[test]
 fn pressure_does_not_depend_on_penalty_or_regularisation() {
-    let runs: Vec<(f64, f64)> = [
-        ["site.contact.penalty=10", "solver.regularisation=1e-8"],
-        ["site.contact.penalty=100", "solver.regularisation=1e-8"],
-        ["site.contact.penalty=10", "solver.regularisation=1e-6"],
-    ]
-    .iter()
-    .map(|sets| {
-        let (_, curve) = common::solve(&cylinder_in_tube(sets));
+    let end_of = |curve: &sizing::Curve| {
         let end = curve.points.last().unwrap();
         (end.pressure_mmhg, end.diameter_mm)
-    })
-    .collect();
+    };
+    // The base run has the defaults: penalty 10 N/mm, regularisation 1e-8.
+    let mut runs = vec![end_of(&base_solve().1)];
+    for sets in [["site.contact.penalty=100"], ["solver.regularisation=1e-6"]] {
+        runs.push(end_of(&common::solve(&cylinder_in_tube(&sets)).1));
+    }
     for (p, d) in &runs[1..] {
         assert!((p / runs[0].0 - 1.0).abs() < 1e-4, "{runs:?}");
         assert!((d / runs[0].1 - 1.0).abs() < 1e-6, "{runs:?}");
