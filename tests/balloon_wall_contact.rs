@@ -76,9 +76,9 @@ fn contact_multipliers_are_nonnegative_and_complementary() {
     let total: f64 = forces.iter().sum();
     assert!((total / end.contact.force_n - 1.0).abs() < 1e-12);
     let p = mmhg_to_mpa(end.pressure_mmhg);
-    let mut assembler = Assembler::new(&model);
+    let mut assembler = Assembler::new(model);
     let mut out = assembler.new_output();
-    assembler.assemble(&model, x, p, &mut out).unwrap();
+    assembler.assemble(model, x, p, &mut out).unwrap();
     for (k, &s) in contact.slaves.iter().enumerate() {
         if x[s][2].abs() > 1.0 {
             continue;
