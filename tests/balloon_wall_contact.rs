@@ -14,19 +14,8 @@ use sizing::units::mmhg_to_mpa;
 use sizing::Model;
 
 fn cylinder_in_tube(extra: &[&str]) -> Problem {
-    let mut items = vec![
-        "balloon.profile[0][0]=-30",
-        "balloon.profile[0][1]=10",
-        "balloon.profile[1][0]=-10",
-        "balloon.profile[1][1]=10",
-        "balloon.profile[2][0]=10",
-        "balloon.profile[2][1]=10",
-        "balloon.profile[3][0]=30",
-        "balloon.profile[3][1]=10",
-        "balloon.n_around=24",
-        "balloon.element_length=6",
-        "balloon.ends=axial",
-        "balloon.thickness=0.05",
+    let mut items = common::CYLINDER_BALLOON.to_vec();
+    items.extend_from_slice(&[
         "balloon.start_radius=0",
         "site.tube.inner_diameter=21",
         "site.tube.length=70",
@@ -36,7 +25,7 @@ fn cylinder_in_tube(extra: &[&str]) -> Problem {
         "site.contact.penetration_tol=1e-6",
         "inflation.increments=4",
         "output.vtk_every=0",
-    ];
+    ]);
     items.extend_from_slice(extra);
     let base = common::problem("ptsx405_tube28.toml", &common::sets(&items));
     let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
@@ -205,7 +194,8 @@ fn check_contact_tangent(surface: &str) {
 /// tangent holds them fixed: measured, ∂p/∂E is 1.4e-4 low here, whereas on the faceted
 /// lumen (no normals) it agrees to better than 1e-4 (session 3, notes/status.md). The penetration tolerance is 1e-10 mm
 /// here: a leftover gap δg moves p by (dp/dV) A δg ≈ 0.2 mmHg/mm³ × 3770 mm² × δg, which
-/// at the default 1e-6 mm would be 7 % of the difference. No contact is weakly active
+/// at the default 1e-6 mm could be up to 7 % of the difference (a bound: the actual
+/// penetrations were far below the tolerance, and the finite difference did not change). No contact is weakly active
 /// (all 312 nodes press on the wall).
 #[test]
 fn wall_modulus_sensitivity_in_contact_matches_finite_differences() {

@@ -21,21 +21,7 @@ use sizing::units::mmhg_to_mpa;
 fn contact_force_balances_the_pressure_on_the_contact_band() {
     let base = common::problem(
         "ptsx405_free.toml",
-        &common::sets(&[
-            "balloon.profile[0][0]=-30",
-            "balloon.profile[0][1]=10",
-            "balloon.profile[1][0]=-10",
-            "balloon.profile[1][1]=10",
-            "balloon.profile[2][0]=10",
-            "balloon.profile[2][1]=10",
-            "balloon.profile[3][0]=30",
-            "balloon.profile[3][1]=10",
-            "balloon.n_around=24",
-            "balloon.element_length=6",
-            "balloon.ends=axial",
-            "balloon.thickness=0.05",
-            "output.vtk_every=0",
-        ]),
+        &common::sets(&[&common::CYLINDER_BALLOON[..], &["output.vtk_every=0"]].concat()),
     );
     let v_ref = sizing::Model::from_problem(&base).unwrap().v_ref / 1000.0;
     let mut problem = base.clone();

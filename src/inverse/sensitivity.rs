@@ -175,18 +175,16 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// K̃⁻¹ rhs in place at the last factor: directly when it is K̃'s own (floor shift), else
-/// by MINRES preconditioned with the shifted factor (K̃ indefinite).
-fn solve_tangent(newton: &mut Newton, shifted: bool, rhs: &mut [f64]) {
-    if !shifted {
+/// by MINRES preconditioned with the shifted factor (K̃ indefinite), with `unshifted` the
+/// point's K̃ (the Newton's own pattern, rebuilt with contact for each point's neighbours).
+fn solve_tangent(newton: &mut Newton, unshifted: &Option<(LowerPattern, Vec<f64>)>, rhs: &mut [f64]) {
+    let Some((pattern, matrix)) = unshifted else {
         newton.solve_factored(rhs);
         return;
-    }
-    // The Newton's own pattern: with contact it is rebuilt for each point's neighbours.
-    let pattern: LowerPattern = newton.pattern().clone();
-    let matrix = newton.assembled().matrix.clone();
+    };
     let x = minres(
         rhs,
-        &mut |v: &[f64], out: &mut [f64]| pattern.symmetric_mul(&matrix, v, out),
+        &mut |v: &[f64], out: &mut [f64]| pattern.symmetric_mul(matrix, v, out),
         &mut |r: &mut [f64]| newton.solve_factored(r),
         MINRES_TOL,
         MINRES_MAX_ITER,
@@ -237,10 +235,11 @@ pub fn curve_sensitivities(
             None => newton.factor_at(&state),
         };
         let shift = factored.map_err(|_| SensitivityError::Indefinite { point: k })?;
-        let shifted = shift > problem.solver.regularisation;
+        let unshifted = (shift > problem.solver.regularisation)
+            .then(|| (newton.pattern().clone(), newton.assembled().matrix.clone()));
         let grad_v = newton.assembled().grad_volume.clone();
         let mut b = grad_v.clone();
-        solve_tangent(&mut newton, shifted, &mut b);
+        solve_tangent(&mut newton, &unshifted, &mut b);
         let gb = dot(&grad_v, &b);
         let extremes = extreme_points(x, &model.edges, model.section_z, tol);
         let diameter_change = |dx_free: &[f64]| -> f64 {
@@ -257,7 +256,7 @@ pub fn curve_sensitivities(
                 (vec![0.0; b.len()], -MM3_PER_ML)
             } else {
                 let mut a: Vec<f64> = residual_derivative(param, x, pressure)?.iter().map(|v| -v).collect();
-                solve_tangent(&mut newton, shifted, &mut a);
+                solve_tangent(&mut newton, &unshifted, &mut a);
                 (a, 0.0)
             };
             let dp = (target_change - dot(&grad_v, &a)) / gb;

@@ -39,8 +39,8 @@ const STALL_FACTOR: f64 = 100.0;
 const LENIENT_ITERATIONS: usize = 8;
 
 /// The smoothed lumen's normals are retaken after a solve until no component moves by
-/// more than this (a change δn moves the surface by about δn × element size²/8, 1e-9 mm
-/// for 2 mm faces).
+/// more than this (a change δn moves an edge's bulge c = σ(n_a + n_b) by about δn h/2,
+/// the surface by a quarter of that: ~5e-9 mm for 2 mm faces).
 const NORMAL_TOL: f64 = 1e-8;
 
 /// Penalty factor that turns the closed contacts into equality constraints for the

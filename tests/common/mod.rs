@@ -26,3 +26,20 @@ pub fn solve(problem: &Problem) -> (Model, Curve) {
     assert!(curve.failure.is_none(), "{:?}", curve.failure);
     (model, curve)
 }
+
+/// A membrane cylinder R = 10 mm, 60 mm long, 24 around, 6 mm elements, ends held
+/// axially only, H = 0.05 mm: the overrides shared by the contact tests.
+pub const CYLINDER_BALLOON: [&str; 12] = [
+    "balloon.profile[0][0]=-30",
+    "balloon.profile[0][1]=10",
+    "balloon.profile[1][0]=-10",
+    "balloon.profile[1][1]=10",
+    "balloon.profile[2][0]=10",
+    "balloon.profile[2][1]=10",
+    "balloon.profile[3][0]=30",
+    "balloon.profile[3][1]=10",
+    "balloon.n_around=24",
+    "balloon.element_length=6",
+    "balloon.ends=axial",
+    "balloon.thickness=0.05",
+];
