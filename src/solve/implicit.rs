@@ -40,7 +40,7 @@ const LENIENT_ITERATIONS: usize = 8;
 
 /// The smoothed lumen's normals are retaken after a solve until no component moves by
 /// more than this (a change δn moves an edge's bulge c = σ(n_a + n_b) by about δn h/2,
-/// the surface by a quarter of that: ~5e-9 mm for 2 mm faces).
+/// the surface by a quarter of that: ~2.5e-9 mm for 2 mm faces).
 const NORMAL_TOL: f64 = 1e-8;
 
 /// Penalty factor that turns the closed contacts into equality constraints for the
