@@ -83,19 +83,41 @@ pub struct ContactTerm {
     penalty_scale: f64,
 }
 
-/// For each slave, the lumen nodes of faces whose search box holds it at positions `x`.
+/// For each slave, the lumen nodes its gap may depend on during the next increment at
+/// positions `x`: the nodes of its nearest face (within twice the search radius) and of
+/// every face sharing a node with it, the ring a slave can slide into within an increment.
+///
+/// Why not every face within that distance: the pattern's width along the tube sets the
+/// Cholesky fill. With the faces in a 12 mm box the coarse test 3 factor held 6.6 M
+/// entries for 8,448 unknowns (785 per column, a dense band of ±2 rings); the ring keeps
+/// the coupling to one face around (measured in notes/benchmarks.md). A slave that slides
+/// past it still gets its exact residual; the entries outside are dropped and counted
+/// (`pattern_misses`) until the next increment rebuilds the pattern.
 pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<Vec<usize>>, ContactError> {
     let grid = FaceGrid::new(x, &contact.faces, 2.0 * contact.search_radius)?;
-    Ok(contact
+    let mut faces_of_node: std::collections::HashMap<usize, Vec<usize>> = Default::default();
+    for (f, face) in contact.faces.iter().enumerate() {
+        for &n in face {
+            faces_of_node.entry(n).or_default().push(f);
+        }
+    }
+    contact
         .slaves
         .par_iter()
         .map(|&s| {
-            let mut nodes: Vec<usize> = grid.candidates(x[s]).flat_map(|f| contact.faces[f]).collect();
+            let Some(near) = grid.nearest(x[s])? else {
+                return Ok(Vec::new());
+            };
+            let mut nodes: Vec<usize> = contact.faces[near.face]
+                .iter()
+                .flat_map(|n| &faces_of_node[n])
+                .flat_map(|&f| contact.faces[f])
+                .collect();
             nodes.sort_unstable();
             nodes.dedup();
-            nodes
+            Ok(nodes)
         })
-        .collect())
+        .collect()
 }
 
 impl ContactTerm {

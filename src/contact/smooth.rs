@@ -34,9 +34,23 @@
 //! **Gap.** The closest point ζ* solves r·y_α = 0 (r = y(ζ*) − x_s) by Newton from the
 //! bilinear projection, unclamped (the polynomial extends smoothly a little past the
 //! edges, where the face search may still pick this face); g = r·n with the unit normal
-//! n = y_ξ × y_η/|·| into the wall. Derivatives in the 15 coordinates (x_s, x0..x3), the
-//! normals held fixed, by second-order dual numbers carried through three Newton steps
-//! from the converged ζ* (each step doubles the order of the derivatives it gets right).
+//! n = y_ξ × y_η/|·| into the wall.
+//!
+//! **Derivatives** in the 15 coordinates u = (x_s, x0..x3), normals held fixed. With them
+//! fixed each bulge is linear in the corners, c_e = (n_a + n_b) w_eᵀ(x_b − x_a),
+//! w_e = (n_a − n_b)/(2(1 + n_a·n_b)), so r = M(ζ) u with a 3 × 15 matrix polynomial in ζ
+//! (`PatchMaps`), and y_α = M_α u, y_αβ = M_αβ u. As on the flat face (`contact::gap`):
+//!
+//! ```text
+//!   ∇g = Mᵀ n                                   (r·y_α = 0 and n·dn = 0)
+//!   (a + g b) Z = −(U + g W),  U_α = y_αᵀ M,  W_α = nᵀ M_α   (variation of r·y_α = 0)
+//!   E = W + b Z,   Dn = −[y_ξ y_η] a⁻¹ E        (dn = −a^{αβ} (n·dy_α) y_β)
+//!   ∇²g = Mᵀ Dn + Σ_α M_αᵀ n Z_α
+//! ```
+//!
+//! with a_αβ = y_α·y_β, b_αβ = n·y_αβ and Z = ∂ζ*/∂u (2 × 15): a few 3 × 15 products,
+//! where second-order dual numbers carried through the projection (kept as the tests'
+//! reference) cost far more (measured in notes/benchmarks.md).
 //!
 //! **Normals** at each lumen node: the normalised sum of the cross products of the
 //! diagonals of its faces (area-weighted normals). They are a function of the wall's
@@ -46,22 +60,8 @@
 
 use super::vec3::{cross, dot, norm, scale, sub, Vec3};
 use crate::material::DualScalar;
-use nalgebra::{U1, U15};
 
-/// Gap and gradient over u = (x_s, x0..x3) only (explicit dynamics needs no Hessian).
-pub fn smooth_gap_gradient(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], zeta: [f64; 2]) -> Option<(f64, [f64; 15])> {
-    type D = DualSVec64<15>;
-    let var = |node: usize, c: usize, value: f64| D::from_re(value).derivative(3 * node + c);
-    let xs_d: V<D> = std::array::from_fn(|c| var(0, c, xs[c]));
-    let x_d: [V<D>; 4] = std::array::from_fn(|a| std::array::from_fn(|c| var(a + 1, c, x[a][c])));
-    let patch = SmoothPatch::new(x_d, normals);
-    // One Newton step from the converged ζ* makes its first derivatives exact.
-    let z = patch.newton_step(xs_d, [D::from_re(zeta[0]), D::from_re(zeta[1])])?;
-    let g = patch.gap_at(xs_d, z);
-    let grad = g.eps.unwrap_generic(U15, U1);
-    Some((g.re, std::array::from_fn(|i| grad[i])))
-}
-use num_dual::{Dual2SVec64, DualSVec64};
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector3};
 
 /// The projection is rejected beyond this in ζ (the face search then picks another face).
 const ZETA_LIMIT: f64 = 1.5;
@@ -226,36 +226,169 @@ pub fn smooth_gap(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], start: [f64; 2])
     None
 }
 
+/// The linear maps u ↦ y and its ζ-derivatives of one patch (normals fixed): index 0 the
+/// point (with −x_s, so that M u = r), 1–2 y_ξ, y_η, 3–5 y_ξξ, y_ξη, y_ηη.
+struct PatchMaps {
+    m: [SMatrix<f64, 3, 15>; 6],
+}
+
+/// Shape functions of the corners and the bulge weights φ_e (y = Σ N_a x_a − Σ φ_e c_e)
+/// with their ζ-derivatives in the order of `PatchMaps`.
+fn patch_weights(xi: f64, eta: f64) -> ([[f64; 6]; 4], [[f64; 6]; 4]) {
+    let corners = super::patch::CORNERS;
+    let shape = corners.map(|[a, b]| {
+        let (u, v) = (0.25 * (1.0 + a * xi), 1.0 + b * eta);
+        [u * v, 0.25 * a * v, u * b, 0.0, 0.25 * a * b, 0.0]
+    });
+    // q(t) = (1 − t²)/4 and its derivatives; half(s, t) = ½(1 + s t).
+    let q = |t: f64| [0.25 * (1.0 - t * t), -0.5 * t, -0.5];
+    let (qx, qe) = (q(xi), q(eta));
+    // φ0 = q(ξ)½(1 − η), φ1 = q(η)½(1 + ξ), φ2 = q(ξ)½(1 + η), φ3 = q(η)½(1 − ξ).
+    let along_xi = |s: f64| {
+        let h = 0.5 * (1.0 + s * eta);
+        [qx[0] * h, qx[1] * h, 0.5 * s * qx[0], qx[2] * h, 0.5 * s * qx[1], 0.0]
+    };
+    let along_eta = |s: f64| {
+        let h = 0.5 * (1.0 + s * xi);
+        [qe[0] * h, 0.5 * s * qe[0], qe[1] * h, 0.0, 0.5 * s * qe[1], qe[2] * h]
+    };
+    (shape, [along_xi(-1.0), along_eta(1.0), along_xi(1.0), along_eta(-1.0)])
+}
+
+/// Corner pair (a, b) of each edge bulge c_e = C_e (x_b − x_a), as in `SmoothPatch::new`.
+const EDGES: [[usize; 2]; 4] = [[0, 1], [1, 2], [3, 2], [0, 3]];
+
+impl PatchMaps {
+    fn new(normals: &[Vec3; 4], zeta: [f64; 2]) -> PatchMaps {
+        let n = normals.map(|v| Vector3::from(v));
+        let bulge: [Matrix3<f64>; 4] = EDGES.map(|[a, b]| {
+            let w = (n[a] - n[b]) / (2.0 * (1.0 + n[a].dot(&n[b])));
+            (n[a] + n[b]) * w.transpose()
+        });
+        let (shape, phi) = patch_weights(zeta[0], zeta[1]);
+        let m = std::array::from_fn(|k| {
+            let mut m = SMatrix::<f64, 3, 15>::zeros();
+            if k == 0 {
+                m.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
+                m.fixed_view_mut::<3, 3>(0, 0).neg_mut();
+            }
+            for (a, s) in shape.iter().enumerate() {
+                let mut block = Matrix3::identity() * s[k];
+                for (e, [from, to]) in EDGES.iter().enumerate() {
+                    if a == *to {
+                        block -= bulge[e] * phi[e][k];
+                    } else if a == *from {
+                        block += bulge[e] * phi[e][k];
+                    }
+                }
+                m.fixed_view_mut::<3, 3>(0, 3 + 3 * a).copy_from(&block);
+            }
+            m
+        });
+        PatchMaps { m }
+    }
+}
+
+/// The 15 coordinates (x_s, x0..x3) as one vector.
+fn stacked(xs: Vec3, x: &[Vec3; 4]) -> SVector<f64, 15> {
+    SVector::from_fn(|i, _| if i < 3 { xs[i] } else { x[(i - 3) / 3][(i - 3) % 3] })
+}
+
+/// Gap and gradient at a converged projection ζ* (from `smooth_gap`), normals held fixed.
+pub fn smooth_gap_gradient(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], zeta: [f64; 2]) -> Option<(f64, [f64; 15])> {
+    let maps = PatchMaps::new(normals, zeta);
+    let u = stacked(xs, x);
+    let r = maps.m[0] * u;
+    let t = (maps.m[1] * u).cross(&(maps.m[2] * u));
+    let length = t.norm();
+    if length == 0.0 {
+        return None;
+    }
+    let n = t / length;
+    let grad = maps.m[0].transpose() * n;
+    Some((r.dot(&n), std::array::from_fn(|i| grad[i])))
+}
+
 /// Gap, gradient and Hessian over u = (x_s, x0, x1, x2, x3) at a converged projection ζ*
-/// (from `smooth_gap`), normals held fixed.
+/// (from `smooth_gap`), normals held fixed (module doc); None where the projection's
+/// 2 × 2 matrix a + g b is not positive definite.
 pub fn smooth_gap_derivatives(
     xs: Vec3,
     x: &[Vec3; 4],
     normals: &[Vec3; 4],
     zeta: [f64; 2],
 ) -> Option<(f64, [f64; 15], [[f64; 15]; 15])> {
-    type D = Dual2SVec64<15>;
-    let var = |node: usize, c: usize, value: f64| D::from_re(value).derivative(3 * node + c);
-    let xs_d: V<D> = std::array::from_fn(|c| var(0, c, xs[c]));
-    let x_d: [V<D>; 4] = std::array::from_fn(|a| std::array::from_fn(|c| var(a + 1, c, x[a][c])));
-    let patch = SmoothPatch::new(x_d, normals);
-    let mut z = [D::from_re(zeta[0]), D::from_re(zeta[1])];
-    for _ in 0..3 {
-        z = patch.newton_step(xs_d, z)?;
+    let maps = PatchMaps::new(normals, zeta);
+    let u = stacked(xs, x);
+    let [m, m_xi, m_eta, m_xixi, m_xieta, m_etaeta] = &maps.m;
+    let r = m * u;
+    let tangents = SMatrix::<f64, 3, 2>::from_columns(&[m_xi * u, m_eta * u]);
+    let t = tangents.column(0).cross(&tangents.column(1));
+    let length = t.norm();
+    if length == 0.0 {
+        return None;
     }
-    let g = patch.gap_at(xs_d, z);
-    let grad = g.v1.unwrap_generic(U1, U15);
-    let hess = g.v2.unwrap_generic(U15, U15);
+    let n = t / length;
+    let g = r.dot(&n);
+    let metric = tangents.transpose() * tangents;
+    let curvature = Matrix2::new(
+        n.dot(&(m_xixi * u)),
+        n.dot(&(m_xieta * u)),
+        n.dot(&(m_xieta * u)),
+        n.dot(&(m_etaeta * u)),
+    );
+    let projection = metric + curvature * g;
+    if projection[(0, 0)] <= 0.0 || projection.determinant() <= 0.0 {
+        return None;
+    }
+    let u_rows = tangents.transpose() * m;
+    let w_rows = SMatrix::<f64, 2, 15>::from_rows(&[n.transpose() * m_xi, n.transpose() * m_eta]);
+    let dzeta = -(projection.try_inverse()? * (u_rows + w_rows * g));
+    let e_rows = w_rows + curvature * dzeta;
+    let dn = -(tangents * metric.try_inverse()? * e_rows);
+    let mut hess = m.transpose() * dn;
+    hess += (m_xi.transpose() * n) * dzeta.row(0) + (m_eta.transpose() * n) * dzeta.row(1);
+    let grad = m.transpose() * n;
     Some((
-        g.re,
+        g,
         std::array::from_fn(|i| grad[i]),
-        std::array::from_fn(|i| std::array::from_fn(|j| hess[(i, j)])),
+        // The exact Hessian is symmetric; averaging removes the rounding asymmetry.
+        std::array::from_fn(|i| std::array::from_fn(|j| 0.5 * (hess[(i, j)] + hess[(j, i)]))),
     ))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{U1, U15};
+    use num_dual::Dual2SVec64;
+
+    /// The reference: gap, gradient and Hessian by second-order dual numbers carried through
+        /// three Newton steps of the projection from ζ* (each doubles the order it gets right).
+        fn dual_gap_derivatives(
+        xs: Vec3,
+        x: &[Vec3; 4],
+        normals: &[Vec3; 4],
+        zeta: [f64; 2],
+    ) -> Option<(f64, [f64; 15], [[f64; 15]; 15])> {
+        type D = Dual2SVec64<15>;
+        let var = |node: usize, c: usize, value: f64| D::from_re(value).derivative(3 * node + c);
+        let xs_d: V<D> = std::array::from_fn(|c| var(0, c, xs[c]));
+        let x_d: [V<D>; 4] = std::array::from_fn(|a| std::array::from_fn(|c| var(a + 1, c, x[a][c])));
+        let patch = SmoothPatch::new(x_d, normals);
+        let mut z = [D::from_re(zeta[0]), D::from_re(zeta[1])];
+        for _ in 0..3 {
+            z = patch.newton_step(xs_d, z)?;
+        }
+        let g = patch.gap_at(xs_d, z);
+        let grad = g.v1.unwrap_generic(U1, U15);
+        let hess = g.v2.unwrap_generic(U15, U15);
+        Some((
+            g.re,
+            std::array::from_fn(|i| grad[i]),
+            std::array::from_fn(|i| std::array::from_fn(|j| hess[(i, j)])),
+        ))
+    }
 
     /// Four nodes of a circular cylinder of radius R (axis z), a face spanning θ0..θ1 and
     /// z0..z1 (ξ along θ, η along z, so that y_ξ × y_η points outward, into the wall),
@@ -288,7 +421,7 @@ mod tests {
     }
 
     /// Source: derivatives of a function are the limits of its difference quotients.
-    /// Goal: gradient and Hessian by dual numbers against central differences of the f64
+    /// Goal: the closed-form gradient and Hessian against central differences of the f64
     /// gap and gradient on a skewed, curved face. Expected: 1e-7 relative (h = 1e-5 mm:
     /// truncation h² × third derivatives ~1e-10, rounding 1e-16/h ~ 1e-11).
     #[test]
@@ -332,19 +465,36 @@ mod tests {
         }
     }
 
-    /// Source: the gradient is the Hessian path's first derivatives. Goal: the first-order
-    /// path (one dual Newton step) gives the same gap and gradient as the second-order one.
-    /// Expected: equal to rounding (1e-14 relative).
+    /// Source: two independent derivations of the same derivatives. Goal: the closed form
+    /// (module doc) equals second-order dual numbers carried through the projection, and
+    /// the gradient path equals the Hessian path, for a separated point, a penetrated one
+    /// and one whose projection lies past the face's edge (|ξ| > 1). Expected: equal to
+    /// rounding, 1e-12 of the largest entry (both are exact; the duals take three Newton
+    /// steps whose rounding is ~1e-15 each).
     #[test]
-    fn gradient_path_matches_the_hessian_path() {
-        let (x, n) = cylinder_face(14.0, 0.1, 0.35, -1.0, 1.5);
-        let xs = [12.9, 2.3, 0.4];
-        let (_, z) = smooth_gap(xs, &x, &n, [0.0, 0.0]).unwrap();
-        let (g1, grad1) = smooth_gap_gradient(xs, &x, &n, z).unwrap();
-        let (g2, grad2, _) = smooth_gap_derivatives(xs, &x, &n, z).unwrap();
-        assert!((g1 - g2).abs() < 1e-14);
-        for i in 0..15 {
-            assert!((grad1[i] - grad2[i]).abs() < 1e-14, "{i}");
+    fn closed_form_derivatives_match_dual_numbers() {
+        let (mut x, n) = cylinder_face(14.0, 0.1, 0.35, -1.0, 1.5);
+        x[2][2] += 0.3;
+        x[1][0] -= 0.2;
+        for xs in [[12.9, 2.3, 0.4], [14.3, 2.9, -0.2], [13.1, 5.2, 1.0]] {
+            let (_, z) = smooth_gap(xs, &x, &n, [0.0, 0.0]).unwrap();
+            let (g, grad, hess) = smooth_gap_derivatives(xs, &x, &n, z).unwrap();
+            let (g_ref, grad_ref, hess_ref) = dual_gap_derivatives(xs, &x, &n, z).unwrap();
+            let (g1, grad1) = smooth_gap_gradient(xs, &x, &n, z).unwrap();
+            let scale = hess_ref.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!((g - g_ref).abs() < 1e-12 && (g1 - g_ref).abs() < 1e-12, "{xs:?}: {g} {g1} {g_ref}");
+            for i in 0..15 {
+                assert!((grad[i] - grad_ref[i]).abs() < 1e-12, "{xs:?} ∂g/∂u{i}");
+                assert!((grad1[i] - grad_ref[i]).abs() < 1e-12, "{xs:?} gradient path ∂g/∂u{i}");
+                for j in 0..15 {
+                    assert!(
+                        (hess[i][j] - hess_ref[i][j]).abs() < 1e-12 * scale,
+                        "{xs:?} ∂²g/∂u{i}∂u{j}: {} vs {}",
+                        hess[i][j],
+                        hess_ref[i][j]
+                    );
+                }
+            }
         }
     }
 

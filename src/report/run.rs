@@ -28,6 +28,8 @@ pub struct RunSummary {
     pub assembly_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
+    /// Largest number of entries in a Cholesky factor over the run (0 for explicit).
+    pub factor_entries: usize,
     pub failure: Option<crate::solve::Failure>,
     pub title: String,
     pub elements: usize,
@@ -119,6 +121,7 @@ impl RunSummary {
             assembly_s,
             factor_s,
             solve_s,
+            factor_entries,
             ..
         } = curve.stats;
         let end = curve.points.last().copied().expect("a curve has its start point");
@@ -134,6 +137,7 @@ impl RunSummary {
             assembly_s,
             factor_s,
             solve_s,
+            factor_entries,
             failure: curve.failure.clone(),
             title: title.to_string(),
             elements: model.elements.len(),

@@ -157,16 +157,21 @@ impl<'m> Newton<'m> {
         }
         let assembled = assembler.new_output();
         let shifted = assembled.matrix.clone();
+        let cholesky = SparseCholesky::new(pattern);
+        let stats = SolveStats {
+            factor_entries: cholesky.factor_nnz(),
+            ..SolveStats::default()
+        };
         Newton {
             model,
-            cholesky: SparseCholesky::new(pattern),
+            cholesky,
             assembler,
             assembled,
             shifted,
             diag_positions,
             shift_weights,
             shift_floor: regularisation,
-            stats: SolveStats::default(),
+            stats,
             history: Vec::new(),
             modes_stale: false,
         }
@@ -368,6 +373,7 @@ impl Newton<'_> {
         let pattern = assembler.pattern().clone();
         self.diag_positions = pattern.diagonal_positions();
         self.cholesky = SparseCholesky::new(pattern);
+        self.stats.factor_entries = self.stats.factor_entries.max(self.cholesky.factor_nnz());
         self.assembled = assembler.new_output();
         self.shifted = self.assembled.matrix.clone();
         self.assembler = assembler;

@@ -84,6 +84,8 @@ pub struct SolveStats {
     /// Contact multiplier updates (augmented Lagrangian) and matrix pattern rebuilds.
     pub contact_updates: usize,
     pub pattern_rebuilds: usize,
+    /// Largest number of entries in a Cholesky factor L over the run (implicit).
+    pub factor_entries: usize,
     /// Increments solved by pressure steps after the bordered Newton failed.
     pub pressure_driven_increments: usize,
     pub wall_s: f64,
