@@ -131,6 +131,29 @@ fn main() {
     assembler.assemble(&model, &x0, 0.0, &mut assembled).unwrap();
     let pattern = assembler.pattern().clone();
     let nnz_a = pattern.row_idx.len();
+    {
+        // Nested dissection (the solver's ordering) beside AMD, same matrix, same run.
+        let t = Instant::now();
+        let ordering = sizing::solve::ordering::for_model(&model, &pattern);
+        let mut nd = SparseCholesky::with_ordering(pattern.clone(), Some(&ordering));
+        let symbolic_s = t.elapsed().as_secs_f64();
+        let mut times = Vec::new();
+        for _ in 0..3 {
+            let t = Instant::now();
+            nd.factor(&assembled.matrix)
+                .expect("positive definite at the reference state");
+            times.push(t.elapsed().as_secs_f64());
+        }
+        let mut rhs = assembled.grad_volume.clone();
+        let t = Instant::now();
+        nd.solve_in_place(&mut rhs);
+        println!(
+            "nested dissection: nnz(L) {}, ordering + symbolic {symbolic_s:.3} s, numeric {:.3} s (median of 3), one solve {:.3} s",
+            nd.factor_nnz(),
+            median(times),
+            t.elapsed().as_secs_f64()
+        );
+    }
     let t = Instant::now();
     let mut cholesky = SparseCholesky::new(pattern);
     let symbolic_s = t.elapsed().as_secs_f64();
@@ -162,7 +185,7 @@ fn main() {
     cholesky.solve_in_place(&mut rhs);
     let solve_s = t.elapsed().as_secs_f64();
     println!(
-        "Cholesky: nnz(A lower) {nnz_a}, nnz(L) {}, symbolic {symbolic_s:.3} s, numeric {:.3} s (median of 3), one solve {solve_s:.3} s",
+        "AMD Cholesky: nnz(A lower) {nnz_a}, nnz(L) {}, symbolic {symbolic_s:.3} s, numeric {:.3} s (median of 3), one solve {solve_s:.3} s",
         cholesky.factor_nnz(),
         median(times)
     );

@@ -37,6 +37,7 @@ use crate::observe::section::{mesh_size, SECTION_REL_TOL};
 use crate::problem::{Problem, ProblemError};
 use crate::solve::implicit::{state_from_positions, Newton};
 use crate::solve::linear::LowerPattern;
+use crate::solve::ordering::OrderingChoice;
 use crate::solve::Curve;
 use crate::units::{mmhg_to_mpa, mpa_to_mmhg, MM3_PER_ML};
 
@@ -221,7 +222,11 @@ pub fn curve_sensitivities(
         dd_dv: vec![0.0; n_points],
         weakly_active: vec![0; n_points],
     };
-    let mut newton = Newton::new(model, problem.solver.regularisation);
+    let mut newton = Newton::with_ordering(
+        model,
+        problem.solver.regularisation,
+        OrderingChoice::from_name(&problem.solver.ordering).unwrap_or_default(),
+    );
     let tol = SECTION_REL_TOL * mesh_size(&model.mesh.nodes, &model.edges);
     for k in 1..n_points {
         let x = &curve.states[k];

@@ -406,6 +406,12 @@ impl Problem {
             "a relative shift in (0, 1)",
             s.regularisation.to_string(),
         )?;
+        check(
+            ["auto", "amd", "nested_dissection"].contains(&s.ordering.as_str()),
+            "solver.ordering",
+            "one of \"auto\", \"amd\", \"nested_dissection\"",
+            format!("\"{}\"", s.ordering),
+        )?;
         let e = &self.explicit;
         check(
             positive(e.time_scale) && e.time_scale <= 1.0,

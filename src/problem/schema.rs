@@ -407,6 +407,15 @@ pub struct SolverSpec {
     /// Wall-time budget, s: past it the run stops before its next increment and returns
     /// the curve so far (status `time_limit`); 0: none.
     pub max_wall_s: f64,
+    /// Fill-reducing ordering of the sparse Cholesky: "amd", "nested_dissection" (on the
+    /// mesh's coordinates, `solve::ordering`) or "auto" (nested dissection from
+    /// `solve::ordering::AUTO_NESTED_DISSECTION` unknowns up, where it factors faster).
+    pub ordering: String,
+    /// Newton directions by MINRES preconditioned with the last factor, refactoring only
+    /// when that does not converge within a dozen iterations (volume-controlled steps).
+    /// Off by default: it pays only where a factorisation costs many solve pairs (large
+    /// walls); on the bundled meshes it is slower (notes/benchmarks.md).
+    pub factor_reuse: bool,
 }
 
 /// Explicit dynamics (`--solver explicit`): central differences, lumped mass, the balloon
@@ -501,6 +510,8 @@ impl Default for SolverSpec {
             max_cutbacks: 10,
             regularisation: 1e-8,
             max_wall_s: 0.0,
+            ordering: "auto".to_string(),
+            factor_reuse: false,
         }
     }
 }

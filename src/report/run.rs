@@ -30,6 +30,9 @@ pub struct RunSummary {
     pub solve_s: f64,
     /// Largest number of entries in a Cholesky factor over the run (0 for explicit).
     pub factor_entries: usize,
+    /// Newton directions by MINRES on an older factor, and attempts that refactored.
+    pub reused_directions: usize,
+    pub reuse_failures: usize,
     pub failure: Option<crate::solve::Failure>,
     pub title: String,
     pub elements: usize,
@@ -122,6 +125,8 @@ impl RunSummary {
             factor_s,
             solve_s,
             factor_entries,
+            reused_directions,
+            reuse_failures,
             ..
         } = curve.stats;
         let end = curve.points.last().copied().expect("a curve has its start point");
@@ -138,6 +143,8 @@ impl RunSummary {
             factor_s,
             solve_s,
             factor_entries,
+            reused_directions,
+            reuse_failures,
             failure: curve.failure.clone(),
             title: title.to_string(),
             elements: model.elements.len(),

@@ -16,7 +16,9 @@
 //! Increments start from a secant predictor in (u, p); a failed increment is halved,
 //! and a run that cannot go on returns the converged part of the curve with a reason.
 
-use super::linear::{NotPositiveDefinite, SparseCholesky};
+use super::linear::{LowerPattern, NotPositiveDefinite, SparseCholesky};
+use super::minres::minres;
+use super::ordering::OrderingChoice;
 use super::{Curve, CurvePoint, Failure, SolveStats};
 use crate::assembly::{Assembled, Assembler, ContactSummary};
 use crate::model::Model;
@@ -51,6 +53,18 @@ const ACTIVE_SET_STIFFENING: f64 = 1e4;
 /// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
 const MAX_SHIFT: f64 = 1e3;
 
+/// MINRES iterations allowed on an old factor before refactoring: each costs a solve pair
+/// and a product with K̃, so a dozen stay well under one factorisation when the factor is
+/// large (at 60,000 hexes a factorisation is ~25–40 solve pairs, notes/benchmarks.md).
+const REUSE_ITERATIONS: usize = 12;
+
+/// Relative residual asked of a reused direction: the relative force residual ρ of the
+/// iterate, within these bounds. An error η in the direction leaves η ρ + O(ρ²) in the
+/// next residual, so η ≤ ρ keeps Newton's quadratic rate (inexact Newton, Dembo,
+/// Eisenstat & Steihaug 1982); the floor is near what the direct solve reaches.
+const REUSE_TOL_MIN: f64 = 1e-11;
+const REUSE_TOL_MAX: f64 = 1e-3;
+
 /// Why one increment did not converge (the driver then cuts it back).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IncrementError {
@@ -80,6 +94,10 @@ pub struct ImplicitSettings {
     pub seat_pressure_mmhg: f64,
     /// Wall-time budget, s (0: none).
     pub max_wall_s: f64,
+    /// Fill-reducing ordering of the factor.
+    pub ordering: OrderingChoice,
+    /// Reuse the last factor as a preconditioner before refactoring.
+    pub factor_reuse: bool,
 }
 
 impl ImplicitSettings {
@@ -97,6 +115,8 @@ impl ImplicitSettings {
             p_stop_mmhg: problem.inflation.p_stop_mmhg,
             seat_pressure_mmhg: problem.inflation.seat_pressure_mmhg,
             max_wall_s: s.max_wall_s,
+            ordering: OrderingChoice::from_name(&s.ordering).unwrap_or_default(),
+            factor_reuse: s.factor_reuse,
         }
     }
 }
@@ -127,12 +147,24 @@ pub struct Newton<'m> {
     /// μ0 H × nodal area / mean nodal area, per free dof.
     shift_weights: Vec<f64>,
     shift_floor: f64,
+    ordering: OrderingChoice,
+    /// Precondition with the last factor before refactoring (`reused_direction`).
+    factor_reuse: bool,
     pub stats: SolveStats,
     /// Residual history of the last increment.
     pub history: Vec<IterationRecord>,
     /// The last increment failed: the wall's modes were last updated at a rejected
     /// iterate, so the next increment starts by relaxing them (`Assembler::set_relax_modes`).
     modes_stale: bool,
+}
+
+/// The Cholesky factorisation of `pattern`, ordered as `choice` says (`solve::ordering`).
+fn factorisation(model: &Model, pattern: LowerPattern, choice: OrderingChoice) -> SparseCholesky {
+    if !choice.nested_dissection(pattern.n) {
+        return SparseCholesky::new(pattern);
+    }
+    let ordering = super::ordering::for_model(model, &pattern);
+    SparseCholesky::with_ordering(pattern, Some(&ordering))
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -145,6 +177,11 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 impl<'m> Newton<'m> {
     pub fn new(model: &'m Model, regularisation: f64) -> Newton<'m> {
+        Newton::with_ordering(model, regularisation, OrderingChoice::Auto)
+    }
+
+    /// As `new`, with the factor's fill-reducing ordering chosen (`solver.ordering`).
+    pub fn with_ordering(model: &'m Model, regularisation: f64, ordering: OrderingChoice) -> Newton<'m> {
         let assembler = Assembler::new(model);
         let pattern = assembler.pattern().clone();
         let diag_positions = pattern.diagonal_positions();
@@ -157,7 +194,7 @@ impl<'m> Newton<'m> {
         }
         let assembled = assembler.new_output();
         let shifted = assembled.matrix.clone();
-        let cholesky = SparseCholesky::new(pattern);
+        let cholesky = factorisation(model, pattern, ordering);
         let stats = SolveStats {
             factor_entries: cholesky.factor_nnz(),
             ..SolveStats::default()
@@ -171,6 +208,8 @@ impl<'m> Newton<'m> {
             diag_positions,
             shift_weights,
             shift_floor: regularisation,
+            ordering,
+            factor_reuse: false,
             stats,
             history: Vec::new(),
             modes_stale: false,
@@ -212,6 +251,61 @@ impl<'m> Newton<'m> {
         self.stats.factorisations += 1;
         self.stats.factor_s += t.elapsed().as_secs_f64();
         result
+    }
+
+    /// The Newton direction on the current K̃ + shift W by MINRES preconditioned with the
+    /// last factor (of an earlier iterate's matrix), when `factor_reuse` is on and both
+    /// solves reach the relative residual `tol` within `REUSE_ITERATIONS`; None otherwise,
+    /// and the caller refactors. Also None when a solve shows K̃ + shift W not positive
+    /// (xᵀ b ≤ 0), where the direct path would have raised the shift.
+    fn reused_direction(&mut self, shift: f64, pressure: f64, volume_error: f64, tol: f64) -> Option<(Vec<f64>, f64)> {
+        if !self.factor_reuse || !self.cholesky.is_factored() {
+            return None;
+        }
+        let t = Instant::now();
+        self.shifted.copy_from_slice(&self.assembled.matrix);
+        for (i, &pos) in self.diag_positions.iter().enumerate() {
+            self.shifted[pos] += shift * self.shift_weights[i];
+        }
+        let a = &self.assembled;
+        let rhs: Vec<f64> = a
+            .grad_energy
+            .iter()
+            .zip(&a.grad_volume)
+            .map(|(ge, gv)| -(ge - pressure * gv))
+            .collect();
+        let (pattern, values, cholesky) = (self.assembler.pattern(), &self.shifted, &mut self.cholesky);
+        let mut products = 0;
+        let mut apply = |v: &[f64], out: &mut [f64]| {
+            products += 1;
+            pattern.symmetric_mul(values, v, out)
+        };
+        let mut precondition = |v: &mut [f64]| cholesky.solve_in_place(v);
+        let mut solve = |b: &[f64]| -> Option<Vec<f64>> {
+            let x = minres(b, &mut apply, &mut precondition, 0.1 * tol, REUSE_ITERATIONS);
+            let mut residual = vec![0.0; b.len()];
+            apply(&x, &mut residual);
+            let error = residual
+                .iter()
+                .zip(b)
+                .map(|(kx, bi)| (kx - bi).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            (error <= tol * norm(b) && dot(&x, b) > 0.0).then_some(x)
+        };
+        let step = solve(&rhs);
+        let b = step.as_ref().and_then(|_| solve(&a.grad_volume));
+        self.stats.reuse_products += products;
+        self.stats.solve_s += t.elapsed().as_secs_f64();
+        let (Some(mut step), Some(b)) = (step, b) else {
+            self.stats.reuse_failures += 1;
+            return None;
+        };
+        self.stats.reused_directions += 1;
+        let gv = &self.assembled.grad_volume;
+        let dp = (-volume_error - dot(gv, &step)) / dot(gv, &b);
+        step.iter_mut().zip(&b).for_each(|(s, bi)| *s += dp * bi);
+        Some((step, dp))
     }
 
     /// Newton direction (δu, δp) from the current factor.
@@ -285,17 +379,29 @@ impl<'m> Newton<'m> {
             let merit = |r: f64, scale: f64, c: f64| r / scale.max(f64::MIN_POSITIVE) + c.abs() / increment.abs();
             let m0 = merit(r, scale, c);
             let mut accepted = false;
-            for _attempt in 0..6 {
-                while let Err(e) = self.factor(shift) {
-                    if settings.trace {
-                        eprintln!("factorisation failed at shift {shift:.1e}: {e}");
+            for attempt in 0..6 {
+                // A rejected step raised the shift: the next direction is from a fresh factor.
+                let tol = (r / scale.max(f64::MIN_POSITIVE)).clamp(REUSE_TOL_MIN, REUSE_TOL_MAX);
+                let reused = if attempt == 0 {
+                    self.reused_direction(shift, state.pressure, c, tol)
+                } else {
+                    None
+                };
+                let (du, dp) = match reused {
+                    Some(direction) => direction,
+                    None => {
+                        while let Err(e) = self.factor(shift) {
+                            if settings.trace {
+                                eprintln!("factorisation failed at shift {shift:.1e}: {e}");
+                            }
+                            shift = (shift * 100.0).max(1e-6);
+                            if shift > MAX_SHIFT {
+                                return Err(IncrementError::NoConvergence);
+                            }
+                        }
+                        self.direction(state.pressure, c)
                     }
-                    shift = (shift * 100.0).max(1e-6);
-                    if shift > MAX_SHIFT {
-                        return Err(IncrementError::NoConvergence);
-                    }
-                }
-                let (du, dp) = self.direction(state.pressure, c);
+                };
                 // Early iterations may raise the merit (the predictor is force-free);
                 // later ones must decrease it (Armijo with halving), which stops the
                 // cycling that the tangent's jumps at regime boundaries can cause.
@@ -352,6 +458,12 @@ impl<'m> Newton<'m> {
 }
 
 impl Newton<'_> {
+    /// Let the volume-controlled Newton take its directions by MINRES preconditioned with
+    /// the last factor, refactoring only when that does not converge (`solver.factor_reuse`).
+    pub fn set_factor_reuse(&mut self, on: bool) {
+        self.factor_reuse = on;
+    }
+
     /// Rebuild the matrix pattern (and the factor's symbolic analysis) when the lumen
     /// nodes near the balloon's nodes at `state` differ from those of the pattern.
     /// The smoothed lumen's normals are retaken at `state` either way.
@@ -372,7 +484,7 @@ impl Newton<'_> {
         assembler.take_state(&self.assembler);
         let pattern = assembler.pattern().clone();
         self.diag_positions = pattern.diagonal_positions();
-        self.cholesky = SparseCholesky::new(pattern);
+        self.cholesky = factorisation(self.model, pattern, self.ordering);
         self.stats.factor_entries = self.stats.factor_entries.max(self.cholesky.factor_nnz());
         self.assembled = assembler.new_output();
         self.shifted = self.assembled.matrix.clone();
@@ -764,7 +876,8 @@ fn unfold_by_pressure(
 /// Inflate `model` under volume control from its start state to `settings.v_end_ml`.
 pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut dyn FnMut(f64)) -> Curve {
     let start = Instant::now();
-    let mut newton = Newton::new(model, settings.regularisation);
+    let mut newton = Newton::with_ordering(model, settings.regularisation, settings.ordering);
+    newton.set_factor_reuse(settings.factor_reuse);
     let mut state = state_from_positions(model, &model.start, 0.0);
     let mut v_first = model.v_start;
     if settings.seat_pressure_mmhg > 0.0 {

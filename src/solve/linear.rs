@@ -1,15 +1,19 @@
 //! Sparse symmetric positive-definite solves with faer: the symbolic Cholesky analysis
-//! (AMD ordering, supernodal structure) is done once per sparsity pattern; each Newton
-//! iteration refactors the values into buffers this type owns.
+//! (fill-reducing ordering, supernodal structure) is done once per sparsity pattern; each
+//! Newton iteration refactors the values into buffers this type owns. The ordering is
+//! AMD unless the caller gives one (`solve::ordering`: nested dissection on the mesh).
 //!
 //! A matrix that is not numerically positive definite reports its failing pivot, which
 //! the Newton driver reads as "shift the matrix and try again".
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
+
+use crate::solve::ordering::Ordering;
 
 /// Lower-triangle CSC pattern of a symmetric matrix.
 #[derive(Debug, Clone, PartialEq)]
@@ -91,11 +95,19 @@ pub struct SparseCholesky {
 }
 
 impl SparseCholesky {
-    /// Symbolic analysis of the pattern (done once).
+    /// Symbolic analysis of the pattern (done once), AMD ordering.
     pub fn new(pattern: LowerPattern) -> SparseCholesky {
-        let symbolic =
-            factorize_symbolic_cholesky(pattern.symbolic(), Side::Lower, Default::default(), Default::default())
-                .expect("symbolic Cholesky of a valid pattern");
+        SparseCholesky::with_ordering(pattern, None)
+    }
+
+    /// Symbolic analysis with the given ordering (AMD when None).
+    pub fn with_ordering(pattern: LowerPattern, ordering: Option<&Ordering>) -> SparseCholesky {
+        let ord = match ordering {
+            Some(o) => SymmetricOrdering::Custom(PermRef::new_checked(&o.forward, &o.inverse, pattern.n)),
+            None => SymmetricOrdering::Amd,
+        };
+        let symbolic = factorize_symbolic_cholesky(pattern.symbolic(), Side::Lower, ord, Default::default())
+            .expect("symbolic Cholesky of a valid pattern");
         let par = Par::Seq;
         let factor_buffer = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
         let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
@@ -154,6 +166,11 @@ impl SparseCholesky {
                 Err(NotPositiveDefinite { index })
             }
         }
+    }
+
+    /// Whether the last factorisation succeeded (a solve is possible).
+    pub fn is_factored(&self) -> bool {
+        self.factored
     }
 
     /// Solve A x = rhs in place with the last successful factorisation.

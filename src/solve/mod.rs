@@ -5,6 +5,8 @@
 pub mod explicit;
 pub mod implicit;
 pub mod linear;
+pub mod minres;
+pub mod ordering;
 
 pub use explicit::{run_explicit, solve_explicit, ExplicitRun, ExplicitSettings};
 pub use implicit::{solve_implicit, ImplicitSettings};
@@ -86,6 +88,11 @@ pub struct SolveStats {
     pub pattern_rebuilds: usize,
     /// Largest number of entries in a Cholesky factor L over the run (implicit).
     pub factor_entries: usize,
+    /// Newton directions solved by MINRES on an older factor (`solver.factor_reuse`), the
+    /// products with K̃ they took, and the attempts that fell back to refactoring.
+    pub reused_directions: usize,
+    pub reuse_products: usize,
+    pub reuse_failures: usize,
     /// Increments solved by pressure steps after the bordered Newton failed.
     pub pressure_driven_increments: usize,
     pub wall_s: f64,
