@@ -140,3 +140,37 @@ fn gmsh_site_gives_the_same_curve_as_the_generated_tube() {
     let err = Model::from_problem(&imported).unwrap_err().to_string();
     assert!(err.contains("held") && err.contains("lumen"), "{err}");
 }
+
+/// Source: inexact Newton (Dembo, Eisenstat & Steihaug 1982): directions solved to a
+/// relative residual η ≤ ρ (the iterate's relative force residual) converge to the same
+/// equilibrium. Goal: `solver.factor_reuse` (MINRES on the last factor) changes how the
+/// directions are solved, not the curve. Set-up: the coarse tube filled to 26 ml in 4
+/// increments, reuse on and off. Expected: some directions are reused (the path is
+/// exercised) and every point's pressure agrees to 1e-7 relative: both runs stop at
+/// force residuals below newton_tol = 1e-9 of the internal force, which bounds the
+/// pressure's difference at that order times the condition of the bordered system.
+#[test]
+fn factor_reuse_gives_the_same_curve() {
+    let curve = |reuse: &str| {
+        run(&tube(&[
+            &format!("solver.factor_reuse={reuse}"),
+            "inflation.v_end_ml=26.0",
+            "inflation.p_stop_mmhg=0",
+            "inflation.increments=4",
+        ]))
+        .1
+    };
+    let (on, off) = (curve("true"), curve("false"));
+    assert!(on.stats.reused_directions > 0, "{:?}", on.stats);
+    assert_eq!(off.stats.reused_directions, 0);
+    assert_eq!(on.points.len(), off.points.len());
+    for (a, b) in on.points.iter().zip(&off.points) {
+        assert!(
+            (a.pressure_mmhg - b.pressure_mmhg).abs() <= 1e-7 * b.pressure_mmhg.abs().max(1.0),
+            "{} vs {} mmHg at {} ml",
+            a.pressure_mmhg,
+            b.pressure_mmhg,
+            b.volume_ml
+        );
+    }
+}

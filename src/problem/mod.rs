@@ -512,6 +512,7 @@ mod tests {
             ("[explicit]\ncourant = 1.5\n", "explicit.courant"),
             ("[explicit]\nmass_scale = 0.5\n", "explicit.mass_scale"),
             ("[site.wall]\ndensity = -1e-9\n", "site.wall.density"),
+            ("[solver]\nordering = \"metis\"\n", "solver.ordering"),
         ] {
             let err = Problem::from_toml(text, "p.toml", &[]).unwrap_err();
             assert!(err.to_string().contains(field), "{err}");
