@@ -243,14 +243,19 @@ impl<'m> Newton<'m> {
 
     fn factor(&mut self, shift: f64) -> Result<(), NotPositiveDefinite> {
         let t = Instant::now();
-        self.shifted.copy_from_slice(&self.assembled.matrix);
-        for (i, &pos) in self.diag_positions.iter().enumerate() {
-            self.shifted[pos] += shift * self.shift_weights[i];
-        }
+        self.fill_shifted(shift);
         let result = self.cholesky.factor(&self.shifted);
         self.stats.factorisations += 1;
         self.stats.factor_s += t.elapsed().as_secs_f64();
         result
+    }
+
+    /// `shifted` ← the assembled K̃ + shift W (W the nodal-area weights on the diagonal).
+    fn fill_shifted(&mut self, shift: f64) {
+        self.shifted.copy_from_slice(&self.assembled.matrix);
+        for (i, &pos) in self.diag_positions.iter().enumerate() {
+            self.shifted[pos] += shift * self.shift_weights[i];
+        }
     }
 
     /// The Newton direction on the current K̃ + shift W by MINRES preconditioned with the
@@ -263,10 +268,7 @@ impl<'m> Newton<'m> {
             return None;
         }
         let t = Instant::now();
-        self.shifted.copy_from_slice(&self.assembled.matrix);
-        for (i, &pos) in self.diag_positions.iter().enumerate() {
-            self.shifted[pos] += shift * self.shift_weights[i];
-        }
+        self.fill_shifted(shift);
         let a = &self.assembled;
         let rhs: Vec<f64> = a
             .grad_energy
