@@ -64,3 +64,26 @@ fn curve_observables_follow_the_contract() {
     // Unloaded diameter is the 40 mm body.
     assert!((first.diameter_mm - 40.0).abs() < 1e-9);
 }
+
+/// Source: the `solver.max_wall_s` contract (a run past its budget stops and keeps what it
+/// has). Goal: the budget is kept inside an increment, not only between increments: a
+/// Newton whose deadline has passed returns `TimeLimit` at its next iteration without
+/// moving the state, and the same increment without a deadline converges.
+#[test]
+fn newton_past_its_deadline_stops_inside_the_increment() {
+    use sizing::solve::implicit::{state_from_positions, IncrementError, Newton};
+    let problem = coarse(&[]);
+    let model = sizing::Model::from_problem(&problem).unwrap();
+    let settings = sizing::solve::ImplicitSettings::from_problem(&problem);
+    let start = state_from_positions(&model, &model.start, 0.0);
+    let increment = 0.05 * model.v_start;
+    let mut newton = Newton::new(&model, problem.solver.regularisation);
+    newton.set_deadline(Some(std::time::Instant::now()));
+    let mut state = start.clone();
+    let stopped = newton.solve_increment(&mut state, model.v_start + increment, increment, &settings);
+    assert_eq!(stopped, Err(IncrementError::TimeLimit));
+    assert_eq!(state, start);
+    newton.set_deadline(None);
+    let converged = newton.solve_increment(&mut state, model.v_start + increment, increment, &settings);
+    assert!(converged.is_ok(), "{converged:?}");
+}

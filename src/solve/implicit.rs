@@ -72,6 +72,8 @@ pub enum IncrementError {
     NonFinite,
     /// No acceptable step, or `max_newton` iterations without convergence.
     NoConvergence,
+    /// The run's wall-time budget (`solver.max_wall_s`) ran out inside the increment.
+    TimeLimit,
 }
 
 /// Settings of the implicit solver.
@@ -150,6 +152,8 @@ pub struct Newton<'m> {
     ordering: OrderingChoice,
     /// Precondition with the last factor before refactoring (`reused_direction`).
     factor_reuse: bool,
+    /// Newton iterations stop past this instant (`set_deadline`).
+    deadline: Option<Instant>,
     pub stats: SolveStats,
     /// Residual history of the last increment.
     pub history: Vec<IterationRecord>,
@@ -210,6 +214,7 @@ impl<'m> Newton<'m> {
             shift_floor: regularisation,
             ordering,
             factor_reuse: false,
+            deadline: None,
             stats,
             history: Vec::new(),
             modes_stale: false,
@@ -369,6 +374,9 @@ impl<'m> Newton<'m> {
             if !r.is_finite() || !c.is_finite() {
                 return Err(IncrementError::NonFinite);
             }
+            if self.past_deadline() {
+                return Err(IncrementError::TimeLimit);
+            }
             let force_ok = r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE);
             if force_ok && c.abs() <= settings.volume_tol * volume_scale {
                 return Ok(iteration);
@@ -460,6 +468,16 @@ impl<'m> Newton<'m> {
 }
 
 impl Newton<'_> {
+    /// Stop Newton iterations past `deadline` (IncrementError::TimeLimit): the run's
+    /// budget is then kept inside a long increment too, not only between increments.
+    pub fn set_deadline(&mut self, deadline: Option<Instant>) {
+        self.deadline = deadline;
+    }
+
+    fn past_deadline(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() > d)
+    }
+
     /// Let the volume-controlled Newton take its directions by MINRES preconditioned with
     /// the last factor, refactoring only when that does not converge (`solver.factor_reuse`).
     pub fn set_factor_reuse(&mut self, on: bool) {
@@ -560,6 +578,9 @@ impl Newton<'_> {
             let [r, scale, _] = current;
             if !r.is_finite() {
                 return Err(IncrementError::NonFinite);
+            }
+            if self.past_deadline() {
+                return Err(IncrementError::TimeLimit);
             }
             if r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
                 return Ok(iteration);
@@ -684,7 +705,10 @@ impl Newton<'_> {
         let saved = state.clone();
         match self.solve_increment(state, target, increment, settings) {
             Ok(iterations) => Ok(iterations),
-            Err(_) if self.model.wall_contact.is_some() || self.model.stabiliser.is_some() => {
+            Err(e)
+                if e != IncrementError::TimeLimit
+                    && (self.model.wall_contact.is_some() || self.model.stabiliser.is_some()) =>
+            {
                 *state = saved;
                 self.stats.pressure_driven_increments += 1;
                 self.solve_increment_by_pressure(state, target, settings)
@@ -880,19 +904,29 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
     let start = Instant::now();
     let mut newton = Newton::with_ordering(model, settings.regularisation, settings.ordering);
     newton.set_factor_reuse(settings.factor_reuse);
+    if settings.max_wall_s > 0.0 {
+        newton.set_deadline(start.checked_add(std::time::Duration::from_secs_f64(settings.max_wall_s)));
+    }
     let mut state = state_from_positions(model, &model.start, 0.0);
     let mut v_first = model.v_start;
     if settings.seat_pressure_mmhg > 0.0 {
         state.pressure = mmhg_to_mpa(settings.seat_pressure_mmhg);
-        if newton.solve_at_pressure(&mut state, settings).is_err() {
+        if let Err(error) = newton.solve_at_pressure(&mut state, settings) {
             let (p0, x0) = point(&newton, &state_from_positions(model, &model.start, 0.0), 0, 0.0);
             newton.stats.wall_s = start.elapsed().as_secs_f64();
+            let failure = match error {
+                IncrementError::TimeLimit => Failure::TimeLimit {
+                    volume_ml: model.v0_ml,
+                    wall_s: newton.stats.wall_s,
+                },
+                _ => Failure::SeatingFailed {
+                    pressure_mmhg: settings.seat_pressure_mmhg,
+                },
+            };
             return Curve {
                 points: vec![p0],
                 states: vec![x0],
-                failure: Some(Failure::SeatingFailed {
-                    pressure_mmhg: settings.seat_pressure_mmhg,
-                }),
+                failure: Some(failure),
                 stats: newton.stats,
                 contact_forces: Vec::new(),
             };
@@ -971,6 +1005,13 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                     step = (step * 1.5).min(full_step);
                 }
             }
+            Err(IncrementError::TimeLimit) => {
+                state = saved;
+                let volume_ml = curve.points.last().map_or(model.v0_ml, |p| p.volume_ml);
+                let wall_s = start.elapsed().as_secs_f64();
+                curve.failure = Some(Failure::TimeLimit { volume_ml, wall_s });
+                break;
+            }
             Err(error) => {
                 state = saved;
                 newton.set_contact_multipliers(saved_multipliers);
@@ -981,6 +1022,10 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                     let volume_ml = model.v0_ml + mm3_to_ml(delivered + this_step);
                     curve.failure = Some(match error {
                         IncrementError::NonFinite => Failure::NonFinite { volume_ml },
+                        IncrementError::TimeLimit => Failure::TimeLimit {
+                            volume_ml,
+                            wall_s: start.elapsed().as_secs_f64(),
+                        },
                         IncrementError::NoConvergence => Failure::IncrementTooSmall {
                             volume_ml,
                             increment_ml: mm3_to_ml(this_step),
