@@ -10,6 +10,7 @@ use crate::element::hex8::{Formulation, Hex8, HexError};
 use crate::element::MembraneQuad;
 use crate::material::wall::{WallError, WallLaw, WallMaterial};
 use crate::material::{MembraneOgden, Ogden};
+use crate::mesh::placement::{check_fold_fits, Placement};
 use crate::mesh::solid::{self, HexMesh, SolidMeshError};
 use crate::mesh::{self, CapFan, MeshError, SurfaceMesh};
 use crate::observe::section::quad_edges;
@@ -30,6 +31,8 @@ pub enum ModelError {
     Hex(#[from] HexError),
     #[error("site.surface_file: {0}")]
     Stl(#[from] crate::mesh::stl::StlError),
+    #[error("{0}")]
+    Placement(#[from] crate::mesh::placement::PlacementError),
     #[error("{0}")]
     Unsupported(String),
 }
@@ -117,6 +120,9 @@ pub struct Model {
     pub wall_contact: Option<WallContact>,
     /// Perivascular springs on the wall's outer surface (`site::support`).
     pub support: Option<crate::site::support::Support>,
+    /// A balloon inside a site: the smallest distance from a start node to the lumen
+    /// (positive inside), mm.
+    pub start_gap_mm: Option<f64>,
 }
 
 /// The residual stiffness ε W_ps of the relaxed law, referred to the start state of a
@@ -175,28 +181,7 @@ fn tube_site(site: &SiteSpec, half_facet_turn: bool) -> Result<(Wall, SurfaceMes
         return mesh_file_site(site);
     }
     if let Some(r) = &site.rvot {
-        let station = |s: &crate::problem::RvotStation| solid::rvot::Diameters {
-            ap: s.ap_diameter,
-            lat: s.lat_diameter,
-        };
-        let spec = solid::rvot::PhantomSpec {
-            outflow_length: r.outflow.distance,
-            mpa_length: r.mpa.distance,
-            outflow: station(&r.outflow),
-            valve: solid::rvot::Diameters {
-                ap: r.valve.ap_diameter,
-                lat: r.valve.lat_diameter,
-            },
-            mpa: station(&r.mpa),
-            outflow_bend_deg: r.outflow_bend_deg,
-            mpa_bend_deg: r.mpa_bend_deg,
-            mpa_bend_azimuth_deg: r.mpa_bend_azimuth_deg,
-            thickness: site.wall_thickness,
-            layers: site.wall_layers,
-            n_around: r.n_around,
-            n_along: r.n_along,
-        };
-        return extruded_site(site, solid::rvot::phantom(&spec)?.mesh);
+        return extruded_site(site, solid::rvot::phantom(&phantom_spec(site, r))?.mesh);
     }
     if !site.surface_file.is_empty() {
         let file = std::path::Path::new(&site.surface_file);
@@ -240,6 +225,31 @@ fn tube_site(site: &SiteSpec, half_facet_turn: bool) -> Result<(Wall, SurfaceMes
         rings: spec.lumen_rings().to_vec(),
     };
     Ok((wall_from_mesh(site, hex_mesh, t.thickness)?, lumen, held))
+}
+
+/// The phantom generator's input from `[site.rvot]` and the wall settings.
+fn phantom_spec(site: &SiteSpec, r: &crate::problem::RvotSpec) -> solid::rvot::PhantomSpec {
+    let station = |s: &crate::problem::RvotStation| solid::rvot::Diameters {
+        ap: s.ap_diameter,
+        lat: s.lat_diameter,
+    };
+    solid::rvot::PhantomSpec {
+        outflow_length: r.outflow.distance,
+        mpa_length: r.mpa.distance,
+        outflow: station(&r.outflow),
+        valve: solid::rvot::Diameters {
+            ap: r.valve.ap_diameter,
+            lat: r.valve.lat_diameter,
+        },
+        mpa: station(&r.mpa),
+        outflow_bend_deg: r.outflow_bend_deg,
+        mpa_bend_deg: r.mpa_bend_deg,
+        mpa_bend_azimuth_deg: r.mpa_bend_azimuth_deg,
+        thickness: site.wall_thickness,
+        layers: site.wall_layers,
+        n_around: r.n_around,
+        n_along: r.n_along,
+    }
 }
 
 /// A wall extruded from its lumen (the RVOT phantom, an STL lumen): node set "held" and
@@ -317,6 +327,16 @@ fn first_wall_node(model: &Model) -> usize {
         .map_or(model.mesh.nodes.len(), |w| w.first_node)
 }
 
+/// Largest semi-axis of the phantom's stations plus the wall: every lumen point is
+/// within this of the centreline.
+fn spec_reach(spec: &solid::rvot::PhantomSpec) -> f64 {
+    [spec.outflow, spec.valve, spec.mpa]
+        .iter()
+        .map(|d| 0.5 * d.ap.max(d.lat))
+        .fold(0.0, f64::max)
+        + spec.thickness
+}
+
 fn norm3(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
@@ -361,10 +381,16 @@ impl Model {
     }
 
     /// The balloon (nodes first) inside the site's wall (nodes after), with contact
-    /// between the balloon's nodes and the wall's lumen faces.
+    /// between the balloon's nodes and the wall's lumen faces. In the RVOT phantom the
+    /// balloon is placed at `site.rvot.balloon_level` (`mesh::placement`) and folded about
+    /// its placed axis.
     fn balloon_in_site(problem: &Problem, site: &SiteSpec) -> Result<Model, ModelError> {
         let (mut wall, lumen, held_wall) = tube_site(site, true)?;
         let (mut surface, held_balloon) = Model::balloon_surface(problem)?;
+        let placed = match &site.rvot {
+            Some(r) => Some(Model::place_in_phantom(problem, site, r, &mut surface)?),
+            None => None,
+        };
         let first = surface.nodes.len();
         surface.nodes.extend_from_slice(&wall.mesh.nodes);
         for h in &mut wall.hexes {
@@ -373,14 +399,42 @@ impl Model {
         wall.first_node = first;
         let held: Vec<bool> = held_balloon.into_iter().chain(held_wall).collect();
         let mut model = Model::balloon_from_surface(problem, surface, &held)?;
-        model.wall = Some(wall);
         let faces: Vec<[usize; 4]> = lumen.quads.iter().map(|q| q.map(|n| n + first)).collect();
         model.wall_contact = Some(model.balloon_contact(faces, &site.contact));
-        if problem.balloon.start_radius > 0.0 {
+        if let Some(ring) = wall.mesh.node_sets.get("valve") {
+            // The phantom's diameters are measured at its valve ring, which lies in z = 0.
+            model.section_z = ring.iter().map(|&n| wall.mesh.nodes[n][2]).sum::<f64>() / ring.len() as f64;
+        }
+        model.wall = Some(wall);
+        let mut reach = site.contact.search_radius;
+        if let Some((placement, spec)) = &placed {
+            // A node deep inside the lumen is farther than the contact search radius from
+            // every face: search as far as the widest section.
+            reach = reach.max(spec_reach(spec));
+            if problem.balloon.start_radius > 0.0 {
+                let f = placement.frame;
+                model.deflate_about(problem.balloon.start_radius, f.centre, f.tangent)?;
+            }
+        } else if problem.balloon.start_radius > 0.0 {
             model.deflate_to(problem.balloon.start_radius)?;
         }
-        model.check_start_inside_lumen()?;
+        model.start_gap_mm = Some(model.check_start_inside_lumen(reach)?);
         Ok(model)
+    }
+
+    /// Place the revolved balloon at the phantom's named level after checking that its
+    /// fold fits the sections it spans.
+    fn place_in_phantom(
+        problem: &Problem,
+        site: &SiteSpec,
+        r: &crate::problem::RvotSpec,
+        surface: &mut SurfaceMesh,
+    ) -> Result<(Placement, solid::rvot::PhantomSpec), ModelError> {
+        let spec = phantom_spec(site, r);
+        let placement = Placement::at_level(&spec, &r.balloon_level, r.balloon_offset)?;
+        check_fold_fits(&spec, &placement, &surface.nodes, problem.balloon.start_radius)?;
+        placement.apply(surface);
+        Ok((placement, spec))
     }
 
     /// Contact data of the free balloon nodes against `faces`.
@@ -402,11 +456,16 @@ impl Model {
         }
     }
 
-    /// Every balloon node must start inside the lumen (no initial penetration).
-    fn check_start_inside_lumen(&self) -> Result<(), ModelError> {
-        let Some(c) = &self.wall_contact else { return Ok(()) };
+    /// Every balloon node must start inside the lumen (no initial penetration); returns
+    /// the smallest gap (mm) over the nodes with a lumen face within `reach` mm (∞ if
+    /// none is).
+    fn check_start_inside_lumen(&self, reach: f64) -> Result<f64, ModelError> {
+        let Some(c) = &self.wall_contact else {
+            return Ok(f64::INFINITY);
+        };
         let unsupported = |e: crate::contact::ContactError| ModelError::Unsupported(format!("site lumen: {e}"));
-        let grid = crate::contact::FaceGrid::new(&self.start, &c.faces, c.search_radius).map_err(unsupported)?;
+        let grid = crate::contact::FaceGrid::new(&self.start, &c.faces, reach).map_err(unsupported)?;
+        let mut smallest = f64::INFINITY;
         for &s in &c.slaves {
             let Some(near) = grid.nearest(self.start[s]).map_err(unsupported)? else {
                 continue;
@@ -414,16 +473,18 @@ impl Model {
             let face = c.faces[near.face];
             let patch = crate::contact::Patch::new(&face.map(|n| self.start[n]));
             let g = crate::contact::gap_derivatives_at(self.start[s], &patch, near.projection).gap;
+            smallest = smallest.min(g);
             if g < 0.0 {
                 let p = self.start[s];
                 return Err(ModelError::Unsupported(format!(
                     "balloon node {s} at ({:.3}, {:.3}, {:.3}) mm starts {:.3} mm outside the site's lumen; \
-                     fold the balloon into the lumen with balloon.start_radius (mm) below the lumen's radius",
+                     fold the balloon into the lumen with balloon.start_radius (mm) below the lumen's radius \
+                     (in a bent site the straight fold must also clear the bend: a smaller radius, or a gentler bend)",
                     p[0], p[1], p[2], -g
                 )));
             }
         }
-        Ok(())
+        Ok(smallest)
     }
 
     /// The balloon's surface and its held dofs (the holders' rings).
@@ -482,10 +543,20 @@ impl Model {
     /// stores no energy (the residual stiffness is referred to it, see [`Stabiliser`]), so
     /// no crimp simulation is needed.
     pub fn deflate_to(&mut self, radius: f64) -> Result<(), ModelError> {
+        self.deflate_about(radius, [0.0; 3], [0.0, 0.0, 1.0])
+    }
+
+    /// As [`Model::deflate_to`] about the line through `centre` along the unit `axis`: a
+    /// node at p = centre + z axis + r (r ⊥ axis) with |r| > radius moves to
+    /// centre + z axis + radius r / |r|.
+    pub fn deflate_about(&mut self, radius: f64, centre: [f64; 3], axis: [f64; 3]) -> Result<(), ModelError> {
         let mut start = self.mesh.nodes.clone();
         let balloon_nodes = first_wall_node(self);
         for (n, p) in start.iter_mut().enumerate().take(balloon_nodes) {
-            let r = p[0].hypot(p[1]);
+            let d: [f64; 3] = std::array::from_fn(|i| p[i] - centre[i]);
+            let z = d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2];
+            let radial: [f64; 3] = std::array::from_fn(|i| d[i] - z * axis[i]);
+            let r = norm3(radial);
             if r > radius {
                 let held = (0..3).any(|c| self.dofs.equation[3 * n + c].is_none());
                 if held {
@@ -493,8 +564,7 @@ impl Model {
                         "balloon.start_radius = {radius} mm: held node {n} lies at r = {r:.3} mm; the holders cannot move"
                     )));
                 }
-                p[0] *= radius / r;
-                p[1] *= radius / r;
+                *p = std::array::from_fn(|i| centre[i] + z * axis[i] + radial[i] * radius / r);
             }
         }
         self.v_start = self.enclosed_volume(&start);
@@ -578,6 +648,7 @@ impl Model {
             stabiliser: None,
             wall_contact: None,
             support: None,
+            start_gap_mm: None,
         };
         model.v_ref = model.enclosed_volume(&model.mesh.nodes);
         model.start = model.mesh.nodes.clone();

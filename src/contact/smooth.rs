@@ -364,8 +364,8 @@ mod tests {
     use num_dual::Dual2SVec64;
 
     /// The reference: gap, gradient and Hessian by second-order dual numbers carried through
-        /// three Newton steps of the projection from ζ* (each doubles the order it gets right).
-        fn dual_gap_derivatives(
+    /// three Newton steps of the projection from ζ* (each doubles the order it gets right).
+    fn dual_gap_derivatives(
         xs: Vec3,
         x: &[Vec3; 4],
         normals: &[Vec3; 4],
@@ -482,7 +482,10 @@ mod tests {
             let (g_ref, grad_ref, hess_ref) = dual_gap_derivatives(xs, &x, &n, z).unwrap();
             let (g1, grad1) = smooth_gap_gradient(xs, &x, &n, z).unwrap();
             let scale = hess_ref.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-            assert!((g - g_ref).abs() < 1e-12 && (g1 - g_ref).abs() < 1e-12, "{xs:?}: {g} {g1} {g_ref}");
+            assert!(
+                (g - g_ref).abs() < 1e-12 && (g1 - g_ref).abs() < 1e-12,
+                "{xs:?}: {g} {g1} {g_ref}"
+            );
             for i in 0..15 {
                 assert!((grad[i] - grad_ref[i]).abs() < 1e-12, "{xs:?} ∂g/∂u{i}");
                 assert!((grad1[i] - grad_ref[i]).abs() < 1e-12, "{xs:?} gradient path ∂g/∂u{i}");

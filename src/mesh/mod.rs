@@ -9,6 +9,7 @@
 
 pub mod balloon;
 pub mod lumen;
+pub mod placement;
 pub mod quality;
 pub mod solid;
 pub mod sphere;

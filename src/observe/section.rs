@@ -102,6 +102,23 @@ pub fn section_extent_in_plane(
     axis_u: [f64; 3],
     axis_v: [f64; 3],
 ) -> Option<SectionExtent> {
+    let mut ext = SectionExtent::empty();
+    for (u, v) in section_points_in_plane(positions, edges, origin, normal, axis_u, axis_v) {
+        ext.push(u, v);
+    }
+    (ext.points > 0).then_some(ext)
+}
+
+/// The section's points (on-plane nodes and crossed edges) in the plane's (u, v)
+/// coordinates, with the rules of [`section_extent_in_plane`] (which panics likewise).
+pub fn section_points_in_plane(
+    positions: &[[f64; 3]],
+    edges: &[[usize; 2]],
+    origin: [f64; 3],
+    normal: [f64; 3],
+    axis_u: [f64; 3],
+    axis_v: [f64; 3],
+) -> Vec<(f64, f64)> {
     let n = unit_normal(normal);
     check_axis(axis_u, n);
     check_axis(axis_v, n);
@@ -120,25 +137,23 @@ pub fn section_extent_in_plane(
         let r = sub(positions[i], origin);
         (dot(r, axis_u), dot(r, axis_v))
     };
-
-    let mut ext = SectionExtent::empty();
+    let mut points = Vec::new();
     let mut counted = vec![false; positions.len()];
     for &[i, j] in edges {
         let (di, dj) = (dist(i), dist(j));
         for (k, dk) in [(i, di), (j, dj)] {
             if dk == 0.0 && !counted[k] {
                 counted[k] = true;
-                let (u, v) = coords(k);
-                ext.push(u, v);
+                points.push(coords(k));
             }
         }
         if di * dj < 0.0 {
             let t = di / (di - dj);
             let ((ui, vi), (uj, vj)) = (coords(i), coords(j));
-            ext.push(ui + t * (uj - ui), vi + t * (vj - vi));
+            points.push((ui + t * (uj - ui), vi + t * (vj - vi)));
         }
     }
-    (ext.points > 0).then_some(ext)
+    points
 }
 
 fn unit_normal(normal: Vec3) -> Vec3 {

@@ -314,6 +314,18 @@ impl Problem {
                     r.n_around.to_string(),
                 )?;
                 check(r.n_along >= 2, "site.rvot.n_along", "at least 2", r.n_along.to_string())?;
+                check(
+                    ["valve", "outflow", "mpa"].contains(&r.balloon_level.as_str()),
+                    "site.rvot.balloon_level",
+                    "one of \"valve\", \"outflow\", \"mpa\"",
+                    format!("{:?}", r.balloon_level),
+                )?;
+                check(
+                    r.balloon_offset.is_finite(),
+                    "site.rvot.balloon_offset",
+                    "a finite shift in mm",
+                    r.balloon_offset.to_string(),
+                )?;
             }
         }
         check(

@@ -30,6 +30,8 @@ pub fn unit_of(path: &str) -> &'static str {
         "site.tube.inner_diameter" | "site.tube.thickness" | "site.tube.length" | "site.wall_thickness" => "mm",
         p if p.starts_with("site.rvot.") && (p.ends_with("_diameter") || p.ends_with(".distance")) => "mm",
         p if p.starts_with("site.rvot.") && p.ends_with("_deg") => "deg",
+        "site.rvot.balloon_offset" => "mm",
+        "site.rvot.balloon_level" => "choice",
         "site.mesh_file" | "site.surface_file" => "file",
         "inflation.p_stop_mmhg" | "inflation.seat_pressure_mmhg" => "mmHg",
         "balloon.thickness_gradient" => "1",

@@ -221,6 +221,12 @@ pub struct RvotSpec {
     pub n_around: usize,
     /// Elements along the whole centreline.
     pub n_along: usize,
+    /// Where a balloon inside the phantom is placed: a station name ("valve", "outflow",
+    /// "mpa"); its centre goes on the centreline there, its axis along the local tangent.
+    pub balloon_level: String,
+    /// Shift of the balloon's centre along the centreline from `balloon_level`, mm
+    /// (positive towards the MPA).
+    pub balloon_offset: f64,
 }
 
 /// An end station of the phantom: its distance from the valve along the centreline and
@@ -264,6 +270,8 @@ impl Default for RvotSpec {
             mpa_bend_azimuth_deg: 0.0,
             n_around: 32,
             n_along: 20,
+            balloon_level: "valve".into(),
+            balloon_offset: 0.0,
         }
     }
 }

@@ -42,6 +42,12 @@ pub struct RunSummary {
     #[serde(rename = "end_pressure_mmHg")]
     pub end_pressure_mmhg: f64,
     pub end_diameter_mm: f64,
+    /// A balloon inside a site: smallest start distance from a balloon node to the
+    /// lumen, mm (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_gap_mm: Option<f64>,
+    /// Enclosed volume of the start (fold) positions, ml.
+    pub start_volume_ml: f64,
     /// Explicit runs only (absent from an implicit run's summary).
     #[serde(flatten)]
     pub explicit: Option<ExplicitSummary>,
@@ -146,6 +152,8 @@ impl RunSummary {
             v0_ml: model.v0_ml,
             end_volume_ml: end.volume_ml,
             end_pressure_mmhg: end.pressure_mmhg,
+            start_gap_mm: model.start_gap_mm,
+            start_volume_ml: model.v_start / 1000.0,
             end_diameter_mm: end.diameter_mm,
             explicit: None,
         }
@@ -163,12 +171,12 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
 pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
     let mut text = String::from(
         "volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm,newton_iterations,\
-         contact_force_N,contact_area_mm2,max_penetration_mm\n",
+         contact_force_N,contact_area_mm2,max_penetration_mm,diameter_min_mm,diameter_max_mm\n",
     );
     for p in &curve.points {
         let c = &p.contact;
         text.push_str(&format!(
-            "{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.4},{:.3e}\n",
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.4},{:.3e},{:.6},{:.6}\n",
             p.volume_ml,
             p.pressure_mmhg,
             p.diameter_mm,
@@ -177,7 +185,9 @@ pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
             p.newton_iterations,
             c.force_n,
             c.area_mm2,
-            c.max_penetration_mm
+            c.max_penetration_mm,
+            p.diameter_min_mm,
+            p.diameter_max_mm
         ));
     }
     std::fs::write(path, text).map_err(io_error(path))

@@ -23,6 +23,9 @@ pub struct CurvePoint {
     pub diameter_ap_mm: f64,
     /// Extent of the central section along y.
     pub diameter_lat_mm: f64,
+    /// Smallest and largest distances across the central section (`observe::widths`).
+    pub diameter_min_mm: f64,
+    pub diameter_max_mm: f64,
     /// Newton iterations that this point took (0 for the start).
     pub newton_iterations: usize,
     /// Balloon-wall contact totals (zero without a site).

@@ -221,6 +221,51 @@ impl PhantomSpec {
     }
 }
 
+/// A section frame on the centreline: centre, unit tangent, AP axis n₁ and LAT axis
+/// n₂ = t × n₁ (the generator's frame at the rings).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    pub centre: [f64; 3],
+    pub tangent: [f64; 3],
+    pub ap_axis: [f64; 3],
+    pub lat_axis: [f64; 3],
+}
+
+/// Largest arc-length step of [`PhantomSpec::frame_at`], mm: the transport's error per
+/// step is of order h⁵ κ⁴, far below rounding at this step.
+const FRAME_STEP: f64 = 0.1;
+
+impl PhantomSpec {
+    /// Arc length of a named station ("outflow", "valve", "mpa"), mm.
+    pub fn station_s(&self, name: &str) -> Option<f64> {
+        match name {
+            "outflow" => Some(-self.outflow_length),
+            "valve" => Some(0.0),
+            "mpa" => Some(self.mpa_length),
+            _ => None,
+        }
+    }
+
+    /// The rotation-minimising frame at arc length s (clamped to the phantom), carried from
+    /// the valve's (c = 0, t = e_z, n₁ = e_x) in steps of at most [`FRAME_STEP`]. At the
+    /// valve it is that frame exactly.
+    pub fn frame_at(&self, s: f64) -> Frame {
+        let s = s.clamp(-self.outflow_length, self.mpa_length);
+        let steps = (s.abs() / FRAME_STEP).ceil() as usize;
+        let mut f = [[0.0; 3], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
+        for i in 0..steps {
+            let (a, b) = (s * i as f64 / steps as f64, s * (i + 1) as f64 / steps as f64);
+            f = transport(self, (f[0], f[1], f[2]), a, b);
+        }
+        Frame {
+            centre: f[0],
+            tangent: f[1],
+            ap_axis: f[2],
+            lat_axis: cross(f[1], f[2]),
+        }
+    }
+}
+
 fn simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, panels: usize) -> f64 {
     let h = (b - a) / panels as f64;
     let mut sum = f(a) + f(b);

@@ -1,0 +1,118 @@
+//! The PTS-X405 balloon placed in the RVOT phantom (issue 6, study test 4):
+//! `problems/rvot_balloon.toml` on a coarse mesh (balloon 32 around × 3 mm, phantom
+//! 32 × 35 × 1 hexes) unless a test says otherwise.
+
+mod common;
+use sizing::problem::Problem;
+use sizing::Model;
+
+/// Coarse overrides: 32 × 23 balloon quads, 32 × 35 × 1 phantom hexes.
+const COARSE: [&str; 5] = [
+    "balloon.n_around=32",
+    "balloon.element_length=3",
+    "site.rvot.n_around=32",
+    "site.rvot.n_along=35",
+    "site.wall_layers=1",
+];
+
+fn coarse(extra: &[&str]) -> Problem {
+    let mut items = COARSE.to_vec();
+    items.extend_from_slice(extra);
+    common::problem("rvot_balloon.toml", &common::sets(&items))
+}
+
+/// The same balloon alone (no site): revolved about z, centred at z = 0, folded about z.
+fn unplaced(problem: &Problem) -> Model {
+    let mut alone = problem.clone();
+    alone.site = None;
+    Model::from_problem(&alone).unwrap()
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// Source: placement is a rigid motion x = c + X n₁ + Y n₂ + Z t (`mesh::placement`).
+/// Goal: the placed balloon's enclosed volume, reference and folded, equals the unplaced
+/// balloon's, on the curved stretch of the phantom where the frame is turned. Set-up:
+/// centre 15 mm above the valve (tangent turned by 6.4° there towards +x), fold 9 mm.
+/// Expected: equal volumes and node distances; tolerance 1e-12 relative, since both are
+/// sums over ~1,000 facets of O(10 mm) coordinates rotated by an orthonormal frame
+/// (rounding ~1e-15 each).
+#[test]
+fn placement_on_the_curved_centreline_keeps_the_enclosed_volume() {
+    let problem = coarse(&["site.rvot.balloon_offset=15", "balloon.start_radius=9"]);
+    let placed = Model::from_problem(&problem).unwrap();
+    let alone = unplaced(&problem);
+    let n = alone.mesh.nodes.len();
+    // The frame is turned: the balloon's axis is not z, its centre not the origin.
+    let (a, b) = (placed.mesh.nodes[0], placed.mesh.nodes[n - 1]);
+    let axis: Vec<f64> = (0..3).map(|i| (b[i] - a[i]) / distance(a, b)).collect();
+    let tilt = axis[2].acos().to_degrees();
+    assert!(tilt > 3.0, "axis tilt {tilt:.2}°: the placement is not a rotation here");
+    for (v_placed, v_alone, what) in [
+        (placed.v_ref, alone.v_ref, "reference"),
+        (placed.v_start, alone.v_start, "folded start"),
+    ] {
+        let rel = (v_placed / v_alone - 1.0).abs();
+        assert!(rel < 1e-12, "{what}: {v_placed} vs {v_alone} mm³ ({rel:.1e})");
+    }
+    for k in (0..n).step_by(37) {
+        let (dp, da) = (
+            distance(placed.start[k], placed.start[0]),
+            distance(alone.start[k], alone.start[0]),
+        );
+        assert!((dp - da).abs() < 1e-12 * da.max(1.0), "node {k}: {dp} vs {da}");
+    }
+}
+
+/// Source: the start-gap check of `Model::balloon_in_site`. Goal: at the default level
+/// (the valve) the balloon is not moved (the frame there is the identity) and its fold
+/// starts inside the lumen with a positive smallest gap, reported by the model. Set-up:
+/// the problem's defaults on the coarse mesh. Expected: identical node positions to the
+/// unplaced balloon (exact: no arithmetic at the valve), a gap in (0, 1.5) mm: the
+/// valve's smaller semi-axis 10.98 mm minus the 10 mm fold, less the bend's shift at the
+/// balloon's ends and the facets' sag.
+#[test]
+fn default_placement_is_at_the_valve_with_a_positive_start_gap() {
+    let problem = coarse(&[]);
+    let model = Model::from_problem(&problem).unwrap();
+    let alone = unplaced(&problem);
+    let n = alone.mesh.nodes.len();
+    assert_eq!(&model.mesh.nodes[..n], &alone.mesh.nodes[..]);
+    assert_eq!(model.section_z, 0.0, "diameters measured at the valve ring");
+    let gap = model.start_gap_mm.unwrap();
+    println!(
+        "smallest start gap {gap:.4} mm, fold volume {:.3} ml",
+        model.v_start / 1e3
+    );
+    assert!(gap > 0.0 && gap < 1.5, "start gap {gap} mm");
+}
+
+/// Source: `mesh::placement::check_fold_fits` and the start-gap check. Goal: a fold that
+/// does not fit, a balloon longer than the phantom and an unknown level give errors that
+/// name the parameter to change, not panics. Set-up: fold 11.5 mm (> the valve's LAT
+/// semi-axis 10.98 mm), no fold at all (the 20 mm reference radius), an MPA of 30 mm
+/// (the balloon reaches 34.05 mm), a level "aorta". Expected: the named paths in the text.
+#[test]
+fn bad_placements_give_errors_naming_the_parameter() {
+    let message = |extra: &[&str]| match Model::from_problem(&coarse(extra)) {
+        Ok(_) => panic!("{extra:?} was accepted"),
+        Err(e) => e.to_string(),
+    };
+    let too_wide = message(&["balloon.start_radius=11.5"]);
+    assert!(too_wide.contains("balloon.start_radius = 11.5"), "{too_wide}");
+    assert!(too_wide.contains("21.96"), "names the narrow LAT: {too_wide}");
+    let unfolded = message(&["balloon.start_radius=0"]);
+    assert!(unfolded.contains("balloon.start_radius"), "{unfolded}");
+    let short = message(&["site.rvot.mpa.distance=30"]);
+    assert!(short.contains("site.rvot.mpa.distance"), "{short}");
+    let bent = message(&["site.rvot.mpa.distance=55", "site.rvot.outflow.distance=45"]);
+    assert!(
+        bent.contains("outside the site's lumen") && bent.contains("bend"),
+        "{bent}"
+    );
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/rvot_balloon.toml");
+    let level = Problem::load(&path, &common::sets(&["site.rvot.balloon_level=aorta"])).unwrap_err();
+    assert!(level.to_string().contains("site.rvot.balloon_level"), "{level}");
+}
