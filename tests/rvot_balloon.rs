@@ -35,13 +35,13 @@ fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// Source: placement is a rigid motion x = c + X n₁ + Y n₂ + Z t (`mesh::placement`).
 /// Goal: the placed balloon's enclosed volume, reference and folded, equals the unplaced
 /// balloon's, on the curved stretch of the phantom where the frame is turned. Set-up:
-/// centre 15 mm above the valve (tangent turned by 6.4° there towards +x), fold 9 mm.
+/// centre 15 mm above the valve (tangent turned by 6.4° there towards +x), fold 8 mm.
 /// Expected: equal volumes and node distances; tolerance 1e-12 relative, since both are
 /// sums over ~1,000 facets of O(10 mm) coordinates rotated by an orthonormal frame
 /// (rounding ~1e-15 each).
 #[test]
 fn placement_on_the_curved_centreline_keeps_the_enclosed_volume() {
-    let problem = coarse(&["site.rvot.balloon_offset=15", "balloon.start_radius=9"]);
+    let problem = coarse(&["site.rvot.balloon_offset=15", "balloon.start_radius=8"]);
     let placed = Model::from_problem(&problem).unwrap();
     let alone = unplaced(&problem);
     let n = alone.mesh.nodes.len();
@@ -115,4 +115,95 @@ fn bad_placements_give_errors_naming_the_parameter() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/rvot_balloon.toml");
     let level = Problem::load(&path, &common::sets(&["site.rvot.balloon_level=aorta"])).unwrap_err();
     assert!(level.to_string().contains("site.rvot.balloon_level"), "{level}");
+}
+
+/// Source: frictionless contact (λ ≥ 0), a rising P–V curve under volume control, and the
+/// section observables (`observe::section`, `observe::widths`). Goal: a balloon inside
+/// the curved phantom, inflated into first contact, behaves physically. Set-up: the
+/// contact tests' membrane cylinder (R = 10 mm, 60 mm long, 6 mm elements, ends held
+/// axially, H = 0.05 mm; tests/common) with 16 around, placed at the valve unfolded
+/// (10 mm < the valve's LAT semi-axis 10.98 mm), phantom 16 × 20 × 1, 3.36 ml in 4
+/// increments: the straight cylinder first touches the bent lumen near its ends at
+/// about 21.68 ml (measured). Further in, the increments stall (notes/rvot.md: 0.003 ml
+/// steps of 100–250 Newton iterations past 21.76 ml), so the test stops just past first
+/// contact. Expected: every contact force ≥ 0; contact at the end; pressure strictly
+/// rising; the valve-level AP and LAT growing; min ≤ AP, LAT ≤ max; the section's AP and
+/// LAT equal to the x and y extents of the cylinder's ring at z = 0 (its nodes lie on the
+/// AP and LAT axes) within 1e-3: the ring leaves the plane only by the bend's small
+/// asymmetry, and the section interpolates along nearly axial edges.
+#[test]
+fn cylinder_pressed_on_the_valve_level_is_physical() {
+    let mut items = common::CYLINDER_BALLOON.to_vec();
+    items.extend_from_slice(&[
+        "balloon.start_radius=0",
+        "balloon.n_around=16",
+        "site.rvot.n_around=16",
+        "site.rvot.n_along=20",
+        "site.wall_layers=1",
+        "site.contact.penetration_tol=1e-4",
+        "solver.max_wall_s=120",
+        "inflation.seat_pressure_mmhg=0",
+        "inflation.increments=4",
+        "output.vtk_every=0",
+    ]);
+    let base = common::problem("rvot_balloon.toml", &common::sets(&items));
+    let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
+    let mut problem = base;
+    problem.inflation.v0_ml = v_ref;
+    problem.inflation.v_end_ml = v_ref + 3.36;
+    let t = std::time::Instant::now();
+    let model = Model::from_problem(&problem).unwrap();
+    let curve = sizing::solve_implicit(
+        &model,
+        &sizing::solve::ImplicitSettings::from_problem(&problem),
+        &mut |_| {},
+    );
+    println!("{:.1} s, {:?}", t.elapsed().as_secs_f64(), curve.failure);
+    for p in &curve.points {
+        println!(
+            "{:.3} ml {:.3} mmHg AP {:.3} LAT {:.3} min {:.3} max {:.3} force {:.4} N, {} its",
+            p.volume_ml,
+            p.pressure_mmhg,
+            p.diameter_ap_mm,
+            p.diameter_lat_mm,
+            p.diameter_min_mm,
+            p.diameter_max_mm,
+            p.contact.force_n,
+            p.newton_iterations
+        );
+    }
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    assert!(curve.contact_forces.iter().flatten().all(|f| *f >= 0.0));
+    let (first, last) = (curve.points[0], *curve.points.last().unwrap());
+    assert!(last.contact.force_n > 0.0, "no contact at the end: {last:?}");
+    for w in curve.points.windows(2) {
+        assert!(w[1].pressure_mmhg > w[0].pressure_mmhg, "{:?}", w);
+    }
+    assert!(last.diameter_ap_mm > first.diameter_ap_mm && last.diameter_lat_mm > first.diameter_lat_mm);
+    let ring: Vec<usize> = (0..model.wall.as_ref().unwrap().first_node)
+        .filter(|&n| model.mesh.nodes[n][2].abs() < 1e-9)
+        .collect();
+    assert_eq!(ring.len(), 16, "the cylinder's ring at z = 0");
+    for (p, x) in curve.points.iter().zip(&curve.states) {
+        let eps = 1e-9;
+        assert!(p.diameter_min_mm <= p.diameter_ap_mm.min(p.diameter_lat_mm) + eps);
+        assert!(p.diameter_max_mm + eps >= p.diameter_ap_mm.max(p.diameter_lat_mm));
+        let extent = |k: usize| {
+            let (lo, hi) = ring.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &n| {
+                (a.min(x[n][k]), b.max(x[n][k]))
+            });
+            hi - lo
+        };
+        let (ex, ey) = (extent(0), extent(1));
+        assert!(
+            (p.diameter_ap_mm / ex - 1.0).abs() < 1e-3,
+            "AP {} vs ring {ex}",
+            p.diameter_ap_mm
+        );
+        assert!(
+            (p.diameter_lat_mm / ey - 1.0).abs() < 1e-3,
+            "LAT {} vs ring {ey}",
+            p.diameter_lat_mm
+        );
+    }
 }
