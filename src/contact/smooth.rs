@@ -260,7 +260,7 @@ const EDGES: [[usize; 2]; 4] = [[0, 1], [1, 2], [3, 2], [0, 3]];
 
 impl PatchMaps {
     fn new(normals: &[Vec3; 4], zeta: [f64; 2]) -> PatchMaps {
-        let n = normals.map(|v| Vector3::from(v));
+        let n = normals.map(Vector3::from);
         let bulge: [Matrix3<f64>; 4] = EDGES.map(|[a, b]| {
             let w = (n[a] - n[b]) / (2.0 * (1.0 + n[a].dot(&n[b])));
             (n[a] + n[b]) * w.transpose()

@@ -86,17 +86,26 @@ mod tests {
     }
 
     #[test]
-    fn ellipse_polygon_widths_are_its_axes() {
-        // 32 points on an ellipse with nodes on both axes: the extremes are the axes.
-        let pts: Vec<_> = (0..32)
-            .map(|k| {
-                let t = TAU * k as f64 / 32.0;
-                (11.63 * t.cos(), 10.98 * t.sin())
-            })
-            .collect();
-        let w = widths(&pts).unwrap();
+    fn polygon_widths_are_across_corners_and_across_flats() {
+        // A regular 32-gon of radius R with a vertex on each axis: the largest distance is
+        // 2R (opposite vertices), the smallest 2R cos(π/32) (opposite parallel edges), as
+        // the inscribed 16-gon of the coarse balloon gives 19.616 mm for R = 10 mm.
+        let ring = |a: f64, b: f64| -> Vec<(f64, f64)> {
+            (0..32)
+                .map(|k| {
+                    let t = TAU * k as f64 / 32.0;
+                    (a * t.cos(), b * t.sin())
+                })
+                .collect()
+        };
+        let w = widths(&ring(10.0, 10.0)).unwrap();
+        assert!((w.max - 20.0).abs() < EPS, "{w:?}");
+        assert!((w.min - 20.0 * (TAU / 64.0).cos()).abs() < EPS, "{w:?}");
+        // The valve's ellipse: the largest distance is the major axis exactly; the
+        // smallest lies between the minor axis across flats and across vertices.
+        let w = widths(&ring(11.63, 10.98)).unwrap();
         assert!((w.max - 23.26).abs() < EPS, "{w:?}");
-        assert!((w.min - 21.96).abs() < EPS, "{w:?}");
+        assert!(w.min <= 21.96 && w.min >= 21.96 * (TAU / 64.0).cos() - EPS, "{w:?}");
     }
 
     #[test]
