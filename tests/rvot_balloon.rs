@@ -207,3 +207,43 @@ fn cylinder_pressed_on_the_valve_level_is_physical() {
         );
     }
 }
+
+/// Source: `PhantomSpec::frame_at` (transport from the valve in ≤ 0.1 mm steps) against
+/// the generator's own frames at its stations (16 steps per element). Goal: the placement
+/// uses the frame the mesh was built on. Set-up: the problem's phantom (60 + 80 mm,
+/// 64 × 50 rings). Expected: the same centre, tangent and AP axis at the outflow and MPA
+/// stations within 1e-6 (mm and unit vectors): both are double-reflection transports with
+/// errors of order h⁴ κ³ per unit length, ~1e-9 at these steps and curvatures ≤ 0.01/mm.
+#[test]
+fn frame_at_matches_the_generated_stations() {
+    let r = coarse(&[]).site.unwrap().rvot.unwrap();
+    let d = |s: &sizing::problem::RvotStation| sizing::mesh::solid::rvot::Diameters {
+        ap: s.ap_diameter,
+        lat: s.lat_diameter,
+    };
+    let spec = sizing::mesh::solid::rvot::PhantomSpec {
+        outflow_length: r.outflow.distance,
+        mpa_length: r.mpa.distance,
+        outflow: d(&r.outflow),
+        valve: sizing::mesh::solid::rvot::Diameters {
+            ap: r.valve.ap_diameter,
+            lat: r.valve.lat_diameter,
+        },
+        mpa: d(&r.mpa),
+        outflow_bend_deg: r.outflow_bend_deg,
+        mpa_bend_deg: r.mpa_bend_deg,
+        mpa_bend_azimuth_deg: r.mpa_bend_azimuth_deg,
+        thickness: 1.2,
+        layers: 1,
+        n_around: 64,
+        n_along: 50,
+    };
+    let phantom = sizing::mesh::solid::rvot::phantom(&spec).unwrap();
+    for name in ["outflow", "valve", "mpa"] {
+        let st = phantom.station(name).unwrap();
+        let f = spec.frame_at(spec.station_s(name).unwrap());
+        for (a, b) in [(st.centre, f.centre), (st.tangent, f.tangent), (st.ap_axis, f.ap_axis)] {
+            assert!(distance(a, b) < 1e-6, "{name}: {a:?} vs {b:?}");
+        }
+    }
+}
