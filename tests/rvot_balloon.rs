@@ -142,6 +142,8 @@ fn cylinder_pressed_on_the_valve_level_is_physical() {
         "site.wall_layers=1",
         "site.contact.penetration_tol=1e-4",
         "solver.max_wall_s=120",
+        "solver.newton_tol=1e-9",
+        "solver.max_newton=40",
         "inflation.seat_pressure_mmhg=0",
         "inflation.increments=4",
         "output.vtk_every=0",
