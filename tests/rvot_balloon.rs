@@ -1,0 +1,251 @@
+//! The PTS-X405 balloon placed in the RVOT phantom (issue 6, study test 4):
+//! `problems/rvot_balloon.toml` on a coarse mesh (balloon 32 around × 3 mm, phantom
+//! 32 × 35 × 1 hexes) unless a test says otherwise.
+
+mod common;
+use sizing::problem::Problem;
+use sizing::Model;
+
+/// Coarse overrides: 32 × 23 balloon quads, 32 × 35 × 1 phantom hexes.
+const COARSE: [&str; 5] = [
+    "balloon.n_around=32",
+    "balloon.element_length=3",
+    "site.rvot.n_around=32",
+    "site.rvot.n_along=35",
+    "site.wall_layers=1",
+];
+
+fn coarse(extra: &[&str]) -> Problem {
+    let mut items = COARSE.to_vec();
+    items.extend_from_slice(extra);
+    common::problem("rvot_balloon.toml", &common::sets(&items))
+}
+
+/// The same balloon alone (no site): revolved about z, centred at z = 0, folded about z.
+fn unplaced(problem: &Problem) -> Model {
+    let mut alone = problem.clone();
+    alone.site = None;
+    Model::from_problem(&alone).unwrap()
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// Source: placement is a rigid motion x = c + X n₁ + Y n₂ + Z t (`mesh::placement`).
+/// Goal: the placed balloon's enclosed volume, reference and folded, equals the unplaced
+/// balloon's, on the curved stretch of the phantom where the frame is turned. Set-up:
+/// centre 15 mm above the valve (tangent turned by 6.4° there towards +x), fold 8 mm.
+/// Expected: equal volumes and node distances; tolerance 1e-12 relative, since both are
+/// sums over ~1,000 facets of O(10 mm) coordinates rotated by an orthonormal frame
+/// (rounding ~1e-15 each).
+#[test]
+fn placement_on_the_curved_centreline_keeps_the_enclosed_volume() {
+    let problem = coarse(&["site.rvot.balloon_offset=15", "balloon.start_radius=8"]);
+    let placed = Model::from_problem(&problem).unwrap();
+    let alone = unplaced(&problem);
+    let n = alone.mesh.nodes.len();
+    // The frame is turned: the balloon's axis is not z, its centre not the origin.
+    let (a, b) = (placed.mesh.nodes[0], placed.mesh.nodes[n - 1]);
+    let axis: Vec<f64> = (0..3).map(|i| (b[i] - a[i]) / distance(a, b)).collect();
+    let tilt = axis[2].acos().to_degrees();
+    assert!(tilt > 3.0, "axis tilt {tilt:.2}°: the placement is not a rotation here");
+    for (v_placed, v_alone, what) in [
+        (placed.v_ref, alone.v_ref, "reference"),
+        (placed.v_start, alone.v_start, "folded start"),
+    ] {
+        let rel = (v_placed / v_alone - 1.0).abs();
+        assert!(rel < 1e-12, "{what}: {v_placed} vs {v_alone} mm³ ({rel:.1e})");
+    }
+    for k in (0..n).step_by(37) {
+        let (dp, da) = (
+            distance(placed.start[k], placed.start[0]),
+            distance(alone.start[k], alone.start[0]),
+        );
+        assert!((dp - da).abs() < 1e-12 * da.max(1.0), "node {k}: {dp} vs {da}");
+    }
+}
+
+/// Source: the start-gap check of `Model::balloon_in_site`. Goal: at the default level
+/// (the valve) the balloon is not moved (the frame there is the identity) and its fold
+/// starts inside the lumen with a positive smallest gap, reported by the model. Set-up:
+/// the problem's defaults on the coarse mesh. Expected: identical node positions to the
+/// unplaced balloon (exact: no arithmetic at the valve), a gap in (0, 1.5) mm: the
+/// valve's smaller semi-axis 10.98 mm minus the 10 mm fold, less the bend's shift at the
+/// balloon's ends and the facets' sag.
+#[test]
+fn default_placement_is_at_the_valve_with_a_positive_start_gap() {
+    let problem = coarse(&[]);
+    let model = Model::from_problem(&problem).unwrap();
+    let alone = unplaced(&problem);
+    let n = alone.mesh.nodes.len();
+    assert_eq!(&model.mesh.nodes[..n], &alone.mesh.nodes[..]);
+    assert_eq!(model.section_z, 0.0, "diameters measured at the valve ring");
+    let gap = model.start_gap_mm.unwrap();
+    println!(
+        "smallest start gap {gap:.4} mm, fold volume {:.3} ml",
+        model.v_start / 1e3
+    );
+    assert!(gap > 0.0 && gap < 1.5, "start gap {gap} mm");
+}
+
+/// Source: `mesh::placement::check_fold_fits` and the start-gap check. Goal: a fold that
+/// does not fit, a balloon longer than the phantom and an unknown level give errors that
+/// name the parameter to change, not panics. Set-up: fold 11.5 mm (> the valve's LAT
+/// semi-axis 10.98 mm), no fold at all (the 20 mm reference radius), an MPA of 30 mm
+/// (the balloon reaches 34.05 mm), a level "aorta". Expected: the named paths in the text.
+#[test]
+fn bad_placements_give_errors_naming_the_parameter() {
+    let message = |extra: &[&str]| match Model::from_problem(&coarse(extra)) {
+        Ok(_) => panic!("{extra:?} was accepted"),
+        Err(e) => e.to_string(),
+    };
+    let too_wide = message(&["balloon.start_radius=11.5"]);
+    assert!(too_wide.contains("balloon.start_radius = 11.5"), "{too_wide}");
+    assert!(too_wide.contains("21.96"), "names the narrow LAT: {too_wide}");
+    let unfolded = message(&["balloon.start_radius=0"]);
+    assert!(unfolded.contains("balloon.start_radius"), "{unfolded}");
+    let short = message(&["site.rvot.mpa.distance=30"]);
+    assert!(short.contains("site.rvot.mpa.distance"), "{short}");
+    let bent = message(&["site.rvot.mpa.distance=55", "site.rvot.outflow.distance=45"]);
+    assert!(
+        bent.contains("outside the site's lumen") && bent.contains("bend"),
+        "{bent}"
+    );
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/rvot_balloon.toml");
+    let level = Problem::load(&path, &common::sets(&["site.rvot.balloon_level=aorta"])).unwrap_err();
+    assert!(level.to_string().contains("site.rvot.balloon_level"), "{level}");
+}
+
+/// Source: frictionless contact (λ ≥ 0), a rising P–V curve under volume control, and the
+/// section observables (`observe::section`, `observe::widths`). Goal: a balloon inside
+/// the curved phantom, inflated into first contact, behaves physically. Set-up: the
+/// contact tests' membrane cylinder (R = 10 mm, 60 mm long, 6 mm elements, ends held
+/// axially, H = 0.05 mm; tests/common) with 16 around, placed at the valve unfolded
+/// (10 mm < the valve's LAT semi-axis 10.98 mm), phantom 16 × 20 × 1, 3.36 ml in 4
+/// increments: the straight cylinder first touches the bent lumen near its ends at
+/// about 21.68 ml (measured). Further in, the increments stall (notes/rvot.md: 0.003 ml
+/// steps of 100–250 Newton iterations past 21.76 ml), so the test stops just past first
+/// contact. Expected: every contact force ≥ 0; contact at the end; pressure strictly
+/// rising; the valve-level AP and LAT growing; min ≤ AP, LAT ≤ max; the section's AP and
+/// LAT equal to the x and y extents of the cylinder's ring at z = 0 (its nodes lie on the
+/// AP and LAT axes) within 1e-3: the ring leaves the plane only by the bend's small
+/// asymmetry, and the section interpolates along nearly axial edges.
+#[test]
+fn cylinder_pressed_on_the_valve_level_is_physical() {
+    let mut items = common::CYLINDER_BALLOON.to_vec();
+    items.extend_from_slice(&[
+        "balloon.start_radius=0",
+        "balloon.n_around=16",
+        "site.rvot.n_around=16",
+        "site.rvot.n_along=20",
+        "site.wall_layers=1",
+        "site.contact.penetration_tol=1e-4",
+        "solver.max_wall_s=120",
+        "solver.newton_tol=1e-9",
+        "solver.max_newton=40",
+        "inflation.seat_pressure_mmhg=0",
+        "inflation.increments=4",
+        "output.vtk_every=0",
+    ]);
+    let base = common::problem("rvot_balloon.toml", &common::sets(&items));
+    let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
+    let mut problem = base;
+    problem.inflation.v0_ml = v_ref;
+    problem.inflation.v_end_ml = v_ref + 3.36;
+    let t = std::time::Instant::now();
+    let model = Model::from_problem(&problem).unwrap();
+    let curve = sizing::solve_implicit(
+        &model,
+        &sizing::solve::ImplicitSettings::from_problem(&problem),
+        &mut |_| {},
+    );
+    println!("{:.1} s, {:?}", t.elapsed().as_secs_f64(), curve.failure);
+    for p in &curve.points {
+        println!(
+            "{:.3} ml {:.3} mmHg AP {:.3} LAT {:.3} min {:.3} max {:.3} force {:.4} N, {} its",
+            p.volume_ml,
+            p.pressure_mmhg,
+            p.diameter_ap_mm,
+            p.diameter_lat_mm,
+            p.diameter_min_mm,
+            p.diameter_max_mm,
+            p.contact.force_n,
+            p.newton_iterations
+        );
+    }
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    assert!(curve.contact_forces.iter().flatten().all(|f| *f >= 0.0));
+    let (first, last) = (curve.points[0], *curve.points.last().unwrap());
+    assert!(last.contact.force_n > 0.0, "no contact at the end: {last:?}");
+    for w in curve.points.windows(2) {
+        assert!(w[1].pressure_mmhg > w[0].pressure_mmhg, "{:?}", w);
+    }
+    assert!(last.diameter_ap_mm > first.diameter_ap_mm && last.diameter_lat_mm > first.diameter_lat_mm);
+    let ring: Vec<usize> = (0..model.wall.as_ref().unwrap().first_node)
+        .filter(|&n| model.mesh.nodes[n][2].abs() < 1e-9)
+        .collect();
+    assert_eq!(ring.len(), 16, "the cylinder's ring at z = 0");
+    for (p, x) in curve.points.iter().zip(&curve.states) {
+        let eps = 1e-9;
+        assert!(p.diameter_min_mm <= p.diameter_ap_mm.min(p.diameter_lat_mm) + eps);
+        assert!(p.diameter_max_mm + eps >= p.diameter_ap_mm.max(p.diameter_lat_mm));
+        let extent = |k: usize| {
+            let (lo, hi) = ring.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &n| {
+                (a.min(x[n][k]), b.max(x[n][k]))
+            });
+            hi - lo
+        };
+        let (ex, ey) = (extent(0), extent(1));
+        assert!(
+            (p.diameter_ap_mm / ex - 1.0).abs() < 1e-3,
+            "AP {} vs ring {ex}",
+            p.diameter_ap_mm
+        );
+        assert!(
+            (p.diameter_lat_mm / ey - 1.0).abs() < 1e-3,
+            "LAT {} vs ring {ey}",
+            p.diameter_lat_mm
+        );
+    }
+}
+
+/// Source: `PhantomSpec::frame_at` (transport from the valve in ≤ 0.1 mm steps) against
+/// the generator's own frames at its stations (16 steps per element). Goal: the placement
+/// uses the frame the mesh was built on. Set-up: the problem's phantom (60 + 80 mm,
+/// 64 × 50 rings). Expected: the same centre, tangent and AP axis at the outflow and MPA
+/// stations within 1e-6 (mm and unit vectors): both are double-reflection transports with
+/// errors of order h⁴ κ³ per unit length, ~1e-9 at these steps and curvatures ≤ 0.01/mm.
+#[test]
+fn frame_at_matches_the_generated_stations() {
+    let r = coarse(&[]).site.unwrap().rvot.unwrap();
+    let d = |s: &sizing::problem::RvotStation| sizing::mesh::solid::rvot::Diameters {
+        ap: s.ap_diameter,
+        lat: s.lat_diameter,
+    };
+    let spec = sizing::mesh::solid::rvot::PhantomSpec {
+        outflow_length: r.outflow.distance,
+        mpa_length: r.mpa.distance,
+        outflow: d(&r.outflow),
+        valve: sizing::mesh::solid::rvot::Diameters {
+            ap: r.valve.ap_diameter,
+            lat: r.valve.lat_diameter,
+        },
+        mpa: d(&r.mpa),
+        outflow_bend_deg: r.outflow_bend_deg,
+        mpa_bend_deg: r.mpa_bend_deg,
+        mpa_bend_azimuth_deg: r.mpa_bend_azimuth_deg,
+        thickness: 1.2,
+        layers: 1,
+        n_around: 64,
+        n_along: 50,
+    };
+    let phantom = sizing::mesh::solid::rvot::phantom(&spec).unwrap();
+    for name in ["outflow", "valve", "mpa"] {
+        let st = phantom.station(name).unwrap();
+        let f = spec.frame_at(spec.station_s(name).unwrap());
+        for (a, b) in [(st.centre, f.centre), (st.tangent, f.tangent), (st.ap_axis, f.ap_axis)] {
+            assert!(distance(a, b) < 1e-6, "{name}: {a:?} vs {b:?}");
+        }
+    }
+}
