@@ -1006,7 +1006,6 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
                 }
             }
             Err(IncrementError::TimeLimit) => {
-                state = saved;
                 let volume_ml = curve.points.last().map_or(model.v0_ml, |p| p.volume_ml);
                 let wall_s = start.elapsed().as_secs_f64();
                 curve.failure = Some(Failure::TimeLimit { volume_ml, wall_s });
