@@ -55,7 +55,7 @@ const MAX_SHIFT: f64 = 1e3;
 
 /// MINRES iterations allowed on an old factor before refactoring: each costs a solve pair
 /// and a product with K̃, so a dozen stay well under one factorisation when the factor is
-/// large (at 60,000 hexes a factorisation is ~25–40 solve pairs, notes/benchmarks.md).
+/// large (at 60,000 hexes a factorisation costs 20–40 solve pairs, notes/benchmarks.md).
 const REUSE_ITERATIONS: usize = 12;
 
 /// Relative residual asked of a reused direction: the relative force residual ρ of the
