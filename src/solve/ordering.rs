@@ -2,12 +2,12 @@
 //! mesh nodes.
 //!
 //! **Why.** The wall is a thin sheet (a tube, an outflow tract) and the balloon a second
-//! sheet inside it, joined by contact. AMD orders such a matrix close to a band whose
-//! width is a whole ring of the tube, so nnz(L) grows like N × ring: 609 entries per
-//! column for the 60,000-hex tube (notes/benchmarks.md). Nested dissection (George 1973)
-//! cuts the sheet into halves by a small separator, orders the halves first and the
-//! separator last, and recurses; on a 2-D sheet of N nodes nnz(L) = O(N log N) and the
-//! work O(N^1.5), where a band of width √N costs N^1.5 entries and N² work.
+//! sheet inside it, joined by contact. AMD's factor of the 60,000-hex tube holds 609
+//! entries per column (notes/benchmarks.md). Nested dissection (George 1973) cuts the
+//! sheet into halves by a small separator, orders the halves first and the separator
+//! last, and recurses; on a 2-D sheet of N nodes the work is O(N^1.5), against N² for a
+//! band of width √N. Measured: this simple version holds 16 % more entries than AMD at
+//! 60k but in larger supernodes, and factors 1.8× faster (`AUTO_NESTED_DISSECTION`).
 //!
 //! **Cut.** A node set is split at the median of its coordinate along the axis of its
 //! bounding box's largest extent (positions of the nodes at the start); the separator is
