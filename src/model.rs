@@ -155,6 +155,8 @@ pub struct Stabiliser {
 pub struct WallContact {
     /// Master faces: the lumen quads, global node numbers, normals into the wall.
     pub faces: Vec<[usize; 4]>,
+    /// The face across each local edge of every face (`contact::smooth::face_neighbours`).
+    pub neighbours: Vec<[Option<usize>; 4]>,
     /// Slave nodes: free balloon nodes.
     pub slaves: Vec<usize>,
     /// Penalty of each slave (N/mm): the penalty of a node of mean area × area / mean.
@@ -168,6 +170,8 @@ pub struct WallContact {
     pub max_updates: usize,
     /// Gaps to the lumen smoothed through its nodal normals (else to the flat faces).
     pub smooth: bool,
+    /// The smoothed lumen's edge curves (`site.contact.surface` "smooth" or "hermite").
+    pub edges: crate::contact::smooth::Edges,
 }
 
 /// The wall of a tube site, with its lumen as a closed surface (the cavity of test 2).
@@ -445,6 +449,7 @@ impl Model {
             .collect();
         let mean = slaves.iter().map(|&n| areas[n]).sum::<f64>() / slaves.len().max(1) as f64;
         WallContact {
+            neighbours: crate::contact::smooth::face_neighbours(&faces),
             faces,
             penalty: slaves.iter().map(|&n| spec.penalty * areas[n] / mean).collect(),
             areas: slaves.iter().map(|&n| areas[n]).collect(),
@@ -452,7 +457,12 @@ impl Model {
             search_radius: spec.search_radius,
             penetration_tol: spec.penetration_tol,
             max_updates: spec.max_updates,
-            smooth: spec.surface == "smooth",
+            smooth: spec.surface != "faceted",
+            edges: if spec.surface == "hermite" {
+                crate::contact::smooth::Edges::Hermite
+            } else {
+                crate::contact::smooth::Edges::Quadratic
+            },
         }
     }
 

@@ -119,23 +119,37 @@ fn bad_placements_give_errors_naming_the_parameter() {
 
 /// Source: frictionless contact (λ ≥ 0), a rising P–V curve under volume control, and the
 /// section observables (`observe::section`, `observe::widths`). Goal: a balloon inside
-/// the curved phantom, inflated into first contact, behaves physically. Set-up: the
-/// contact tests' membrane cylinder (R = 10 mm, 60 mm long, 6 mm elements, ends held
-/// axially, H = 0.05 mm; tests/common) with 16 around, placed at the valve unfolded
-/// (10 mm < the valve's LAT semi-axis 10.98 mm), phantom 16 × 20 × 1, 3.36 ml in 4
-/// increments: the straight cylinder first touches the bent lumen near its ends at
-/// about 21.68 ml (measured). Further in, the increments stall (notes/rvot.md: 0.003 ml
-/// steps of 100–250 Newton iterations past 21.76 ml), so the test stops just past first
-/// contact. Expected: every contact force ≥ 0; contact at the end; pressure strictly
-/// rising; the valve-level AP and LAT growing; min ≤ AP, LAT ≤ max; the section's AP and
-/// LAT equal to the x and y extents of the cylinder's ring at z = 0 (its nodes lie on the
-/// AP and LAT axes) within 1e-3: the ring leaves the plane only by the bend's small
-/// asymmetry, and the section interpolates along nearly axial edges.
+/// the curved phantom, inflated well into contact, behaves physically and converges.
+/// Set-up: the contact tests' membrane cylinder (R = 10 mm, 60 mm long, 6 mm elements,
+/// H = 0.05 mm; tests/common) with 16 around and its end rings held (ends "fixed": with
+/// ends held only axially the balloon's rotation about its own axis is a zero-energy mode
+/// of the frictionless problem, which a non-circular lumen then excites), placed at the
+/// valve unfolded (10 mm < the valve's LAT semi-axis 10.98 mm), phantom 16 × 20 × 1,
+/// 4.6 ml in 4 increments: the straight cylinder touches the bent lumen at about 21.8 ml
+/// and ends with 0.73 N of contact force (measured). Its nodes on the AP and LAT axes lie
+/// level with the lumen's vertex lines, where the session-3 smoothed lumen had a kink and
+/// the contact force switched patch across the edges; that stalled this case (with 4 mm
+/// less: 0.003 ml steps of 100–250 Newton iterations, notes/rvot.md). Expected: every
+/// contact force ≥ 0; contact at the end; pressure strictly rising; at most 100 Newton
+/// iterations in all (43–47 measured; a stall takes thousands); the valve-level AP and LAT
+/// growing; min ≤ AP, LAT ≤ max; the section's AP and LAT equal to the x and y extents of
+/// the cylinder's ring at z = 0 (its nodes lie on the AP and LAT axes) within 1e-3: the
+/// ring leaves the plane only by the bend's small asymmetry, and the section interpolates
+/// along nearly axial edges.
 #[test]
 fn cylinder_pressed_on_the_valve_level_is_physical() {
+    // Both smoothed lumens (site.contact.surface): 47 and 43 Newton iterations measured.
+    for surface in ["site.contact.surface=smooth", "site.contact.surface=hermite"] {
+        cylinder_in_phantom(surface);
+    }
+}
+
+fn cylinder_in_phantom(surface: &str) {
     let mut items = common::CYLINDER_BALLOON.to_vec();
+    items.push(surface);
     items.extend_from_slice(&[
         "balloon.start_radius=0",
+        "balloon.ends=fixed",
         "balloon.n_around=16",
         "site.rvot.n_around=16",
         "site.rvot.n_along=20",
@@ -152,7 +166,7 @@ fn cylinder_pressed_on_the_valve_level_is_physical() {
     let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
     let mut problem = base;
     problem.inflation.v0_ml = v_ref;
-    problem.inflation.v_end_ml = v_ref + 3.36;
+    problem.inflation.v_end_ml = v_ref + 4.6;
     let t = std::time::Instant::now();
     let model = Model::from_problem(&problem).unwrap();
     let curve = sizing::solve_implicit(
@@ -176,6 +190,11 @@ fn cylinder_pressed_on_the_valve_level_is_physical() {
     }
     assert!(curve.failure.is_none(), "{:?}", curve.failure);
     assert!(curve.contact_forces.iter().flatten().all(|f| *f >= 0.0));
+    assert!(
+        curve.stats.newton_iterations <= 100,
+        "{} Newton iterations",
+        curve.stats.newton_iterations
+    );
     let (first, last) = (curve.points[0], *curve.points.last().unwrap());
     assert!(last.contact.force_n > 0.0, "no contact at the end: {last:?}");
     for w in curve.points.windows(2) {

@@ -28,7 +28,7 @@
 //! outside the pattern are dropped from that iteration's tangent and counted, and the
 //! solver rebuilds the pattern from the current positions before the next increment.
 
-use crate::contact::smooth::{nodal_normals, smooth_gap, smooth_gap_derivatives};
+use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_derivatives};
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
 use crate::solve::linear::LowerPattern;
@@ -199,20 +199,29 @@ impl ContactTerm {
             .par_iter()
             .zip(&self.multipliers)
             .zip(&contact.penalty)
-            .map(|((&s, &lambda_hat), &k)| {
+            .zip(&self.closed)
+            .map(|(((&s, &lambda_hat), &k), last)| {
                 let k = k * self.penalty_scale;
                 let Some(near) = grid.nearest(x[s])? else {
                     return Ok((f64::INFINITY, None));
                 };
-                let face = contact.faces[near.face];
-                let nodes = face.map(|n| x[n]);
-                let (gap, derivatives) = match self.smooth_gap(x[s], &face, &nodes, near.projection.xi) {
-                    Some((gap, zeta)) => (gap, Derivatives::Smooth(zeta)),
+                let (face_index, gap, derivatives) = match self.smooth_gap(
+                    contact,
+                    x,
+                    x[s],
+                    near.face,
+                    near.projection.xi,
+                    last.as_ref().map(|c| c.face),
+                ) {
+                    Some((f, gap, zeta)) => (f, gap, Derivatives::Smooth(zeta)),
                     None => {
+                        let nodes = contact.faces[near.face].map(|n| x[n]);
                         let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
-                        (g.gap, Derivatives::Faceted(Box::new((g.grad, g.hess))))
+                        (near.face, g.gap, Derivatives::Faceted(Box::new((g.grad, g.hess))))
                     }
                 };
+                let face = contact.faces[face_index];
+                let nodes = face.map(|n| x[n]);
                 let force = lambda_hat - k * gap;
                 if force <= 0.0 {
                     return Ok((gap, None));
@@ -221,10 +230,11 @@ impl ContactTerm {
                     Derivatives::Faceted(gh) => *gh,
                     Derivatives::Smooth(zeta) => {
                         let normals = face.map(|n| self.normals[n]);
-                        match smooth_gap_derivatives(x[s], &nodes, &normals, zeta) {
+                        match smooth_gap_derivatives(contact.edges, x[s], &nodes, &normals, zeta) {
                             Some((_, grad, hess)) => (grad, hess),
                             None => {
-                                let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
+                                let flat = contact.faces[near.face].map(|n| x[n]);
+                                let g = gap_derivatives_at(x[s], &Patch::new(&flat), near.projection);
                                 (g.grad, g.hess)
                             }
                         }
@@ -233,7 +243,7 @@ impl ContactTerm {
                 Ok((
                     gap,
                     Some(Closed {
-                        face: near.face,
+                        face: face_index,
                         gap,
                         force,
                         grad,
@@ -268,19 +278,33 @@ impl ContactTerm {
         Ok(())
     }
 
-    /// Gap to the smoothed lumen and its closest point, started from the flat face's
-    /// projection `start`; None when faceted or when that projection fails.
+    /// Face, gap and closest point on the smoothed lumen (`smooth::smooth_closest`),
+    /// started from the nearest flat face and its projection `start`, keeping the
+    /// `preferred` face (the slave's closed face at the last assembly) near its edges;
+    /// None when faceted or when that projection fails.
     fn smooth_gap(
         &self,
+        contact: &WallContact,
+        x: &[[f64; 3]],
         xs: [f64; 3],
-        face: &[usize; 4],
-        nodes: &[[f64; 3]; 4],
+        face: usize,
         start: [f64; 2],
-    ) -> Option<(f64, [f64; 2])> {
+        preferred: Option<usize>,
+    ) -> Option<(usize, f64, [f64; 2])> {
         if self.normals.is_empty() {
             return None;
         }
-        smooth_gap(xs, nodes, &face.map(|n| self.normals[n]), start)
+        smooth_closest(
+            contact.edges,
+            xs,
+            x,
+            &contact.faces,
+            &contact.neighbours,
+            &self.normals,
+            face,
+            start,
+            preferred,
+        )
     }
 
     #[allow(clippy::too_many_arguments)]

@@ -307,7 +307,11 @@ impl Assembler {
                     let xe = h.nodes.map(|n| x[n]);
                     let material = wall.material_of(k);
                     let mut next = h.predict_alpha(alpha, w, x_last, &xe);
-                    if relax {
+                    // Extrapolated from a wild trial state (a rejected step, a failed
+                    // increment) the prediction may be far off or not finite: the relaxed α
+                    // is unique, so it is then sought from α = 0 (the protocol's valid start).
+                    if relax && h.relax_alpha(&xe, &mut next, material, ALPHA_TOL).is_err() {
+                        next = [0.0; ALPHA];
                         h.relax_alpha(&xe, &mut next, material, ALPHA_TOL)?;
                     }
                     // the state (α, x_last, a, A) changes only on a successful evaluation
@@ -424,5 +428,48 @@ impl Assembler {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::Problem;
+
+    /// Source: `hex8` module doc (solver protocol: for given x the relaxed α solves r_α = 0
+    /// and is unique, so any start is valid). Goal: a mode state poisoned by a wild trial
+    /// (here set to NaN, as a failed extrapolation leaves it) does not make every later
+    /// relaxed assembly fail: the relaxation is retried from α = 0. Set-up: the test-2 tube,
+    /// 16 × 8 × 1 hexes, the lumen expanded radially by 3 %, relaxed assembly twice.
+    /// Expected: the second assembly succeeds and equals the first to 1e-9 relative (both
+    /// are the unique relaxed state, converged to 1e-12 of the element size).
+    #[test]
+    fn relaxed_modes_recover_from_a_poisoned_state() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/tube_compliance.toml");
+        let sets = ["site.tube.n_around=16", "site.tube.n_along=8", "site.tube.n_radial=1"].map(String::from);
+        let problem = Problem::load(&path, &sets).unwrap();
+        let model = Model::from_problem(&problem).unwrap();
+        let x: Vec<[f64; 3]> = model.start.iter().map(|p| [1.03 * p[0], 1.03 * p[1], p[2]]).collect();
+        let mut assembler = Assembler::new(&model);
+        assembler.set_relax_modes(true);
+        let mut first = assembler.new_output();
+        assembler.assemble(&model, &x, 0.0, &mut first).unwrap();
+        assert!(
+            assembler.hex_alpha.iter().flatten().any(|a| *a != 0.0),
+            "the modes are active"
+        );
+        assembler.hex_alpha.iter_mut().for_each(|a| *a = [f64::NAN; ALPHA]);
+        let mut second = assembler.new_output();
+        assembler.assemble(&model, &x, 0.0, &mut second).unwrap();
+        let size = first.grad_energy.iter().map(|g| g * g).sum::<f64>().sqrt();
+        let diff = first
+            .grad_energy
+            .iter()
+            .zip(&second.grad_energy)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(diff <= 1e-9 * size, "{diff} of {size}");
+        assert!((first.energy - second.energy).abs() <= 1e-9 * first.energy.abs());
     }
 }

@@ -8,38 +8,55 @@
 //! gap has a kink. On a curved surface the same slide is neutral and the gap is smooth.
 //!
 //! **Edges.** Edge a→b, d = x_b − x_a, unit nodal normals n_a, n_b (fixed while an
-//! increment is solved, see below), curve y(t) = (1 − t) x_a + t x_b − t(1 − t) c with
+//! increment is solved, see below): the cubic Hermite curve from x_a to x_b whose end
+//! tangents are d projected on the planes normal to n_a and n_b, scaled by κ,
 //!
 //! ```text
-//!   c = σ (n_a + n_b),   σ = d·(n_a − n_b) / (2 (1 + n_a·n_b)),
+//!   T_a = κ (I − n_a n_aᵀ) d,   T_b = κ (I − n_b n_bᵀ) d,   κ = 2 / ((1 + cos φ) cos φ),
+//!   cos φ = √((1 + n_a·n_b)/2)   (2φ the angle between the normals),
 //! ```
 //!
-//! the bulge in the plane of the normals whose end tangents d ∓ c satisfy the sum of the
-//! conditions (d − c)·n_a = 0, (d + c)·n_b = 0 (their difference, an S-shaped twist, is
-//! left out: it is singular for parallel normals). c is the same for a→b and b→a, so
-//! neighbouring patches share their edge curves (the surface is continuous). An arc of
-//! radius R over an angle θ gets c = −2R sin²(θ/2)/cos(θ/2) e_r: the mid-edge point lies
-//! R θ²/8 outside the chord, as on the circle, to O(θ⁴).
-//!
-//! **Patch** on [−1, 1]², bilinear part Σ N_a x_a (see `patch`), edges c0: x0→x1 (η = −1),
-//! c1: x1→x2 (ξ = 1), c2: x3→x2 (η = 1), c3: x0→x3 (ξ = −1), q(t) = (1 − t²)/4:
+//! so both end conditions T_a·n_a = 0, T_b·n_b = 0 hold exactly and every patch meeting at
+//! a vertex has the nodal normal there (the tangent plane is shared at the vertices; the
+//! session-3 quadratic bulge met only the sum of the two conditions, a kink at the vertex
+//! lines of non-circular lumens that stalled Newton, notes/decisions.md). On an arc of
+//! radius R and angle 2φ, κ gives the tangents the length 4R tan(φ/2) of the standard
+//! Bézier arc, whose midpoint lies on the circle (radial error (2/27) sin⁶(φ/2)/cos²(φ/2) R,
+//! 5e-10 R for a 10° face). The curve is the same for a→b and b→a, so neighbouring
+//! patches share their edge curves. Its departure from the chord, with s ∈ [−1, 1] along
+//! the edge and q(s) = (1 − s²)/4,
 //!
 //! ```text
-//!   y = Σ N_a x_a − q(ξ) A(η) − q(η) B(ξ),
-//!   A(η) = ½(1 − η) c0 + ½(1 + η) c2,   B(ξ) = ½(1 − ξ) c3 + ½(1 + ξ) c1,
+//!   y(s) − lin(s) = −[g_d(s) (κ − 1) d + g_a(s) κ n_a n_aᵀ d + g_b(s) κ n_b n_bᵀ d] =: −B(s),
+//!   g_d = s q,   g_a = q (1 − s)/2,   g_b = −q (1 + s)/2,
 //! ```
 //!
-//! which reduces to each edge curve on its edge.
+//! is linear in the corners for fixed normals (`bulge_weights`, `bulge_matrices`).
+//!
+//! **Patch** on [−1, 1]², bilinear part Σ N_a x_a (see `patch`), edges B0: x0→x1 (η = −1),
+//! B1: x1→x2 (ξ = 1), B2: x3→x2 (η = 1), B3: x0→x3 (ξ = −1), blended linearly (a Coons
+//! patch; the bulges vanish at the corners):
+//!
+//! ```text
+//!   y = Σ N_a x_a − ½(1 − η) B0(ξ) − ½(1 + η) B2(ξ) − ½(1 + ξ) B1(η) − ½(1 − ξ) B3(η),
+//! ```
+//!
+//! which reduces to each edge curve on its edge. Along an edge between vertices the two
+//! patches' tangent planes agree exactly on a prism (both interpolate the same corner
+//! tangents) and to first order in the bend or taper otherwise; `smooth_closest` keeps a
+//! contact on its patch across that small kink.
 //!
 //! **Gap.** The closest point ζ* solves r·y_α = 0 (r = y(ζ*) − x_s) by Newton from the
-//! bilinear projection, unclamped (the polynomial extends smoothly a little past the
-//! edges, where the face search may still pick this face); g = r·n with the unit normal
-//! n = y_ξ × y_η/|·| into the wall.
+//! bilinear projection, unclamped (the polynomial extends smoothly past the edges);
+//! g = r·n with the unit normal n = y_ξ × y_η/|·| into the wall. The patch is the one that
+//! holds ζ*: `smooth_closest` starts on the nearest flat face and walks across the edge
+//! the projection lies past (near an edge the nearest flat face and the closest smoothed
+//! patch differ, and the first face's polynomial past its edge gives another gap).
 //!
 //! **Derivatives** in the 15 coordinates u = (x_s, x0..x3), normals held fixed. With them
-//! fixed each bulge is linear in the corners, c_e = (n_a + n_b) w_eᵀ(x_b − x_a),
-//! w_e = (n_a − n_b)/(2(1 + n_a·n_b)), so r = M(ζ) u with a 3 × 15 matrix polynomial in ζ
-//! (`PatchMaps`), and y_α = M_α u, y_αβ = M_αβ u. As on the flat face (`contact::gap`):
+//! fixed each bulge is linear in the corners, B_e = Σ_k g_k C_ek (x_b − x_a), so r = M(ζ) u
+//! with a 3 × 15 matrix polynomial in ζ (`PatchMaps`), and y_α = M_α u, y_αβ = M_αβ u. As on
+//! the flat face (`contact::gap`):
 //!
 //! ```text
 //!   ∇g = Mᵀ n                                   (r·y_α = 0 and n·dn = 0)
@@ -116,19 +133,73 @@ fn combine<D: DualScalar, const N: usize>(w: [D; N], v: [V<D>; N]) -> V<D> {
     std::array::from_fn(|c| (0..N).fold(D::zero(), |acc, k| acc + w[k] * v[k][c]))
 }
 
-/// Bulge c of edge a→b (module doc).
-fn edge_bulge<D: DualScalar>(xa: V<D>, xb: V<D>, na: Vec3, nb: Vec3) -> V<D> {
-    let d = vsub(xb, xa);
-    let w = sub(na, nb);
-    let m = dot(na, nb);
-    let sigma = (d[0] * w[0] + d[1] * w[1] + d[2] * w[2]) / (2.0 * (1.0 + m));
-    std::array::from_fn(|c| sigma * (na[c] + nb[c]))
+/// Edge curves of the smoothed lumen (module doc, "Edges").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Edges {
+    /// Session 3's parabola c = σ(n_a + n_b): meets the sum of the two end conditions only.
+    Quadratic,
+    /// Cubic Hermite with both end tangents normal to the nodal normals (G1 at vertices).
+    Hermite,
 }
 
-/// The bulged patch of one face: corner positions and edge bulges.
+/// Tangent scale κ of an edge whose end normals meet at n_a·n_b = cos 2φ: the Hermite
+/// tangents κ P d of an arc then have the length 4R tan(φ/2) that puts the cubic's
+/// midpoint on the arc (module doc). Held at φ ≤ 75° so that a fold-back edge stays finite.
+fn tangent_scale(na: Vec3, nb: Vec3) -> f64 {
+    let cos_half = (0.5 * (1.0 + dot(na, nb))).max(0.0).sqrt().max(0.25);
+    2.0 / ((1.0 + cos_half) * cos_half)
+}
+
+/// Weights (g_d, g_a, g_b) of an edge's bulge terms at s ∈ [−1, 1], each as (value,
+/// first, second derivative): the cubic's departure from the chord is
+/// −[g_d (κ − 1) d + g_a κ n_a n_aᵀ d + g_b κ n_b n_bᵀ d] (module doc); the parabola's,
+/// −q(s) σ (n_a + n_b), is the first term alone.
+fn bulge_weights<D: DualScalar>(edges: Edges, s: D) -> [[D; 3]; 3] {
+    let one = D::one();
+    let (half, quarter, eighth, three) = (D::from(0.5), D::from(0.25), D::from(0.125), D::from(3.0));
+    let q = quarter * (one - s * s);
+    if edges == Edges::Quadratic {
+        let zero = [D::zero(); 3];
+        return [[q, -(half * s), -half], zero, zero];
+    }
+    [
+        [s * q, quarter * (one - three * s * s), D::from(-1.5) * s],
+        [
+            half * q * (one - s),
+            -(eighth * (one - s) * (one + three * s)),
+            quarter * (three * s - one),
+        ],
+        [
+            -(half * q * (one + s)),
+            -(eighth * (one + s) * (one - three * s)),
+            quarter * (one + three * s),
+        ],
+    ]
+}
+
+/// The bulge terms' matrices C_k (v_k = C_k d) of edge a→b: (κ − 1) I, κ n_a n_aᵀ, κ n_b n_bᵀ
+/// (Hermite) or (n_a + n_b) wᵀ, w = (n_a − n_b)/(2(1 + n_a·n_b)), 0, 0 (quadratic).
+fn bulge_matrices(edges: Edges, na: Vec3, nb: Vec3) -> [Matrix3<f64>; 3] {
+    let (va, vb) = (Vector3::from(na), Vector3::from(nb));
+    if edges == Edges::Quadratic {
+        let w = (va - vb) / (2.0 * (1.0 + va.dot(&vb)));
+        return [(va + vb) * w.transpose(), Matrix3::zeros(), Matrix3::zeros()];
+    }
+    let kappa = tangent_scale(na, nb);
+    let (na, nb) = (va, vb);
+    [
+        Matrix3::identity() * (kappa - 1.0),
+        na * na.transpose() * kappa,
+        nb * nb.transpose() * kappa,
+    ]
+}
+
+/// The bulged patch of one face: corner positions and, per edge, the bulge terms' vectors
+/// v_k = C_k (x_b − x_a).
 struct SmoothPatch<D> {
+    edges: Edges,
     x: [V<D>; 4],
-    c: [V<D>; 4],
+    v: [[V<D>; 3]; 4],
 }
 
 /// Point, first and second derivatives of the patch at (ξ, η).
@@ -139,14 +210,19 @@ struct Local<D> {
 }
 
 impl<D: DualScalar> SmoothPatch<D> {
-    fn new(x: [V<D>; 4], n: &[Vec3; 4]) -> Self {
-        let c = [
-            edge_bulge(x[0], x[1], n[0], n[1]),
-            edge_bulge(x[1], x[2], n[1], n[2]),
-            edge_bulge(x[3], x[2], n[3], n[2]),
-            edge_bulge(x[0], x[3], n[0], n[3]),
-        ];
-        SmoothPatch { x, c }
+    fn new(edges: Edges, x: [V<D>; 4], n: &[Vec3; 4]) -> Self {
+        let v = EDGES.map(|[a, b]| {
+            let d = vsub(x[b], x[a]);
+            bulge_matrices(edges, n[a], n[b])
+                .map(|c| std::array::from_fn(|i| (0..3).fold(D::zero(), |acc, j| acc + d[j] * c[(i, j)])))
+        });
+        SmoothPatch { edges, x, v }
+    }
+
+    /// Edge e's bulge B_e(s) and its first and second derivatives along the edge.
+    fn bulge(&self, e: usize, s: D) -> [V<D>; 3] {
+        let w = bulge_weights(self.edges, s);
+        std::array::from_fn(|order| combine([w[0][order], w[1][order], w[2][order]], self.v[e]))
     }
 
     fn at(&self, xi: D, eta: D) -> Local<D> {
@@ -158,25 +234,43 @@ impl<D: DualScalar> SmoothPatch<D> {
         let n_xi: [D; 4] = corners.map(|[a, b]| quarter * (one + eta * b) * a);
         let n_eta: [D; 4] = corners.map(|[a, b]| quarter * (one + xi * a) * b);
         let n_xieta: [D; 4] = corners.map(|[a, b]| D::from(0.25 * a * b));
-        let q = |t: D| quarter * (one - t * t);
-        let dq = |t: D| -(half * t);
-        let c = &self.c;
-        let a = combine([half * (one - eta), half * (one + eta)], [c[0], c[2]]);
-        let da = combine([-half, half], [c[0], c[2]]);
-        let b = combine([half * (one - xi), half * (one + xi)], [c[3], c[1]]);
-        let db = combine([-half, half], [c[3], c[1]]);
-        let (qx, qe, dqx, dqe) = (q(xi), q(eta), dq(xi), dq(eta));
+        // y = Σ N_a x_a − ½(1 − η) B0(ξ) − ½(1 + η) B2(ξ) − ½(1 + ξ) B1(η) − ½(1 − ξ) B3(η).
+        let [b0, b1, b2, b3] = [
+            self.bulge(0, xi),
+            self.bulge(1, eta),
+            self.bulge(2, xi),
+            self.bulge(3, eta),
+        ];
+        let (lo_e, hi_e, lo_x, hi_x) = (
+            half * (one - eta),
+            half * (one + eta),
+            half * (one - xi),
+            half * (one + xi),
+        );
         let m = -one;
+        let (mh, h) = (-half, half);
         Local {
-            y: combine([one, m * qx, m * qe], [combine(n, self.x), a, b]),
+            y: combine(
+                [one, m * lo_e, m * hi_e, m * hi_x, m * lo_x],
+                [combine(n, self.x), b0[0], b2[0], b1[0], b3[0]],
+            ),
             d: [
-                combine([one, m * dqx, m * qe], [combine(n_xi, self.x), a, db]),
-                combine([one, m * qx, m * dqe], [combine(n_eta, self.x), da, b]),
+                combine(
+                    [one, m * lo_e, m * hi_e, mh, h],
+                    [combine(n_xi, self.x), b0[1], b2[1], b1[0], b3[0]],
+                ),
+                combine(
+                    [one, h, mh, m * hi_x, m * lo_x],
+                    [combine(n_eta, self.x), b0[0], b2[0], b1[1], b3[1]],
+                ),
             ],
             dd: {
-                let xx = combine([half], [a]);
-                let ee = combine([half], [b]);
-                let xe = combine([one, m * dqx, m * dqe], [combine(n_xieta, self.x), da, db]);
+                let xx = combine([m * lo_e, m * hi_e], [b0[2], b2[2]]);
+                let ee = combine([m * hi_x, m * lo_x], [b1[2], b3[2]]);
+                let xe = combine(
+                    [one, h, mh, mh, h],
+                    [combine(n_xieta, self.x), b0[1], b2[1], b1[1], b3[1]],
+                );
                 [[xx, xe], [xe, ee]]
             },
         }
@@ -209,14 +303,32 @@ impl<D: DualScalar> SmoothPatch<D> {
 
 /// Gap of `xs` on the smoothed face and its closest point, from a starting guess (the
 /// bilinear projection). None when the projection does not converge within the limits.
-pub fn smooth_gap(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], start: [f64; 2]) -> Option<(f64, [f64; 2])> {
-    let patch = SmoothPatch::<f64>::new(*x, normals);
+pub fn smooth_gap(
+    edges: Edges,
+    xs: Vec3,
+    x: &[Vec3; 4],
+    normals: &[Vec3; 4],
+    start: [f64; 2],
+) -> Option<(f64, [f64; 2])> {
+    projection_within(edges, xs, x, normals, start, ZETA_LIMIT)
+}
+
+/// `smooth_gap` with the projection rejected beyond `limit` in ζ.
+fn projection_within(
+    edges: Edges,
+    xs: Vec3,
+    x: &[Vec3; 4],
+    normals: &[Vec3; 4],
+    start: [f64; 2],
+    limit: f64,
+) -> Option<(f64, [f64; 2])> {
+    let patch = SmoothPatch::<f64>::new(edges, *x, normals);
     let mut z = start;
     for _ in 0..MAX_PROJECTION_STEPS {
         let next = patch.newton_step(xs, z)?;
         let moved = (next[0] - z[0]).abs().max((next[1] - z[1]).abs());
         z = next;
-        if z[0].abs().max(z[1].abs()) > ZETA_LIMIT {
+        if z[0].abs().max(z[1].abs()) > limit {
             return None;
         }
         if moved < 1e-13 {
@@ -226,46 +338,158 @@ pub fn smooth_gap(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], start: [f64; 2])
     None
 }
 
+/// The face across each local edge (`EDGES` order: η = −1, ξ = 1, η = 1, ξ = −1) of
+/// every face; None on the lumen's border (or where more than two faces share an edge).
+pub fn face_neighbours(faces: &[[usize; 4]]) -> Vec<[Option<usize>; 4]> {
+    let key = |a: usize, b: usize| (a.min(b), a.max(b));
+    let mut sharing: std::collections::HashMap<(usize, usize), Vec<usize>> = std::collections::HashMap::new();
+    for (f, face) in faces.iter().enumerate() {
+        for [a, b] in EDGES {
+            sharing.entry(key(face[a], face[b])).or_default().push(f);
+        }
+    }
+    faces
+        .iter()
+        .enumerate()
+        .map(|(f, face)| {
+            EDGES.map(|[a, b]| match sharing[&key(face[a], face[b])].as_slice() {
+                [p, q] => Some(if *p == f { *q } else { *p }),
+                _ => None,
+            })
+        })
+        .collect()
+}
+
+/// How far ζ lies past the patch [−1, 1]² and across which local edge.
+fn overshoot(z: [f64; 2]) -> (f64, usize) {
+    [(-1.0 - z[1], 0), (z[0] - 1.0, 1), (z[1] - 1.0, 2), (-1.0 - z[0], 3)]
+        .into_iter()
+        .fold((f64::NEG_INFINITY, 0), |best, o| if o.0 > best.0 { o } else { best })
+}
+
+/// A projection this close past a patch's edge is on it: the neighbours share the edge
+/// curve and, at the vertices, the tangent plane, so the gaps differ by O(overshoot²).
+const EDGE_OVERSHOOT: f64 = 1e-6;
+
+/// Faces visited at most while walking to the patch that holds the closest point.
+const MAX_WALK: usize = 4;
+
+/// While walking, a projection up to a face's width past its patch still shows which
+/// neighbour to try (the final one must be within `ZETA_LIMIT`).
+const WALK_ZETA_LIMIT: f64 = 3.0;
+
+/// A slave stays on the patch it was in contact with at the last assembly while its
+/// projection lies at most this far past that patch's edge (in ζ). Along an edge the
+/// neighbouring patches meet with a small kink where the lumen bends or tapers (the
+/// tangent plane is shared only at the vertices), so a contact force switching patch
+/// there jumps in direction, and Newton cycles between the two sides; keeping the patch
+/// removes the switch at the cost of a gap error O(overshoot² × kink), far below the
+/// penetration tolerance.
+pub const STICKY_OVERSHOOT: f64 = 0.1;
+
+/// Closest point of `xs` on the smoothed lumen: the projection onto the patch of `face`
+/// (the nearest flat face, started at its flat projection `start`), walking to the face
+/// across the edge that the projection lies past until it lies on its own patch. The flat
+/// faces' nearest and the smoothed surface's closest patch differ near edges; taking the
+/// first face's polynomial past its edge would make the gap jump where the nearest flat
+/// face changes. A `preferred` patch (the last closed contact's) is kept while the
+/// projection lies within `STICKY_OVERSHOOT` past it. Returns (face, gap, ζ*); where no
+/// visited patch holds the point (a corner or the border), the one it lies least far past.
+#[allow(clippy::too_many_arguments)]
+pub fn smooth_closest(
+    edges: Edges,
+    xs: Vec3,
+    x: &[Vec3],
+    faces: &[[usize; 4]],
+    neighbours: &[[Option<usize>; 4]],
+    normals: &[Vec3],
+    face: usize,
+    start: [f64; 2],
+    preferred: Option<usize>,
+) -> Option<(usize, f64, [f64; 2])> {
+    if let Some(f) = preferred {
+        let nodes = faces[f].map(|n| x[n]);
+        let guess = super::project(xs, &super::Patch::new(&nodes))
+            .map(|p| p.xi)
+            .unwrap_or([0.0, 0.0]);
+        if let Some((gap, z)) = smooth_gap(edges, xs, &nodes, &faces[f].map(|n| normals[n]), guess) {
+            if overshoot(z).0 <= STICKY_OVERSHOOT {
+                return Some((f, gap, z));
+            }
+        }
+    }
+    let mut best: Option<(f64, usize, f64, [f64; 2])> = None;
+    let (mut current, mut guess) = (face, start);
+    let mut visited = [usize::MAX; MAX_WALK];
+    for step in 0..MAX_WALK {
+        visited[step] = current;
+        let nodes = faces[current].map(|n| x[n]);
+        let Some((gap, z)) = projection_within(
+            edges,
+            xs,
+            &nodes,
+            &faces[current].map(|n| normals[n]),
+            guess,
+            WALK_ZETA_LIMIT,
+        ) else {
+            break;
+        };
+        let (past, edge) = overshoot(z);
+        if best.is_none_or(|b| past < b.0) {
+            best = Some((past, current, gap, z));
+        }
+        if past <= EDGE_OVERSHOOT {
+            break;
+        }
+        let Some(next) = neighbours[current][edge] else { break };
+        if visited.contains(&next) {
+            break;
+        }
+        // The flat projection onto the next face starts its patch's Newton.
+        let patch = super::Patch::new(&faces[next].map(|n| x[n]));
+        guess = super::project(xs, &patch).map(|p| p.xi).unwrap_or([0.0, 0.0]);
+        current = next;
+    }
+    best.filter(|b| b.3[0].abs().max(b.3[1].abs()) <= ZETA_LIMIT)
+        .map(|(_, f, g, z)| (f, g, z))
+}
+
 /// The linear maps u ↦ y and its ζ-derivatives of one patch (normals fixed): index 0 the
 /// point (with −x_s, so that M u = r), 1–2 y_ξ, y_η, 3–5 y_ξξ, y_ξη, y_ηη.
 struct PatchMaps {
     m: [SMatrix<f64, 3, 15>; 6],
 }
 
-/// Shape functions of the corners and the bulge weights φ_e (y = Σ N_a x_a − Σ φ_e c_e)
-/// with their ζ-derivatives in the order of `PatchMaps`.
-fn patch_weights(xi: f64, eta: f64) -> ([[f64; 6]; 4], [[f64; 6]; 4]) {
+/// Shape functions of the corners and the bulge terms' weights φ_ek (y = Σ N_a x_a −
+/// Σ_ek φ_ek C_ek (x_b − x_a), φ_ek = blend × g_k(along)) with their ζ-derivatives in the
+/// order of `PatchMaps`.
+fn patch_weights(edges: Edges, xi: f64, eta: f64) -> ([[f64; 6]; 4], [[[f64; 6]; 3]; 4]) {
     let corners = super::patch::CORNERS;
     let shape = corners.map(|[a, b]| {
         let (u, v) = (0.25 * (1.0 + a * xi), 1.0 + b * eta);
         [u * v, 0.25 * a * v, u * b, 0.0, 0.25 * a * b, 0.0]
     });
-    // q(t) = (1 − t²)/4 and its derivatives; half(s, t) = ½(1 + s t).
-    let q = |t: f64| [0.25 * (1.0 - t * t), -0.5 * t, -0.5];
-    let (qx, qe) = (q(xi), q(eta));
-    // φ0 = q(ξ)½(1 − η), φ1 = q(η)½(1 + ξ), φ2 = q(ξ)½(1 + η), φ3 = q(η)½(1 − ξ).
-    let along_xi = |s: f64| {
-        let h = 0.5 * (1.0 + s * eta);
-        [qx[0] * h, qx[1] * h, 0.5 * s * qx[0], qx[2] * h, 0.5 * s * qx[1], 0.0]
+    let (gx, ge) = (bulge_weights(edges, xi), bulge_weights(edges, eta));
+    // Edges 0 and 2 run along ξ with the blend ½(1 ∓ η); edges 1 and 3 along η with ½(1 ± ξ).
+    let along_xi = |side: f64| {
+        let h = 0.5 * (1.0 + side * eta);
+        gx.map(|g| [h * g[0], h * g[1], 0.5 * side * g[0], h * g[2], 0.5 * side * g[1], 0.0])
     };
-    let along_eta = |s: f64| {
-        let h = 0.5 * (1.0 + s * xi);
-        [qe[0] * h, 0.5 * s * qe[0], qe[1] * h, 0.0, 0.5 * s * qe[1], qe[2] * h]
+    let along_eta = |side: f64| {
+        let h = 0.5 * (1.0 + side * xi);
+        ge.map(|g| [h * g[0], 0.5 * side * g[0], h * g[1], 0.0, 0.5 * side * g[1], h * g[2]])
     };
     (shape, [along_xi(-1.0), along_eta(1.0), along_xi(1.0), along_eta(-1.0)])
 }
 
-/// Corner pair (a, b) of each edge bulge c_e = C_e (x_b − x_a), as in `SmoothPatch::new`.
+/// Corner pair (a, b) of each edge, a at the edge parameter s = −1: the bulges are
+/// functions of x_b − x_a.
 const EDGES: [[usize; 2]; 4] = [[0, 1], [1, 2], [3, 2], [0, 3]];
 
 impl PatchMaps {
-    fn new(normals: &[Vec3; 4], zeta: [f64; 2]) -> PatchMaps {
-        let n = normals.map(Vector3::from);
-        let bulge: [Matrix3<f64>; 4] = EDGES.map(|[a, b]| {
-            let w = (n[a] - n[b]) / (2.0 * (1.0 + n[a].dot(&n[b])));
-            (n[a] + n[b]) * w.transpose()
-        });
-        let (shape, phi) = patch_weights(zeta[0], zeta[1]);
+    fn new(edges: Edges, normals: &[Vec3; 4], zeta: [f64; 2]) -> PatchMaps {
+        let bulge: [[Matrix3<f64>; 3]; 4] = EDGES.map(|[a, b]| bulge_matrices(edges, normals[a], normals[b]));
+        let (shape, phi) = patch_weights(edges, zeta[0], zeta[1]);
         let m = std::array::from_fn(|k| {
             let mut m = SMatrix::<f64, 3, 15>::zeros();
             if k == 0 {
@@ -275,10 +499,11 @@ impl PatchMaps {
             for (a, s) in shape.iter().enumerate() {
                 let mut block = Matrix3::identity() * s[k];
                 for (e, [from, to]) in EDGES.iter().enumerate() {
+                    let edge: Matrix3<f64> = (0..3).map(|t| bulge[e][t] * phi[e][t][k]).sum();
                     if a == *to {
-                        block -= bulge[e] * phi[e][k];
+                        block -= edge;
                     } else if a == *from {
-                        block += bulge[e] * phi[e][k];
+                        block += edge;
                     }
                 }
                 m.fixed_view_mut::<3, 3>(0, 3 + 3 * a).copy_from(&block);
@@ -295,8 +520,14 @@ fn stacked(xs: Vec3, x: &[Vec3; 4]) -> SVector<f64, 15> {
 }
 
 /// Gap and gradient at a converged projection ζ* (from `smooth_gap`), normals held fixed.
-pub fn smooth_gap_gradient(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], zeta: [f64; 2]) -> Option<(f64, [f64; 15])> {
-    let maps = PatchMaps::new(normals, zeta);
+pub fn smooth_gap_gradient(
+    edges: Edges,
+    xs: Vec3,
+    x: &[Vec3; 4],
+    normals: &[Vec3; 4],
+    zeta: [f64; 2],
+) -> Option<(f64, [f64; 15])> {
+    let maps = PatchMaps::new(edges, normals, zeta);
     let u = stacked(xs, x);
     let r = maps.m[0] * u;
     let t = (maps.m[1] * u).cross(&(maps.m[2] * u));
@@ -313,12 +544,13 @@ pub fn smooth_gap_gradient(xs: Vec3, x: &[Vec3; 4], normals: &[Vec3; 4], zeta: [
 /// (from `smooth_gap`), normals held fixed (module doc); None where the projection's
 /// 2 × 2 matrix a + g b is not positive definite.
 pub fn smooth_gap_derivatives(
+    edges: Edges,
     xs: Vec3,
     x: &[Vec3; 4],
     normals: &[Vec3; 4],
     zeta: [f64; 2],
 ) -> Option<(f64, [f64; 15], [[f64; 15]; 15])> {
-    let maps = PatchMaps::new(normals, zeta);
+    let maps = PatchMaps::new(edges, normals, zeta);
     let u = stacked(xs, x);
     let [m, m_xi, m_eta, m_xixi, m_xieta, m_etaeta] = &maps.m;
     let r = m * u;
@@ -366,6 +598,7 @@ mod tests {
     /// The reference: gap, gradient and Hessian by second-order dual numbers carried through
     /// three Newton steps of the projection from ζ* (each doubles the order it gets right).
     fn dual_gap_derivatives(
+        edges: Edges,
         xs: Vec3,
         x: &[Vec3; 4],
         normals: &[Vec3; 4],
@@ -375,7 +608,7 @@ mod tests {
         let var = |node: usize, c: usize, value: f64| D::from_re(value).derivative(3 * node + c);
         let xs_d: V<D> = std::array::from_fn(|c| var(0, c, xs[c]));
         let x_d: [V<D>; 4] = std::array::from_fn(|a| std::array::from_fn(|c| var(a + 1, c, x[a][c])));
-        let patch = SmoothPatch::new(x_d, normals);
+        let patch = SmoothPatch::new(edges, x_d, normals);
         let mut z = [D::from_re(zeta[0]), D::from_re(zeta[1])];
         for _ in 0..3 {
             z = patch.newton_step(xs_d, z)?;
@@ -402,21 +635,176 @@ mod tests {
         )
     }
 
-    /// Source: module doc (edge bulge of an arc). Goal: a point at radius ρ < R anywhere
-    /// over a 10° face is at gap R − ρ to within the parabola's departure from the arc.
-    /// Expected: its mid-edge sagitta R sin²φ/(2 cos φ) exceeds the arc's R(1 − cos φ) by
-    /// R φ⁴/8 (φ = θ/2), 7.3e-6 R at θ = 10°; the flat face misses by up to
-    /// R(1 − cos φ) = 3.8e-3 R.
+    /// Source: module doc (Hermite edges of an arc). Goal: a point at radius ρ < R anywhere
+    /// over a 10° face is at gap R − ρ to within the cubic's departure from the arc.
+    /// Expected: with the tangent scale κ the cubic is the arc's standard Bézier
+    /// approximation (midpoint on the arc), whose largest radial error is
+    /// (2/27) sin⁶(θ/4)/cos²(θ/4) R = 5.1e-10 R at θ = 10° (bound 1e-9 R); the parabola's
+    /// mid-edge sagitta R sin²φ/(2 cos φ) exceeds the arc's by R φ⁴/8 (φ = θ/2), 7.3e-6 R
+    /// (bound 1e-5 R); the flat face misses by R(1 − cos θ/2) = 3.8e-3 R.
     #[test]
     fn gap_to_a_smoothed_cylinder_face_is_the_radial_distance() {
         let r = 14.0;
         let theta = 10f64.to_radians();
         let (x, n) = cylinder_face(r, 0.0, theta, 0.0, 2.0);
-        for (frac, rho) in [(0.0, 13.0), (0.25, 13.5), (0.5, 13.9), (0.9, 14.2)] {
-            let t = frac * theta;
-            let xs = [rho * t.cos(), rho * t.sin(), 0.7];
-            let (g, z) = smooth_gap(xs, &x, &n, [0.0, 0.0]).unwrap();
-            assert!((g - (r - rho)).abs() < 1e-5 * r, "θ {t}: g {g} vs {}; ζ {z:?}", r - rho);
+        for (edges, tol) in [(Edges::Hermite, 1e-9), (Edges::Quadratic, 1e-5)] {
+            for (frac, rho) in [(0.0, 13.0), (0.25, 13.5), (0.5, 13.9), (0.9, 14.2)] {
+                let t = frac * theta;
+                let xs = [rho * t.cos(), rho * t.sin(), 0.7];
+                let (g, z) = smooth_gap(edges, xs, &x, &n, [0.0, 0.0]).unwrap();
+                assert!(
+                    (g - (r - rho)).abs() < tol * r,
+                    "{edges:?} θ {t}: g {g} vs {}; ζ {z:?}",
+                    r - rho
+                );
+            }
+        }
+    }
+
+    /// Source: the bulge weights' closed forms (module doc). Goal: their first and second
+    /// derivatives against central differences of the values over [−1.4, 1.4] (the
+    /// projection may leave the patch by 0.5). Expected: 1e-8 (h = 1e-4: truncation
+    /// h² × third derivative ≤ 1e-8 × 1.5, rounding 1e-16/h).
+    #[test]
+    fn bulge_weights_derivatives_match_finite_differences() {
+        let h = 1e-4;
+        for k in 0..=28 {
+            let s = -1.4 + 0.1 * k as f64;
+            let weights = |s: f64| bulge_weights(Edges::Hermite, s);
+            let (w, wp, wm) = (weights(s), weights(s + h), weights(s - h));
+            for term in 0..3 {
+                let d1 = (wp[term][0] - wm[term][0]) / (2.0 * h);
+                let d2 = (wp[term][1] - wm[term][1]) / (2.0 * h);
+                assert!(
+                    (d1 - w[term][1]).abs() < 1e-8,
+                    "term {term} at {s}: {d1} vs {}",
+                    w[term][1]
+                );
+                assert!(
+                    (d2 - w[term][2]).abs() < 1e-8,
+                    "term {term} at {s}: {d2} vs {}",
+                    w[term][2]
+                );
+            }
+        }
+    }
+
+    /// Faces of the prism over the ellipse (a cos t, b sin t), t_k = 2πk/n, from z0 to z1,
+    /// with the nodal normals `nodal_normals` gives for the closed ring of faces.
+    fn elliptic_ring(a: f64, b: f64, n: usize, z0: f64, z1: f64) -> (Vec<Vec3>, Vec<[usize; 4]>, Vec<Vec3>) {
+        let t = |k: usize| std::f64::consts::TAU * k as f64 / n as f64;
+        let mut x = Vec::new();
+        for z in [z0, z1] {
+            x.extend((0..n).map(|k| [a * t(k).cos(), b * t(k).sin(), z]));
+        }
+        let faces: Vec<[usize; 4]> = (0..n).map(|k| [k, (k + 1) % n, n + (k + 1) % n, n + k]).collect();
+        let normals = nodal_normals(&x, &faces);
+        (x, faces, normals)
+    }
+
+    /// Source: module doc (the Hermite edges' end tangents are perpendicular to the nodal
+    /// normals). Goal: on a non-circular lumen the two patches meeting along an axial vertex
+    /// line share the tangent plane there, so that a balloon node level with the line meets
+    /// the same gap and the same normal from either side (the quadratic bulge of session 3
+    /// only met the sum of the two end conditions: a kink of ~1e-2 rad here, which stalled
+    /// Newton, notes/rvot.md). Set-up: ellipse 11.63 × 10.98 mm (the valve level), 16
+    /// faces, points inside level with the vertex at t = 90° and at 67.5°, straddling it by
+    /// ±1e-7 in ζ. Expected: the gaps agree to 1e-12 mm and the normals (∂g/∂x_s = −n) to
+    /// 1e-9 (prism: the corner normals are the same on both rings, exact up to rounding and
+    /// the projection's 1e-13 tolerance).
+    #[test]
+    fn patches_share_the_tangent_plane_along_a_vertex_line_of_an_ellipse() {
+        let (x, faces, normals) = elliptic_ring(11.63, 10.98, 16, 0.0, 3.0);
+        for vertex in [4usize, 3] {
+            let (left, right) = (vertex - 1, vertex);
+            let p = x[vertex];
+            let inward = scale(-0.4, normals[vertex]);
+            let xs = [p[0] + inward[0], p[1] + inward[1], 1.3];
+            let at = |edges: Edges, f: usize| {
+                let nodes = faces[f].map(|n| x[n]);
+                let n = faces[f].map(|a| normals[a]);
+                let (g, z) = smooth_gap(edges, xs, &nodes, &n, [0.0, 0.0]).unwrap();
+                let (_, grad) = smooth_gap_gradient(edges, xs, &nodes, &n, z).unwrap();
+                (g, z, [grad[0], grad[1], grad[2]])
+            };
+            let (gl, zl, nl) = at(Edges::Hermite, left);
+            let (gr, zr, nr) = at(Edges::Hermite, right);
+            assert!(
+                (zl[0] - 1.0).abs() < 1e-6 && (zr[0] + 1.0).abs() < 1e-6,
+                "{zl:?} {zr:?}"
+            );
+            assert!((gl - gr).abs() < 1e-12, "vertex {vertex}: gaps {gl} vs {gr}");
+            let kink = (0..3).map(|c| (nl[c] - nr[c]).abs()).fold(0.0, f64::max);
+            assert!(kink < 1e-9, "vertex {vertex}: normals {nl:?} vs {nr:?}");
+            // The parabolic edges meet at an angle there: the two projections miss the
+            // common edge (measured 1.3e-4 to 3.4e-4 in ζ), so the test discriminates.
+            let (_, zl, _) = at(Edges::Quadratic, left);
+            let (_, zr, _) = at(Edges::Quadratic, right);
+            assert!((zl[0] - 1.0).abs() + (zr[0] + 1.0).abs() > 1e-5, "{zl:?} {zr:?}");
+        }
+    }
+
+    /// Source: `smooth_closest`. Goal: a point whose nearest flat face is not the patch that
+    /// holds its closest point on the smoothed surface is handed to the neighbour (the
+    /// first face's polynomial past its edge gives a different gap), and a last closed face
+    /// is kept only within `STICKY_OVERSHOOT`. Set-up: the elliptic ring, a point inside near
+    /// the edge between faces 3 and 4, started on face 3 with ζ past its edge by 0.02–0.3.
+    /// Expected: the returned face holds the projection (|ζ| ≤ 1 + 1e-6) unless it is the
+    /// preferred face within 0.1; the gap equals that face's own gap.
+    #[test]
+    fn closest_patch_is_found_by_walking_across_edges() {
+        let (x, faces, normals) = elliptic_ring(11.63, 10.98, 16, 0.0, 3.0);
+        let neighbours = face_neighbours(&faces);
+        assert_eq!(neighbours[3][1], Some(4));
+        assert_eq!(neighbours[4][3], Some(3));
+        assert_eq!(neighbours[3][0], None, "the ring's border");
+        let t = |k: f64| std::f64::consts::TAU * k / 16.0;
+        for past in [0.02, 0.05, 0.3] {
+            // Angle a little beyond the vertex at k = 4, inside by 0.5 mm.
+            let a = t(4.0 + 0.5 * past);
+            let xs = [11.13 * a.cos(), 10.48 * a.sin(), 1.1];
+            let (face, gap, z) = smooth_closest(
+                Edges::Hermite,
+                xs,
+                &x,
+                &faces,
+                &neighbours,
+                &normals,
+                3,
+                [0.9, 0.0],
+                None,
+            )
+            .unwrap();
+            assert_eq!(face, 4, "past {past}: ζ {z:?}");
+            assert!(z[0].abs() <= 1.0 + 1e-6, "{z:?}");
+            let own = smooth_gap(
+                Edges::Hermite,
+                xs,
+                &faces[4].map(|n| x[n]),
+                &faces[4].map(|n| normals[n]),
+                [0.0, 0.0],
+            )
+            .unwrap();
+            assert!((own.0 - gap).abs() < 1e-12);
+            let kept = smooth_closest(
+                Edges::Hermite,
+                xs,
+                &x,
+                &faces,
+                &neighbours,
+                &normals,
+                4,
+                [0.0, 0.0],
+                Some(3),
+            )
+            .unwrap();
+            let (_, o) = (kept.0, overshoot(kept.2).0);
+            if past < 0.15 {
+                assert_eq!(kept.0, 3, "past {past}: the preferred face within the margin");
+                assert!(o <= STICKY_OVERSHOOT);
+            } else {
+                assert_eq!(kept.0, 4, "past {past}: beyond the margin the walk decides");
+            }
         }
     }
 
@@ -426,24 +814,32 @@ mod tests {
     /// truncation h² × third derivatives ~1e-10, rounding 1e-16/h ~ 1e-11).
     #[test]
     fn gap_derivatives_match_finite_differences() {
+        for edges in [Edges::Quadratic, Edges::Hermite] {
+            gap_derivatives_match_finite_differences_for(edges);
+        }
+    }
+
+    fn gap_derivatives_match_finite_differences_for(edges: Edges) {
         let (mut x, n) = cylinder_face(14.0, 0.1, 0.35, -1.0, 1.5);
         x[2][2] += 0.3;
         x[1][0] -= 0.2;
         let xs = [12.9, 2.3, 0.4];
-        let (_, z) = smooth_gap(xs, &x, &n, [0.0, 0.0]).unwrap();
-        let (g, grad, hess) = smooth_gap_derivatives(xs, &x, &n, z).unwrap();
+        let (_, z) = smooth_gap(edges, xs, &x, &n, [0.0, 0.0]).unwrap();
+        let (g, grad, hess) = smooth_gap_derivatives(edges, xs, &x, &n, z).unwrap();
         let at = |u: &[f64; 15]| {
             let s = [u[0], u[1], u[2]];
             let y: [Vec3; 4] = std::array::from_fn(|a| [u[3 + 3 * a], u[4 + 3 * a], u[5 + 3 * a]]);
-            let (_, z) = smooth_gap(s, &y, &n, z).unwrap();
-            smooth_gap_derivatives(s, &y, &n, z).unwrap()
+            let (_, z) = smooth_gap(edges, s, &y, &n, z).unwrap();
+            smooth_gap_derivatives(edges, s, &y, &n, z).unwrap()
         };
         let mut u = [0.0; 15];
         u[..3].copy_from_slice(&xs);
         for a in 0..4 {
             u[3 + 3 * a..6 + 3 * a].copy_from_slice(&x[a]);
         }
-        assert!((at(&u).0 - g).abs() < 1e-15);
+        // Re-projecting from ζ* may take one more Newton step: rounding of coordinates of
+        // ~14 mm, a few ulps (3e-15 each).
+        assert!((at(&u).0 - g).abs() < 1e-13, "{} vs {g}", at(&u).0);
         let h = 1e-5;
         let size = grad.iter().map(|v| v * v).sum::<f64>().sqrt();
         let hsize = hess.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
@@ -476,11 +872,15 @@ mod tests {
         let (mut x, n) = cylinder_face(14.0, 0.1, 0.35, -1.0, 1.5);
         x[2][2] += 0.3;
         x[1][0] -= 0.2;
-        for xs in [[12.9, 2.3, 0.4], [14.3, 2.9, -0.2], [13.1, 5.2, 1.0]] {
-            let (_, z) = smooth_gap(xs, &x, &n, [0.0, 0.0]).unwrap();
-            let (g, grad, hess) = smooth_gap_derivatives(xs, &x, &n, z).unwrap();
-            let (g_ref, grad_ref, hess_ref) = dual_gap_derivatives(xs, &x, &n, z).unwrap();
-            let (g1, grad1) = smooth_gap_gradient(xs, &x, &n, z).unwrap();
+        let cases = [[12.9, 2.3, 0.4], [14.3, 2.9, -0.2], [13.1, 5.2, 1.0]];
+        for (edges, xs) in [Edges::Quadratic, Edges::Hermite]
+            .into_iter()
+            .flat_map(|e| cases.map(|xs| (e, xs)))
+        {
+            let (_, z) = smooth_gap(edges, xs, &x, &n, [0.0, 0.0]).unwrap();
+            let (g, grad, hess) = smooth_gap_derivatives(edges, xs, &x, &n, z).unwrap();
+            let (g_ref, grad_ref, hess_ref) = dual_gap_derivatives(edges, xs, &x, &n, z).unwrap();
+            let (g1, grad1) = smooth_gap_gradient(edges, xs, &x, &n, z).unwrap();
             let scale = hess_ref.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
             assert!(
                 (g - g_ref).abs() < 1e-12 && (g1 - g_ref).abs() < 1e-12,
@@ -506,12 +906,18 @@ mod tests {
     /// stays continuous as the point crosses it (differences at the rounding level).
     #[test]
     fn neighbouring_faces_agree_at_their_common_edge() {
+        for edges in [Edges::Quadratic, Edges::Hermite] {
+            neighbouring_faces_agree_for(edges);
+        }
+    }
+
+    fn neighbouring_faces_agree_for(edges: Edges) {
         let r = 14.0;
         let (xa, na) = cylinder_face(r, 0.0, 0.2, 0.0, 2.0);
         let (xb, nb) = cylinder_face(r, 0.2, 0.4, 0.0, 2.0);
         let xs = [13.0 * 0.2f64.cos(), 13.0 * 0.2f64.sin(), 1.1];
-        let (ga, za) = smooth_gap(xs, &xa, &na, [0.0, 0.0]).unwrap();
-        let (gb, zb) = smooth_gap(xs, &xb, &nb, [0.0, 0.0]).unwrap();
+        let (ga, za) = smooth_gap(edges, xs, &xa, &na, [0.0, 0.0]).unwrap();
+        let (gb, zb) = smooth_gap(edges, xs, &xb, &nb, [0.0, 0.0]).unwrap();
         assert!((ga - gb).abs() < 1e-12, "{ga} vs {gb}");
         assert!(
             (za[0] - 1.0).abs() < 1e-9 && (zb[0] + 1.0).abs() < 1e-9,

@@ -387,9 +387,9 @@ impl Problem {
                 c.penetration_tol.to_string(),
             )?;
             check(
-                ["smooth", "faceted"].contains(&c.surface.as_str()),
+                ["smooth", "hermite", "faceted"].contains(&c.surface.as_str()),
                 "site.contact.surface",
-                "one of \"smooth\", \"faceted\"",
+                "one of \"smooth\", \"hermite\", \"faceted\"",
                 format!("\"{}\"", c.surface),
             )?;
         }

@@ -300,7 +300,9 @@ pub struct WallContactSpec {
     /// Most multiplier updates per increment.
     pub max_updates: usize,
     /// Lumen surface the gaps are measured to: "smooth" (bulged through the wall's nodal
-    /// normals, `contact::smooth`) or "faceted" (the flat faces).
+    /// normals with parabolic edges, `contact::smooth`), "hermite" (the same with cubic
+    /// Hermite edges whose patches share the tangent plane at the vertices: for
+    /// non-circular lumens, notes/decisions.md) or "faceted" (the flat faces).
     pub surface: String,
 }
 

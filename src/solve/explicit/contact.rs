@@ -28,7 +28,7 @@
 use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
-use crate::contact::smooth::{nodal_normals, smooth_gap, smooth_gap_gradient};
+use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient};
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
 use rayon::prelude::*;
@@ -74,20 +74,27 @@ impl<'m> PenaltyContact<'m> {
             .par_iter()
             .map(|&s| {
                 let near = grid.nearest(x[s]).ok()??;
-                let face = c.faces[near.face];
-                let nodes = face.map(|n| x[n]);
                 if c.smooth {
-                    let n = face.map(|a| normals[a]);
-                    if let Some((_, zeta)) = smooth_gap(x[s], &nodes, &n, near.projection.xi) {
-                        if let Some((gap, grad)) = smooth_gap_gradient(x[s], &nodes, &n, zeta) {
-                            return Some(SlaveGap {
-                                face: near.face,
-                                gap,
-                                grad,
-                            });
+                    let closest = smooth_closest(
+                        c.edges,
+                        x[s],
+                        x,
+                        &c.faces,
+                        &c.neighbours,
+                        &normals,
+                        near.face,
+                        near.projection.xi,
+                        None,
+                    );
+                    if let Some((face, _, zeta)) = closest {
+                        let nodes = c.faces[face].map(|n| x[n]);
+                        let n = c.faces[face].map(|a| normals[a]);
+                        if let Some((gap, grad)) = smooth_gap_gradient(c.edges, x[s], &nodes, &n, zeta) {
+                            return Some(SlaveGap { face, gap, grad });
                         }
                     }
                 }
+                let nodes = c.faces[near.face].map(|n| x[n]);
                 Some(slave_gap(x[s], &Patch::new(&nodes), &near.projection, near.face))
             })
             .collect()
