@@ -18,8 +18,9 @@
 //! only sets how fast the updates converge.
 //!
 //! With `WallContact::smooth` the gap is measured to the lumen smoothed through its nodal
-//! normals (`contact::smooth`; the flat faces still pick the face and start the
-//! projection); the normals are taken from the positions when the term is made and at
+//! normals (`contact::smooth`: the nearest flat face starts the projection, which walks to
+//! the patch that holds the closest point; a closed slave keeps its last patch near the
+//! edges, `smooth::STICKY_OVERSHOOT`); the normals are taken from the positions when the term is made and at
 //! `refresh_normals` (each increment) and held fixed in between, so Ψ stays a potential.
 //!
 //! The matrix pattern couples each slave with the lumen nodes near it when the pattern is
@@ -220,23 +221,24 @@ impl ContactTerm {
                         (near.face, g.gap, Derivatives::Faceted(Box::new((g.grad, g.hess))))
                     }
                 };
-                let face = contact.faces[face_index];
-                let nodes = face.map(|n| x[n]);
                 let force = lambda_hat - k * gap;
                 if force <= 0.0 {
                     return Ok((gap, None));
                 }
-                let (grad, hess) = match derivatives {
-                    Derivatives::Faceted(gh) => *gh,
+                let flat = |near: &crate::contact::Nearest| {
+                    let nodes = contact.faces[near.face].map(|n| x[n]);
+                    let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
+                    (near.face, g.grad, g.hess)
+                };
+                // The derivatives are over the slave and the nodes of the face they return.
+                let (face_index, grad, hess) = match derivatives {
+                    Derivatives::Faceted(gh) => (face_index, gh.0, gh.1),
                     Derivatives::Smooth(zeta) => {
-                        let normals = face.map(|n| self.normals[n]);
+                        let face = contact.faces[face_index];
+                        let (nodes, normals) = (face.map(|n| x[n]), face.map(|n| self.normals[n]));
                         match smooth_gap_derivatives(contact.edges, x[s], &nodes, &normals, zeta) {
-                            Some((_, grad, hess)) => (grad, hess),
-                            None => {
-                                let flat = contact.faces[near.face].map(|n| x[n]);
-                                let g = gap_derivatives_at(x[s], &Patch::new(&flat), near.projection);
-                                (g.grad, g.hess)
-                            }
+                            Some((_, grad, hess)) => (face_index, grad, hess),
+                            None => flat(&near),
                         }
                     }
                 };

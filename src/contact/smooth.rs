@@ -7,8 +7,19 @@
 //! λ/ρ per node that a slack (wrinkled) membrane cannot resist, and at the corners the
 //! gap has a kink. On a curved surface the same slide is neutral and the gap is smooth.
 //!
-//! **Edges.** Edge a→b, d = x_b − x_a, unit nodal normals n_a, n_b (fixed while an
-//! increment is solved, see below): the cubic Hermite curve from x_a to x_b whose end
+//! **Edges** (`Edges`). Edge a→b, d = x_b − x_a, unit nodal normals n_a, n_b (fixed while
+//! an increment is solved, see below). `Edges::Quadratic` (`site.contact.surface =
+//! "smooth"`, the default) is the parabola y(t) = (1 − t) x_a + t x_b − t(1 − t) c with
+//!
+//! ```text
+//!   c = σ (n_a + n_b),   σ = d·(n_a − n_b) / (2 (1 + n_a·n_b)),
+//! ```
+//!
+//! whose end tangents d ∓ c meet the sum of the conditions (d − c)·n_a = 0,
+//! (d + c)·n_b = 0 (an arc of radius R over θ: mid-edge point R θ²/8 outside the chord, as
+//! on the circle, to O(θ⁴)). Where the lumen is not circular the two conditions differ and
+//! the patches meet at a vertex with a small kink. `Edges::Hermite` (`"hermite"`) is
+//! the cubic Hermite curve from x_a to x_b whose end
 //! tangents are d projected on the planes normal to n_a and n_b, scaled by κ,
 //!
 //! ```text
@@ -17,21 +28,21 @@
 //! ```
 //!
 //! so both end conditions T_a·n_a = 0, T_b·n_b = 0 hold exactly and every patch meeting at
-//! a vertex has the nodal normal there (the tangent plane is shared at the vertices; the
-//! session-3 quadratic bulge met only the sum of the two conditions, a kink at the vertex
-//! lines of non-circular lumens that stalled Newton, notes/decisions.md). On an arc of
+//! a vertex has the nodal normal there (the tangent plane is shared at the vertices; it is
+//! not the default because the folded balloon converges worse on it, notes/decisions.md). On an arc of
 //! radius R and angle 2φ, κ gives the tangents the length 4R tan(φ/2) of the standard
 //! Bézier arc, whose midpoint lies on the circle (radial error (2/27) sin⁶(φ/2)/cos²(φ/2) R,
 //! 5e-10 R for a 10° face). The curve is the same for a→b and b→a, so neighbouring
-//! patches share their edge curves. Its departure from the chord, with s ∈ [−1, 1] along
-//! the edge and q(s) = (1 − s²)/4,
+//! patches share their edge curves (for both kinds). The departure from the chord, with
+//! s ∈ [−1, 1] along the edge and q(s) = (1 − s²)/4,
 //!
 //! ```text
 //!   y(s) − lin(s) = −[g_d(s) (κ − 1) d + g_a(s) κ n_a n_aᵀ d + g_b(s) κ n_b n_bᵀ d] =: −B(s),
 //!   g_d = s q,   g_a = q (1 − s)/2,   g_b = −q (1 + s)/2,
 //! ```
 //!
-//! is linear in the corners for fixed normals (`bulge_weights`, `bulge_matrices`).
+//! (the parabola's is −q(s) σ (n_a + n_b)) is linear in the corners for fixed normals
+//! (`bulge_weights`, `bulge_matrices`).
 //!
 //! **Patch** on [−1, 1]², bilinear part Σ N_a x_a (see `patch`), edges B0: x0→x1 (η = −1),
 //! B1: x1→x2 (ξ = 1), B2: x3→x2 (η = 1), B3: x0→x3 (ξ = −1), blended linearly (a Coons
@@ -41,10 +52,10 @@
 //!   y = Σ N_a x_a − ½(1 − η) B0(ξ) − ½(1 + η) B2(ξ) − ½(1 + ξ) B1(η) − ½(1 − ξ) B3(η),
 //! ```
 //!
-//! which reduces to each edge curve on its edge. Along an edge between vertices the two
-//! patches' tangent planes agree exactly on a prism (both interpolate the same corner
-//! tangents) and to first order in the bend or taper otherwise; `smooth_closest` keeps a
-//! contact on its patch across that small kink.
+//! which reduces to each edge curve on its edge. With Hermite edges, along an edge between
+//! vertices the two patches' tangent planes agree exactly on a prism (both interpolate the
+//! same corner tangents) and to first order in the bend or taper otherwise; with either
+//! kind `smooth_closest` keeps a contact on its patch across such a small kink.
 //!
 //! **Gap.** The closest point ζ* solves r·y_α = 0 (r = y(ζ*) − x_s) by Newton from the
 //! bilinear projection, unclamped (the polynomial extends smoothly past the edges);
@@ -368,7 +379,7 @@ fn overshoot(z: [f64; 2]) -> (f64, usize) {
 }
 
 /// A projection this close past a patch's edge is on it: the neighbours share the edge
-/// curve and, at the vertices, the tangent plane, so the gaps differ by O(overshoot²).
+/// curve, so the gaps differ by O(overshoot × kink), at the rounding level here.
 const EDGE_OVERSHOOT: f64 = 1e-6;
 
 /// Faces visited at most while walking to the patch that holds the closest point.

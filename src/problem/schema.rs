@@ -301,8 +301,9 @@ pub struct WallContactSpec {
     pub max_updates: usize,
     /// Lumen surface the gaps are measured to: "smooth" (bulged through the wall's nodal
     /// normals with parabolic edges, `contact::smooth`), "hermite" (the same with cubic
-    /// Hermite edges whose patches share the tangent plane at the vertices: for
-    /// non-circular lumens, notes/decisions.md) or "faceted" (the flat faces).
+    /// Hermite edges whose patches share the tangent plane at the vertices: better for a
+    /// taut balloon in a non-circular lumen, slower for a folded one, notes/decisions.md)
+    /// or "faceted" (the flat faces).
     pub surface: String,
 }
 
