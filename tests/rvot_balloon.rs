@@ -125,11 +125,12 @@ fn bad_placements_give_errors_naming_the_parameter() {
 /// ends held only axially the balloon's rotation about its own axis is a zero-energy mode
 /// of the frictionless problem, which a non-circular lumen then excites), placed at the
 /// valve unfolded (10 mm < the valve's LAT semi-axis 10.98 mm), phantom 16 × 20 × 1,
-/// 4.6 ml in 4 increments: the straight cylinder touches the bent lumen at about 21.8 ml
-/// and ends with 0.73 N of contact force (measured). Its nodes on the AP and LAT axes lie
-/// level with the lumen's vertex lines, where the session-3 smoothed lumen had a kink and
-/// the contact force switched patch across the edges; that stalled this case (with 4 mm
-/// less: 0.003 ml steps of 100–250 Newton iterations, notes/rvot.md). Expected: every
+/// 4.6 ml in 4 increments: the straight cylinder is in contact with the bent lumen by
+/// 21.8 ml and ends with 0.73 N of contact force (measured). Its nodes on the AP and LAT
+/// axes lie level with the lumen's vertex lines, where the parabolic lumen edges meet
+/// with a kink, and the contact force flipped patch across the edges: before session 5
+/// this case stalled past 21.76 ml (0.003 ml steps of 100–250 Newton iterations, ends held
+/// axially, notes/rvot.md). Expected: every
 /// contact force ≥ 0; contact at the end; pressure strictly rising; at most 100 Newton
 /// iterations in all (43–47 measured; a stall takes thousands); the valve-level AP and LAT
 /// growing; min ≤ AP, LAT ≤ max; the section's AP and LAT equal to the x and y extents of

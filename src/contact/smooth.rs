@@ -716,11 +716,12 @@ mod tests {
     /// Source: module doc (the Hermite edges' end tangents are perpendicular to the nodal
     /// normals). Goal: on a non-circular lumen the two patches meeting along an axial vertex
     /// line share the tangent plane there, so that a balloon node level with the line meets
-    /// the same gap and the same normal from either side (the quadratic bulge of session 3
-    /// only met the sum of the two end conditions: a kink of ~1e-2 rad here, which stalled
-    /// Newton, notes/rvot.md). Set-up: ellipse 11.63 × 10.98 mm (the valve level), 16
-    /// faces, points inside level with the vertex at t = 90° and at 67.5°, straddling it by
-    /// ±1e-7 in ζ. Expected: the gaps agree to 1e-12 mm and the normals (∂g/∂x_s = −n) to
+    /// the same gap and the same normal from either side (the parabolic edges meet only the
+    /// sum of the two end conditions, so their patches meet at an angle there, checked below
+    /// by the projections missing the common edge; notes/rvot.md). Set-up: ellipse
+    /// 11.63 × 10.98 mm (the valve level), 16 faces, points 0.4 mm inside along the nodal
+    /// normal of the vertex at t = 90° and at 67.5°. Expected: both projections on the
+    /// common edge (|ζ ∓ 1| < 1e-6); the gaps agree to 1e-12 mm and the normals (∂g/∂x_s = −n) to
     /// 1e-9 (prism: the corner normals are the same on both rings, exact up to rounding and
     /// the projection's 1e-13 tolerance).
     #[test]
