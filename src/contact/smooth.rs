@@ -420,9 +420,14 @@ pub fn smooth_closest(
 ) -> Option<(usize, f64, [f64; 2])> {
     if let Some(f) = preferred {
         let nodes = faces[f].map(|n| x[n]);
-        let guess = super::project(xs, &super::Patch::new(&nodes))
-            .map(|p| p.xi)
-            .unwrap_or([0.0, 0.0]);
+        // The nearest flat face's projection is already known; another face needs its own.
+        let guess = if f == face {
+            start
+        } else {
+            super::project(xs, &super::Patch::new(&nodes))
+                .map(|p| p.xi)
+                .unwrap_or([0.0, 0.0])
+        };
         if let Some((gap, z)) = smooth_gap(edges, xs, &nodes, &faces[f].map(|n| normals[n]), guess) {
             if overshoot(z).0 <= STICKY_OVERSHOOT {
                 return Some((f, gap, z));
@@ -810,7 +815,7 @@ mod tests {
                 Some(3),
             )
             .unwrap();
-            let (_, o) = (kept.0, overshoot(kept.2).0);
+            let o = overshoot(kept.2).0;
             if past < 0.15 {
                 assert_eq!(kept.0, 3, "past {past}: the preferred face within the margin");
                 assert!(o <= STICKY_OVERSHOOT);

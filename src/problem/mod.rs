@@ -112,6 +112,16 @@ impl Problem {
                 })
             }
         };
+        // A string setting that must be one of `options`.
+        let choice = |value: &str, field: &str, options: &[&str]| {
+            let listed: Vec<String> = options.iter().map(|o| format!("\"{o}\"")).collect();
+            check(
+                options.contains(&value),
+                field,
+                &format!("one of {}", listed.join(", ")),
+                format!("\"{value}\""),
+            )
+        };
         let b = &self.balloon;
         let positive = |v: f64| v.is_finite() && v > 0.0;
         check(
@@ -234,12 +244,7 @@ impl Problem {
                 "a positive density in t/mm^3 (1.1e-9 = 1100 kg/m^3)",
                 w.density.to_string(),
             )?;
-            check(
-                ["hencky", "svk", "neo_hookean"].contains(&w.law.as_str()),
-                "site.wall.law",
-                "one of \"hencky\", \"svk\", \"neo_hookean\"",
-                format!("\"{}\"", w.law),
-            )?;
+            choice(&w.law, "site.wall.law", &["hencky", "svk", "neo_hookean"])?;
             let t = &site.tube;
             check(
                 positive(t.inner_diameter),
@@ -314,11 +319,10 @@ impl Problem {
                     r.n_around.to_string(),
                 )?;
                 check(r.n_along >= 2, "site.rvot.n_along", "at least 2", r.n_along.to_string())?;
-                check(
-                    ["valve", "outflow", "mpa"].contains(&r.balloon_level.as_str()),
+                choice(
+                    &r.balloon_level,
                     "site.rvot.balloon_level",
-                    "one of \"valve\", \"outflow\", \"mpa\"",
-                    format!("{:?}", r.balloon_level),
+                    &["valve", "outflow", "mpa"],
                 )?;
                 check(
                     r.balloon_offset.is_finite(),
@@ -386,12 +390,7 @@ impl Problem {
                 "a positive distance in mm",
                 c.penetration_tol.to_string(),
             )?;
-            check(
-                ["smooth", "hermite", "faceted"].contains(&c.surface.as_str()),
-                "site.contact.surface",
-                "one of \"smooth\", \"hermite\", \"faceted\"",
-                format!("\"{}\"", c.surface),
-            )?;
+            choice(&c.surface, "site.contact.surface", &["smooth", "hermite", "faceted"])?;
         }
         let s = &self.solver;
         check(
@@ -418,12 +417,7 @@ impl Problem {
             "a relative shift in (0, 1)",
             s.regularisation.to_string(),
         )?;
-        check(
-            ["auto", "amd", "nested_dissection"].contains(&s.ordering.as_str()),
-            "solver.ordering",
-            "one of \"auto\", \"amd\", \"nested_dissection\"",
-            format!("\"{}\"", s.ordering),
-        )?;
+        choice(&s.ordering, "solver.ordering", &["auto", "amd", "nested_dissection"])?;
         let e = &self.explicit;
         check(
             positive(e.time_scale) && e.time_scale <= 1.0,

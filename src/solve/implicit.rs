@@ -274,13 +274,8 @@ impl<'m> Newton<'m> {
         }
         let t = Instant::now();
         self.fill_shifted(shift);
+        let rhs = self.negative_force_residual(pressure);
         let a = &self.assembled;
-        let rhs: Vec<f64> = a
-            .grad_energy
-            .iter()
-            .zip(&a.grad_volume)
-            .map(|(ge, gv)| -(ge - pressure * gv))
-            .collect();
         let (pattern, values, cholesky) = (self.assembler.pattern(), &self.shifted, &mut self.cholesky);
         let mut products = 0;
         let mut apply = |v: &[f64], out: &mut [f64]| {
@@ -304,34 +299,42 @@ impl<'m> Newton<'m> {
         let b = step.as_ref().and_then(|_| solve(&a.grad_volume));
         self.stats.reuse_products += products;
         self.stats.solve_s += t.elapsed().as_secs_f64();
-        let (Some(mut step), Some(b)) = (step, b) else {
+        let (Some(step), Some(b)) = (step, b) else {
             self.stats.reuse_failures += 1;
             return None;
         };
         self.stats.reused_directions += 1;
-        let gv = &self.assembled.grad_volume;
-        let dp = (-volume_error - dot(gv, &step)) / dot(gv, &b);
-        step.iter_mut().zip(&b).for_each(|(s, bi)| *s += dp * bi);
-        Some((step, dp))
+        Some(self.bordered(step, &b, volume_error))
     }
 
     /// Newton direction (δu, δp) from the current factor.
     fn direction(&mut self, pressure: f64, volume_error: f64) -> (Vec<f64>, f64) {
         let t = Instant::now();
+        let mut step = self.negative_force_residual(pressure);
+        let mut b = self.assembled.grad_volume.clone();
+        self.cholesky.solve_in_place(&mut step);
+        self.cholesky.solve_in_place(&mut b);
+        let direction = self.bordered(step, &b, volume_error);
+        self.stats.solve_s += t.elapsed().as_secs_f64();
+        direction
+    }
+
+    /// −(∇Π − p∇V) at the last assembly: the right-hand side of the force equations.
+    fn negative_force_residual(&self, pressure: f64) -> Vec<f64> {
         let a = &self.assembled;
-        let mut step: Vec<f64> = a
-            .grad_energy
+        a.grad_energy
             .iter()
             .zip(&a.grad_volume)
             .map(|(ge, gv)| -(ge - pressure * gv))
-            .collect();
-        let mut b = a.grad_volume.clone();
-        self.cholesky.solve_in_place(&mut step);
-        self.cholesky.solve_in_place(&mut b);
+            .collect()
+    }
+
+    /// The bordered Newton step from the two solves step = K⁻¹(−r), b = K⁻¹∇V: the pressure
+    /// change dp that makes the linearised volume error vanish, and step + dp b.
+    fn bordered(&self, mut step: Vec<f64>, b: &[f64], volume_error: f64) -> (Vec<f64>, f64) {
         let gv = &self.assembled.grad_volume;
-        let dp = (-volume_error - dot(gv, &step)) / dot(gv, &b);
-        step.iter_mut().zip(&b).for_each(|(s, bi)| *s += dp * bi);
-        self.stats.solve_s += t.elapsed().as_secs_f64();
+        let dp = (-volume_error - dot(gv, &step)) / dot(gv, b);
+        step.iter_mut().zip(b).for_each(|(s, bi)| *s += dp * bi);
         (step, dp)
     }
 
