@@ -97,6 +97,7 @@ fn main() {
         noise: None,
         profile: false,
         mesh_control: true,
+        control_ratio: None,
     };
     for e_true in [0.35, 0.55, 0.90] {
         let truth = tube(&[

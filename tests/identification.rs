@@ -55,6 +55,7 @@ fn with(profile: bool, mesh_control: bool) -> IdentifyOptions {
         noise: None,
         profile,
         mesh_control,
+        control_ratio: None,
     }
 }
 

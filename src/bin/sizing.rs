@@ -87,6 +87,10 @@ enum Command {
         /// intervals (only right when the recording was simulated on this very mesh).
         #[arg(long)]
         no_mesh_control: bool,
+        /// The control mesh's refinement ratio (default 1.5, falling back to 4/3 when
+        /// that mesh does not solve).
+        #[arg(long, value_name = "R")]
+        mesh_control_ratio: Option<f64>,
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
@@ -185,6 +189,7 @@ fn main() -> ExitCode {
             grid_precision,
             profile,
             no_mesh_control,
+            mesh_control_ratio,
             out,
         } => load(&problem, &set).and_then(|p| {
             let options = IdentifyOptions {
@@ -195,6 +200,7 @@ fn main() -> ExitCode {
                 grid_precision,
                 profile,
                 mesh_control: !no_mesh_control,
+                control_ratio: mesh_control_ratio,
             };
             identify(&p, &recording, &params, &options, &out)
         }),
@@ -379,6 +385,7 @@ struct IdentifyOptions {
     grid_precision: Option<f64>,
     profile: bool,
     mesh_control: bool,
+    control_ratio: Option<f64>,
 }
 
 /// Current value of a numeric parameter path.
@@ -428,7 +435,14 @@ fn identify(
         noise: noise_override(&rec, options.noise_p, options.noise_d),
         profile: options.profile,
         mesh_control: options.mesh_control,
+        control_ratio: options.control_ratio,
     };
+    if let Some(r) = options.control_ratio {
+        anyhow::ensure!(
+            r.is_finite() && r > 1.0,
+            "--mesh-control-ratio {r}: expected a refinement ratio above 1"
+        );
+    }
     let result = match options.method.as_str() {
         "gradient" => identify_with(problem, &rec, &paths, &start, &fit_options)?,
         "grid" => {

@@ -34,6 +34,7 @@ pub mod report;
 pub mod stats;
 
 use crate::inverse::compare::Noise;
+use crate::inverse::discretisation::{control_problem, CONTROL_RATIO, FALLBACK_RATIO};
 use crate::inverse::Recording;
 use crate::problem::Problem;
 use candidates::{Candidate, Enters};
@@ -49,10 +50,6 @@ pub const DEFAULT_ALPHA: f64 = 0.05;
 /// Two candidates whose ΔAIC differ by less than this explain the data equally well
 /// (Burnham & Anderson's rule of thumb for "substantial support").
 pub const EQUIVALENT_AIC: f64 = 2.0;
-/// Control mesh: elements this much shorter than the fit mesh's.
-pub const CONTROL_RATIO: f64 = 1.5;
-/// The control's refinement when the first control mesh does not solve.
-pub const FALLBACK_RATIO: f64 = 4.0 / 3.0;
 
 #[derive(Debug, thiserror::Error)]
 pub enum DiagnoseError {
@@ -419,29 +416,6 @@ pub struct Bias {
     pub rms_sigma: [f64; 2],
 }
 
-/// The control problem: the mesh refined by `ratio` — the balloon's (n_around kept
-/// even), or a generated tube's wall (n_around a multiple of 4 so that nodes stay on the
-/// AP and LAT axes, n_along and n_radial scaled); None for other sites (an imported or
-/// phantom wall would need its own refinement rule, not built).
-fn control_problem(problem: &Problem, ratio: f64) -> Option<Problem> {
-    let mut p = problem.clone();
-    let scale = |n: usize, multiple: usize| multiple * ((n as f64 * ratio / multiple as f64).round() as usize).max(1);
-    match &mut p.site {
-        None => {
-            p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * ratio / 2.0).round() as usize).max(4);
-            p.balloon.element_length /= ratio;
-        }
-        Some(site) if site.mesh_file.is_empty() && site.surface_file.is_empty() && site.rvot.is_none() => {
-            let t = &mut site.tube;
-            t.n_around = scale(t.n_around, 4).max(8);
-            t.n_along = scale(t.n_along, 1);
-            t.n_radial = scale(t.n_radial, 1);
-        }
-        Some(_) => return None,
-    }
-    Some(p)
-}
-
 fn discretisation_bias(
     problem: &Problem,
     recording: &Recording,
@@ -455,7 +429,7 @@ fn discretisation_bias(
     let mut last_error = None;
     let mut found = None;
     for ratio in [CONTROL_RATIO, FALLBACK_RATIO] {
-        let Some(control) = control_problem(problem, ratio) else {
+        let Ok((control, _, _)) = control_problem(problem, ratio) else {
             return Ok(None);
         };
         let mut fp = FitProblem {

@@ -19,9 +19,10 @@
 //!
 //! The control also has r times as many volume increments when that solves (the Hermite
 //! interpolation between solved volumes is the curve's other discretisation).
-//! Control meshes exist for the free balloon (n_around and element length refined) and
-//! for the generated tube with the lumen as the cavity (n_around, n_along, n_radial);
-//! a balloon inside a site is not supported yet (its sensitivities need contact).
+//! Control meshes exist for the free balloon (n_around and element length refined), for
+//! the generated tube with the lumen as the cavity (n_around, n_along, n_radial), and for
+//! a balloon inside the generated tube (both refined, q the wall's 1.44); imported and
+//! phantom sites are not refined.
 
 use super::identify::{Evaluator, IdentifyError, Optimum};
 use crate::problem::{Cavity, Problem};
@@ -71,38 +72,44 @@ pub struct ModelError {
     pub cov_phi: DMatrix<f64>,
 }
 
-fn refined(n: usize, ratio: f64) -> usize {
-    ((n as f64 * ratio).round() as usize).max(n + 1)
+/// n·ratio rounded to a multiple of `multiple`, and at least one more element.
+fn refined(n: usize, ratio: f64, multiple: usize) -> usize {
+    let scaled = multiple * (n as f64 * ratio / multiple as f64).round() as usize;
+    scaled.max(n + 1).next_multiple_of(multiple)
 }
 
 /// The problem on a mesh refined by `ratio`, its convergence order and a description.
 pub fn control_problem(problem: &Problem, ratio: f64) -> Result<(Problem, f64, String), ControlError> {
     let mut p = problem.clone();
-    match (&mut p.site, problem.inflation.cavity) {
-        (None, _) => {
-            // n_around kept even (the mesh generator's symmetry).
-            p.balloon.n_around = 2 * ((p.balloon.n_around as f64 * ratio / 2.0).round() as usize).max(4);
-            p.balloon.element_length /= ratio;
-            let mesh = format!(
-                "balloon {} around, element {:.3} mm",
-                p.balloon.n_around, p.balloon.element_length
-            );
-            Ok((p, MEMBRANE_ORDER, mesh))
+    let balloon_mesh = |p: &mut Problem| {
+        // n_around kept even (the mesh generator's symmetry).
+        p.balloon.n_around = refined(p.balloon.n_around, ratio, 2);
+        p.balloon.element_length /= ratio;
+        format!(
+            "balloon {} around, element {:.3} mm",
+            p.balloon.n_around, p.balloon.element_length
+        )
+    };
+    let Some(site) = &mut p.site else {
+        let mesh = balloon_mesh(&mut p);
+        return Ok((p, MEMBRANE_ORDER, mesh));
+    };
+    if !site.mesh_file.is_empty() || !site.surface_file.is_empty() || site.rvot.is_some() {
+        return Err(ControlError::Unsupported("only the generated tube is refined"));
+    }
+    let t = &mut site.tube;
+    // n_around a multiple of 4, so that nodes stay on the AP and LAT axes.
+    t.n_around = refined(t.n_around, ratio, 4);
+    t.n_along = refined(t.n_along, ratio, 1);
+    t.n_radial = refined(t.n_radial, ratio, 1);
+    let tube_mesh = format!("tube {} × {} × {}", t.n_around, t.n_along, t.n_radial);
+    match problem.inflation.cavity {
+        Cavity::Lumen => Ok((p, TUBE_ORDER, tube_mesh)),
+        // Both meshes refined by the same ratio; the wall's lower order bounds the pair's.
+        Cavity::Balloon => {
+            let mesh = format!("{}, {tube_mesh}", balloon_mesh(&mut p));
+            Ok((p, TUBE_ORDER.min(MEMBRANE_ORDER), mesh))
         }
-        (Some(site), Cavity::Lumen) => {
-            if !site.mesh_file.is_empty() || !site.surface_file.is_empty() || site.rvot.is_some() {
-                return Err(ControlError::Unsupported("only the generated tube is refined"));
-            }
-            let t = &mut site.tube;
-            t.n_around = refined(t.n_around, ratio);
-            t.n_along = refined(t.n_along, ratio);
-            t.n_radial = refined(t.n_radial, ratio);
-            let mesh = format!("tube {} × {} × {}", t.n_around, t.n_along, t.n_radial);
-            Ok((p, TUBE_ORDER, mesh))
-        }
-        (Some(_), Cavity::Balloon) => Err(ControlError::Unsupported(
-            "a balloon inside a site (sensitivities with contact are not valid yet)",
-        )),
     }
 }
 
@@ -110,13 +117,23 @@ pub fn control_problem(problem: &Problem, ratio: f64) -> Result<(Problem, f64, S
 /// first has r times the increments too (the Hermite interpolation between solved
 /// volumes is part of the curve's discretisation; it is O(h⁴), so the order-q factor
 /// overestimates it); when that does not solve (the slack start stalls on some
-/// mesh/increment pairs, notes/status.md), the fit's increments, then the fallback ratio.
-fn control_residuals(ev: &mut Evaluator, theta: &[f64]) -> Result<(Vec<f64>, f64, f64, String), ControlError> {
+/// mesh/increment pairs, notes/status.md), the fit's increments, then the fallback ratio
+/// (only the given ratio when the caller names one).
+fn control_residuals(
+    ev: &mut Evaluator,
+    theta: &[f64],
+    ratio: Option<f64>,
+) -> Result<(Vec<f64>, f64, f64, String), ControlError> {
     let mut last = None;
     let increments = ev.problem.inflation.increments;
-    let attempts =
-        [CONTROL_RATIO, FALLBACK_RATIO].map(|r| [(r, (increments as f64 * r).ceil() as usize), (r, increments)]);
-    for (ratio, steps) in attempts.into_iter().flatten() {
+    let ratios = match ratio {
+        Some(r) => vec![r],
+        None => vec![CONTROL_RATIO, FALLBACK_RATIO],
+    };
+    let attempts = ratios
+        .into_iter()
+        .flat_map(|r| [(r, (increments as f64 * r).ceil() as usize), (r, increments)]);
+    for (ratio, steps) in attempts {
         let (mut control, order, mesh) = control_problem(ev.problem, ratio)?;
         control.inflation.increments = steps;
         let mesh = format!("{mesh}, {steps} increments");
@@ -137,9 +154,9 @@ fn control_residuals(ev: &mut Evaluator, theta: &[f64]) -> Result<(Vec<f64>, f64
 }
 
 /// The fit mesh's model error at the optimum (one or two forward solves on a finer mesh).
-pub(crate) fn model_error(ev: &mut Evaluator, opt: &Optimum) -> Result<ModelError, ControlError> {
+pub(crate) fn model_error(ev: &mut Evaluator, opt: &Optimum, ratio: Option<f64>) -> Result<ModelError, ControlError> {
     let before = ev.forward_solves;
-    let (fine, ratio, order, control_mesh) = control_residuals(ev, &opt.best.theta)?;
+    let (fine, ratio, order, control_mesh) = control_residuals(ev, &opt.best.theta, ratio)?;
     let coarse = &opt.best.comparison.residuals;
     if fine.len() != coarse.len() {
         return Err(ControlError::Mismatch {
@@ -200,7 +217,7 @@ mod tests {
     }
 
     #[test]
-    fn control_meshes_refine_the_balloon_and_the_tube_and_refuse_the_rest() {
+    fn control_meshes_refine_the_balloon_the_tube_and_both_and_refuse_the_rest() {
         let free = Problem::from_toml(
             include_str!("../../problems/ptsx405_free.toml"),
             "ptsx405_free.toml",
@@ -221,11 +238,26 @@ mod tests {
         let t = &c.site.as_ref().unwrap().tube;
         assert_eq!((t.n_around, t.n_along, t.n_radial), (72, 45, 3));
         assert_eq!(order, TUBE_ORDER);
-        let mut inside = tube.clone();
-        inside.inflation.cavity = Cavity::Balloon;
+        let mut imported = tube.clone();
+        imported.site.as_mut().unwrap().surface_file = "lumen.stl".into();
         assert!(matches!(
-            control_problem(&inside, CONTROL_RATIO),
+            control_problem(&imported, CONTROL_RATIO),
             Err(ControlError::Unsupported(_))
         ));
+        let in_tube = Problem::from_toml(
+            include_str!("../../problems/ptsx405_tube28.toml"),
+            "ptsx405_tube28.toml",
+            &[],
+        )
+        .unwrap();
+        let (c, order, mesh) = control_problem(&in_tube, CONTROL_RATIO).unwrap();
+        let t = &c.site.as_ref().unwrap().tube;
+        assert_eq!((c.balloon.n_around, t.n_around, t.n_along, t.n_radial), (96, 96, 68, 3));
+        assert!((c.balloon.element_length * 1.5 - in_tube.balloon.element_length).abs() < 1e-12);
+        assert_eq!(order, TUBE_ORDER);
+        assert!(
+            mesh.contains("balloon 96 around") && mesh.contains("tube 96 × 68 × 3"),
+            "{mesh}"
+        );
     }
 }

@@ -68,6 +68,9 @@ pub struct IdentifyOptions {
     /// Solve once on a refined mesh at the optimum and add the fit mesh's estimated
     /// discretisation error to the intervals (`discretisation`).
     pub mesh_control: bool,
+    /// The control mesh's refinement (None: `CONTROL_RATIO`, falling back to
+    /// `FALLBACK_RATIO` when that mesh does not solve).
+    pub control_ratio: Option<f64>,
 }
 
 /// One fitted parameter.
@@ -622,7 +625,7 @@ fn extras(
     }
     let profile_solves = evaluator.forward_solves - before;
     let control = if options.mesh_control {
-        match model_error(evaluator, opt) {
+        match model_error(evaluator, opt, options.control_ratio) {
             Ok(m) => Some(m),
             Err(e) => {
                 warnings.push(format!("no discretisation control: {e}"));

@@ -594,17 +594,11 @@ impl Newton<'_> {
                     return Err(IncrementError::NoConvergence);
                 }
             }
-            let residual: Vec<f64> = self
-                .assembled
-                .grad_energy
-                .iter()
-                .zip(&self.assembled.grad_volume)
-                .map(|(ge, gv)| ge - p * gv)
-                .collect();
-            let mut step: Vec<f64> = residual.iter().map(|v| -v).collect();
+            let minus_residual = self.negative_force_residual(p);
+            let mut step = minus_residual.clone();
             self.cholesky.solve_in_place(&mut step);
             // Directional derivative of Π − pV along the step: −rᵀK̃⁻¹r < 0.
-            let slope: f64 = residual.iter().zip(&step).map(|(a, b)| a * b).sum();
+            let slope = -dot(&minus_residual, &step);
             let trial = State {
                 u: state.u.iter().zip(&step).map(|(u, d)| u + d).collect(),
                 pressure: p,
@@ -613,15 +607,19 @@ impl Newton<'_> {
             let e1 = self.assembled.energy - p * self.assembled.volume;
             if settings.trace {
                 eprintln!(
-                    "seat {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e}, energy {energy:.9e} -> {e1:.9e}",
+                    "seat {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e} (scale {scale:.3e}), energy {energy:.9e} -> {e1:.9e}",
                     next[0]
                 );
             }
             // Near the minimum the energy change falls to its rounding level (1e-16 of the
             // stored energies): there a step that lowers the residual is taken instead.
+            // It must lower it by a tenth: at the residual's own rounding floor, steps that
+            // shave 1e-3 off it would otherwise reset the rejection count forever while the
+            // shift climbs to its limit (seen seating a 40-around balloon: |r| 1.06e-10
+            // against a stall band of 2.2e-9, "seating failed").
             let at_rounding = (e1 - energy).abs() <= 1e-11 * energy.abs().max(f64::MIN_POSITIVE);
             let descends = if at_rounding {
-                next[0] < r
+                next[0] < 0.9 * r
             } else {
                 e1 <= energy + 1e-4 * slope
             };

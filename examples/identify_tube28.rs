@@ -1,0 +1,342 @@
+//! Wall-modulus identification on the study's test-3 set-up: the PTS-X405 balloon folded
+//! into the 28 mm × 90 mm × 1.2 mm tube, 36.44 → 56.18 ml (notes/identification.md,
+//! "The 28 mm balloon-in-tube table").
+//!
+//! Truth: a finer mesh than the fit's (balloon 48 around × 2 mm, tube 48 × 45 × 1, 12
+//! increments) at E = 0.35, 0.55, 0.90 MPa, 50 samples, σ = 1 mmHg and 0.2 mm, seeds
+//! 3000…; the noise is estimated from each recording. Fit mesh: balloon 32 × 3 mm, tube
+//! 32 × 30 × 1, 8 increments (the coarse test-3 mesh of notes/test3.md). Start: E0 by
+//! Laplace's law from the recording (first sample unloaded, last loaded), as the study.
+//! Rows (`SIZING_ROWS`, comma separated, default all):
+//! - `gradient`: E alone, mesh control on at ratio 1.25 (balloon 40 × 2.4 mm, tube
+//!   40 × 38 × 2, 10 increments);
+//! - `v0`: E and V0 freed, the fit problem's V0 3 ml low (33.44 ml), the same control;
+//! - `grid`: the study's search on E alone (E0 ± 0.20, halved until the step is below
+//!   0.01 MPa), V0 right, no mesh control (its interval is the Gauss–Newton one at its
+//!   optimum), first seed only unless `SIZING_GRID_SEEDS` says more
+//!   (`SIZING_V0_SEEDS` likewise for `v0`, default all seeds).
+//!
+//! The truths run in parallel, then the fits as a queue taken in order by one worker per
+//! core (each modulus's first seeds before further seeds); every fit is logged on
+//! stderr as it ends, the table is printed at the end. `SIZING_E`, `SIZING_V0_E`,
+//! `SIZING_GRID_E` choose the moduli of each row; `SIZING_CACHE=DIR` keeps the
+//! recordings there and reuses them (no truth solve) on the next run. Run:
+//! `SIZING_SEEDS=3 cargo run --release --example identify_tube28`.
+
+use rayon::prelude::*;
+use sizing::inverse::compare::ModelCurve;
+use sizing::inverse::curve_sensitivities;
+use sizing::inverse::identify::{identify_grid_with, identify_with, Identification, IdentifyOptions};
+use sizing::inverse::laplace::laplace_e0;
+use sizing::inverse::recording::Recording;
+use sizing::inverse::synthetic::synthetic_recording;
+use sizing::problem::Problem;
+use sizing::report::stats::median;
+use sizing::solve::ImplicitSettings;
+use sizing::{solve_implicit, Model};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+const V0_TRUE: f64 = 36.44;
+/// The control mesh: balloon 40 × 2.4 mm, tube 40 × 38 × 2, 10 increments (the default
+/// 1.5 would be balloon 48 × 2 mm, tube 48 × 45 × 2: ~3× a fit solve, more than the fits).
+const CONTROL_RATIO: f64 = 1.25;
+const WALL_MM: f64 = 1.2;
+
+/// The coarse test-3 problem with `extra` overrides.
+fn tube28(extra: &[String]) -> Problem {
+    let mut sets: Vec<String> = [
+        "balloon.n_around=32",
+        "balloon.element_length=3",
+        "site.tube.n_around=32",
+        "site.tube.n_along=30",
+        "site.tube.n_radial=1",
+        "inflation.seat_pressure_mmhg=1",
+        "solver.max_newton=15",
+        "output.vtk_every=0",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    sets.extend_from_slice(extra);
+    Problem::from_toml(
+        include_str!("../problems/ptsx405_tube28.toml"),
+        "ptsx405_tube28.toml",
+        &sets,
+    )
+    .unwrap()
+}
+
+fn truth_curve(e_true: f64) -> ModelCurve {
+    let truth = tube28(&[
+        format!("site.wall.E={e_true}"),
+        "balloon.n_around=48".into(),
+        "balloon.element_length=2".into(),
+        "site.tube.n_around=48".into(),
+        "site.tube.n_along=45".into(),
+        "inflation.increments=12".into(),
+    ]);
+    let model = Model::from_problem(&truth).unwrap();
+    let clock = Instant::now();
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&truth), &mut |_| {});
+    assert!(curve.failure.is_none(), "truth at E = {e_true}: {:?}", curve.failure);
+    eprintln!("truth E = {e_true}: {:.0} s", clock.elapsed().as_secs_f64());
+    let sens = curve_sensitivities(&truth, &model, &curve, &[]).unwrap();
+    ModelCurve::new(&curve, &sens)
+}
+
+/// The study's start: thin-cylinder Laplace law between the first (unloaded) and the last
+/// (loaded) sample.
+fn laplace_start(rec: &Recording) -> f64 {
+    let (first, last) = (rec.samples[0], *rec.samples.last().unwrap());
+    laplace_e0(
+        last.pressure_mmhg,
+        first.diameter_mm.unwrap(),
+        last.diameter_mm.unwrap(),
+        WALL_MM,
+    )
+    .unwrap()
+}
+
+#[derive(Default)]
+struct Row {
+    e: Vec<f64>,
+    err: Vec<f64>,
+    v0: Vec<f64>,
+    noise_covers: usize,
+    covers: usize,
+    width: Vec<f64>,
+    solves: Vec<f64>,
+    wall: Vec<f64>,
+    failed: usize,
+}
+
+impl Row {
+    fn add(&mut self, fit: Result<Identification, String>, e_true: f64) {
+        let fit = match fit {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("fit failed: {e}");
+                self.failed += 1;
+                return;
+            }
+        };
+        let p = &fit.parameters[0];
+        self.e.push(p.value);
+        self.err.push((p.value / e_true - 1.0).abs());
+        self.v0.push(fit.parameters.get(1).map_or(f64::NAN, |v| v.value));
+        self.noise_covers += usize::from(p.noise_lower95 <= e_true && e_true <= p.noise_upper95);
+        self.covers += usize::from(p.lower95 <= e_true && e_true <= p.upper95);
+        self.width.push((p.upper95 - p.lower95) / e_true);
+        self.solves.push(fit.forward_solves as f64);
+        self.wall.push(fit.wall_s);
+    }
+
+    fn print(self, e_true: f64, method: &str) {
+        let n = self.e.len() + self.failed;
+        if n == 0 {
+            return;
+        }
+        println!(
+            "| {e_true:.2} | {method} | {n} | {:.4} | {:.2} % | {:.3} | {}/{n} | {}/{n} ({:.1} %) | {} | {:.0} | {} |",
+            median(self.e),
+            100.0 * median(self.err),
+            median(self.v0),
+            self.noise_covers,
+            self.covers,
+            100.0 * median(self.width),
+            median(self.solves),
+            median(self.wall),
+            self.failed
+        );
+    }
+}
+
+fn env_usize(name: &str, default: usize) -> usize {
+    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
+}
+
+/// Which fit a job makes.
+#[derive(Clone, Copy, PartialEq)]
+enum Method {
+    Gradient,
+    V0,
+    Grid,
+}
+
+impl Method {
+    fn name(self) -> &'static str {
+        match self {
+            Method::Gradient => "gradient",
+            Method::V0 => "v0",
+            Method::Grid => "grid",
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Method::Gradient => "gradient, E, mesh control",
+            Method::V0 => "gradient, E + V0 freed from 3 ml low, mesh control",
+            Method::Grid => "study's grid, E, to 0.01 MPa",
+        }
+    }
+
+    fn fit(self, rec: &Recording) -> Result<Identification, String> {
+        let control = IdentifyOptions {
+            noise: None,
+            profile: false,
+            mesh_control: true,
+            control_ratio: Some(CONTROL_RATIO),
+        };
+        let e0 = laplace_start(rec);
+        let e_path = ["site.wall.E".to_string()];
+        let result = match self {
+            Method::Gradient => identify_with(&tube28(&[]), rec, &e_path, &[e0], &control),
+            Method::V0 => {
+                let low = V0_TRUE - 3.0;
+                let problem = tube28(&[format!("inflation.v0_ml={low}")]);
+                let both = ["site.wall.E".to_string(), "inflation.v0_ml".to_string()];
+                identify_with(&problem, rec, &both, &[e0, low], &control)
+            }
+            Method::Grid => {
+                let plain = IdentifyOptions {
+                    mesh_control: false,
+                    ..control
+                };
+                identify_grid_with(&tube28(&[]), rec, "site.wall.E", e0, 0.2, 0.01, &plain)
+            }
+        };
+        result.map_err(|e| e.to_string())
+    }
+}
+
+/// Comma-separated moduli (MPa) from `name`, or `default`.
+fn env_moduli(name: &str, default: &[f64]) -> Vec<f64> {
+    match std::env::var(name) {
+        Ok(list) => list
+            .split(',')
+            .map(|s| {
+                s.trim()
+                    .parse()
+                    .unwrap_or_else(|_| panic!("{name}: moduli in MPa, comma separated"))
+            })
+            .collect(),
+        Err(_) => default.to_vec(),
+    }
+}
+
+/// The recordings of one truth, from `cache` when they are there (the truth solve is
+/// skipped then), else simulated and written to it.
+fn recordings(e_true: f64, seeds: usize, cache: Option<&Path>) -> Vec<Recording> {
+    let file = |seed: usize| cache.map(|dir| dir.join(format!("tube28_E{e_true}_seed{}.csv", 3000 + seed)));
+    let cached: Option<Vec<Recording>> = (0..seeds)
+        .map(|seed| file(seed).and_then(|f| Recording::load(&f).ok()))
+        .collect();
+    if let Some(recs) = cached {
+        return recs;
+    }
+    let truth = truth_curve(e_true);
+    (0..seeds)
+        .map(|seed| {
+            let rec = synthetic_recording(&truth, 50, 1.0, 0.2, 3000 + seed as u64);
+            if let Some(f) = file(seed) {
+                std::fs::create_dir_all(f.parent().unwrap()).unwrap();
+                std::fs::write(&f, rec.to_csv()).unwrap();
+            }
+            rec
+        })
+        .collect()
+}
+
+/// One fit's line in the log: enough to rebuild the table from it.
+fn log_fit(e_true: f64, method: Method, seed: usize, fit: &Result<Identification, String>) {
+    match fit {
+        Ok(f) => {
+            let p = &f.parameters[0];
+            let v0 = f
+                .parameters
+                .get(1)
+                .map_or(String::new(), |v| format!(", V0 {:.3} ml", v.value));
+            eprintln!(
+                "E {e_true} {} seed {seed}: E {:.5} (start {:.4}), noise [{:.5}, {:.5}], widened [{:.5}, {:.5}], bias {:?}{v0}, Err_p {:.3} mmHg, Err_d {:.3} mm, {} solves, {:.0} s",
+                method.name(),
+                p.value,
+                p.start,
+                p.noise_lower95,
+                p.noise_upper95,
+                p.lower95,
+                p.upper95,
+                p.discretisation_bias,
+                f.err_p_mmHg,
+                f.err_d_mm,
+                f.forward_solves,
+                f.wall_s
+            );
+        }
+        Err(err) => eprintln!("E {e_true} {} seed {seed}: failed: {err}", method.name()),
+    }
+}
+
+fn main() {
+    let seeds = env_usize("SIZING_SEEDS", 3);
+    let grid_seeds = env_usize("SIZING_GRID_SEEDS", 1);
+    let v0_seeds = env_usize("SIZING_V0_SEEDS", seeds);
+    let rows = std::env::var("SIZING_ROWS").unwrap_or_else(|_| "gradient,v0,grid".into());
+    let moduli = env_moduli("SIZING_E", &[0.35, 0.55, 0.90]);
+    let v0_moduli = env_moduli("SIZING_V0_E", &moduli);
+    let grid_moduli = env_moduli("SIZING_GRID_E", &moduli);
+    let cache = std::env::var("SIZING_CACHE").ok().map(PathBuf::from);
+    let wanted = |name: &str| rows.split(',').any(|r| r.trim() == name);
+    // Jobs in the order they run: every modulus's first seeds before more seeds of one.
+    let mut jobs = Vec::new();
+    for seed in 0..seeds.max(v0_seeds).max(grid_seeds) {
+        for (e, &e_true) in moduli.iter().enumerate() {
+            let runs = [
+                (Method::Gradient, seed < seeds),
+                (Method::V0, seed < v0_seeds && v0_moduli.contains(&e_true)),
+                (Method::Grid, seed < grid_seeds && grid_moduli.contains(&e_true)),
+            ];
+            for (method, run) in runs {
+                if run && wanted(method.name()) {
+                    jobs.push((method, e, seed));
+                }
+            }
+        }
+    }
+    let needed = seeds.max(v0_seeds).max(grid_seeds);
+    let recs: Vec<Vec<Recording>> = moduli
+        .par_iter()
+        .map(|&e| recordings(e, needed, cache.as_deref()))
+        .collect();
+    // A queue taken in order by one worker per core (rayon would split the list in halves).
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&(method, e, seed)) = jobs.get(i) else {
+                    break;
+                };
+                let fit = method.fit(&recs[e][seed]);
+                log_fit(moduli[e], method, seed, &fit);
+                results.lock().unwrap().push((method, e, fit));
+            });
+        }
+    });
+    let results = results.into_inner().unwrap();
+    println!("| E true (MPa) | method | seeds | median E | median error | median V0 (ml) | noise interval covers | widened covers (median width) | median forward solves | median wall s | failed |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for (e, &e_true) in moduli.iter().enumerate() {
+        for method in [Method::Gradient, Method::V0, Method::Grid] {
+            let mut row = Row::default();
+            for (_, _, fit) in results.iter().filter(|r| r.0 == method && r.1 == e) {
+                row.add(fit.clone(), e_true);
+            }
+            row.print(e_true, method.label());
+        }
+    }
+}
