@@ -259,5 +259,21 @@ mod tests {
             mesh.contains("balloon 96 around") && mesh.contains("tube 96 × 68 × 3"),
             "{mesh}"
         );
+        // The coarse test-3 mesh at r = 1.25: one hex layer becomes two (at least one more
+        // element), 32 around becomes 40 for both (even, and a multiple of 4 for the tube).
+        let coarse = in_tube
+            .with_overrides(
+                &[
+                    "balloon.n_around=32".into(),
+                    "site.tube.n_around=32".into(),
+                    "site.tube.n_along=30".into(),
+                    "site.tube.n_radial=1".into(),
+                ],
+                "coarse",
+            )
+            .unwrap();
+        let (c, _, _) = control_problem(&coarse, 1.25).unwrap();
+        let t = &c.site.as_ref().unwrap().tube;
+        assert_eq!((c.balloon.n_around, t.n_around, t.n_along, t.n_radial), (40, 40, 38, 2));
     }
 }
