@@ -200,6 +200,23 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 
+    // A control "refined" by 1 would divide by r^q − 1 = 0: refused before any solve.
+    let out = sizing()
+        .arg("identify")
+        .arg(problem())
+        .args(COARSE)
+        .arg("--recording")
+        .arg(&rec)
+        .args(["--mesh-control-ratio", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--mesh-control-ratio 1") && err.contains("above 1"),
+        "{err}"
+    );
+
     let out = sizing()
         .arg("identify")
         .arg(problem())

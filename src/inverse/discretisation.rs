@@ -155,6 +155,9 @@ fn control_residuals(
 
 /// The fit mesh's model error at the optimum (one or two forward solves on a finer mesh).
 pub(crate) fn model_error(ev: &mut Evaluator, opt: &Optimum, ratio: Option<f64>) -> Result<ModelError, ControlError> {
+    if ratio.is_some_and(|r| !(r.is_finite() && r > 1.0)) {
+        return Err(ControlError::Unsupported("a control ratio must be a number above 1"));
+    }
     let before = ev.forward_solves;
     let (fine, ratio, order, control_mesh) = control_residuals(ev, &opt.best.theta, ratio)?;
     let coarse = &opt.best.comparison.residuals;
