@@ -613,23 +613,31 @@ impl Newton<'_> {
             }
             // Near the minimum the energy change falls to its rounding level (1e-16 of the
             // stored energies): there a step that lowers the residual is taken instead.
-            // It must lower it by a tenth: at the residual's own rounding floor, steps that
-            // shave 1e-3 off it would otherwise reset the rejection count forever while the
-            // shift climbs to its limit (seen seating a 40-around balloon: |r| 1.06e-10
-            // against a stall band of 2.2e-9, "seating failed").
             let at_rounding = (e1 - energy).abs() <= 1e-11 * energy.abs().max(f64::MIN_POSITIVE);
             let descends = if at_rounding {
-                next[0] < 0.9 * r
+                next[0] < r
             } else {
                 e1 <= energy + 1e-4 * slope
             };
             if next[0].is_finite() && descends {
+                // A step that lowers the residual by less than a tenth at the energy's
+                // rounding level counts as a stall, not as progress: at the residual's own
+                // rounding floor such steps would otherwise reset the count forever while
+                // the shift climbs to its limit (seen seating a 40-around balloon: |r|
+                // 1.06e-10 against a stall band of 2.2e-9, "seating failed").
+                let stagnates = at_rounding && next[0] > 0.9 * r;
                 *state = trial;
                 current = next;
                 energy = e1;
                 shift = (shift * 0.3).max(self.shift_floor);
-                rejected = 0;
+                rejected = if stagnates { rejected + 1 } else { 0 };
                 self.stats.newton_iterations += 1;
+                let [r1, scale1, _] = current;
+                if stagnates && rejected > 3 && r1 <= STALL_FACTOR * settings.newton_tol * scale1.max(f64::MIN_POSITIVE)
+                {
+                    self.stats.stalled_increments += 1;
+                    return Ok(iteration + 1);
+                }
                 continue;
             }
             rejected += 1;
