@@ -40,8 +40,9 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 const V0_TRUE: f64 = 36.44;
-/// The control mesh: balloon 40 × 2.4 mm, tube 40 × 38 × 2, 10 increments (the default
-/// 1.5 would be balloon 48 × 2 mm, tube 48 × 45 × 2: ~3× a fit solve, more than the fits).
+/// The control mesh: balloon 40 × 2.4 mm, tube 40 × 38 × 2, 10 increments, ~4 min (the
+/// default 1.5 would be balloon 48 × 2 mm, tube 48 × 45 × 2: over 8 min measured, against
+/// ~1 min for a fit solve).
 const CONTROL_RATIO: f64 = 1.25;
 const WALL_MM: f64 = 1.2;
 

@@ -69,7 +69,8 @@ pub struct IdentifyOptions {
     /// discretisation error to the intervals (`discretisation`).
     pub mesh_control: bool,
     /// The control mesh's refinement (None: `CONTROL_RATIO`, falling back to
-    /// `FALLBACK_RATIO` when that mesh does not solve).
+    /// `FALLBACK_RATIO` when that mesh does not solve; Some(r): r alone, above 1, else the
+    /// control is skipped with a warning).
     pub control_ratio: Option<f64>,
 }
 
