@@ -200,16 +200,18 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 
+    let identify = || {
+        let mut command = sizing();
+        command
+            .arg("identify")
+            .arg(problem())
+            .args(COARSE)
+            .arg("--recording")
+            .arg(&rec);
+        command
+    };
     // A control "refined" by 1 would divide by r^q − 1 = 0: refused before any solve.
-    let out = sizing()
-        .arg("identify")
-        .arg(problem())
-        .args(COARSE)
-        .arg("--recording")
-        .arg(&rec)
-        .args(["--mesh-control-ratio", "1"])
-        .output()
-        .unwrap();
+    let out = identify().args(["--mesh-control-ratio", "1"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -217,12 +219,7 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         "{err}"
     );
 
-    let out = sizing()
-        .arg("identify")
-        .arg(problem())
-        .args(COARSE)
-        .arg("--recording")
-        .arg(&rec)
+    let out = identify()
         .args(["--param", "balloon.thickness=0.03", "--profile"])
         .arg("--out")
         .arg(dir.path())

@@ -175,6 +175,12 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|a| a * a).sum::<f64>().sqrt()
 }
 
+/// A residual that a stalled iteration may be accepted at: within `STALL_FACTOR` of the
+/// tolerance relative to the force scale.
+fn within_stall_band(r: f64, scale: f64, tol: f64) -> bool {
+    r <= STALL_FACTOR * tol * scale.max(f64::MIN_POSITIVE)
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -456,7 +462,7 @@ impl<'m> Newton<'m> {
                 // No step decreases the merit: the tangent's jumps where Gauss points sit
                 // on a regime boundary (the relaxed energy is only C¹) stall Newton at a
                 // small residual. Accept if it is within STALL_FACTOR of the tolerance.
-                let stalled_ok = r <= STALL_FACTOR * settings.newton_tol * scale.max(f64::MIN_POSITIVE)
+                let stalled_ok = within_stall_band(r, scale, settings.newton_tol)
                     && c.abs() <= STALL_FACTOR * settings.volume_tol * volume_scale;
                 if stalled_ok {
                     self.stats.stalled_increments += 1;
@@ -633,8 +639,7 @@ impl Newton<'_> {
                 rejected = if stagnates { rejected + 1 } else { 0 };
                 self.stats.newton_iterations += 1;
                 let [r1, scale1, _] = current;
-                if stagnates && rejected > 3 && r1 <= STALL_FACTOR * settings.newton_tol * scale1.max(f64::MIN_POSITIVE)
-                {
+                if stagnates && rejected > 3 && within_stall_band(r1, scale1, settings.newton_tol) {
                     self.stats.stalled_increments += 1;
                     return Ok(iteration + 1);
                 }
@@ -643,7 +648,7 @@ impl Newton<'_> {
             rejected += 1;
             // At the rounding floor of the energy no step lowers it: accept a residual in
             // the stall band.
-            if rejected > 3 && r <= STALL_FACTOR * settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
+            if rejected > 3 && within_stall_band(r, scale, settings.newton_tol) {
                 self.stats.stalled_increments += 1;
                 self.assemble(state);
                 return Ok(iteration);
