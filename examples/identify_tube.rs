@@ -15,12 +15,14 @@
 
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
-use sizing::inverse::identify::{identify_grid, identify_with, Identification, IdentifyOptions};
+use sizing::inverse::identify::{identify_grid, identify_with, IdentifyOptions};
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::problem::Problem;
-use sizing::report::stats::median;
 use sizing::solve::ImplicitSettings;
 use sizing::{solve_implicit, Model};
+
+mod common;
+use common::Row;
 
 const V0_TRUE: f64 = 21.8;
 
@@ -46,53 +48,13 @@ fn tube(extra: &[String]) -> Problem {
     .unwrap()
 }
 
-#[derive(Default)]
-struct Row {
-    e: Vec<f64>,
-    err: Vec<f64>,
-    v0: Vec<f64>,
-    noise_covers: usize,
-    covers: usize,
-    width: Vec<f64>,
-    solves: Vec<f64>,
-    wall: Vec<f64>,
-}
-
-impl Row {
-    fn add(&mut self, fit: &Identification, e_true: f64) {
-        let p = &fit.parameters[0];
-        self.e.push(p.value);
-        self.err.push((p.value / e_true - 1.0).abs());
-        self.v0.push(fit.parameters.get(1).map_or(f64::NAN, |v| v.value));
-        self.noise_covers += usize::from(p.noise_lower95 <= e_true && e_true <= p.noise_upper95);
-        self.covers += usize::from(p.lower95 <= e_true && e_true <= p.upper95);
-        self.width.push((p.upper95 - p.lower95) / e_true);
-        self.solves.push(fit.forward_solves as f64);
-        self.wall.push(fit.wall_s);
-    }
-
-    fn print(self, e_true: f64, method: &str, seeds: u64) {
-        println!(
-            "| {e_true:.2} | {method} | {:.4} | {:.2} % | {:.3} | {}/{seeds} | {}/{seeds} ({:.1} %) | {} | {:.1} |",
-            median(self.e),
-            100.0 * median(self.err),
-            median(self.v0),
-            self.noise_covers,
-            self.covers,
-            100.0 * median(self.width),
-            median(self.solves),
-            median(self.wall)
-        );
-    }
-}
-
 fn main() {
     let seeds: u64 = std::env::var("SIZING_SEEDS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
-    println!("| E true (MPa) | method | median E | median error | median V0 (ml) | noise interval covers | widened covers (median width) | median forward solves | median wall s |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| E true (MPa) | method | seeds | median E | median error | median V0 (ml) | noise interval covers | widened covers (median width) | median forward solves | median wall s | failed |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let options = IdentifyOptions {
         noise: None,
         profile: false,
@@ -120,21 +82,18 @@ fn main() {
             let paths = ["site.wall.E".to_string(), "inflation.v0_ml".to_string()];
             let g = identify_with(&tube(&[]), &rec, &paths, &[0.5, 18.8], &options).unwrap();
             eprintln!("E {e_true} seed {seed}: {:?}", g.parameters);
-            rows[0].add(&g, e_true);
+            rows[0].add(Ok(g), e_true);
             let off = identify_grid(&tube(&[]), &rec, "site.wall.E", 0.5, 0.5 / 3.0, 0.5 / 60.0, None);
             let right = tube(&[format!("inflation.v0_ml={V0_TRUE}")]);
             let on = identify_grid(&right, &rec, "site.wall.E", 0.5, 0.5 / 3.0, 0.5 / 60.0, None);
-            // A grid fit with V0 3 ml off may not fit at all (a clear error): count it out.
+            // A grid fit with V0 3 ml off may not fit at all (a clear error): counted as failed.
             for (row, fit) in rows[1..].iter_mut().zip([off, on]) {
-                match fit {
-                    Ok(f) => row.add(&f, e_true),
-                    Err(e) => eprintln!("grid: {e}"),
-                }
+                row.add(fit.map_err(|e| e.to_string()), e_true);
             }
         }
         let [a, b, c] = rows;
-        a.print(e_true, "gradient, E + V0 freed, mesh control", seeds);
-        b.print(e_true, "study's grid, E only, V0 3 ml off", seeds);
-        c.print(e_true, "study's grid, E only, V0 right", seeds);
+        a.print(e_true, "gradient, E + V0 freed, mesh control");
+        b.print(e_true, "study's grid, E only, V0 3 ml off");
+        c.print(e_true, "study's grid, E only, V0 right");
     }
 }

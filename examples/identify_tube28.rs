@@ -31,13 +31,15 @@ use sizing::inverse::laplace::laplace_e0;
 use sizing::inverse::recording::Recording;
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::problem::Problem;
-use sizing::report::stats::median;
 use sizing::solve::ImplicitSettings;
 use sizing::{solve_implicit, Model};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
+
+mod common;
+use common::Row;
 
 const V0_TRUE: f64 = 36.44;
 /// The control mesh: balloon 40 × 2.4 mm, tube 40 × 38 × 2, 10 increments, ~4 min (the
@@ -99,60 +101,6 @@ fn laplace_start(rec: &Recording) -> f64 {
         WALL_MM,
     )
     .unwrap()
-}
-
-#[derive(Default)]
-struct Row {
-    e: Vec<f64>,
-    err: Vec<f64>,
-    v0: Vec<f64>,
-    noise_covers: usize,
-    covers: usize,
-    width: Vec<f64>,
-    solves: Vec<f64>,
-    wall: Vec<f64>,
-    failed: usize,
-}
-
-impl Row {
-    fn add(&mut self, fit: Result<Identification, String>, e_true: f64) {
-        let fit = match fit {
-            Ok(f) => f,
-            Err(e) => {
-                eprintln!("fit failed: {e}");
-                self.failed += 1;
-                return;
-            }
-        };
-        let p = &fit.parameters[0];
-        self.e.push(p.value);
-        self.err.push((p.value / e_true - 1.0).abs());
-        self.v0.push(fit.parameters.get(1).map_or(f64::NAN, |v| v.value));
-        self.noise_covers += usize::from(p.noise_lower95 <= e_true && e_true <= p.noise_upper95);
-        self.covers += usize::from(p.lower95 <= e_true && e_true <= p.upper95);
-        self.width.push((p.upper95 - p.lower95) / e_true);
-        self.solves.push(fit.forward_solves as f64);
-        self.wall.push(fit.wall_s);
-    }
-
-    fn print(self, e_true: f64, method: &str) {
-        let n = self.e.len() + self.failed;
-        if n == 0 {
-            return;
-        }
-        println!(
-            "| {e_true:.2} | {method} | {n} | {:.4} | {:.2} % | {:.3} | {}/{n} | {}/{n} ({:.1} %) | {} | {:.0} | {} |",
-            median(self.e),
-            100.0 * median(self.err),
-            median(self.v0),
-            self.noise_covers,
-            self.covers,
-            100.0 * median(self.width),
-            median(self.solves),
-            median(self.wall),
-            self.failed
-        );
-    }
 }
 
 fn env_usize(name: &str, default: usize) -> usize {
@@ -275,6 +223,10 @@ fn log_fit(e_true: f64, method: Method, seed: usize, fit: &Result<Identification
                 f.forward_solves,
                 f.wall_s
             );
+            for e in &f.evaluations {
+                let cost = e.half_chi2.map_or("failed".into(), |c| format!("{c:.4}"));
+                eprintln!("    {}: θ {:?}, ½χ² {cost}, {:.0} s", e.stage, e.theta, e.wall_s);
+            }
         }
         Err(err) => eprintln!("E {e_true} {} seed {seed}: failed: {err}", method.name()),
     }

@@ -250,6 +250,15 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         assert!(json[key].is_number(), "{key}");
     }
     assert!(json["curve"].as_array().is_some_and(|c| !c.is_empty()));
+    // Every forward solve is recorded, the fit's first, the profile's and control's after.
+    let evaluations = json["evaluations"].as_array().unwrap();
+    assert_eq!(evaluations.len() as u64, json["forward_solves"].as_u64().unwrap());
+    assert_eq!(evaluations[0]["stage"], "fit");
+    assert!(evaluations.iter().any(|e| e["stage"] == "profile"));
+    assert!(evaluations.last().unwrap()["stage"]
+        .as_str()
+        .unwrap()
+        .starts_with("control"));
 
     let out = sizing()
         .arg("sweep")

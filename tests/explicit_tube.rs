@@ -18,15 +18,18 @@ use sizing::{solve_implicit, Curve, Model};
 /// after ~16 ms), a 10 MPa fill (500 times the tube's own volumetric stiffness
 /// V dp/dV ≤ 0.02 MPa, so it still imposes the volume, and the curve compared at equal
 /// cavity volume does not depend on it; it keeps the step at the wall's limit) and
-/// α = 500 /s (the default 2600 /s, tuned to the balloon, costs ~5 mmHg on this 30 times
-/// heavier wall).
+/// α = 500 /s on the wall (the default 2600 /s, tuned to the balloon, costs ~5 mmHg on this
+/// 30 times heavier wall). The balloon's α is left at 2600 /s: every moving node of the
+/// lumen cavity is a wall node, so the damping pressure below tests that the wall's α is
+/// the one applied.
 fn coarse(overrides: &[&str]) -> Problem {
     let mut sets: Vec<String> = [
         "site.tube.n_radial=1",
         "site.tube.n_around=24",
         "site.tube.n_along=15",
         "explicit.fill_bulk_modulus=10",
-        "explicit.damping=500",
+        "explicit.damping=2600",
+        "explicit.wall_damping=500",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -54,6 +57,16 @@ fn explicit(model: &Model, settings: &ExplicitSettings) -> ExplicitRun {
 /// difference of its states: the steady inflation at flow Q moves node a at Q dx_a/dV,
 /// so its kinetic energy is ½ Q² S and the damping dissipates α Q² S per unit time.
 fn mobility(model: &Model, settings: &ExplicitSettings, curve: &Curve) -> Vec<f64> {
+    damped_mobility(model, settings, curve, |_| 1.0)
+}
+
+/// Σ_a α_a m_a |dx_a/dV|² (t/(mm⁴ s)), α_a the damping of node a: the fill pays α_a Q S_a.
+fn damped_mobility(
+    model: &Model,
+    settings: &ExplicitSettings,
+    curve: &Curve,
+    alpha: impl Fn(usize) -> f64,
+) -> Vec<f64> {
     let mass = Explicit::new(model, settings).mass().node.clone();
     curve
         .states
@@ -66,7 +79,7 @@ fn mobility(model: &Model, settings: &ExplicitSettings, curve: &Curve) -> Vec<f6
                 .filter(|&a| free(a))
                 .map(|a| {
                     let d: f64 = (0..3).map(|i| (x[1][a][i] - x[0][a][i]).powi(2)).sum();
-                    mass[a] * d / (dv * dv)
+                    alpha(a) * mass[a] * d / (dv * dv)
                 })
                 .sum()
         })
@@ -102,7 +115,7 @@ fn explicit_and_implicit_tube_curves_differ_by_the_damping_pressure() {
     for k in 3..n - 1 {
         let (e, i) = (&curve.points[k], &reference.points[k]);
         assert!((e.volume_ml - i.volume_ml).abs() < 1e-6);
-        let p_d = mpa_to_mmhg(settings.damping * settings.flow * 0.5 * (s[k - 1] + s[k]));
+        let p_d = mpa_to_mmhg(settings.wall_damping * settings.flow * 0.5 * (s[k - 1] + s[k]));
         let dp = e.pressure_mmhg - i.pressure_mmhg;
         let tol = 0.1 + 0.1 * p_d;
         assert!(
@@ -254,9 +267,16 @@ fn balloon_in_tube_contact_carries_the_pressure_and_the_wall_damping() {
     let curve = &run.curve;
     assert!(curve.failure.is_none(), "{:?}", curve.failure);
     assert_eq!(curve.points.len(), reference.points.len());
-    let s = mobility(&model, &settings, &reference);
     let mass = Explicit::new(&model, &settings).mass().node.clone();
     let first_wall = model.wall.as_ref().unwrap().first_node;
+    let (alpha, wall_alpha) = (settings.damping, settings.wall_damping);
+    let s = damped_mobility(&model, &settings, &reference, |a| {
+        if a < first_wall {
+            alpha
+        } else {
+            wall_alpha
+        }
+    });
     let first_contact = reference
         .points
         .iter()
@@ -276,8 +296,8 @@ fn balloon_in_tube_contact_carries_the_pressure_and_the_wall_damping() {
                 mass[a] * (d[0] * x1[a][0] + d[1] * x1[a][1]) / (r * dv)
             })
             .sum();
-        let p_d = mpa_to_mmhg(settings.damping * settings.flow * s[k - 1]);
-        let f_d = settings.damping * settings.flow * radial;
+        let p_d = mpa_to_mmhg(settings.flow * s[k - 1]);
+        let f_d = wall_alpha * settings.flow * radial;
         let dp = e.pressure_mmhg - i.pressure_mmhg;
         let df = e.contact.force_n - i.contact.force_n;
         eprintln!(

@@ -98,6 +98,45 @@ fn gradient_fit_recovers_the_thickness_with_an_interval_that_covers_it() {
     assert!(end.pressure_lower95 < end.pressure_mmHg && end.pressure_mmHg < end.pressure_upper95);
 }
 
+/// The stopping rule (Bates and Watts' relative offset below 1 %, inverse/identify.rs):
+/// at the optimum the Gauss–Newton step's predicted gain is below the threshold, so a fit
+/// started at its own answer takes no step (one forward solve) and returns that answer;
+/// and the record of the first fit shows its solves in order, each accepted one lowering
+/// ½χ². A rule that measured the damped step, or one that needed a last tiny step to be
+/// tried, would spend solves here.
+#[test]
+fn a_fit_started_at_its_own_optimum_stops_without_a_step() {
+    let rec = recording(7, 69.75);
+    let problem = coarse(&[]);
+    let paths = vec!["balloon.thickness".to_string()];
+    let fit = identify_with(&problem, &rec, &paths, &[0.03], &with(false, false)).unwrap();
+    let h = fit.parameters[0].value;
+    assert_eq!(fit.evaluations.len(), fit.forward_solves);
+    assert!(fit.evaluations.iter().all(|e| e.stage == "fit"));
+    assert_eq!(fit.evaluations[0].theta, vec![0.03]);
+    let accepted: Vec<f64> = fit
+        .evaluations
+        .iter()
+        .filter_map(|e| e.half_chi2)
+        .scan(f64::INFINITY, |best, c| {
+            let lower = c < *best;
+            *best = best.min(c);
+            Some(lower.then_some(c))
+        })
+        .flatten()
+        .collect();
+    assert!(accepted.len() >= 2, "{:?}", fit.evaluations);
+    let last = fit
+        .evaluations
+        .iter()
+        .rev()
+        .find(|e| e.half_chi2 == accepted.last().copied());
+    assert_eq!(last.unwrap().theta, vec![h]);
+    let again = identify_with(&problem, &rec, &paths, &[h], &with(false, false)).unwrap();
+    assert_eq!(again.forward_solves, 1, "{:?}", again.evaluations);
+    assert_eq!(again.parameters[0].value, h);
+}
+
 #[test]
 fn grid_search_baseline_finds_the_thickness_to_its_precision() {
     let rec = recording(8, 69.75);

@@ -24,7 +24,7 @@
 //! a balloon inside the generated tube (both refined, q the wall's 1.44); imported and
 //! phantom sites are not refined.
 
-use super::identify::{Evaluator, IdentifyError, Optimum};
+use super::identify::{EvaluationRecord, Evaluator, IdentifyError, Optimum};
 use crate::problem::{Cavity, Problem};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -140,6 +140,10 @@ fn control_residuals(
         let mut c = Evaluator::new(&control, ev.recording, ev.paths.clone(), Some(ev.noise()));
         let result = c.evaluate(theta, false);
         ev.forward_solves += c.forward_solves;
+        ev.history.extend(c.history.into_iter().map(|r| EvaluationRecord {
+            stage: format!("control ({mesh})"),
+            ..r
+        }));
         match result {
             Ok(e) => return Ok((e.comparison.residuals, ratio, order, mesh)),
             Err(source) => {

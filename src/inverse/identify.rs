@@ -8,8 +8,13 @@
 //! Parameters φ_j = ln θ_j (θ > 0), except `inflation.v0_ml` (additive, φ = V0). With
 //! weighted residuals r(φ) and Jacobian J (exact sensitivities, `sensitivity`), each
 //! iteration solves (JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr, accepts δ when ½|r|² decreases (μ /= 3)
-//! and otherwise raises μ ×10 — one forward solve per trial. It stops when the predicted
-//! decrease is below 1e-6 of the cost or the step is below 1e-6 in φ.
+//! and otherwise raises μ ×10 — one forward solve per trial. It stops, without trying the
+//! step, when the Gauss–Newton step's predicted decrease Δ is below ε² ½|r|² k/(n − k)
+//! (k parameters, n residuals; ε = `RELATIVE_OFFSET`): Bates and Watts' relative offset
+//! √(Δ/k) / √(½|r|²/(n − k)) < ε, i.e. the point lies within ε of the confidence
+//! region's radius from the least-squares optimum, so another solve could not move the
+//! estimate by a fraction of its interval that matters. It also stops after an accepted
+//! step below 1e-6 in φ.
 //! Covariance from the noise: C_n = s² (JᵀJ)⁻¹ with s² = |r|²/(n − k) (the residual
 //! scale; with the noise levels right s² ≈ 1). With the mesh control on, the reported
 //! covariance is C = C_n + C_m (C_m from `discretisation`). 95 % interval: φ ± 1.96 √C_jj,
@@ -37,6 +42,11 @@ pub(crate) const Z95: f64 = 1.959964;
 /// Profile and Gauss–Newton intervals differing by more than this fraction of the
 /// Gauss–Newton width (at either end) flag the parameter as nonlinear.
 pub const NONLINEAR_FRACTION: f64 = 0.10;
+/// Bates and Watts' relative offset at which the fit counts as converged: 1 % of the
+/// noise confidence radius (they propose 0.1 % for reporting to many digits; here the
+/// reported intervals are wider than the noise's and quoted to 3–4 digits, and each
+/// further step costs a forward solve).
+pub const RELATIVE_OFFSET: f64 = 0.01;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IdentifyError {
@@ -137,6 +147,8 @@ pub struct Identification {
     pub pressure_diameter: Vec<PdBandPoint>,
     /// The fit mesh's discretisation control, when it ran.
     pub mesh_control: Option<ModelError>,
+    /// Every forward solve, in order: the fit's (or the grid's), the profiles', the control's.
+    pub evaluations: Vec<EvaluationRecord>,
 }
 
 /// Evaluates the model at parameter values (one forward solve + sensitivities each).
@@ -146,6 +158,20 @@ pub struct Evaluator<'a> {
     pub(crate) paths: Vec<String>,
     noise: Noise,
     pub forward_solves: usize,
+    /// Every forward solve of this evaluator, in order.
+    pub history: Vec<EvaluationRecord>,
+    /// What the solves are for now: "fit", "grid", "profile" (recorded in `history`).
+    pub(crate) stage: &'static str,
+}
+
+/// One forward solve of an identification: where, what for, and the cost found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvaluationRecord {
+    pub stage: String,
+    pub theta: Vec<f64>,
+    /// ½χ² of the weighted residuals; null when the solve failed.
+    pub half_chi2: Option<f64>,
+    pub wall_s: f64,
 }
 
 /// The model's curve and its comparison with the recording at some θ.
@@ -168,6 +194,8 @@ impl<'a> Evaluator<'a> {
             paths,
             noise,
             forward_solves: 0,
+            history: Vec::new(),
+            stage: "fit",
         }
     }
 
@@ -190,6 +218,18 @@ impl<'a> Evaluator<'a> {
 
     /// Forward solve, sensitivities and comparison at θ.
     pub fn evaluate(&mut self, theta: &[f64], with_sensitivities: bool) -> Result<Evaluation, IdentifyError> {
+        let clock = Instant::now();
+        let result = self.solve_and_compare(theta, with_sensitivities);
+        self.history.push(EvaluationRecord {
+            stage: self.stage.to_string(),
+            theta: theta.to_vec(),
+            half_chi2: result.as_ref().ok().map(cost),
+            wall_s: clock.elapsed().as_secs_f64(),
+        });
+        result
+    }
+
+    fn solve_and_compare(&mut self, theta: &[f64], with_sensitivities: bool) -> Result<Evaluation, IdentifyError> {
         let problem = self.problem_at(theta)?;
         let model = Model::from_problem(&problem).map_err(|e| IdentifyError::Model(e.to_string()))?;
         self.forward_solves += 1;
@@ -281,6 +321,12 @@ fn lm_step(ev: &mut Evaluator, phi: &[f64], free: &[usize], best: &Evaluation, m
     let jtj = j.transpose() * &j;
     let g = j.transpose() * &r;
     let f0 = cost(best);
+    let (n, k) = (r.len() as f64, free.len() as f64);
+    // The relative offset is measured by the undamped Gauss–Newton step's gain.
+    let gauss_newton_gain = jtj.clone().cholesky().map(|c| 0.5 * g.dot(&c.solve(&g)));
+    if gauss_newton_gain.is_some_and(|gain| gain < RELATIVE_OFFSET.powi(2) * f0 * k / (n - k).max(1.0)) {
+        return Step::Stop;
+    }
     while *mu < 1e8 {
         let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| *mu * d.max(1e-12)));
         let Some(step) = damped.cholesky().map(|c| c.solve(&(-&g))) else {
@@ -295,7 +341,7 @@ fn lm_step(ev: &mut Evaluator, phi: &[f64], free: &[usize], best: &Evaluation, m
         for (&i, s) in free.iter().zip(step.iter()) {
             trial_phi[i] += s;
         }
-        let small = step.amax() < 1e-6 || predicted < 1e-6 * f0.max(1e-300);
+        let small = step.amax() < 1e-6;
         let theta = to_theta(&ev.paths, &trial_phi);
         match ev.evaluate(&theta, true) {
             Ok(trial) if cost(&trial) < f0 => {
@@ -423,6 +469,7 @@ pub fn identify_grid_with(
     let paths = vec![path.to_string()];
     to_phi(&paths, &[start])?;
     let mut evaluator = Evaluator::new(problem, recording, paths.clone(), options.noise);
+    evaluator.stage = "grid";
     let objective = |e: &Evaluation| {
         let c = &e.comparison;
         if c.err_d_mm.is_finite() {
@@ -616,6 +663,7 @@ fn extras(
     warnings: &mut Vec<String>,
 ) -> (Option<Vec<[ProfileSide; 2]>>, usize, Option<ModelError>) {
     let before = evaluator.forward_solves;
+    evaluator.stage = "profile";
     let profiles = options.profile.then(|| {
         (0..opt.phi.len())
             .map(|j| profile_interval(evaluator, opt, j))
@@ -685,5 +733,6 @@ fn finish(
         curve: volume_band(&paths, best, &cov),
         pressure_diameter: pressure_diameter_band(&best.model_curve, &best.theta, &paths, &cov),
         mesh_control: control,
+        evaluations: evaluator.history.clone(),
     })
 }

@@ -444,6 +444,12 @@ impl Problem {
             e.damping.to_string(),
         )?;
         check(
+            (e.wall_damping.is_finite() && e.wall_damping >= 0.0) || e.wall_damping == -1.0,
+            "explicit.wall_damping",
+            "a coefficient >= 0 in 1/s, or -1 for explicit.damping's",
+            e.wall_damping.to_string(),
+        )?;
+        check(
             e.mass_scale.is_finite() && e.mass_scale >= 1.0,
             "explicit.mass_scale",
             "a factor >= 1 on the density",
@@ -517,6 +523,7 @@ mod tests {
             ("[explicit]\ntime_scale = 2.0\n", "explicit.time_scale"),
             ("[explicit]\ncourant = 1.5\n", "explicit.courant"),
             ("[explicit]\nmass_scale = 0.5\n", "explicit.mass_scale"),
+            ("[explicit]\nwall_damping = -2.0\n", "explicit.wall_damping"),
             ("[site.wall]\ndensity = -1e-9\n", "site.wall.density"),
             ("[solver]\nordering = \"metis\"\n", "solver.ordering"),
         ] {
@@ -554,6 +561,7 @@ mod tests {
             ("inflation.flow_ml_per_h", "ml/h"),
             ("explicit.fill_bulk_modulus", "MPa"),
             ("explicit.damping", "1/s"),
+            ("explicit.wall_damping", "1/s"),
             ("explicit.time_scale", "-"),
         ] {
             assert!(entries.iter().any(|e| e.path == path && e.unit == unit), "{path}");

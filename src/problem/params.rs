@@ -46,7 +46,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "inflation.flow_ml_per_h" => "ml/h",
         "balloon.density" | "site.wall.density" => "t/mm^3",
         "explicit.fill_bulk_modulus" => "MPa",
-        "explicit.damping" => "1/s",
+        "explicit.damping" | "explicit.wall_damping" => "1/s",
         "explicit.target_dt" => "s",
         "explicit.taut_pressure_mmhg" => "mmHg",
         "site.wall.law" | "site.contact.surface" | "solver.ordering" | "balloon.ends" | "title" | "balloon.relaxed" => {

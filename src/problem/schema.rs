@@ -445,6 +445,10 @@ pub struct ExplicitSpec {
     /// Mass-proportional damping coefficient α in 1/s (force α m v): critical for a mode
     /// of angular frequency α/2.
     pub damping: f64,
+    /// α on the site's wall nodes, 1/s; −1 (the default): the same as `damping`. The wall
+    /// is ~30× heavier per area than the balloon, so the same α costs it ~30× the damping
+    /// pressure (notes/explicit.md, "Damping on the wall").
+    pub wall_damping: f64,
     /// Uniform factor on the density (≥ 1): the stable step grows by its square root.
     pub mass_scale: f64,
     /// Selective mass scaling: elements whose stable step is below this (s) get mass
@@ -534,6 +538,7 @@ impl Default for ExplicitSpec {
             fill_bulk_modulus: 2200.0,
             flow_ramp: 0.05,
             damping: 2600.0,
+            wall_damping: -1.0,
             mass_scale: 1.0,
             target_dt: 0.0,
             courant: 0.8,

@@ -51,6 +51,10 @@ pub struct RunSummary {
     pub start_gap_mm: Option<f64>,
     /// Enclosed volume of the start (fold) positions, ml.
     pub start_volume_ml: f64,
+    /// Enclosed volume of the curve's first state, ml: the curve's volumes are
+    /// V0 + V − this. The implicit solver's seated state (`inflation.seat_pressure_mmhg`)
+    /// holds more than the fold; an explicit run starts at the fold.
+    pub first_state_volume_ml: f64,
     /// Explicit runs only (absent from an implicit run's summary).
     #[serde(flatten)]
     pub explicit: Option<ExplicitSummary>,
@@ -161,6 +165,7 @@ impl RunSummary {
             end_pressure_mmhg: end.pressure_mmhg,
             start_gap_mm: model.start_gap_mm,
             start_volume_ml: model.v_start / 1000.0,
+            first_state_volume_ml: curve.states.first().map_or(model.v_start, |x| model.enclosed_volume(x)) / 1000.0,
             end_diameter_mm: end.diameter_mm,
             explicit: None,
         }

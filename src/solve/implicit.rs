@@ -868,6 +868,13 @@ fn point(newton: &Newton, state: &State, iterations: usize, offset_ml: f64) -> (
     (p, x)
 }
 
+/// Volume from `delivered` to the next multiple of `full_step` more than a thousandth of
+/// a step ahead (mm³).
+fn distance_to_grid(delivered: f64, full_step: f64) -> f64 {
+    let k = (delivered / full_step + 1e-3).floor() + 1.0;
+    k * full_step - delivered
+}
+
 /// After seating, the unfolding of a folded balloon gains volume at almost no pressure,
 /// where volume control has no stiffness to work with: double the pressure (pressure
 /// control, energy descent) while one doubling gains more than a volume increment, and
@@ -981,10 +988,14 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
             curve.failure = Some(Failure::TimeLimit { volume_ml, wall_s });
             break;
         }
-        let remaining = delivered_end - delivered;
-        // A remainder far below the increment would be a step at the rounding floor of V.
-        let this_step = if remaining - step < 1e-3 * full_step {
-            remaining
+        // Volume-controlled points fall on the grid V0 + kΔ whatever came before them (the
+        // pressure-driven unfolding, cut-backs), so that curves at nearby parameters are
+        // sampled at the same volumes: the unfolding's end volume is not a smooth function
+        // of the parameters (its states sit in a nearly flat valley of the energy). A
+        // remainder far below the increment would be a step at the rounding floor of V.
+        let to_grid = distance_to_grid(delivered, full_step).min(delivered_end - delivered);
+        let this_step = if to_grid - step < 1e-3 * full_step {
+            to_grid
         } else {
             step
         };
@@ -1053,4 +1064,23 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
     newton.stats.wall_s = start.elapsed().as_secs_f64();
     curve.stats = newton.stats;
     curve
+}
+
+#[cfg(test)]
+mod tests {
+    use super::distance_to_grid;
+
+    #[test]
+    fn volume_steps_head_for_the_next_grid_point() {
+        let step = 2.5;
+        // On the grid, or rounded just below or above it: a whole step to the next.
+        for (d, next) in [(0.0, 2.5), (5.0, 7.5), (5.0 - 1e-12, 7.5), (5.0 + 1e-12, 7.5)] {
+            assert!((distance_to_grid(d, step) - (next - d)).abs() < 1e-9, "{d}");
+        }
+        // Off the grid (after a pressure-driven unfolding or a cut-back): to the next point.
+        assert!((distance_to_grid(0.8, step) - 1.7).abs() < 1e-12);
+        assert!((distance_to_grid(6.0, step) - 1.5).abs() < 1e-12);
+        // Within a thousandth of a step below a grid point: that point counts as reached.
+        assert!((distance_to_grid(7.5 - 1e-3, step) - (10.0 - 7.5 + 1e-3)).abs() < 1e-12);
+    }
 }

@@ -4,7 +4,8 @@
 //! or a site's lumen filled directly.
 //!
 //! Equations of motion, M the lumped mass (`mass`: membrane and wall), α the
-//! mass-proportional damping:
+//! mass-proportional damping (diagonal like M: `explicit.damping` on the balloon's nodes,
+//! `explicit.wall_damping` on the wall's):
 //!
 //! ```text
 //!   M ẍ + α M ẋ = p ∇V(x) − ∇Π(x) + f_other(x),    p = K_f ln(V_f(t) / V(x)),
@@ -33,7 +34,7 @@
 //! ```text
 //!   KE = ½ v_nᵀ M v_n,   IE = Π(x_n) + Σ E_other(x_n),
 //!   W  = Σ_k ½ (p_k + p_{k+1}) (V_{k+1} − V_k)   (work of the fill pressure on the wall),
-//!   D  = Σ_k α h_k v_kᵀ M v_k                     (dissipated by damping),
+//!   D  = Σ_k h_k v_kᵀ α M v_k                     (dissipated by damping),
 //! ```
 //!
 //! and the balance KE + IE + D = W holds to O(Δt²); its largest relative error is reported, and
@@ -103,8 +104,10 @@ pub struct ExplicitSettings {
     pub flow_ramp: f64,
     /// K_f, MPa.
     pub fill_bulk_modulus: f64,
-    /// α, 1/s.
+    /// α on the balloon's nodes, 1/s.
     pub damping: f64,
+    /// α on the wall's nodes, 1/s.
+    pub wall_damping: f64,
     /// Uniform factor on the density.
     pub mass_scale: f64,
     /// Selective mass scaling target, s (0: off).
@@ -138,6 +141,11 @@ impl ExplicitSettings {
             flow_ramp: e.flow_ramp * inflation_time,
             fill_bulk_modulus: e.fill_bulk_modulus,
             damping: e.damping,
+            wall_damping: if e.wall_damping < 0.0 {
+                e.damping
+            } else {
+                e.wall_damping
+            },
             mass_scale: e.mass_scale,
             target_dt: e.target_dt,
             courant: e.courant,
@@ -405,7 +413,7 @@ impl<'m> Explicit<'m> {
         let sample_every = ((expected_steps / s.samples as f64) as usize).max(1);
         let mut next_recompute = cavity.v_ref + RECOMPUTE_FRACTION * delivered_end;
 
-        let alpha = s.damping;
+        let alpha = node_damping(model, &s);
         let energy_floor = mmhg_to_mpa(1.0) * ENERGY_FLOOR_VOLUME * model.v_ref;
         let (mut work, mut dissipated) = (0.0, 0.0);
         let mut history = Vec::new();
@@ -424,11 +432,12 @@ impl<'m> Explicit<'m> {
             }
             // Velocities from v_{n−1/2} to v_{n+1/2}; KE and damping at step n.
             let h = 0.5 * (dt_prev + dt);
-            let (keep, gain) = (1.0 - 0.5 * alpha * h, 1.0 / (1.0 + 0.5 * alpha * h));
-            let mut twice_kinetic = 0.0;
+            let (mut twice_kinetic, mut twice_damped) = (0.0, 0.0);
             for a in 0..n {
                 let w = self.mass.inverse[a];
                 let m = self.mass.node[a];
+                let (keep, gain) = (1.0 - 0.5 * alpha[a] * h, 1.0 / (1.0 + 0.5 * alpha[a] * h));
+                let before = twice_kinetic;
                 for i in 0..3 {
                     if w[i] == 0.0 {
                         continue;
@@ -439,9 +448,10 @@ impl<'m> Explicit<'m> {
                     twice_kinetic += m * mid * mid;
                     v[a][i] = next;
                 }
+                twice_damped += alpha[a] * (twice_kinetic - before);
             }
             let kinetic = 0.5 * twice_kinetic;
-            dissipated += alpha * h * twice_kinetic;
+            dissipated += h * twice_damped;
             let balance = kinetic + internal + dissipated - work;
             let scale = work.max(kinetic + internal + dissipated);
             // During the pump's start-up the mark is ten times higher: energies growing as
@@ -590,6 +600,19 @@ impl Explicit<'_> {
             .map_or(f64::INFINITY, |w| wall_wave_step(w, &model.mesh.nodes, s));
         membrane.min(wall)
     }
+}
+
+/// α per node: the wall's on the nodes of its hexes, the balloon's elsewhere.
+fn node_damping(model: &Model, settings: &ExplicitSettings) -> Vec<f64> {
+    let mut alpha = vec![settings.damping; model.mesh.nodes.len()];
+    if let Some(w) = &model.wall {
+        for h in &w.hexes {
+            for &a in &h.nodes {
+                alpha[a] = settings.wall_damping;
+            }
+        }
+    }
+    alpha
 }
 
 /// Inflate `model` by explicit dynamics; the curve and the run's records.
