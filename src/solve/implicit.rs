@@ -877,30 +877,31 @@ fn distance_to_grid(delivered: f64, full_step: f64) -> f64 {
 
 /// After seating, the unfolding of a folded balloon gains volume at almost no pressure,
 /// where volume control has no stiffness to work with: double the pressure (pressure
-/// control, energy descent) while one doubling gains more than a volume increment, and
-/// record each state (the curve is path independent, so these are points like any
-/// other). Returns the volume delivered so far (mm³); stops early, leaving the rest to
-/// volume control, when a doubling would pass the end volume or fails.
+/// control, energy descent) while one doubling gains more than a volume increment.
+/// Returns the volume delivered so far (mm³); stops early, leaving the rest to volume
+/// control, when a doubling would pass the end volume or fails. The states are a path,
+/// not curve points: whether a doubling succeeds, and where in the unfolding's nearly flat
+/// energy valley it stops, changes with the parameters by steps, and a curve whose point
+/// set changed with them would make the fit's objective jump (notes/decisions.md,
+/// "Volume grid after the unfolding").
 fn unfold_by_pressure(
     newton: &mut Newton,
     state: &mut State,
-    curve: &mut Curve,
     settings: &ImplicitSettings,
     v_first: f64,
     delivered_end: f64,
     full_step: f64,
 ) -> f64 {
-    let offset_ml = mm3_to_ml(v_first - newton.model.v_start);
     let mut delivered = 0.0;
     loop {
         let saved = (state.clone(), newton.contact_multipliers());
         newton.refresh_contact_pattern(state);
         state.pressure *= 2.0;
-        let Ok(iterations) = newton.solve_at_pressure(state, settings) else {
+        if newton.solve_at_pressure(state, settings).is_err() {
             *state = saved.0.clone();
             newton.set_contact_multipliers(saved.1);
             return delivered;
-        };
+        }
         let gained = newton.assembled.volume - v_first - delivered;
         if delivered + gained > delivered_end {
             *state = saved.0.clone();
@@ -910,10 +911,6 @@ fn unfold_by_pressure(
         delivered += gained;
         newton.stats.increments += 1;
         newton.stats.pressure_driven_increments += 1;
-        let (p, x) = point(newton, state, iterations, offset_ml);
-        curve.points.push(p);
-        curve.states.push(x);
-        curve.contact_forces.extend(newton.contact_forces());
         if gained < full_step {
             return delivered;
         }
@@ -969,15 +966,7 @@ pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut
     let mut step = full_step;
     let mut delivered = 0.0;
     if settings.seat_pressure_mmhg > 0.0 {
-        delivered = unfold_by_pressure(
-            &mut newton,
-            &mut state,
-            &mut curve,
-            settings,
-            v_first,
-            delivered_end,
-            full_step,
-        );
+        delivered = unfold_by_pressure(&mut newton, &mut state, settings, v_first, delivered_end, full_step);
     }
     let mut previous: Option<(State, f64)> = None;
     let mut cutbacks = 0;
