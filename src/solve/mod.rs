@@ -145,4 +145,64 @@ impl Curve {
     pub fn status(&self) -> &'static str {
         self.failure.as_ref().map_or("converged", Failure::code)
     }
+
+    /// The points on the volume grid V0 + k·`step_ml` (and the last point, wherever the
+    /// run ended), with their states and contact forces. Cut-backs add points between
+    /// the grid volumes in some runs and not in others at nearby parameters; a model
+    /// curve interpolated through them would change with the parameters by steps.
+    pub fn on_grid(&self, v0_ml: f64, step_ml: f64) -> Curve {
+        let last = self.points.len().saturating_sub(1);
+        let keep: Vec<usize> = (0..self.points.len())
+            .filter(|&k| {
+                let steps = (self.points[k].volume_ml - v0_ml) / step_ml;
+                k == last || (steps - steps.round()).abs() < 1e-6
+            })
+            .collect();
+        let pick = |v: &[Vec<[f64; 3]>]| keep.iter().map(|&k| v[k].clone()).collect();
+        Curve {
+            points: keep.iter().map(|&k| self.points[k]).collect(),
+            states: pick(&self.states),
+            failure: self.failure.clone(),
+            stats: self.stats,
+            contact_forces: if self.contact_forces.len() == self.points.len() {
+                keep.iter().map(|&k| self.contact_forces[k].clone()).collect()
+            } else {
+                self.contact_forces.clone()
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn on_grid_keeps_the_grid_points_and_the_last() {
+        let point = |v: f64| CurvePoint {
+            volume_ml: v,
+            pressure_mmhg: v,
+            diameter_mm: 0.0,
+            diameter_ap_mm: 0.0,
+            diameter_lat_mm: 0.0,
+            diameter_min_mm: 0.0,
+            diameter_max_mm: 0.0,
+            newton_iterations: 0,
+            contact: Default::default(),
+        };
+        // Grid 36.44 + 2.4675 k; a cut-back point at 41.98; a run stopped at 45.0.
+        let volumes = [36.44, 38.9075, 41.375, 41.98, 43.8425, 45.0];
+        let curve = Curve {
+            points: volumes.iter().map(|&v| point(v)).collect(),
+            states: volumes.iter().map(|&v| vec![[v, 0.0, 0.0]]).collect(),
+            failure: None,
+            stats: SolveStats::default(),
+            contact_forces: volumes.iter().map(|&v| vec![v]).collect(),
+        };
+        let grid = curve.on_grid(36.44, 2.4675);
+        let kept: Vec<f64> = grid.points.iter().map(|p| p.volume_ml).collect();
+        assert_eq!(kept, vec![36.44, 38.9075, 41.375, 43.8425, 45.0]);
+        assert!(grid.states.iter().zip(&kept).all(|(x, v)| x[0][0] == *v));
+        assert!(grid.contact_forces.iter().zip(&kept).all(|(f, v)| f[0] == *v));
+    }
 }
