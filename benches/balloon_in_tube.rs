@@ -5,7 +5,8 @@
 //! Meshes: the identification's fit mesh (balloon 32 around × 3 mm, tube 1 × 32 × 30, 8
 //! increments) and its mesh control at r = 1.25 (balloon 40 × 2.4 mm, tube 2 × 40 × 38,
 //! 10 increments). Implicit: seated at 1 mmHg, max_newton 15 (notes/test3.md), median of
-//! SIZING_BENCH_RUNS runs (default 3 on the coarse mesh, 1 on the finer).
+//! SIZING_BENCH_RUNS runs on the coarse mesh (default 3) and SIZING_BENCH_FINE_RUNS on the
+//! finer (default 1).
 //!
 //! Explicit: a 10 MPa fill (the cavity's own V dp/dV at the end is ~0.03 MPa, so the
 //! fill still imposes the volume and its step, 1.4e-5 s, stays above the membrane's),

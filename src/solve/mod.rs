@@ -154,6 +154,8 @@ impl Curve {
         let last = self.points.len().saturating_sub(1);
         let keep: Vec<usize> = (0..self.points.len())
             .filter(|&k| {
+                // Grid volumes carry rounding of ~1e-12 of a step; a cut-back point lies
+                // at least 2^-max_cutbacks (1e-3 at the default 10) of a step off the grid.
                 let steps = (self.points[k].volume_ml - v0_ml) / step_ml;
                 k == last || (steps - steps.round()).abs() < 1e-6
             })
