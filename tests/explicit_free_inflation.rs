@@ -101,12 +101,14 @@ fn explicit_and_implicit_curves_agree_up_to_the_damping_force() {
         "RMS Δp {rms} mmHg above the issue's matched-accuracy target"
     );
 
-    // Quasi-static: once taut (fill above 20 mmHg) KE/IE stays below 10 %, the usual
-    // guideline for quasi-static explicit runs (measured 0.061). Its largest value is at
-    // the threshold, where the steady inflation's ½ m v̂² meets the small IE of a balloon
-    // at 20 mmHg; IE then grows as p² while KE stays, so by the end KE/IE is below 1e-3
-    // (measured 3.6e-5).
+    // Quasi-static: once taut (the first output point with the fill at 20 mmHg or above)
+    // KE/IE stays below 10 %, the usual guideline for quasi-static explicit runs (measured
+    // 0.012; 0.061 when the step that crossed 20 mmHg counted, before the test moved to
+    // output points). Its largest value is at the taut point, where the steady inflation's
+    // ½ m v̂² meets the smallest IE; IE then grows as p² while KE stays, so by the end KE/IE
+    // is below 1e-3 (measured 3.6e-5).
     let stats = &curve.stats;
+    eprintln!("KE/IE {:.4}", stats.max_kinetic_internal_ratio);
     assert!(run.taut_volume_ml.is_some());
     assert!(
         stats.max_kinetic_internal_ratio > 0.0 && stats.max_kinetic_internal_ratio < 0.1,

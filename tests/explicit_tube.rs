@@ -140,8 +140,9 @@ fn explicit_and_implicit_tube_curves_differ_by_the_damping_pressure() {
     );
 
     // KE once taut is the steady inflation's ½ Q² S; its ratio to IE is largest at the taut
-    // threshold (20 mmHg), where IE ≈ ∫p dV is smallest. Predicted from S at the first
-    // intervals and IE at the taut volume (measured 0.070 against 0.072). The start-up
+    // point (the first output point at 20 mmHg or above), where IE ≈ ∫p dV is smallest.
+    // Predicted from S at the first intervals and IE at the taut volume (measured 0.032
+    // against 0.033). The start-up
     // ringing adds to KE, decayed by e^{−αt/2} ≈ 0.5 by then, and S varies over the first
     // interval by a few %: bounds 0.8 and 1.25 × the prediction.
     let stats = &curve.stats;

@@ -456,8 +456,9 @@ pub struct ExplicitSpec {
     pub target_dt: f64,
     /// Fraction of the stable time step used (Courant factor).
     pub courant: f64,
-    /// Fill pressure (mmHg) from which the balloon counts as taut: the kinetic/internal
-    /// energy ratio is judged above it (at the stress-free start the internal energy is ~0).
+    /// Fill pressure (mmHg) at an output point from which the balloon counts as taut: the
+    /// kinetic/internal energy ratio is judged from there on (at the stress-free start the
+    /// internal energy is ~0; a start-up spike between output points does not count).
     pub taut_pressure_mmhg: f64,
     /// Number of equal cavity-volume intervals in the output curve (0: inflation.increments,
     /// so that the points fall on the implicit solver's volumes).

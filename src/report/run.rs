@@ -84,7 +84,8 @@ pub struct ExplicitSummary {
     #[serde(rename = "fill_bulk_modulus_MPa")]
     pub fill_bulk_modulus_mpa: f64,
     pub damping_per_s: f64,
-    /// Largest KE/IE once the balloon is taut (fill pressure above taut_pressure_mmHg).
+    /// Largest KE/IE once the balloon is taut (fill pressure at an output point at or
+    /// above taut_pressure_mmHg).
     pub max_kinetic_internal_ratio: f64,
     #[serde(rename = "taut_pressure_mmHg")]
     pub taut_pressure_mmhg: f64,

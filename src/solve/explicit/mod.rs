@@ -42,11 +42,16 @@
 //! stable step draws energy from nowhere; the positions would otherwise run through the
 //! remaining output volumes in a few steps and report them as converged). The
 //! fill's own stored energy is recorded beside them. KE/IE is the quasi-static check;
-//! it is judged only once the balloon is taut, taken as the fill pressure having reached
-//! `taut_pressure` (default 20 mmHg): before that the wall is being accelerated from rest,
-//! IE ≈ 0 and KE/IE is of order one whatever the time scale. A regime count does not
-//! serve: the pressure stretches every Gauss point of the stress-free wall at once, so
-//! they are "taut" from the first steps at strains of 1e-6.
+//! it is judged only once the balloon is taut, taken as the fill pressure at an output
+//! point having reached `taut_pressure` (default 20 mmHg): before that the wall is being
+//! accelerated from rest, IE ≈ 0 and KE/IE is of order one whatever the time scale. The
+//! test is made at output points, not at every step, because the pump's start-up drives a
+//! short pressure spike through a folded balloon (a 40-around test-3 run crossed 20 mmHg
+//! at 36.95 ml, 0.5 ml into the fold, and its KE/IE of 16 from there was that spike, not a
+//! dynamic run); an output point's pressure is interpolated at a cavity volume, where the
+//! spike has long gone. A regime count does not serve: the pressure stretches every Gauss
+//! point of the stress-free wall at once, so they are "taut" from the first steps at
+//! strains of 1e-6.
 //!
 //! Output: the curve at equal steps of the cavity volume V(x), so that the points fall on
 //! the implicit solver's volumes: when V crosses a target between steps n and n+1, the
@@ -478,9 +483,6 @@ impl<'m> Explicit<'m> {
             if taut_volume_ml.is_some() && internal > 0.0 {
                 max_ratio = max_ratio.max(kinetic / internal);
             }
-            if taut_volume_ml.is_none() && pressure >= s.taut_pressure {
-                taut_volume_ml = Some(model.v0_ml + mm3_to_ml(volume - model.v_start));
-            }
             if steps.is_multiple_of(sample_every) {
                 progress((volume - cavity.v_ref) / delivered_end);
                 let fluid = cavity.fluid_volume(time);
@@ -523,6 +525,9 @@ impl<'m> Explicit<'m> {
                 let theta = (target(next_point) - volume) / (volume_next - volume);
                 let ps = pressure + theta * (pressure_next - pressure);
                 self.record_point(&mut curve, &x, &v, (1.0 - theta) * dt, ps);
+                if taut_volume_ml.is_none() && ps >= s.taut_pressure {
+                    taut_volume_ml = Some(model.v0_ml + mm3_to_ml(target(next_point) - model.v_start));
+                }
                 next_point += 1;
                 if s.p_stop > 0.0 && ps >= s.p_stop {
                     // As the implicit solver: the first point at or above p_stop ends the run.
