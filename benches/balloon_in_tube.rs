@@ -108,7 +108,7 @@ fn problem(mesh: &Mesh, extra: &[String]) -> Problem {
 
 /// `curve` with its volumes counted from the fold: V0 + V(x) − V(fold).
 fn from_the_fold(model: &Model, curve: &Curve) -> Curve {
-    let offset = mm3_to_ml(model.enclosed_volume(&curve.states[0]) - model.v_start);
+    let offset = mm3_to_ml(curve.first_enclosed_volume(model) - model.v_start);
     let mut shifted = curve.clone();
     for p in &mut shifted.points {
         p.volume_ml += offset;

@@ -203,6 +203,10 @@ impl FitProblem<'_> {
             };
             problem.inflation.increments = n as usize;
         }
+        // Grid points only, as in identification: cut-back points come and go with the
+        // parameters and would make the objective jump (notes/decisions.md, "Volume grid
+        // after the unfolding").
+        let curve = curve.on_grid(problem.inflation.v0_ml, problem.inflation.grid_step_ml());
         let sens = curve_sensitivities(&problem, &model, &curve, &model_paths)?;
         let mc = ModelCurve::new(&curve, &sens);
         Ok(self.residuals(&mc, &obs, theta))

@@ -240,9 +240,7 @@ impl<'a> Evaluator<'a> {
                 reason: f.to_string(),
             });
         }
-        let inflation = &problem.inflation;
-        let step_ml = (inflation.v_end_ml - inflation.v0_ml) / inflation.increments as f64;
-        let curve = curve.on_grid(inflation.v0_ml, step_ml);
+        let curve = curve.on_grid(problem.inflation.v0_ml, problem.inflation.grid_step_ml());
         let paths: &[String] = if with_sensitivities { &self.paths } else { &[] };
         let sens = curve_sensitivities(&problem, &model, &curve, paths)?;
         let model_curve = ModelCurve::new(&curve, &sens);

@@ -403,6 +403,14 @@ pub struct InflationSpec {
     pub flow_ml_per_h: f64,
 }
 
+impl InflationSpec {
+    /// Step (ml) of the volume grid v0_ml + k·step on which the implicit solver's
+    /// volume-controlled points fall (`Curve::on_grid` picks them out).
+    pub fn grid_step_ml(&self) -> f64 {
+        (self.v_end_ml - self.v0_ml) / self.increments as f64
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverSpec {

@@ -10,6 +10,7 @@ use crate::model::Model;
 use crate::problem::Problem;
 use crate::solve::explicit::{EnergySample, ExplicitRun};
 use crate::solve::{Curve, SolveStats};
+use crate::units::mm3_to_ml;
 use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
@@ -166,7 +167,7 @@ impl RunSummary {
             end_pressure_mmhg: end.pressure_mmhg,
             start_gap_mm: model.start_gap_mm,
             start_volume_ml: model.v_start / 1000.0,
-            first_state_volume_ml: curve.states.first().map_or(model.v_start, |x| model.enclosed_volume(x)) / 1000.0,
+            first_state_volume_ml: mm3_to_ml(curve.first_enclosed_volume(model)),
             end_diameter_mm: end.diameter_mm,
             explicit: None,
         }

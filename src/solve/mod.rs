@@ -11,6 +11,7 @@ pub mod ordering;
 pub use explicit::{run_explicit, solve_explicit, ExplicitRun, ExplicitSettings};
 pub use implicit::{solve_implicit, ImplicitSettings};
 
+use crate::model::Model;
 use serde::Serialize;
 
 /// One converged point of the inflation.
@@ -144,6 +145,13 @@ pub struct Curve {
 impl Curve {
     pub fn status(&self) -> &'static str {
         self.failure.as_ref().map_or("converged", Failure::code)
+    }
+
+    /// Enclosed volume (mm³) of the first state. After seating a folded balloon that is
+    /// the seated state, which holds more than the fold the run started from (1.39 ml on
+    /// coarse test 3) but is reported as V0; the explicit solver's first state is the fold.
+    pub fn first_enclosed_volume(&self, model: &Model) -> f64 {
+        self.states.first().map_or(model.v_start, |x| model.enclosed_volume(x))
     }
 
     /// The points on the volume grid V0 + k·`step_ml` (and the last point, wherever the
