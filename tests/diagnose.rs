@@ -90,7 +90,12 @@ fn recording_at_solved_volumes(problem: &Problem) -> Recording {
 
 #[test]
 fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
-    let problem = coarse(&["balloon.thickness_gradient=0.1".into()]);
+    // Cold solves: the finite differences are of the curve as defined from the start
+    // state, not of a warm path's (which differs at the solver's tolerance).
+    let problem = coarse(&[
+        "balloon.thickness_gradient=0.1".into(),
+        "solver.warm_start=false".into(),
+    ]);
     let rec = recording_at_solved_volumes(&problem);
     let free = |path: &str, v: f64| FreeParam {
         path: path.into(),
@@ -118,6 +123,7 @@ fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
             free("observation.line_compliance_ml_per_mmhg", theta[4]),
         ],
         forward_solves: 0,
+        warm: None,
     };
     let (r0, jac) = fp.residuals_at(&theta).unwrap();
     let steps = [1e-5, 1e-3, 1e-3, 1e-3, 1e-6];

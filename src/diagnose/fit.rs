@@ -17,7 +17,7 @@ use crate::inverse::observation::{observe, COMPLIANCE_PATH, OFFSET_PATH};
 use crate::inverse::{curve_sensitivities, Recording, SensitivityError};
 use crate::model::Model;
 use crate::problem::{ObservationSpec, Problem, ProblemError};
-use crate::solve::{solve_implicit, ImplicitSettings};
+use crate::solve::{solve_implicit, solve_implicit_warm, ImplicitSettings, WarmStart};
 use nalgebra::{DMatrix, DVector};
 
 use super::locate::{Residual, Signal};
@@ -142,6 +142,9 @@ pub struct FitProblem<'a> {
     pub noise: Noise,
     pub free: Vec<FreeParam>,
     pub forward_solves: usize,
+    /// The last converged curve's states, which start the next solve
+    /// (`solver.warm_start`); None to begin with.
+    pub warm: Option<WarmStart>,
 }
 
 impl FitProblem<'_> {
@@ -187,7 +190,11 @@ impl FitProblem<'_> {
         let mut attempt = 0;
         loop {
             self.forward_solves += 1;
-            curve = solve_implicit(&model, &ImplicitSettings::from_problem(&problem), &mut |_| {});
+            let settings = ImplicitSettings::from_problem(&problem);
+            curve = match self.warm.as_ref().filter(|_| problem.solver.warm_start && attempt == 0) {
+                Some(warm) => solve_implicit_warm(&model, &settings, warm, &mut |_| {}),
+                None => solve_implicit(&model, &settings, &mut |_| {}),
+            };
             let Some(f) = &curve.failure else { break };
             let next = RETRY_INCREMENTS
                 .iter()
@@ -206,7 +213,11 @@ impl FitProblem<'_> {
         // Grid points only, as in identification: cut-back points come and go with the
         // parameters and would make the objective jump (notes/decisions.md, "Volume grid
         // after the unfolding").
-        let curve = curve.on_grid(problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+        let (v0_ml, step_ml) = (problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+        if problem.solver.warm_start {
+            self.warm = WarmStart::from_curve(&curve, v0_ml, step_ml);
+        }
+        let curve = curve.on_grid(v0_ml, step_ml);
         let sens = curve_sensitivities(&problem, &model, &curve, &model_paths)?;
         let mc = ModelCurve::new(&curve, &sens);
         Ok(self.residuals(&mc, &obs, theta))

@@ -259,6 +259,7 @@ pub fn diagnose(
         noise,
         free: base_free.clone(),
         forward_solves: 0,
+        warm: None,
     };
     let baseline = base_problem.fit()?;
     let mut forward_solves = baseline.forward_solves;
@@ -319,6 +320,7 @@ pub fn diagnose(
             noise,
             free,
             forward_solves: 0,
+            warm: None,
         };
         let result = fp.fit();
         forward_solves += fp.forward_solves;
@@ -438,6 +440,7 @@ fn discretisation_bias(
             noise,
             free: free.to_vec(),
             forward_solves: 0,
+            warm: None,
         };
         match fp.predict(theta) {
             Ok(fine) => {

@@ -31,7 +31,7 @@ use super::recording::Recording;
 use super::sensitivity::{curve_sensitivities, SensitivityError};
 use crate::model::Model;
 use crate::problem::{Problem, ProblemError};
-use crate::solve::{solve_implicit, ImplicitSettings};
+use crate::solve::{solve_implicit, solve_implicit_warm, Curve, ImplicitSettings, WarmStart};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use std::time::Instant;
@@ -162,6 +162,8 @@ pub struct Evaluator<'a> {
     pub history: Vec<EvaluationRecord>,
     /// What the solves are for now: "fit", "grid", "profile" (recorded in `history`).
     pub(crate) stage: &'static str,
+    /// The last converged curve's states, which start the next solve (`solver.warm_start`).
+    warm: Option<WarmStart>,
 }
 
 /// One forward solve of an identification: where, what for, and the cost found.
@@ -196,6 +198,7 @@ impl<'a> Evaluator<'a> {
             forward_solves: 0,
             history: Vec::new(),
             stage: "fit",
+            warm: None,
         }
     }
 
@@ -229,18 +232,36 @@ impl<'a> Evaluator<'a> {
         result
     }
 
+    /// One forward solve, warm from the last converged one when there is one; a warm
+    /// solve that fails is retried cold (both count as forward solves).
+    fn forward_solve(&mut self, problem: &Problem, model: &Model) -> Curve {
+        let settings = ImplicitSettings::from_problem(problem);
+        self.forward_solves += 1;
+        if let Some(warm) = self.warm.as_ref().filter(|_| problem.solver.warm_start) {
+            let curve = solve_implicit_warm(model, &settings, warm, &mut |_| {});
+            if curve.failure.is_none() {
+                return curve;
+            }
+            self.forward_solves += 1;
+        }
+        solve_implicit(model, &settings, &mut |_| {})
+    }
+
     fn solve_and_compare(&mut self, theta: &[f64], with_sensitivities: bool) -> Result<Evaluation, IdentifyError> {
         let problem = self.problem_at(theta)?;
         let model = Model::from_problem(&problem).map_err(|e| IdentifyError::Model(e.to_string()))?;
-        self.forward_solves += 1;
-        let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&problem), &mut |_| {});
+        let curve = self.forward_solve(&problem, &model);
         if let Some(f) = &curve.failure {
             return Err(IdentifyError::Forward {
                 params: format!("{:?}", theta),
                 reason: f.to_string(),
             });
         }
-        let curve = curve.on_grid(problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+        let (v0_ml, step_ml) = (problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+        if problem.solver.warm_start {
+            self.warm = WarmStart::from_curve(&curve, v0_ml, step_ml);
+        }
+        let curve = curve.on_grid(v0_ml, step_ml);
         let paths: &[String] = if with_sensitivities { &self.paths } else { &[] };
         let sens = curve_sensitivities(&problem, &model, &curve, paths)?;
         let model_curve = ModelCurve::new(&curve, &sens);

@@ -435,6 +435,10 @@ pub struct SolverSpec {
     /// Off by default: it pays only where a factorisation costs many solve pairs (large
     /// walls); on the bundled meshes it is slower (notes/benchmarks.md).
     pub factor_reuse: bool,
+    /// Identification and diagnosis: start each trial solve, stage by stage, from the
+    /// last converged curve of the same mesh (`solve::WarmStart`; notes/decisions.md,
+    /// "Warm-started trial solves"). Off: every trial from the start state.
+    pub warm_start: bool,
 }
 
 /// Explicit dynamics (`--solver explicit`): central differences, lumped mass, the balloon
@@ -536,6 +540,7 @@ impl Default for SolverSpec {
             max_wall_s: 0.0,
             ordering: "auto".to_string(),
             factor_reuse: false,
+            warm_start: true,
         }
     }
 }

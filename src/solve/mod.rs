@@ -9,7 +9,7 @@ pub mod minres;
 pub mod ordering;
 
 pub use explicit::{run_explicit, solve_explicit, ExplicitRun, ExplicitSettings};
-pub use implicit::{solve_implicit, ImplicitSettings};
+pub use implicit::{solve_implicit, solve_implicit_warm, ImplicitSettings, WarmStart};
 
 use crate::model::Model;
 use serde::Serialize;
@@ -99,6 +99,9 @@ pub struct SolveStats {
     pub reuse_failures: usize,
     /// Increments solved by pressure steps after the bordered Newton failed.
     pub pressure_driven_increments: usize,
+    /// Warm-started solves: grid points whose warm start failed (the solve went on cold
+    /// from there; at most one per solve).
+    pub warm_failures: usize,
     pub wall_s: f64,
     pub assembly_s: f64,
     pub factor_s: f64,
@@ -142,6 +145,14 @@ pub struct Curve {
     pub contact_forces: Vec<Vec<f64>>,
 }
 
+/// The k of a volume on the grid v0_ml + k·step_ml, or None off it. Grid volumes carry
+/// rounding of ~1e-12 of a step; a cut-back point lies at least 2^-max_cutbacks (1e-3 at
+/// the default 10) of a step off the grid.
+pub fn grid_index(volume_ml: f64, v0_ml: f64, step_ml: f64) -> Option<usize> {
+    let steps = (volume_ml - v0_ml) / step_ml;
+    ((steps - steps.round()).abs() < 1e-6 && steps.round() >= 0.0).then(|| steps.round() as usize)
+}
+
 impl Curve {
     pub fn status(&self) -> &'static str {
         self.failure.as_ref().map_or("converged", Failure::code)
@@ -161,12 +172,7 @@ impl Curve {
     pub fn on_grid(&self, v0_ml: f64, step_ml: f64) -> Curve {
         let last = self.points.len().saturating_sub(1);
         let keep: Vec<usize> = (0..self.points.len())
-            .filter(|&k| {
-                // Grid volumes carry rounding of ~1e-12 of a step; a cut-back point lies
-                // at least 2^-max_cutbacks (1e-3 at the default 10) of a step off the grid.
-                let steps = (self.points[k].volume_ml - v0_ml) / step_ml;
-                k == last || (steps - steps.round()).abs() < 1e-6
-            })
+            .filter(|&k| k == last || grid_index(self.points[k].volume_ml, v0_ml, step_ml).is_some())
             .collect();
         let pick = |v: &[Vec<[f64; 3]>]| keep.iter().map(|&k| v[k].clone()).collect();
         Curve {

@@ -1,0 +1,448 @@
+//! The inflation driver: the stages of a solve, each a call into `Newton`.
+//!
+//! Cold (from the problem's start state):
+//!   1. seat the start state at the seat pressure p_s: x₀ = argmin Π − p_s V; its volume
+//!      V_first is reported as V0 (volumes are V0 + V − V_first);
+//!   2. double the pressure while one doubling gains more than a volume increment (the
+//!      unfolding of a folded balloon; a path, not curve points);
+//!   3. volume control to V_first + kΔ, Δ = (V_end − V0)/n, k = 1…n, each increment from
+//!      a secant predictor, halved when it fails.
+//!
+//! Warm (`solve_implicit_warm`, the trial solves of identification): stage 1 starts from
+//! the warm curve's seated state, stage 2 is skipped, and each grid point k of stage 3
+//! starts from the warm curve's state at its k instead of the secant predictor. The
+//! quasi-static problem is frictionless, so a converged state depends on the path only
+//! through which equilibrium it lands in; a warm start lands in the one next to the warm
+//! curve's, which for nearby parameters is where the cold path goes too (measured in
+//! `tests/warm_start.rs`). Where a warm point fails, the solve goes on cold from the last
+//! converged state.
+
+use super::{state_from_positions, ImplicitSettings, IncrementError, Newton, State};
+use crate::model::Model;
+use crate::observe::observe_point;
+use crate::solve::{grid_index, Curve, CurvePoint, Failure, SolveStats};
+use crate::units::{ml_to_mm3, mm3_to_ml, mmhg_to_mpa};
+use std::time::Instant;
+
+/// Converged states of a curve of the same mesh at nearby parameters, by grid index.
+#[derive(Debug, Clone)]
+pub struct WarmStart {
+    seated: WarmPoint,
+    /// The grid points k ≥ 1 (cut-back points and an off-grid last point are left out).
+    grid: Vec<WarmPoint>,
+}
+
+#[derive(Debug, Clone)]
+struct WarmPoint {
+    index: usize,
+    positions: Vec<[f64; 3]>,
+    pressure_mpa: f64,
+    /// Contact force per slave: the multipliers λ̂ that the augmented Lagrangian's last
+    /// update left (λ̂ ← max(0, λ̂ − kg) is the force at the converged gaps).
+    forces: Option<Vec<f64>>,
+}
+
+impl WarmStart {
+    /// From a converged `curve` whose volumes lie on the grid `v0_ml + k·step_ml`; None
+    /// when it failed or holds no grid point beyond its first.
+    pub fn from_curve(curve: &Curve, v0_ml: f64, step_ml: f64) -> Option<WarmStart> {
+        if curve.failure.is_some() || curve.states.len() != curve.points.len() {
+            return None;
+        }
+        let has_forces = curve.contact_forces.len() == curve.points.len();
+        let at = |k: usize, index: usize| WarmPoint {
+            index,
+            positions: curve.states[k].clone(),
+            pressure_mpa: mmhg_to_mpa(curve.points[k].pressure_mmhg),
+            forces: has_forces.then(|| curve.contact_forces[k].clone()),
+        };
+        let grid: Vec<WarmPoint> = (1..curve.points.len())
+            .filter_map(|k| grid_index(curve.points[k].volume_ml, v0_ml, step_ml).map(|i| (k, i)))
+            .filter(|&(_, i)| i >= 1)
+            .map(|(k, i)| at(k, i))
+            .collect();
+        if grid.is_empty() {
+            return None;
+        }
+        Some(WarmStart { seated: at(0, 0), grid })
+    }
+
+    /// Whether the states are of `model`'s mesh and their grid of `increments` steps (the
+    /// grid index is what matches a warm state to a target volume).
+    fn fits(&self, model: &Model, increments: usize) -> bool {
+        let nodes = model.start.len();
+        self.seated.positions.len() == nodes
+            && self.grid.iter().all(|p| p.positions.len() == nodes)
+            && self.grid.last().map(|p| p.index) == Some(increments)
+    }
+}
+
+/// Inflate `model` under volume control from its start state to `settings.v_end_ml`.
+pub fn solve_implicit(model: &Model, settings: &ImplicitSettings, progress: &mut dyn FnMut(f64)) -> Curve {
+    solve(model, settings, None, progress)
+}
+
+/// As `solve_implicit`, each stage started from `warm`'s states (a curve of the same mesh
+/// at nearby parameters); the same curve at the grid points within the tolerances, in
+/// fewer Newton iterations.
+pub fn solve_implicit_warm(
+    model: &Model,
+    settings: &ImplicitSettings,
+    warm: &WarmStart,
+    progress: &mut dyn FnMut(f64),
+) -> Curve {
+    solve(model, settings, Some(warm), progress)
+}
+
+fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, progress: &mut dyn FnMut(f64)) -> Curve {
+    let start = Instant::now();
+    let mut newton = Newton::with_ordering(model, settings.regularisation, settings.ordering);
+    newton.set_factor_reuse(settings.factor_reuse);
+    if settings.max_wall_s > 0.0 {
+        newton.set_deadline(start.checked_add(std::time::Duration::from_secs_f64(settings.max_wall_s)));
+    }
+    let warm = warm.filter(|w| w.fits(model, settings.increments));
+    let mut state = state_from_positions(model, &model.start, 0.0);
+    let mut v_first = model.v_start;
+    if settings.seat_pressure_mmhg > 0.0 {
+        if let Some(w) = warm {
+            state = state_from_positions(model, &w.seated.positions, 0.0);
+            set_forces(&mut newton, &w.seated);
+        }
+        state.pressure = mmhg_to_mpa(settings.seat_pressure_mmhg);
+        if let Err(error) = newton.solve_at_pressure(&mut state, settings) {
+            return seating_failed(newton, start, error, settings);
+        }
+        v_first = newton.assembled.volume;
+    }
+    let delivered_end = ml_to_mm3(settings.v_end_ml - model.v0_ml);
+    let mut driver = Driver {
+        settings,
+        start,
+        curve: Curve {
+            points: Vec::new(),
+            states: Vec::new(),
+            failure: None,
+            stats: SolveStats::default(),
+            contact_forces: newton.contact_forces().into_iter().collect(),
+        },
+        v_first,
+        // The curve's first point carries the recorded V0: volumes are V0 + (V − V_first).
+        offset_ml: mm3_to_ml(v_first - model.v_start),
+        full_step: delivered_end / settings.increments as f64,
+        delivered_end,
+        newton,
+    };
+    let (p0, x0) = driver.point(&state, 0);
+    driver.curve.points.push(p0);
+    driver.curve.states.push(x0);
+    let mut from = Resume::default();
+    if let Some(w) = warm {
+        match driver.warm_grid_points(&mut state, w, progress) {
+            Some(resume) => from = resume,
+            None => return driver.finish(),
+        }
+    }
+    if from.delivered == 0.0 && settings.seat_pressure_mmhg > 0.0 {
+        from.delivered = driver.unfold_by_pressure(&mut state);
+    }
+    driver.volume_control(&mut state, from, progress);
+    driver.finish()
+}
+
+/// Where volume control takes over: the volume delivered so far (mm³) and the state and
+/// step before the last increment (the secant predictor's).
+#[derive(Default)]
+struct Resume {
+    delivered: f64,
+    previous: Option<(State, f64)>,
+}
+
+fn set_forces(newton: &mut Newton, point: &WarmPoint) {
+    let expected = newton.contact_multipliers().map(|m| m.len());
+    if point.forces.as_ref().map(|f| f.len()) == expected {
+        newton.set_contact_multipliers(point.forces.clone());
+    }
+}
+
+fn seating_failed(mut newton: Newton, start: Instant, error: IncrementError, settings: &ImplicitSettings) -> Curve {
+    let model = newton.model;
+    let unseated = state_from_positions(model, &model.start, 0.0);
+    let x0 = model.positions(&unseated.u);
+    let p0 = observe_point(model, &x0, 0.0, 0);
+    newton.stats.wall_s = start.elapsed().as_secs_f64();
+    let failure = match error {
+        IncrementError::TimeLimit => Failure::TimeLimit {
+            volume_ml: model.v0_ml,
+            wall_s: newton.stats.wall_s,
+        },
+        _ => Failure::SeatingFailed {
+            pressure_mmhg: settings.seat_pressure_mmhg,
+        },
+    };
+    Curve {
+        points: vec![CurvePoint {
+            contact: newton.contact_summary().unwrap_or_default(),
+            ..p0
+        }],
+        states: vec![x0],
+        failure: Some(failure),
+        stats: newton.stats,
+        contact_forces: Vec::new(),
+    }
+}
+
+/// Volume from `delivered` to the next multiple of `full_step` more than a thousandth of
+/// a step ahead (mm³).
+fn distance_to_grid(delivered: f64, full_step: f64) -> f64 {
+    let k = (delivered / full_step + 1e-3).floor() + 1.0;
+    k * full_step - delivered
+}
+
+struct Driver<'m, 's> {
+    newton: Newton<'m>,
+    settings: &'s ImplicitSettings,
+    start: Instant,
+    curve: Curve,
+    /// Volume of the first (seated) state, mm³: delivered volumes count from it.
+    v_first: f64,
+    offset_ml: f64,
+    /// Δ and the volume to deliver in all, mm³.
+    full_step: f64,
+    delivered_end: f64,
+}
+
+impl Driver<'_, '_> {
+    /// Observed point at `state` (volume reported as V0 plus the delivered volume), with
+    /// the contact totals of the solver's last assembly.
+    fn point(&self, state: &State, iterations: usize) -> (CurvePoint, Vec<[f64; 3]>) {
+        let model = self.newton.model;
+        let x = model.positions(&state.u);
+        let mut p = observe_point(model, &x, state.pressure, iterations);
+        p.volume_ml -= self.offset_ml;
+        p.contact = self.newton.contact_summary().unwrap_or_default();
+        (p, x)
+    }
+
+    /// Add the converged `state` as a curve point; true when it ends the run (p_stop).
+    fn record(&mut self, state: &State, iterations: usize, delivered: f64, progress: &mut dyn FnMut(f64)) -> bool {
+        self.newton.stats.increments += 1;
+        let (p, x) = self.point(state, iterations);
+        let reached = self.settings.p_stop_mmhg > 0.0 && p.pressure_mmhg >= self.settings.p_stop_mmhg;
+        self.curve.points.push(p);
+        self.curve.states.push(x);
+        self.curve.contact_forces.extend(self.newton.contact_forces());
+        progress(delivered / self.delivered_end);
+        reached
+    }
+
+    fn time_limit(&mut self) {
+        let volume_ml = self
+            .curve
+            .points
+            .last()
+            .map_or(self.newton.model.v0_ml, |p| p.volume_ml);
+        let wall_s = self.start.elapsed().as_secs_f64();
+        self.curve.failure = Some(Failure::TimeLimit { volume_ml, wall_s });
+    }
+
+    fn finish(mut self) -> Curve {
+        self.newton.stats.wall_s = self.start.elapsed().as_secs_f64();
+        self.curve.stats = self.newton.stats;
+        self.curve
+    }
+
+    /// Stage 3 from `warm`'s grid states. None when the run has ended (p_stop or time
+    /// limit); else where cold volume control takes over (at a failed warm point, or
+    /// past the warm curve's last).
+    fn warm_grid_points(
+        &mut self,
+        state: &mut State,
+        warm: &WarmStart,
+        progress: &mut dyn FnMut(f64),
+    ) -> Option<Resume> {
+        let model = self.newton.model;
+        let mut resume = Resume::default();
+        for point in &warm.grid {
+            let target = point.index as f64 * self.full_step;
+            if target > self.delivered_end * (1.0 + 1e-12) {
+                break;
+            }
+            if target <= resume.delivered + 1e-3 * self.full_step {
+                continue;
+            }
+            let saved = (state.clone(), self.newton.contact_multipliers());
+            *state = state_from_positions(model, &point.positions, point.pressure_mpa);
+            set_forces(&mut self.newton, point);
+            // The wall's relaxed modes were last updated at another state.
+            self.newton.modes_stale = true;
+            self.newton.refresh_contact_pattern(state);
+            let to = self.v_first + target;
+            match self
+                .newton
+                .solve_increment_with_contact(state, to, self.full_step, self.settings)
+            {
+                Ok(iterations) => {
+                    resume.previous = Some((saved.0, target - resume.delivered));
+                    resume.delivered = target;
+                    if self.record(state, iterations, target, progress) {
+                        return None;
+                    }
+                }
+                Err(IncrementError::TimeLimit) => {
+                    self.time_limit();
+                    return None;
+                }
+                Err(_) => {
+                    *state = saved.0;
+                    self.newton.set_contact_multipliers(saved.1);
+                    self.newton.modes_stale = true;
+                    self.newton.stats.warm_failures += 1;
+                    return Some(resume);
+                }
+            }
+        }
+        Some(resume)
+    }
+
+    /// After seating, the unfolding of a folded balloon gains volume at almost no
+    /// pressure, where volume control has no stiffness to work with: double the pressure
+    /// (pressure control, energy descent) while one doubling gains more than a volume
+    /// increment. Returns the volume delivered so far (mm³); stops early, leaving the
+    /// rest to volume control, when a doubling would pass the end volume or fails. The
+    /// states are a path, not curve points: whether a doubling succeeds, and where in the
+    /// unfolding's nearly flat energy valley it stops, changes with the parameters by
+    /// steps, and a curve whose point set changed with them would make the fit's
+    /// objective jump (notes/decisions.md, "Volume grid after the unfolding").
+    fn unfold_by_pressure(&mut self, state: &mut State) -> f64 {
+        let newton = &mut self.newton;
+        let mut delivered = 0.0;
+        loop {
+            let saved = (state.clone(), newton.contact_multipliers());
+            newton.refresh_contact_pattern(state);
+            state.pressure *= 2.0;
+            if newton.solve_at_pressure(state, self.settings).is_err() {
+                *state = saved.0;
+                newton.set_contact_multipliers(saved.1);
+                return delivered;
+            }
+            let gained = newton.assembled.volume - self.v_first - delivered;
+            if delivered + gained > self.delivered_end {
+                *state = saved.0;
+                newton.set_contact_multipliers(saved.1);
+                return delivered;
+            }
+            delivered += gained;
+            newton.stats.increments += 1;
+            newton.stats.pressure_driven_increments += 1;
+            if gained < self.full_step {
+                return delivered;
+            }
+        }
+    }
+
+    /// Stage 3: volume-controlled increments from `from` to the end volume, halved when
+    /// they fail, grown back by half when one converges in few iterations.
+    fn volume_control(&mut self, state: &mut State, from: Resume, progress: &mut dyn FnMut(f64)) {
+        let Resume {
+            mut delivered,
+            mut previous,
+        } = from;
+        let (full_step, delivered_end) = (self.full_step, self.delivered_end);
+        let mut step = full_step;
+        let mut cutbacks = 0;
+        while delivered < delivered_end * (1.0 - 1e-12) {
+            if self.settings.max_wall_s > 0.0 && self.start.elapsed().as_secs_f64() > self.settings.max_wall_s {
+                self.time_limit();
+                return;
+            }
+            // Volume-controlled points fall on the grid V0 + kΔ whatever came before them
+            // (the pressure-driven unfolding, cut-backs), so that curves at nearby
+            // parameters are sampled at the same volumes: the unfolding's end volume is
+            // not a smooth function of the parameters (its states sit in a nearly flat
+            // valley of the energy). A remainder far below the increment would be a step
+            // at the rounding floor of V.
+            let to_grid = distance_to_grid(delivered, full_step).min(delivered_end - delivered);
+            let this_step = if to_grid - step < 1e-3 * full_step {
+                to_grid
+            } else {
+                step
+            };
+            let saved = state.clone();
+            let saved_multipliers = self.newton.contact_multipliers();
+            self.newton.refresh_contact_pattern(state);
+            if let Some((prev, prev_step)) = &previous {
+                let ratio = this_step / prev_step;
+                state
+                    .u
+                    .iter_mut()
+                    .zip(&prev.u)
+                    .for_each(|(u, p)| *u += ratio * (*u - p));
+                state.pressure += ratio * (state.pressure - prev.pressure);
+            }
+            let target = self.v_first + delivered + this_step;
+            match self
+                .newton
+                .solve_increment_with_contact(state, target, this_step, self.settings)
+            {
+                Ok(iterations) => {
+                    delivered += this_step;
+                    previous = Some((saved, this_step));
+                    if self.record(state, iterations, delivered, progress) {
+                        return;
+                    }
+                    cutbacks = 0;
+                    if iterations <= 6 {
+                        step = (step * 1.5).min(full_step);
+                    }
+                }
+                Err(IncrementError::TimeLimit) => {
+                    self.time_limit();
+                    return;
+                }
+                Err(error) => {
+                    *state = saved;
+                    self.newton.set_contact_multipliers(saved_multipliers);
+                    cutbacks += 1;
+                    self.newton.stats.cutbacks += 1;
+                    step *= 0.5;
+                    if cutbacks > self.settings.max_cutbacks {
+                        let volume_ml = self.newton.model.v0_ml + mm3_to_ml(delivered + this_step);
+                        self.curve.failure = Some(match error {
+                            IncrementError::NonFinite => Failure::NonFinite { volume_ml },
+                            IncrementError::TimeLimit => Failure::TimeLimit {
+                                volume_ml,
+                                wall_s: self.start.elapsed().as_secs_f64(),
+                            },
+                            IncrementError::NoConvergence => Failure::IncrementTooSmall {
+                                volume_ml,
+                                increment_ml: mm3_to_ml(this_step),
+                                cutbacks: cutbacks - 1,
+                            },
+                        });
+                        return;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::distance_to_grid;
+
+    #[test]
+    fn volume_steps_head_for_the_next_grid_point() {
+        let step = 2.5;
+        // On the grid, or rounded just below or above it: a whole step to the next.
+        for (d, next) in [(0.0, 2.5), (5.0, 7.5), (5.0 - 1e-12, 7.5), (5.0 + 1e-12, 7.5)] {
+            assert!((distance_to_grid(d, step) - (next - d)).abs() < 1e-9, "{d}");
+        }
+        // Off the grid (after a pressure-driven unfolding or a cut-back): to the next point.
+        assert!((distance_to_grid(0.8, step) - 1.7).abs() < 1e-12);
+        assert!((distance_to_grid(6.0, step) - 1.5).abs() < 1e-12);
+        // Within a thousandth of a step below a grid point: that point counts as reached.
+        assert!((distance_to_grid(7.5 - 1e-3, step) - (10.0 - 7.5 + 1e-3)).abs() < 1e-12);
+    }
+}

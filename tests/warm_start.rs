@@ -1,0 +1,156 @@
+//! Warm starts: a solve started, stage by stage, from a converged curve at nearby
+//! parameters gives the cold solve's curve in fewer Newton iterations.
+//!
+//! Source: the frictionless quasi-static problem is path independent wherever its
+//! equilibrium is unique nearby: each grid point is a KKT point of min Π s.t. V = V̄, and
+//! Newton from a state close to it lands on it. Goal: at E × 1.1, a warm solve from the
+//! curve at E and a cold solve from the start state agree at every grid point, and the
+//! warm one needs fewer iterations. Tolerance of the agreement: both stop at a force
+//! residual ≤ newton_tol × the internal force scale and a volume error ≤ volume_tol × V,
+//! so their pressures differ by about that fraction of p (1e-9…1e-8 relative at the
+//! defaults, amplified by K̃'s conditioning near first contact); 1e-6 relative and
+//! 1e-6 mm are three orders above that and far below anything a fit resolves (the
+//! recording's noise is 1 mmHg, 0.2 mm).
+
+mod common;
+use sizing::problem::Problem;
+use sizing::solve::{grid_index, solve_implicit_warm, Curve, ImplicitSettings, WarmStart};
+use sizing::Model;
+
+/// The contact tests' cylinder in the 21 mm tube (tests/balloon_wall_contact.rs),
+/// at wall modulus `e` MPa.
+fn cylinder_in_tube(e: f64) -> Problem {
+    let mut items = common::CYLINDER_BALLOON.to_vec();
+    let e = format!("site.wall.E={e}");
+    items.extend_from_slice(&[
+        "balloon.start_radius=0",
+        "site.tube.inner_diameter=21",
+        "site.tube.length=70",
+        "site.tube.n_radial=1",
+        "site.tube.n_around=48",
+        "site.tube.n_along=14",
+        "site.contact.penetration_tol=1e-6",
+        "inflation.increments=4",
+        "output.vtk_every=0",
+        &e,
+    ]);
+    let base = common::problem("ptsx405_tube28.toml", &common::sets(&items));
+    let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
+    let mut problem = base;
+    problem.inflation.v0_ml = v_ref;
+    problem.inflation.v_end_ml = v_ref + 2.71;
+    problem
+}
+
+/// The study's test 3 on the coarse mesh of notes/test3.md (balloon 32 × 3 mm folded in
+/// the 28 mm tube, 32 × 30 × 1 hexes, seated at 1 mmHg), at wall modulus `e` MPa.
+fn coarse_test3(e: f64) -> Problem {
+    let e = format!("site.wall.E={e}");
+    let items = [
+        "balloon.n_around=32",
+        "balloon.element_length=3",
+        "site.tube.n_around=32",
+        "site.tube.n_along=30",
+        "site.tube.n_radial=1",
+        "inflation.seat_pressure_mmhg=1",
+        "solver.max_newton=15",
+        "output.vtk_every=0",
+        &e,
+    ];
+    common::problem("ptsx405_tube28.toml", &common::sets(&items))
+}
+
+fn cold(problem: &Problem) -> Curve {
+    common::solve(problem).1
+}
+
+fn warm(problem: &Problem, from: &Problem, curve: &Curve) -> Curve {
+    let start = WarmStart::from_curve(curve, from.inflation.v0_ml, from.inflation.grid_step_ml()).unwrap();
+    let model = Model::from_problem(problem).unwrap();
+    let solved = solve_implicit_warm(&model, &ImplicitSettings::from_problem(problem), &start, &mut |_| {});
+    assert!(solved.failure.is_none(), "{:?}", solved.failure);
+    solved
+}
+
+/// Largest differences of pressure (mmHg) and diameter (mm) between the cold and the
+/// warm curve at `problem`'s grid points, which both must have.
+fn differences_on_grid(problem: &Problem, cold: &Curve, warm: &Curve) -> (f64, f64) {
+    let (v0, step) = (problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+    let on_grid = |c: &Curve| c.on_grid(v0, step).points;
+    let (a, b) = (on_grid(cold), on_grid(warm));
+    assert_eq!(a.len(), b.len(), "grid points: cold {}, warm {}", a.len(), b.len());
+    assert_eq!(a.len(), problem.inflation.increments + 1);
+    let mut largest = (0.0f64, 0.0f64);
+    for (c, w) in a.iter().zip(&b) {
+        assert!(grid_index(c.volume_ml, v0, step).is_some());
+        assert!(
+            (c.volume_ml - w.volume_ml).abs() < 1e-9,
+            "{} against {}",
+            c.volume_ml,
+            w.volume_ml
+        );
+        let (dp, dd) = (
+            (c.pressure_mmhg - w.pressure_mmhg).abs(),
+            (c.diameter_mm - w.diameter_mm).abs(),
+        );
+        eprintln!("  {:.4} ml: Δp {dp:.2e} mmHg, Δd {dd:.2e} mm", c.volume_ml);
+        largest = (largest.0.max(dp), largest.1.max(dd));
+    }
+    largest
+}
+
+#[test]
+fn warm_start_reproduces_the_cold_curve_of_a_cylinder_in_a_tube() {
+    let (at, near) = (cylinder_in_tube(0.55), cylinder_in_tube(0.605));
+    let first = cold(&at);
+    let reference = cold(&near);
+    let warmed = warm(&near, &at, &first);
+    eprintln!(
+        "cylinder in tube, E 0.55 → 0.605: cold {} Newton iterations ({:.2} s), warm {} ({:.2} s), warm failures {}",
+        reference.stats.newton_iterations,
+        reference.stats.wall_s,
+        warmed.stats.newton_iterations,
+        warmed.stats.wall_s,
+        warmed.stats.warm_failures
+    );
+    // The augmented Lagrangian stops once no node penetrates by more than the tolerance
+    // (1e-6 mm here), so the pressed nodes' positions are defined to about that, and the
+    // two paths' diameters may differ by a few of it, and the pressures by the wall's
+    // and membrane's stiffness times that (measured 2.0e-6 mm and 2.8e-4 mmHg at 450
+    // mmHg, 6e-7 relative): bounds 1e-5 mm and 1e-5 of the end pressure.
+    let (dp, dd) = differences_on_grid(&near, &reference, &warmed);
+    let p_end = reference.points.last().unwrap().pressure_mmhg;
+    assert!(dp <= 1e-5 * p_end && dd <= 1e-5, "Δp {dp} mmHg (end {p_end}), Δd {dd} mm");
+    assert_eq!(warmed.stats.warm_failures, 0);
+    // Measured 15 against 30 iterations.
+    assert!(warmed.stats.newton_iterations < reference.stats.newton_iterations);
+}
+
+/// The folded balloon in the 28 mm tube (about 3 min here: three solves of coarse test
+/// 3). Run: `cargo test --release --test warm_start -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn warm_start_reproduces_the_cold_curve_of_coarse_test_3() {
+    let (at, near) = (coarse_test3(0.55), coarse_test3(0.605));
+    let first = cold(&at);
+    let reference = cold(&near);
+    let warmed = warm(&near, &at, &first);
+    eprintln!(
+        "coarse test 3, E 0.55 → 0.605: cold {} Newton iterations ({:.1} s), warm {} ({:.1} s), warm failures {}",
+        reference.stats.newton_iterations,
+        reference.stats.wall_s,
+        warmed.stats.newton_iterations,
+        warmed.stats.wall_s,
+        warmed.stats.warm_failures
+    );
+    // The slack and wrinkled parts of the folded balloon have near-zero-energy modes
+    // (only the shift floor, in the matrix, acts on them), so where in them a state
+    // settles depends on the path at a level far above the tolerances: measured 0.010
+    // mmHg and 6.0e-4 mm at most. Bounds 0.05 mmHg and 0.003 mm, 5 % and 1.5 % of the
+    // recordings' noise (1 mmHg, 0.2 mm), which is what a fit resolves.
+    let (dp, dd) = differences_on_grid(&near, &reference, &warmed);
+    assert!(dp <= 0.05 && dd <= 0.003, "Δp {dp} mmHg, Δd {dd} mm");
+    assert_eq!(warmed.stats.warm_failures, 0);
+    // Measured 88 against 271 iterations (17.0 s against 64.7 s).
+    assert!(2 * warmed.stats.newton_iterations < reference.stats.newton_iterations);
+}
