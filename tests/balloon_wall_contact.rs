@@ -14,27 +14,7 @@ use sizing::units::mmhg_to_mpa;
 use sizing::Model;
 
 fn cylinder_in_tube(extra: &[&str]) -> Problem {
-    let mut items = common::CYLINDER_BALLOON.to_vec();
-    items.extend_from_slice(&[
-        "balloon.start_radius=0",
-        "site.tube.inner_diameter=21",
-        "site.tube.length=70",
-        "site.tube.n_radial=1",
-        "site.tube.n_around=48",
-        "site.tube.n_along=14",
-        "site.contact.penetration_tol=1e-6",
-        "inflation.increments=4",
-        "output.vtk_every=0",
-    ]);
-    items.extend_from_slice(extra);
-    let base = common::problem("ptsx405_tube28.toml", &common::sets(&items));
-    let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
-    let mut problem = base;
-    problem.inflation.v0_ml = v_ref;
-    // 2.71 ml delivered: hoop stretch 1.07, 0.2 mm beyond first contact at 1.05. (With
-    // 2.765 ml the fifth increment does not converge: notes/status.md.)
-    problem.inflation.v_end_ml = v_ref + 2.71;
-    problem
+    common::cylinder_in_tube(extra)
 }
 
 /// The cylinder in the tube at the defaults, solved once for the tests that share it.

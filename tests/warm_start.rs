@@ -17,29 +17,9 @@ use sizing::problem::Problem;
 use sizing::solve::{grid_index, solve_implicit_warm, Curve, ImplicitSettings, WarmStart};
 use sizing::Model;
 
-/// The contact tests' cylinder in the 21 mm tube (tests/balloon_wall_contact.rs),
-/// at wall modulus `e` MPa.
+/// The contact tests' cylinder in the 21 mm tube at wall modulus `e` MPa.
 fn cylinder_in_tube(e: f64) -> Problem {
-    let mut items = common::CYLINDER_BALLOON.to_vec();
-    let e = format!("site.wall.E={e}");
-    items.extend_from_slice(&[
-        "balloon.start_radius=0",
-        "site.tube.inner_diameter=21",
-        "site.tube.length=70",
-        "site.tube.n_radial=1",
-        "site.tube.n_around=48",
-        "site.tube.n_along=14",
-        "site.contact.penetration_tol=1e-6",
-        "inflation.increments=4",
-        "output.vtk_every=0",
-        &e,
-    ]);
-    let base = common::problem("ptsx405_tube28.toml", &common::sets(&items));
-    let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
-    let mut problem = base;
-    problem.inflation.v0_ml = v_ref;
-    problem.inflation.v_end_ml = v_ref + 2.71;
-    problem
+    common::cylinder_in_tube(&[&format!("site.wall.E={e}")])
 }
 
 /// The study's test 3 on the coarse mesh of notes/test3.md (balloon 32 × 3 mm folded in
@@ -60,16 +40,26 @@ fn coarse_test3(e: f64) -> Problem {
     common::problem("ptsx405_tube28.toml", &common::sets(&items))
 }
 
-fn cold(problem: &Problem) -> Curve {
-    common::solve(problem).1
-}
-
-fn warm(problem: &Problem, from: &Problem, curve: &Curve) -> Curve {
-    let start = WarmStart::from_curve(curve, from.inflation.v0_ml, from.inflation.grid_step_ml()).unwrap();
-    let model = Model::from_problem(problem).unwrap();
-    let solved = solve_implicit_warm(&model, &ImplicitSettings::from_problem(problem), &start, &mut |_| {});
-    assert!(solved.failure.is_none(), "{:?}", solved.failure);
-    solved
+/// Cold solves at `at` and `near`, and a warm one at `near` from `at`'s curve: the cold
+/// and warm curves at `near`, and their largest differences on the grid (mmHg, mm).
+fn cold_and_warm(name: &str, at: &Problem, near: &Problem) -> (Curve, Curve, (f64, f64)) {
+    let first = common::solve(at).1;
+    let reference = common::solve(near).1;
+    let start = WarmStart::from_curve(&first, at.inflation.v0_ml, at.inflation.grid_step_ml()).unwrap();
+    let model = Model::from_problem(near).unwrap();
+    let warmed = solve_implicit_warm(&model, &ImplicitSettings::from_problem(near), &start, &mut |_| {});
+    assert!(warmed.failure.is_none(), "{:?}", warmed.failure);
+    eprintln!(
+        "{name}: cold {} Newton iterations ({:.1} s), warm {} ({:.1} s), warm failures {}",
+        reference.stats.newton_iterations,
+        reference.stats.wall_s,
+        warmed.stats.newton_iterations,
+        warmed.stats.wall_s,
+        warmed.stats.warm_failures
+    );
+    assert_eq!(warmed.stats.warm_failures, 0);
+    let largest = differences_on_grid(near, &reference, &warmed);
+    (reference, warmed, largest)
 }
 
 /// Largest differences of pressure (mmHg) and diameter (mm) between the cold and the
@@ -102,26 +92,17 @@ fn differences_on_grid(problem: &Problem, cold: &Curve, warm: &Curve) -> (f64, f
 #[test]
 fn warm_start_reproduces_the_cold_curve_of_a_cylinder_in_a_tube() {
     let (at, near) = (cylinder_in_tube(0.55), cylinder_in_tube(0.605));
-    let first = cold(&at);
-    let reference = cold(&near);
-    let warmed = warm(&near, &at, &first);
-    eprintln!(
-        "cylinder in tube, E 0.55 → 0.605: cold {} Newton iterations ({:.2} s), warm {} ({:.2} s), warm failures {}",
-        reference.stats.newton_iterations,
-        reference.stats.wall_s,
-        warmed.stats.newton_iterations,
-        warmed.stats.wall_s,
-        warmed.stats.warm_failures
-    );
+    let (reference, warmed, (dp, dd)) = cold_and_warm("cylinder in tube, E 0.55 → 0.605", &at, &near);
     // The augmented Lagrangian stops once no node penetrates by more than the tolerance
     // (1e-6 mm here), so the pressed nodes' positions are defined to about that, and the
     // two paths' diameters may differ by a few of it, and the pressures by the wall's
     // and membrane's stiffness times that (measured 2.0e-6 mm and 2.8e-4 mmHg at 450
     // mmHg, 6e-7 relative): bounds 1e-5 mm and 1e-5 of the end pressure.
-    let (dp, dd) = differences_on_grid(&near, &reference, &warmed);
     let p_end = reference.points.last().unwrap().pressure_mmhg;
-    assert!(dp <= 1e-5 * p_end && dd <= 1e-5, "Δp {dp} mmHg (end {p_end}), Δd {dd} mm");
-    assert_eq!(warmed.stats.warm_failures, 0);
+    assert!(
+        dp <= 1e-5 * p_end && dd <= 1e-5,
+        "Δp {dp} mmHg (end {p_end}), Δd {dd} mm"
+    );
     // Measured 15 against 30 iterations.
     assert!(warmed.stats.newton_iterations < reference.stats.newton_iterations);
 }
@@ -132,25 +113,13 @@ fn warm_start_reproduces_the_cold_curve_of_a_cylinder_in_a_tube() {
 #[ignore]
 fn warm_start_reproduces_the_cold_curve_of_coarse_test_3() {
     let (at, near) = (coarse_test3(0.55), coarse_test3(0.605));
-    let first = cold(&at);
-    let reference = cold(&near);
-    let warmed = warm(&near, &at, &first);
-    eprintln!(
-        "coarse test 3, E 0.55 → 0.605: cold {} Newton iterations ({:.1} s), warm {} ({:.1} s), warm failures {}",
-        reference.stats.newton_iterations,
-        reference.stats.wall_s,
-        warmed.stats.newton_iterations,
-        warmed.stats.wall_s,
-        warmed.stats.warm_failures
-    );
+    let (reference, warmed, (dp, dd)) = cold_and_warm("coarse test 3, E 0.55 → 0.605", &at, &near);
     // The slack and wrinkled parts of the folded balloon have near-zero-energy modes
     // (only the shift floor, in the matrix, acts on them), so where in them a state
     // settles depends on the path at a level far above the tolerances: measured 0.010
     // mmHg and 6.0e-4 mm at most. Bounds 0.05 mmHg and 0.003 mm, 5 % and 1.5 % of the
     // recordings' noise (1 mmHg, 0.2 mm), which is what a fit resolves.
-    let (dp, dd) = differences_on_grid(&near, &reference, &warmed);
     assert!(dp <= 0.05 && dd <= 0.003, "Δp {dp} mmHg, Δd {dd} mm");
-    assert_eq!(warmed.stats.warm_failures, 0);
     // Measured 88 against 271 iterations (17.0 s against 64.7 s).
     assert!(2 * warmed.stats.newton_iterations < reference.stats.newton_iterations);
 }

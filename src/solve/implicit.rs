@@ -15,6 +15,8 @@
 //!
 //! Increments start from a secant predictor in (u, p); a failed increment is halved,
 //! and a run that cannot go on returns the converged part of the curve with a reason.
+//! The stages of a solve (seating, unfolding, volume control) and warm starts from a
+//! nearby converged curve are in `driver`; this module holds the Newton iterations.
 
 mod driver;
 pub use driver::{solve_implicit, solve_implicit_warm, WarmStart};

@@ -99,8 +99,8 @@ pub struct SolveStats {
     pub reuse_failures: usize,
     /// Increments solved by pressure steps after the bordered Newton failed.
     pub pressure_driven_increments: usize,
-    /// Warm-started solves: grid points whose warm start failed (the solve went on cold
-    /// from there; at most one per solve).
+    /// Warm-started solves: warm stages that failed, the seating (then seated from the
+    /// start state) or a grid point (the solve went on cold from there).
     pub warm_failures: usize,
     pub wall_s: f64,
     pub assembly_s: f64,

@@ -43,3 +43,30 @@ pub const CYLINDER_BALLOON: [&str; 12] = [
     "balloon.ends=axial",
     "balloon.thickness=0.05",
 ];
+
+/// The contact tests' set-up (tests/balloon_wall_contact.rs): the `CYLINDER_BALLOON`
+/// inside a hex8 tube of 21 mm inner diameter, 1.2 mm wall, 70 mm long, 48 around, filled
+/// 2.71 ml from its reference volume in 4 increments; `extra` overrides on top.
+pub fn cylinder_in_tube(extra: &[&str]) -> Problem {
+    let mut items = CYLINDER_BALLOON.to_vec();
+    items.extend_from_slice(&[
+        "balloon.start_radius=0",
+        "site.tube.inner_diameter=21",
+        "site.tube.length=70",
+        "site.tube.n_radial=1",
+        "site.tube.n_around=48",
+        "site.tube.n_along=14",
+        "site.contact.penetration_tol=1e-6",
+        "inflation.increments=4",
+        "output.vtk_every=0",
+    ]);
+    items.extend_from_slice(extra);
+    let base = problem("ptsx405_tube28.toml", &sets(&items));
+    let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
+    let mut problem = base;
+    problem.inflation.v0_ml = v_ref;
+    // 2.71 ml delivered: hoop stretch 1.07, 0.2 mm beyond first contact at 1.05. (With
+    // 2.765 ml the fifth increment does not converge: notes/status.md.)
+    problem.inflation.v_end_ml = v_ref + 2.71;
+    problem
+}

@@ -105,12 +105,26 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
     let mut state = state_from_positions(model, &model.start, 0.0);
     let mut v_first = model.v_start;
     if settings.seat_pressure_mmhg > 0.0 {
+        let p_seat = mmhg_to_mpa(settings.seat_pressure_mmhg);
+        let mut seated = Err(IncrementError::NoConvergence);
         if let Some(w) = warm {
-            state = state_from_positions(model, &w.seated.positions, 0.0);
+            let unseated = newton.contact_multipliers();
+            state = state_from_positions(model, &w.seated.positions, p_seat);
             set_forces(&mut newton, &w.seated);
+            seated = newton.solve_at_pressure(&mut state, settings);
+            // The seated state sits in the fold's nearly flat valley; from another point
+            // of it the descent can stall on a kink of the relaxed energy (measured: a
+            // residual floor of 2e-7 relative, outside the stall band). Seat cold then.
+            if matches!(seated, Err(IncrementError::NoConvergence | IncrementError::NonFinite)) {
+                newton.stats.warm_failures += 1;
+                newton.set_contact_multipliers(unseated);
+            }
         }
-        state.pressure = mmhg_to_mpa(settings.seat_pressure_mmhg);
-        if let Err(error) = newton.solve_at_pressure(&mut state, settings) {
+        if matches!(seated, Err(IncrementError::NoConvergence | IncrementError::NonFinite)) {
+            state = state_from_positions(model, &model.start, p_seat);
+            seated = newton.solve_at_pressure(&mut state, settings);
+        }
+        if let Err(error) = seated {
             return seating_failed(newton, start, error, settings);
         }
         v_first = newton.assembled.volume;
