@@ -20,7 +20,9 @@
 //! core (each modulus's first seeds before further seeds); every fit is logged on
 //! stderr as it ends, the table is printed at the end. `SIZING_E`, `SIZING_V0_E`,
 //! `SIZING_GRID_E` choose the moduli of each row; `SIZING_CACHE=DIR` keeps the
-//! recordings there and reuses them (no truth solve) on the next run. Run:
+//! recordings there and reuses them (no truth solve) on the next run; `SIZING_FIRST_SEED`
+//! skips the seeds below it. Each fit's trial solves are warm-started from its last
+//! converged one (`solver.warm_start`, notes/decisions.md). Run:
 //! `SIZING_SEEDS=3 cargo run --release --example identify_tube28`.
 
 use rayon::prelude::*;
@@ -243,8 +245,10 @@ fn main() {
     let cache = std::env::var("SIZING_CACHE").ok().map(PathBuf::from);
     let wanted = |name: &str| rows.split(',').any(|r| r.trim() == name);
     // Jobs in the order they run: every modulus's first seeds before more seeds of one.
+    // `SIZING_FIRST_SEED` skips the seeds below it (to finish an interrupted table).
+    let first_seed = env_usize("SIZING_FIRST_SEED", 0);
     let mut jobs = Vec::new();
-    for seed in 0..seeds.max(v0_seeds).max(grid_seeds) {
+    for seed in first_seed..seeds.max(v0_seeds).max(grid_seeds) {
         for (e, &e_true) in moduli.iter().enumerate() {
             let runs = [
                 (Method::Gradient, seed < seeds),
