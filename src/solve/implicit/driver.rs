@@ -106,6 +106,11 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
     let mut v_first = model.v_start;
     if settings.seat_pressure_mmhg > 0.0 {
         let p_seat = mmhg_to_mpa(settings.seat_pressure_mmhg);
+        // A time limit ends the run; a stall or a non-finite state from the warm start
+        // is retried from the start state.
+        let retry = |r: &Result<usize, IncrementError>| {
+            matches!(r, Err(IncrementError::NoConvergence | IncrementError::NonFinite))
+        };
         let mut seated = Err(IncrementError::NoConvergence);
         if let Some(w) = warm {
             let unseated = newton.contact_multipliers();
@@ -115,12 +120,12 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
             // The seated state sits in the fold's nearly flat valley; from another point
             // of it the descent can stall on a kink of the relaxed energy (measured: a
             // residual floor of 2e-7 relative, outside the stall band). Seat cold then.
-            if matches!(seated, Err(IncrementError::NoConvergence | IncrementError::NonFinite)) {
+            if retry(&seated) {
                 newton.stats.warm_failures += 1;
                 newton.set_contact_multipliers(unseated);
             }
         }
-        if matches!(seated, Err(IncrementError::NoConvergence | IncrementError::NonFinite)) {
+        if retry(&seated) {
             state = state_from_positions(model, &model.start, p_seat);
             seated = newton.solve_at_pressure(&mut state, settings);
         }
@@ -173,7 +178,7 @@ struct Resume {
 }
 
 fn set_forces(newton: &mut Newton, point: &WarmPoint) {
-    let expected = newton.contact_multipliers().map(|m| m.len());
+    let expected = newton.assembler.contact.as_ref().map(|c| c.multipliers.len());
     if point.forces.as_ref().map(|f| f.len()) == expected {
         newton.set_contact_multipliers(point.forces.clone());
     }
