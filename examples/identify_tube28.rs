@@ -50,26 +50,12 @@ const V0_TRUE: f64 = 36.44;
 const CONTROL_RATIO: f64 = 1.25;
 const WALL_MM: f64 = 1.2;
 
-/// The coarse test-3 problem with `extra` overrides.
+/// The coarse test-3 problem (problems/ptsx405_tube28_coarse.toml) with `extra` overrides.
 fn tube28(extra: &[String]) -> Problem {
-    let mut sets: Vec<String> = [
-        "balloon.n_around=32",
-        "balloon.element_length=3",
-        "site.tube.n_around=32",
-        "site.tube.n_along=30",
-        "site.tube.n_radial=1",
-        "inflation.seat_pressure_mmhg=1",
-        "solver.max_newton=15",
-        "output.vtk_every=0",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    sets.extend_from_slice(extra);
     Problem::from_toml(
-        include_str!("../problems/ptsx405_tube28.toml"),
-        "ptsx405_tube28.toml",
-        &sets,
+        include_str!("../problems/ptsx405_tube28_coarse.toml"),
+        "ptsx405_tube28_coarse.toml",
+        extra,
     )
     .unwrap()
 }

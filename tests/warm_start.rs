@@ -22,22 +22,11 @@ fn cylinder_in_tube(e: f64) -> Problem {
     common::cylinder_in_tube(&[&format!("site.wall.E={e}")])
 }
 
-/// The study's test 3 on the coarse mesh of notes/test3.md (balloon 32 × 3 mm folded in
-/// the 28 mm tube, 32 × 30 × 1 hexes, seated at 1 mmHg), at wall modulus `e` MPa.
+/// The study's test 3 on the coarse mesh (problems/ptsx405_tube28_coarse.toml: balloon
+/// 32 × 3 mm folded in the 28 mm tube, 32 × 30 × 1 hexes, seated at 1 mmHg), at wall
+/// modulus `e` MPa.
 fn coarse_test3(e: f64) -> Problem {
-    let e = format!("site.wall.E={e}");
-    let items = [
-        "balloon.n_around=32",
-        "balloon.element_length=3",
-        "site.tube.n_around=32",
-        "site.tube.n_along=30",
-        "site.tube.n_radial=1",
-        "inflation.seat_pressure_mmhg=1",
-        "solver.max_newton=15",
-        "output.vtk_every=0",
-        &e,
-    ];
-    common::problem("ptsx405_tube28.toml", &common::sets(&items))
+    common::problem("ptsx405_tube28_coarse.toml", &[format!("site.wall.E={e}")])
 }
 
 /// Cold solves at `at` and `near`, and a warm one at `near` from `at`'s curve: the cold

@@ -1,20 +1,14 @@
 //! Identification of parameters (by path) from a recording: Gauss–Newton with a
-//! Levenberg–Marquardt trust region on log-parameters, intervals from the Gauss–Newton
-//! Hessian, profile-likelihood intervals (`profile`), the fit mesh's discretisation error
-//! as a model-error covariance (`discretisation`), correlations and identifiability
-//! warnings, the site's pressure–diameter band (`band`); and the study's grid search as
-//! the baseline.
+//! Levenberg–Marquardt trust region on log-parameters (`levenberg`), intervals from the
+//! Gauss–Newton Hessian, profile-likelihood intervals (`profile`), the fit mesh's
+//! discretisation error as a model-error covariance (`discretisation`), correlations and
+//! identifiability warnings, the site's pressure–diameter band (`band`); and the study's
+//! grid search as the baseline.
 //!
-//! Parameters φ_j = ln θ_j (θ > 0), except `inflation.v0_ml` (additive, φ = V0). With
-//! weighted residuals r(φ) and Jacobian J (exact sensitivities, `sensitivity`), each
-//! iteration solves (JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr, accepts δ when ½|r|² decreases (μ /= 3)
-//! and otherwise raises μ ×10 — one forward solve per trial. It stops, without trying the
-//! step, when the Gauss–Newton step's predicted decrease Δ is below ε² ½|r|² k/(n − k)
-//! (k parameters, n residuals; ε = `RELATIVE_OFFSET`): Bates and Watts' relative offset
-//! √(Δ/k) / √(½|r|²/(n − k)) < ε, i.e. the point lies within ε of the confidence
-//! region's radius from the least-squares optimum, so another solve could not move the
-//! estimate by a fraction of its interval that matters. It also stops after an accepted
-//! step below 1e-6 in φ.
+//! Parameters φ_j = ln θ_j (θ > 0), except `inflation.v0_ml` (additive, φ = V0); the
+//! residuals are weighted, r = (model − recording)/σ, with the Jacobian J from the exact
+//! sensitivities (`sensitivity`). Each trial of the fit is one forward solve
+//! (`Evaluator`), warm-started from the last converged one.
 //! Covariance from the noise: C_n = s² (JᵀJ)⁻¹ with s² = |r|²/(n − k) (the residual
 //! scale; with the noise levels right s² ≈ 1). With the mesh control on, the reported
 //! covariance is C = C_n + C_m (C_m from `discretisation`). 95 % interval: φ ± 1.96 √C_jj,
@@ -26,6 +20,7 @@
 use super::band::{pressure_diameter_band, PdBandPoint};
 use super::compare::{compare, Comparison, ModelCurve, Noise};
 use super::discretisation::{model_error, ModelError};
+use super::levenberg::{half_chi2, jacobian_phi, levenberg_marquardt, FitPoint, Trials};
 use super::profile::{profile_interval, ProfileSide};
 use super::recording::Recording;
 use super::sensitivity::{curve_sensitivities, SensitivityError};
@@ -42,11 +37,7 @@ pub(crate) const Z95: f64 = 1.959964;
 /// Profile and Gauss–Newton intervals differing by more than this fraction of the
 /// Gauss–Newton width (at either end) flag the parameter as nonlinear.
 pub const NONLINEAR_FRACTION: f64 = 0.10;
-/// Bates and Watts' relative offset at which the fit counts as converged: 1 % of the
-/// noise confidence radius (they propose 0.1 % for reporting to many digits; here the
-/// reported intervals are wider than the noise's and quoted to 3–4 digits, and each
-/// further step costs a forward solve).
-pub const RELATIVE_OFFSET: f64 = 0.01;
+pub use super::levenberg::{RELATIVE_OFFSET, RELATIVE_OFFSET_REJECTED};
 
 #[derive(Debug, thiserror::Error)]
 pub enum IdentifyError {
@@ -277,6 +268,29 @@ impl<'a> Evaluator<'a> {
     }
 }
 
+impl FitPoint for Evaluation {
+    fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+    fn residuals(&self) -> &[f64] {
+        &self.comparison.residuals
+    }
+    fn jacobian_theta(&self) -> &[Vec<f64>] {
+        &self.comparison.jacobian
+    }
+}
+
+/// A fit's trial: a forward solve with sensitivities; a failed solve is a rejected trial.
+impl Trials for Evaluator<'_> {
+    type Point = Evaluation;
+    fn paths(&self) -> &[String] {
+        &self.paths
+    }
+    fn trial(&mut self, theta: &[f64]) -> Option<Evaluation> {
+        self.evaluate(theta, true).ok()
+    }
+}
+
 pub(crate) fn to_phi(paths: &[String], theta: &[f64]) -> Result<Vec<f64>, IdentifyError> {
     paths
         .iter()
@@ -313,105 +327,9 @@ pub(crate) fn dtheta_dphi(paths: &[String], theta: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Jacobian with respect to φ.
-pub(crate) fn jacobian_phi(paths: &[String], eval: &Evaluation) -> DMatrix<f64> {
-    let c = &eval.comparison;
-    let scale = dtheta_dphi(paths, &eval.theta);
-    DMatrix::from_fn(c.residuals.len(), paths.len(), |i, j| c.jacobian[i][j] * scale[j])
-}
-
 /// ½|r|².
 pub(crate) fn cost(eval: &Evaluation) -> f64 {
-    0.5 * eval.comparison.residuals.iter().map(|r| r * r).sum::<f64>()
-}
-
-enum Step {
-    Accepted {
-        eval: Box<Evaluation>,
-        phi: Vec<f64>,
-        small: bool,
-    },
-    Stop,
-}
-
-/// One Levenberg–Marquardt iteration over the parameters `free`: trials with rising
-/// damping until one lowers the cost (a trial whose forward solve fails is rejected).
-/// A step predicted to gain less than `enough` (in ½χ²) is not tried at all.
-fn lm_step(ev: &mut Evaluator, phi: &[f64], free: &[usize], best: &Evaluation, mu: &mut f64, enough: f64) -> Step {
-    let j = jacobian_phi(&ev.paths, best).select_columns(free);
-    let r = DVector::from_column_slice(&best.comparison.residuals);
-    let jtj = j.transpose() * &j;
-    let g = j.transpose() * &r;
-    let f0 = cost(best);
-    let (n, k) = (r.len() as f64, free.len() as f64);
-    // The relative offset is measured by the undamped Gauss–Newton step's gain.
-    let gauss_newton_gain = jtj.clone().cholesky().map(|c| 0.5 * g.dot(&c.solve(&g)));
-    if gauss_newton_gain.is_some_and(|gain| gain < RELATIVE_OFFSET.powi(2) * f0 * k / (n - k).max(1.0)) {
-        return Step::Stop;
-    }
-    while *mu < 1e8 {
-        let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| *mu * d.max(1e-12)));
-        let Some(step) = damped.cholesky().map(|c| c.solve(&(-&g))) else {
-            *mu *= 10.0;
-            continue;
-        };
-        let predicted = -(g.dot(&step) + 0.5 * (&jtj * &step).dot(&step));
-        if predicted < enough {
-            return Step::Stop;
-        }
-        let mut trial_phi = phi.to_vec();
-        for (&i, s) in free.iter().zip(step.iter()) {
-            trial_phi[i] += s;
-        }
-        let small = step.amax() < 1e-6;
-        let theta = to_theta(&ev.paths, &trial_phi);
-        match ev.evaluate(&theta, true) {
-            Ok(trial) if cost(&trial) < f0 => {
-                *mu = (*mu / 3.0).max(1e-9);
-                return Step::Accepted {
-                    eval: Box::new(trial),
-                    phi: trial_phi,
-                    small,
-                };
-            }
-            _ if small => return Step::Stop,
-            _ => *mu *= 10.0,
-        }
-    }
-    Step::Stop
-}
-
-/// Levenberg–Marquardt over the parameters `free` (indices into the paths), the others
-/// held at their values in `phi`; `first` is the evaluation at `phi`; steps predicted to
-/// gain less than `enough` in ½χ² are not taken (0: converge fully). Returns the best
-/// evaluation, its φ and the number of iterations.
-pub(crate) fn levenberg_marquardt(
-    ev: &mut Evaluator,
-    mut phi: Vec<f64>,
-    free: &[usize],
-    first: Evaluation,
-    enough: f64,
-) -> (Evaluation, Vec<f64>, usize) {
-    let mut best = first;
-    let mut mu = 1e-3;
-    let mut iterations = 0;
-    if free.is_empty() {
-        return (best, phi, 0);
-    }
-    for _ in 0..25 {
-        iterations += 1;
-        match lm_step(ev, &phi, free, &best, &mut mu, enough) {
-            Step::Accepted { eval, phi: p, small } => {
-                best = *eval;
-                phi = p;
-                if small {
-                    break;
-                }
-            }
-            Step::Stop => break,
-        }
-    }
-    (best, phi, iterations)
+    half_chi2(&eval.comparison.residuals)
 }
 
 fn check_start(paths: &[String], start: &[f64]) -> Result<(), IdentifyError> {

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod discretisation;
 pub mod identify;
 pub mod laplace;
+pub mod levenberg;
 pub use crate::solve::minres;
 pub mod observation;
 pub mod profile;

@@ -21,7 +21,8 @@
 //! sensitivities). A side that does not close (the profile stays below 3.841, or a
 //! forward solve fails) has no bound and a note.
 
-use super::identify::{cost, levenberg_marquardt, to_theta, Evaluator, Optimum};
+use super::identify::{cost, to_theta, Evaluator, Optimum};
+use super::levenberg::levenberg_marquardt;
 
 /// χ²₁(0.95).
 pub const CHI2_1_95: f64 = 3.841_458_820_694_124;

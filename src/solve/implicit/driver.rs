@@ -162,7 +162,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
             None => return driver.finish(),
         }
     }
-    if from.delivered == 0.0 && settings.seat_pressure_mmhg > 0.0 {
+    if from.at_start() && settings.seat_pressure_mmhg > 0.0 {
         from.delivered = driver.unfold_by_pressure(&mut state);
     }
     driver.volume_control(&mut state, from, progress);
@@ -175,6 +175,14 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
 struct Resume {
     delivered: f64,
     previous: Option<(State, f64)>,
+}
+
+impl Resume {
+    /// No volume-controlled point yet: no warm one was taken, so the fold still has to
+    /// be unfolded.
+    fn at_start(&self) -> bool {
+        self.previous.is_none()
+    }
 }
 
 fn set_forces(newton: &mut Newton, point: &WarmPoint) {
@@ -429,6 +437,7 @@ impl Driver<'_, '_> {
                         let volume_ml = self.newton.model.v0_ml + mm3_to_ml(delivered + this_step);
                         self.curve.failure = Some(match error {
                             IncrementError::NonFinite => Failure::NonFinite { volume_ml },
+                            // Returned by the arm above; kept so that the match is total.
                             IncrementError::TimeLimit => Failure::TimeLimit {
                                 volume_ml,
                                 wall_s: self.start.elapsed().as_secs_f64(),

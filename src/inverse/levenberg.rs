@@ -1,0 +1,160 @@
+//! Levenberg–Marquardt on the fit's parameters φ (ln θ, or V0 as it is), written out
+//! because each trial costs a forward solve.
+//!
+//! With weighted residuals r(φ) and Jacobian J, each iteration solves
+//! (JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr and accepts δ when ½|r|² decreases (μ /= 3); otherwise it
+//! raises μ ×10 and tries again. It stops, without trying the step, when the undamped
+//! Gauss–Newton step's predicted decrease Δ is below ε² ½|r|² k/(n − k) (k parameters,
+//! n residuals; ε = `RELATIVE_OFFSET`): Bates and Watts' relative offset
+//! √(Δ/k) / √(½|r|²/(n − k)) < ε. With C_n = s² (JᵀJ)⁻¹ and s² = |r|²/(n − k), Δ equals
+//! ½ s² |δ/σ|² for one parameter, so ε bounds the step that is left in units of the
+//! estimate's noise standard deviation: another solve could not move the estimate by a
+//! fraction of its interval that matters.
+//!
+//! After a rejected trial the looser ε_r = `RELATIVE_OFFSET_REJECTED` applies: a step that
+//! the model predicted to gain and that lost says the forward model's own jitter between
+//! solves (the fold's path, ~0.01 in ½χ² on test 3) is as large as what is left to gain,
+//! and further trials with more damping only chase it. It also stops after an accepted
+//! step below 1e-6 in φ, and after 25 iterations.
+//!
+//! argmin 0.11's trust-region solver never reports convergence (its `terminate` is
+//! always "not terminated"), so every extra iteration would cost a forward solve; hence
+//! this loop (notes/decisions.md, "Identification loop written out").
+
+use super::identify::{dtheta_dphi, to_theta};
+use nalgebra::{DMatrix, DVector};
+
+/// Bates and Watts' relative offset at which the fit counts as converged: 1 % of the
+/// noise confidence radius (they propose 0.1 % for reporting to many digits; here the
+/// reported intervals are wider than the noise's and quoted to 3–4 digits, and each
+/// further step costs a forward solve).
+pub const RELATIVE_OFFSET: f64 = 0.01;
+/// The relative offset that ends the fit after a rejected trial: the step left is then
+/// below 0.1 σ (a twentieth of the noise interval's half-width, less of the widened
+/// one's). Seed 3007 of the test-3 table took 12 fit solves chasing 0.01 in ½χ² at
+/// offsets below 0.1 (notes/identification.md).
+pub const RELATIVE_OFFSET_REJECTED: f64 = 0.1;
+
+/// What the loop reads of a solved trial: where it is, its weighted residuals, and their
+/// derivatives ∂r_i/∂θ_j (rows as residuals).
+pub(crate) trait FitPoint {
+    fn theta(&self) -> &[f64];
+    fn residuals(&self) -> &[f64];
+    fn jacobian_theta(&self) -> &[Vec<f64>];
+}
+
+/// The trials of a fit: the parameter paths and a solve at θ (None when it failed).
+pub(crate) trait Trials {
+    type Point: FitPoint;
+    fn paths(&self) -> &[String];
+    fn trial(&mut self, theta: &[f64]) -> Option<Self::Point>;
+}
+
+/// ½|r|².
+pub(crate) fn half_chi2(residuals: &[f64]) -> f64 {
+    0.5 * residuals.iter().map(|r| r * r).sum::<f64>()
+}
+
+/// Jacobian with respect to φ.
+pub(crate) fn jacobian_phi<P: FitPoint>(paths: &[String], point: &P) -> DMatrix<f64> {
+    let (r, jac) = (point.residuals(), point.jacobian_theta());
+    let scale = dtheta_dphi(paths, point.theta());
+    DMatrix::from_fn(r.len(), paths.len(), |i, j| jac[i][j] * scale[j])
+}
+
+enum Step<P> {
+    Accepted { point: Box<P>, phi: Vec<f64>, small: bool },
+    Stop,
+}
+
+/// One Levenberg–Marquardt iteration over the parameters `free`: trials with rising
+/// damping until one lowers the cost (a trial whose forward solve fails is rejected).
+/// A step predicted to gain less than `enough` (in ½χ²) is not tried at all.
+fn lm_step<T: Trials>(
+    trials: &mut T,
+    phi: &[f64],
+    free: &[usize],
+    best: &T::Point,
+    mu: &mut f64,
+    enough: f64,
+) -> Step<T::Point> {
+    let j = jacobian_phi(trials.paths(), best).select_columns(free);
+    let r = DVector::from_column_slice(best.residuals());
+    let jtj = j.transpose() * &j;
+    let g = j.transpose() * &r;
+    let f0 = half_chi2(best.residuals());
+    let (n, k) = (r.len() as f64, free.len() as f64);
+    // The relative offset is measured by the undamped Gauss–Newton step's gain.
+    let gauss_newton_gain = jtj.clone().cholesky().map(|c| 0.5 * g.dot(&c.solve(&g)));
+    let within_offset =
+        |offset: f64| gauss_newton_gain.is_some_and(|gain| gain < offset.powi(2) * f0 * k / (n - k).max(1.0));
+    if within_offset(RELATIVE_OFFSET) {
+        return Step::Stop;
+    }
+    while *mu < 1e8 {
+        let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| *mu * d.max(1e-12)));
+        let Some(step) = damped.cholesky().map(|c| c.solve(&(-&g))) else {
+            *mu *= 10.0;
+            continue;
+        };
+        let predicted = -(g.dot(&step) + 0.5 * (&jtj * &step).dot(&step));
+        if predicted < enough {
+            return Step::Stop;
+        }
+        let mut trial_phi = phi.to_vec();
+        for (&i, s) in free.iter().zip(step.iter()) {
+            trial_phi[i] += s;
+        }
+        let small = step.amax() < 1e-6;
+        let theta = to_theta(trials.paths(), &trial_phi);
+        match trials.trial(&theta) {
+            Some(trial) if half_chi2(trial.residuals()) < f0 => {
+                *mu = (*mu / 3.0).max(1e-9);
+                return Step::Accepted {
+                    point: Box::new(trial),
+                    phi: trial_phi,
+                    small,
+                };
+            }
+            _ if small || within_offset(RELATIVE_OFFSET_REJECTED) => return Step::Stop,
+            _ => *mu *= 10.0,
+        }
+    }
+    Step::Stop
+}
+
+/// Levenberg–Marquardt over the parameters `free` (indices into the paths), the others
+/// held at their values in `phi`; `first` is the trial at `phi`; steps predicted to
+/// gain less than `enough` in ½χ² are not taken (0: converge fully). Returns the best
+/// point, its φ and the number of iterations.
+pub(crate) fn levenberg_marquardt<T: Trials>(
+    trials: &mut T,
+    mut phi: Vec<f64>,
+    free: &[usize],
+    first: T::Point,
+    enough: f64,
+) -> (T::Point, Vec<f64>, usize) {
+    let mut best = first;
+    let mut mu = 1e-3;
+    let mut iterations = 0;
+    if free.is_empty() {
+        return (best, phi, 0);
+    }
+    for _ in 0..25 {
+        iterations += 1;
+        match lm_step(trials, &phi, free, &best, &mut mu, enough) {
+            Step::Accepted { point, phi: p, small } => {
+                best = *point;
+                phi = p;
+                if small {
+                    break;
+                }
+            }
+            Step::Stop => break,
+        }
+    }
+    (best, phi, iterations)
+}
+
+#[cfg(test)]
+mod tests;

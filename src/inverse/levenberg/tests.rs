@@ -1,0 +1,178 @@
+//! The loop on a straight-line model y = θ x with a closed-form least-squares optimum
+//! θ̂ = Σxy/Σx², so where it stops can be measured in units of the estimate's standard
+//! deviation σ_φ = σ_θ/θ̂. The model can jitter between trials in a way its Jacobian
+//! does not see, as the fold's path jitters test 3's curves: each trial's residuals are
+//! the line's at θ − a u(θ) σ_θ (u in [−1, 1], changing wholly between neighbouring θ),
+//! so every trial sees the optimum moved by up to a σ, and one more residual adds up to
+//! J to ½χ². It can also fail chosen trials, as a forward solve can.
+
+use super::*;
+
+const N: usize = 50;
+const SIGMA: f64 = 0.1;
+const THETA_TRUE: f64 = 2.0;
+
+struct Line {
+    paths: Vec<String>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    /// Largest move of the optimum a trial sees, in σ (a).
+    shift: f64,
+    /// Largest jitter added to ½χ² (J).
+    cost_jitter: f64,
+    /// Trials (counted from 0, the start's solve included) that fail.
+    failing: Vec<usize>,
+    solves: usize,
+}
+
+struct LinePoint {
+    theta: Vec<f64>,
+    residuals: Vec<f64>,
+    jacobian: Vec<Vec<f64>>,
+}
+
+impl FitPoint for LinePoint {
+    fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+    fn residuals(&self) -> &[f64] {
+        &self.residuals
+    }
+    fn jacobian_theta(&self) -> &[Vec<f64>] {
+        &self.jacobian
+    }
+}
+
+/// A number in [0, 1) that changes wholly between θ values one ulp apart.
+fn hash01(theta: f64, salt: u64) -> f64 {
+    let mut h = (theta.to_bits() ^ salt).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    h ^= h >> 31;
+    h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h ^= h >> 29;
+    (h >> 11) as f64 / (1u64 << 53) as f64
+}
+
+impl Line {
+    fn new(shift: f64, cost_jitter: f64, failing: &[usize]) -> Line {
+        let x: Vec<f64> = (0..N).map(|i| 1.0 + i as f64 / 10.0).collect();
+        // A fixed noise pattern of about unit variance.
+        let y = x
+            .iter()
+            .enumerate()
+            .map(|(i, xi)| THETA_TRUE * xi + SIGMA * 2f64.sqrt() * (2.3 * i as f64 + 0.4).sin())
+            .collect();
+        Line {
+            paths: vec!["site.wall.E".into()],
+            x,
+            y,
+            shift,
+            cost_jitter,
+            failing: failing.to_vec(),
+            solves: 0,
+        }
+    }
+
+    fn optimum(&self) -> f64 {
+        let xy: f64 = self.x.iter().zip(&self.y).map(|(x, y)| x * y).sum();
+        xy / self.x.iter().map(|x| x * x).sum::<f64>()
+    }
+
+    /// σ_φ at the optimum: s² (JᵀJ)⁻¹ in φ = ln θ, s² = |r|²/(n − 1) without the jitter.
+    fn sigma_phi(&self) -> f64 {
+        let t = self.optimum();
+        let r2: f64 = self
+            .x
+            .iter()
+            .zip(&self.y)
+            .map(|(x, y)| ((t * x - y) / SIGMA).powi(2))
+            .sum();
+        let jtj: f64 = self.x.iter().map(|x| (t * x / SIGMA).powi(2)).sum();
+        (r2 / (N - 1) as f64 / jtj).sqrt()
+    }
+
+    /// Residuals of the line at the jittered θ, plus one that carries the cost jitter;
+    /// the Jacobian is the smooth line's.
+    fn point(&self, theta: f64) -> LinePoint {
+        let sigma_theta = SIGMA / self.x.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let seen = theta - self.shift * (2.0 * hash01(theta, 1) - 1.0) * sigma_theta;
+        let mut residuals: Vec<f64> = self
+            .x
+            .iter()
+            .zip(&self.y)
+            .map(|(x, y)| (seen * x - y) / SIGMA)
+            .collect();
+        let mut jacobian: Vec<Vec<f64>> = self.x.iter().map(|x| vec![x / SIGMA]).collect();
+        residuals.push((2.0 * self.cost_jitter * hash01(theta, 2)).sqrt());
+        jacobian.push(vec![0.0]);
+        LinePoint {
+            theta: vec![theta],
+            residuals,
+            jacobian,
+        }
+    }
+}
+
+impl Trials for Line {
+    type Point = LinePoint;
+    fn paths(&self) -> &[String] {
+        &self.paths
+    }
+    fn trial(&mut self, theta: &[f64]) -> Option<LinePoint> {
+        self.solves += 1;
+        (!self.failing.contains(&(self.solves - 1))).then(|| self.point(theta[0]))
+    }
+}
+
+/// Fits from θ0 = 0.6 θ*; returns (distance from the optimum in σ_φ, solves).
+fn fit(line: &mut Line) -> (f64, usize) {
+    let start = 0.6 * THETA_TRUE;
+    let first = line.trial(&[start]).expect("the start solves");
+    let (best, phi, _) = levenberg_marquardt(line, vec![start.ln()], &[0], first, 0.0);
+    assert_eq!(best.theta[0].ln(), phi[0]);
+    let distance = (phi[0] - line.optimum().ln()).abs() / line.sigma_phi();
+    (distance, line.solves)
+}
+
+/// On a smooth objective the loop stops within `RELATIVE_OFFSET` σ of the optimum: the
+/// stopping rule bounds the Gauss–Newton step left, and on this problem (linear in θ,
+/// so in φ nonlinear only through exp over a step of ~1e-3) that step is the distance
+/// to the optimum to within a few per cent, hence the bound 1.1 ε.
+#[test]
+fn a_smooth_fit_stops_within_the_relative_offset_of_the_optimum() {
+    let mut line = Line::new(0.0, 0.0, &[]);
+    let (distance, solves) = fit(&mut line);
+    assert!(distance < 1.1 * RELATIVE_OFFSET, "{distance} σ from the optimum");
+    // From 40 % low: a few Gauss–Newton steps; no rejection on a smooth objective.
+    assert!(solves <= 6, "{solves} solves");
+}
+
+/// When each trial sees the optimum moved by up to a σ (a above `RELATIVE_OFFSET`, as
+/// on test 3, where E moved by ~0.03 σ between solves), the smooth rule cannot be met
+/// where the trial happens to land, and a rejected trial only raised μ: seed 3007 took
+/// 12 fit solves. Now a rejection within `RELATIVE_OFFSET_REJECTED` of the optimum the
+/// trial sees ends the fit, so it lies within (ε_r + a) σ of the true optimum (10 %
+/// added for the cost jitter's effect on s² and for exp over the step).
+#[test]
+fn a_rejected_trial_near_the_optimum_ends_the_fit_under_jitter() {
+    for (shift, cost_jitter) in [(0.03, 0.01), (0.05, 0.01), (0.08, 0.05)] {
+        let mut line = Line::new(shift, cost_jitter, &[]);
+        let (distance, solves) = fit(&mut line);
+        let bound = 1.1 * (RELATIVE_OFFSET_REJECTED + shift);
+        assert!(
+            distance < bound,
+            "a = {shift}: {distance} σ from the optimum, bound {bound}"
+        );
+        // The smooth fit's ≤ 6 solves and one rejected trial.
+        assert!(solves <= 7, "a = {shift}: {solves} solves");
+    }
+}
+
+/// A failed trial far from the optimum (offset above `RELATIVE_OFFSET_REJECTED`) does
+/// not end the fit: the loop damps the step and goes on to the optimum.
+#[test]
+fn a_failed_trial_far_from_the_optimum_damps_the_step_and_goes_on() {
+    let mut line = Line::new(0.0, 0.0, &[1, 2]);
+    let (distance, solves) = fit(&mut line);
+    assert!(distance < 1.1 * RELATIVE_OFFSET, "{distance} σ from the optimum");
+    assert!(solves >= 4, "{solves} solves: the two failures count");
+}
