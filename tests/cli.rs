@@ -250,6 +250,12 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         assert!(json[key].is_number(), "{key}");
     }
     assert!(json["curve"].as_array().is_some_and(|c| !c.is_empty()));
+    // A converged fit says which rule ended it (levenberg::LmStop, snake_case).
+    let stopped = json["stopped"].as_str().unwrap();
+    assert!(
+        ["relative_offset", "rejected_near_optimum", "small_step"].contains(&stopped),
+        "{stopped}"
+    );
     // Every forward solve is recorded, the fit's first, the profile's and control's after.
     let evaluations = json["evaluations"].as_array().unwrap();
     assert_eq!(evaluations.len() as u64, json["forward_solves"].as_u64().unwrap());

@@ -474,6 +474,9 @@ fn identify(
     for w in &result.warnings {
         eprintln!("warning: {w}");
     }
+    if let Some(stop) = result.stopped {
+        eprintln!("stopped: {}", stop.describe());
+    }
     eprintln!(
         "Err_p {:.3} mmHg, Err_d {:.3} mm, {} forward solves, {:.1} s",
         result.err_p_mmHg, result.err_d_mm, result.forward_solves, result.wall_s

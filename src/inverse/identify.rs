@@ -20,7 +20,7 @@
 use super::band::{pressure_diameter_band, PdBandPoint};
 use super::compare::{compare, Comparison, ModelCurve, Noise};
 use super::discretisation::{model_error, ModelError};
-use super::levenberg::{half_chi2, jacobian_phi, levenberg_marquardt, FitPoint, Trials};
+use super::levenberg::{half_chi2, jacobian_phi, levenberg_marquardt, FitPoint, LmStop, Trials};
 use super::profile::{profile_interval, ProfileSide};
 use super::recording::Recording;
 use super::sensitivity::{curve_sensitivities, SensitivityError};
@@ -126,6 +126,8 @@ pub struct Identification {
     /// Of `forward_solves`: those spent on the profile intervals.
     pub profile_forward_solves: usize,
     pub iterations: usize,
+    /// Why the gradient fit stopped (`levenberg::LmStop`); null for the grid.
+    pub stopped: Option<LmStop>,
     pub wall_s: f64,
     pub noise_pressure_mmHg: f64,
     pub noise_diameter_mm: f64,
@@ -372,9 +374,13 @@ pub fn identify_with(
     let phi = to_phi(paths, start)?;
     let first = evaluator.evaluate(start, true)?;
     let free: Vec<usize> = (0..paths.len()).collect();
-    let (best, phi, iterations) = levenberg_marquardt(&mut evaluator, phi, &free, first, 0.0);
-    let opt = Optimum::new(paths, best, phi);
-    finish(&mut evaluator, start, opt, iterations, clock, "gradient", options)
+    let fit = levenberg_marquardt(&mut evaluator, phi, &free, first, 0.0);
+    let end = LoopEnd {
+        iterations: fit.iterations,
+        stopped: Some(fit.stopped),
+    };
+    let opt = Optimum::new(paths, fit.best, fit.phi);
+    finish(&mut evaluator, start, opt, end, clock, "gradient", options)
 }
 
 /// The study's search: from θ0, evaluate θ ± Δ, move to the best, halve Δ, until Δ is
@@ -442,7 +448,11 @@ pub fn identify_grid_with(
     evaluator.forward_solves -= 1; // the re-evaluation only adds the Jacobian for the interval
     let phi = to_phi(&paths, &best.theta)?;
     let opt = Optimum::new(&paths, best, phi);
-    finish(&mut evaluator, &[start], opt, iterations, clock, "grid", options)
+    let end = LoopEnd {
+        iterations,
+        stopped: None,
+    };
+    finish(&mut evaluator, &[start], opt, end, clock, "grid", options)
 }
 
 /// The optimum with its Gauss–Newton statistics.
@@ -627,11 +637,18 @@ fn extras(
     (profiles, profile_solves, control)
 }
 
+/// How the fit's loop ended.
+struct LoopEnd {
+    iterations: usize,
+    /// The gradient fit's stopping rule (None for the grid).
+    stopped: Option<LmStop>,
+}
+
 fn finish(
     evaluator: &mut Evaluator,
     start: &[f64],
     opt: Optimum,
-    iterations: usize,
+    end: LoopEnd,
     clock: Instant,
     method: &str,
     options: &IdentifyOptions,
@@ -639,6 +656,12 @@ fn finish(
     let paths = evaluator.paths.clone();
     let k = paths.len();
     let mut warnings = opt.warnings.clone();
+    if let Some(stop) = end.stopped.filter(|s| !s.converged()) {
+        warnings.push(format!(
+            "the fit stopped at its {}, not by convergence: the estimate may not be the least-squares optimum",
+            stop.describe()
+        ));
+    }
     let (profiles, profile_forward_solves, control) = extras(evaluator, &opt, options, &mut warnings);
     let cov = match &control {
         Some(m) => &opt.cov + &m.cov_phi,
@@ -664,7 +687,8 @@ fn finish(
         objective: opt.chi2,
         forward_solves: evaluator.forward_solves,
         profile_forward_solves,
-        iterations,
+        iterations: end.iterations,
+        stopped: end.stopped,
         wall_s: clock.elapsed().as_secs_f64(),
         noise_pressure_mmHg: noise.pressure_mmhg,
         noise_diameter_mm: noise.diameter_mm,

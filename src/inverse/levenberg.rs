@@ -23,6 +23,7 @@
 
 use super::identify::{dtheta_dphi, to_theta};
 use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
 
 /// Bates and Watts' relative offset at which the fit counts as converged: 1 % of the
 /// noise confidence radius (they propose 0.1 % for reporting to many digits; here the
@@ -34,6 +35,56 @@ pub const RELATIVE_OFFSET: f64 = 0.01;
 /// one's). Seed 3007 of the test-3 table took 12 fit solves chasing 0.01 in ½χ² at
 /// offsets below 0.1 (notes/identification.md).
 pub const RELATIVE_OFFSET_REJECTED: f64 = 0.1;
+
+/// Why the loop ended (identify.json `stopped`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LmStop {
+    /// The Gauss–Newton step left is below `RELATIVE_OFFSET` σ: converged.
+    RelativeOffset,
+    /// A trial was rejected within `RELATIVE_OFFSET_REJECTED` σ: the rest is below the
+    /// forward model's jitter between solves.
+    RejectedNearOptimum,
+    /// A step below 1e-6 in φ.
+    SmallStep,
+    /// The damped step would gain less than asked (`enough`, the profiles' inner fits).
+    GainBelowEnough,
+    /// μ reached 1e8 without a trial that lowered the cost (e.g. every solve failed).
+    DampingLimit,
+    /// 25 iterations without meeting a rule above.
+    IterationLimit,
+    /// Nothing to fit (all parameters held).
+    NothingFree,
+}
+
+impl LmStop {
+    /// Whether the loop ended by a convergence rule rather than a limit.
+    pub fn converged(self) -> bool {
+        !matches!(self, LmStop::DampingLimit | LmStop::IterationLimit)
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            LmStop::RelativeOffset => "converged (relative offset below 1 %)",
+            LmStop::RejectedNearOptimum => {
+                "converged to the model's jitter (a trial rejected within a relative offset of 10 %)"
+            }
+            LmStop::SmallStep => "step below 1e-6",
+            LmStop::GainBelowEnough => "predicted gain below what was asked",
+            LmStop::DampingLimit => "damping limit (no trial lowered the cost)",
+            LmStop::IterationLimit => "iteration limit (25)",
+            LmStop::NothingFree => "no free parameter",
+        }
+    }
+}
+
+/// The loop's result: the best point, its φ, the iterations and why it stopped.
+pub(crate) struct LmResult<P> {
+    pub best: P,
+    pub phi: Vec<f64>,
+    pub iterations: usize,
+    pub stopped: LmStop,
+}
 
 /// What the loop reads of a solved trial: where it is, its weighted residuals, and their
 /// derivatives ∂r_i/∂θ_j (rows as residuals).
@@ -64,7 +115,7 @@ pub(crate) fn jacobian_phi<P: FitPoint>(paths: &[String], point: &P) -> DMatrix<
 
 enum Step<P> {
     Accepted { point: Box<P>, phi: Vec<f64>, small: bool },
-    Stop,
+    Stop(LmStop),
 }
 
 /// One Levenberg–Marquardt iteration over the parameters `free`: trials with rising
@@ -89,7 +140,7 @@ fn lm_step<T: Trials>(
     let within_offset =
         |offset: f64| gauss_newton_gain.is_some_and(|gain| gain < offset.powi(2) * f0 * k / (n - k).max(1.0));
     if within_offset(RELATIVE_OFFSET) {
-        return Step::Stop;
+        return Step::Stop(LmStop::RelativeOffset);
     }
     while *mu < 1e8 {
         let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| *mu * d.max(1e-12)));
@@ -99,7 +150,7 @@ fn lm_step<T: Trials>(
         };
         let predicted = -(g.dot(&step) + 0.5 * (&jtj * &step).dot(&step));
         if predicted < enough {
-            return Step::Stop;
+            return Step::Stop(LmStop::GainBelowEnough);
         }
         let mut trial_phi = phi.to_vec();
         for (&i, s) in free.iter().zip(step.iter()) {
@@ -116,44 +167,53 @@ fn lm_step<T: Trials>(
                     small,
                 };
             }
-            _ if small || within_offset(RELATIVE_OFFSET_REJECTED) => return Step::Stop,
+            _ if small => return Step::Stop(LmStop::SmallStep),
+            _ if within_offset(RELATIVE_OFFSET_REJECTED) => return Step::Stop(LmStop::RejectedNearOptimum),
             _ => *mu *= 10.0,
         }
     }
-    Step::Stop
+    Step::Stop(LmStop::DampingLimit)
 }
 
 /// Levenberg–Marquardt over the parameters `free` (indices into the paths), the others
 /// held at their values in `phi`; `first` is the trial at `phi`; steps predicted to
-/// gain less than `enough` in ½χ² are not taken (0: converge fully). Returns the best
-/// point, its φ and the number of iterations.
+/// gain less than `enough` in ½χ² are not taken (0: converge fully).
 pub(crate) fn levenberg_marquardt<T: Trials>(
     trials: &mut T,
-    mut phi: Vec<f64>,
+    phi: Vec<f64>,
     free: &[usize],
     first: T::Point,
     enough: f64,
-) -> (T::Point, Vec<f64>, usize) {
-    let mut best = first;
-    let mut mu = 1e-3;
-    let mut iterations = 0;
+) -> LmResult<T::Point> {
+    let mut result = LmResult {
+        best: first,
+        phi,
+        iterations: 0,
+        stopped: LmStop::NothingFree,
+    };
     if free.is_empty() {
-        return (best, phi, 0);
+        return result;
     }
+    result.stopped = LmStop::IterationLimit;
+    let mut mu = 1e-3;
     for _ in 0..25 {
-        iterations += 1;
-        match lm_step(trials, &phi, free, &best, &mut mu, enough) {
-            Step::Accepted { point, phi: p, small } => {
-                best = *point;
-                phi = p;
+        result.iterations += 1;
+        match lm_step(trials, &result.phi, free, &result.best, &mut mu, enough) {
+            Step::Accepted { point, phi, small } => {
+                result.best = *point;
+                result.phi = phi;
                 if small {
+                    result.stopped = LmStop::SmallStep;
                     break;
                 }
             }
-            Step::Stop => break,
+            Step::Stop(why) => {
+                result.stopped = why;
+                break;
+            }
         }
     }
-    (best, phi, iterations)
+    result
 }
 
 #[cfg(test)]

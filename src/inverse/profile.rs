@@ -70,9 +70,9 @@ impl Profiler<'_, '_> {
         let free: Vec<usize> = (0..phi.len()).filter(|&i| i != self.j).collect();
         let first = self.ev.evaluate(&theta, !free.is_empty()).map_err(|e| e.to_string())?;
         let enough = 0.5 * INNER_ENOUGH * self.opt.s2; // in ½χ²
-        let (best, phi, _) = levenberg_marquardt(self.ev, phi, &free, first, enough);
-        self.warm = phi;
-        let delta = (2.0 * cost(&best) - self.opt.chi2) / self.opt.s2;
+        let inner = levenberg_marquardt(self.ev, phi, &free, first, enough);
+        self.warm = inner.phi;
+        let delta = (2.0 * cost(&inner.best) - self.opt.chi2) / self.opt.s2;
         Ok(delta.max(0.0).sqrt() - CHI2_1_95.sqrt())
     }
 }

@@ -123,14 +123,15 @@ impl Trials for Line {
     }
 }
 
-/// Fits from θ0 = 0.6 θ*; returns (distance from the optimum in σ_φ, solves).
-fn fit(line: &mut Line) -> (f64, usize) {
+/// Fits from θ0 = 0.6 θ*; returns (distance from the optimum in σ_φ, solves, why it
+/// stopped).
+fn fit(line: &mut Line) -> (f64, usize, LmStop) {
     let start = 0.6 * THETA_TRUE;
     let first = line.trial(&[start]).expect("the start solves");
-    let (best, phi, _) = levenberg_marquardt(line, vec![start.ln()], &[0], first, 0.0);
-    assert_eq!(best.theta[0].ln(), phi[0]);
-    let distance = (phi[0] - line.optimum().ln()).abs() / line.sigma_phi();
-    (distance, line.solves)
+    let result = levenberg_marquardt(line, vec![start.ln()], &[0], first, 0.0);
+    assert_eq!(result.best.theta[0].ln(), result.phi[0]);
+    let distance = (result.phi[0] - line.optimum().ln()).abs() / line.sigma_phi();
+    (distance, line.solves, result.stopped)
 }
 
 /// On a smooth objective the loop stops within `RELATIVE_OFFSET` σ of the optimum: the
@@ -140,8 +141,9 @@ fn fit(line: &mut Line) -> (f64, usize) {
 #[test]
 fn a_smooth_fit_stops_within_the_relative_offset_of_the_optimum() {
     let mut line = Line::new(0.0, 0.0, &[]);
-    let (distance, solves) = fit(&mut line);
+    let (distance, solves, stopped) = fit(&mut line);
     assert!(distance < 1.1 * RELATIVE_OFFSET, "{distance} σ from the optimum");
+    assert_eq!(stopped, LmStop::RelativeOffset);
     // From 40 % low: a few Gauss–Newton steps; no rejection on a smooth objective.
     assert!(solves <= 6, "{solves} solves");
 }
@@ -156,8 +158,13 @@ fn a_smooth_fit_stops_within_the_relative_offset_of_the_optimum() {
 fn a_rejected_trial_near_the_optimum_ends_the_fit_under_jitter() {
     for (shift, cost_jitter) in [(0.03, 0.01), (0.05, 0.01), (0.08, 0.05)] {
         let mut line = Line::new(shift, cost_jitter, &[]);
-        let (distance, solves) = fit(&mut line);
+        let (distance, solves, stopped) = fit(&mut line);
         let bound = 1.1 * (RELATIVE_OFFSET_REJECTED + shift);
+        // Either rule may end it: the smooth one where a trial lands near its own optimum.
+        assert!(
+            matches!(stopped, LmStop::RejectedNearOptimum | LmStop::RelativeOffset),
+            "a = {shift}: {stopped:?}"
+        );
         assert!(
             distance < bound,
             "a = {shift}: {distance} σ from the optimum, bound {bound}"
@@ -172,7 +179,22 @@ fn a_rejected_trial_near_the_optimum_ends_the_fit_under_jitter() {
 #[test]
 fn a_failed_trial_far_from_the_optimum_damps_the_step_and_goes_on() {
     let mut line = Line::new(0.0, 0.0, &[1, 2]);
-    let (distance, solves) = fit(&mut line);
+    let (distance, solves, stopped) = fit(&mut line);
     assert!(distance < 1.1 * RELATIVE_OFFSET, "{distance} σ from the optimum");
+    assert_eq!(stopped, LmStop::RelativeOffset);
     assert!(solves >= 4, "{solves} solves: the two failures count");
+}
+
+/// Every trial failing (a forward model that cannot solve away from the start) ends the
+/// loop with the start returned, once the damped step is below 1e-6 in φ: μ rises ×10
+/// from 1e-3 and the step ln(1/0.6)/(1 + μ) falls below 1e-6 at μ = 1e6, the 10th trial.
+#[test]
+fn every_trial_failing_ends_the_fit_at_the_start() {
+    let mut line = Line::new(0.0, 0.0, &(1..100).collect::<Vec<_>>());
+    let start = 0.6 * THETA_TRUE;
+    let first = line.trial(&[start]).expect("the start solves");
+    let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, 0.0);
+    assert_eq!(result.best.theta, vec![start]);
+    assert_eq!(result.stopped, LmStop::SmallStep);
+    assert_eq!(line.solves, 11);
 }
