@@ -143,11 +143,25 @@ fn grid_search_baseline_finds_the_thickness_to_its_precision() {
     let problem = coarse(&[]);
     let fit = identify_grid(&problem, &rec, "balloon.thickness", 0.03, 0.01, 0.0005, None).unwrap();
     let h = fit.parameters[0].value;
-    // The step halves from 0.01 mm until below 0.0005 mm, so the last step tried is
-    // 0.000625 mm and the answer lies within one such step of the objective's minimum:
-    // the bound 0.0005 + 0.003 H = 0.000626 mm is that step.
-    assert!((h - H_TRUE).abs() <= 0.0005 + 0.003 * H_TRUE, "{h}");
+    // The step halves from 0.01 mm until a level at or below 0.0005 mm finds no better
+    // neighbour: the last level is 0.0003125 mm and the objective's minimum lies within it
+    // of the answer. The minimum itself sits off H_TRUE by the noise's share (the
+    // gradient fit's interval on such recordings is ~±0.3 % of H): the bound 0.0005 mm
+    // covers both (0.0003125 + 0.003 H = 0.00044 mm).
+    assert!((h - H_TRUE).abs() <= 0.0005, "{h}");
     assert!(fit.forward_solves >= 5);
+    // No θ is solved twice: the grid's record holds distinct values, then the
+    // re-evaluation at the optimum for its interval (not counted as a solve).
+    let grid: Vec<f64> = fit.evaluations.iter().map(|e| e.theta[0]).collect();
+    let (last, searched) = grid.split_last().unwrap();
+    for (i, a) in searched.iter().enumerate() {
+        assert!(
+            searched[..i].iter().all(|b| (a - b).abs() > 1e-12),
+            "{a} solved twice: {grid:?}"
+        );
+    }
+    assert_eq!(*last, h);
+    assert_eq!(fit.forward_solves, searched.len());
 }
 
 #[test]

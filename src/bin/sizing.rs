@@ -76,7 +76,8 @@ enum Command {
         /// Grid method: first step (default a third of the start value).
         #[arg(long)]
         grid_step: Option<f64>,
-        /// Grid method: stop when the step is below this (default start/60).
+        /// Grid method: halve the step until a level at or below this finds no better
+        /// neighbour (default start/60).
         #[arg(long)]
         grid_precision: Option<f64>,
         /// Profile-likelihood intervals beside the Gauss–Newton ones (a few forward

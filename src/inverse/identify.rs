@@ -383,8 +383,9 @@ pub fn identify_with(
     finish(&mut evaluator, start, opt, end, clock, "gradient", options)
 }
 
-/// The study's search: from θ0, evaluate θ ± Δ, move to the best, halve Δ, until Δ is
-/// below `precision` (relative to θ0); objective Err_p·Err_d (Err_p alone without diameters).
+/// The study's search: from θ0, evaluate θ ± Δ, move to the best, halve Δ when neither
+/// neighbour is better, until a level with Δ ≤ `precision` finds no better neighbour;
+/// objective Err_p·Err_d (Err_p alone without diameters). No θ is solved twice.
 pub fn identify_grid(
     problem: &Problem,
     recording: &Recording,
@@ -424,27 +425,44 @@ pub fn identify_grid_with(
             c.err_p_mmhg
         }
     };
-    let mut centre = evaluator.evaluate(&[start], false)?;
+    // The objective at every θ solved so far: a move to a neighbour makes the old centre
+    // a neighbour again, and a search by hand would not rerun a simulation it has.
+    let mut solved: Vec<(f64, f64)> = Vec::new();
+    let mut objective_at = |theta: f64| -> Result<f64, IdentifyError> {
+        let same = |t: f64| (t - theta).abs() <= 1e-9 * theta.abs().max(1e-12);
+        if let Some(&(_, value)) = solved.iter().find(|(t, _)| same(*t)) {
+            return Ok(value);
+        }
+        let value = objective(&evaluator.evaluate(&[theta], false)?);
+        solved.push((theta, value));
+        Ok(value)
+    };
+    let mut centre = (start, objective_at(start)?);
     let mut step = first_step;
     let mut iterations = 0;
-    while step >= precision * 0.999 && step > 0.0 {
+    // Levels down to the first step at or below `precision`, which must find no better
+    // neighbour: the optimum of a unimodal objective then lies within that step.
+    while step > 0.0 {
         iterations += 1;
         let mut moved = false;
-        for candidate in [centre.theta[0] - step, centre.theta[0] + step] {
+        for candidate in [centre.0 - step, centre.0 + step] {
             if candidate <= 0.0 && path != V0_PATH {
                 continue;
             }
-            let e = evaluator.evaluate(&[candidate], false)?;
-            if objective(&e) < objective(&centre) {
-                centre = e;
+            let value = objective_at(candidate)?;
+            if value < centre.1 {
+                centre = (candidate, value);
                 moved = true;
             }
         }
         if !moved {
+            if step <= precision * (1.0 + 1e-9) {
+                break;
+            }
             step *= 0.5;
         }
     }
-    let best = evaluator.evaluate(&centre.theta, true)?;
+    let best = evaluator.evaluate(&[centre.0], true)?;
     evaluator.forward_solves -= 1; // the re-evaluation only adds the Jacobian for the interval
     let phi = to_phi(&paths, &best.theta)?;
     let opt = Optimum::new(&paths, best, phi);
