@@ -162,6 +162,9 @@ fn grid_search_baseline_finds_the_thickness_to_its_precision() {
     }
     assert_eq!(*last, h);
     assert_eq!(fit.forward_solves, searched.len());
+    // A precision of zero would halve the step forever: refused before any solve.
+    let err = identify_grid(&problem, &rec, "balloon.thickness", 0.03, 0.01, 0.0, None).unwrap_err();
+    assert!(err.to_string().contains("precision (0)"), "{err}");
 }
 
 #[test]

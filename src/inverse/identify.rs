@@ -57,6 +57,8 @@ pub enum IdentifyError {
     StartCount(usize, usize),
     #[error("no parameter to fit")]
     NoParameters,
+    #[error("grid search: the first step ({first_step}) and the precision ({precision}) must be positive and finite")]
+    GridSteps { first_step: f64, precision: f64 },
 }
 
 /// What to compute beyond the fit and its Gauss–Newton interval.
@@ -415,6 +417,10 @@ pub fn identify_grid_with(
     let clock = Instant::now();
     let paths = vec![path.to_string()];
     to_phi(&paths, &[start])?;
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    if !(positive(first_step) && positive(precision)) {
+        return Err(IdentifyError::GridSteps { first_step, precision });
+    }
     let mut evaluator = Evaluator::new(problem, recording, paths.clone(), options.noise);
     evaluator.stage = "grid";
     let objective = |e: &Evaluation| {
