@@ -12,8 +12,9 @@
 //!   40 × 38 × 2, 10 increments);
 //! - `v0`: E and V0 freed, the fit problem's V0 3 ml low (33.44 ml), the same control;
 //! - `grid`: the study's search on E alone (E0 ± 0.20, halved until a level at or below
-//!   0.01 MPa, i.e. 0.00625, finds no better neighbour; no E solved twice), V0 right, no mesh control (its interval is the Gauss–Newton one at its
-//!   optimum), first seed only unless `SIZING_GRID_SEEDS` says more
+//!   0.01 MPa, i.e. 0.00625, finds no better neighbour; no E solved twice), V0 right, no
+//!   mesh control (its interval is the Gauss–Newton one at its optimum), first seed only
+//!   unless `SIZING_GRID_SEEDS` says more
 //!   (`SIZING_V0_SEEDS` likewise for `v0`, default all seeds).
 //!
 //! The truths run in parallel, then the fits as a queue taken in order by one worker per
