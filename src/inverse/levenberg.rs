@@ -32,8 +32,8 @@ use serde::Serialize;
 pub const RELATIVE_OFFSET: f64 = 0.01;
 /// The relative offset that ends the fit after a rejected trial: the step left is then
 /// below 0.1 σ (a twentieth of the noise interval's half-width, less of the widened
-/// one's). Seed 3007 of the test-3 table took 12 fit solves chasing 0.01 in ½χ² at
-/// offsets below 0.1 (notes/identification.md).
+/// one's). Seed 3007 of the test-3 table took 12 fit solves, 9 of them chasing 0.01 in
+/// ½χ² at offsets below 0.1 (notes/identification.md).
 pub const RELATIVE_OFFSET_REJECTED: f64 = 0.1;
 
 /// Why the loop ended (identify.json `stopped`).
