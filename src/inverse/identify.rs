@@ -680,12 +680,7 @@ fn finish(
     let paths = evaluator.paths.clone();
     let k = paths.len();
     let mut warnings = opt.warnings.clone();
-    if let Some(stop) = end.stopped.filter(|s| !s.converged()) {
-        warnings.push(format!(
-            "the fit stopped at its {}, not by convergence: the estimate may not be the least-squares optimum",
-            stop.describe()
-        ));
-    }
+    warnings.extend(end.stopped.and_then(LmStop::limit_warning));
     let (profiles, profile_forward_solves, control) = extras(evaluator, &opt, options, &mut warnings);
     let cov = match &control {
         Some(m) => &opt.cov + &m.cov_phi,

@@ -15,7 +15,8 @@
 //! the model predicted to gain and that lost says the forward model's own jitter between
 //! solves (the fold's path, ~0.01 in ½χ² on test 3) is as large as what is left to gain,
 //! and further trials with more damping only chase it. It also stops after an accepted
-//! step below 1e-6 in φ, and after 25 iterations.
+//! step below 1e-6 in φ (converged), when rejected trials have damped the step below that
+//! (a limit: no trial lowered the cost), and after 25 iterations.
 //!
 //! argmin 0.11's trust-region solver never reports convergence (its `terminate` is
 //! always "not terminated"), so every extra iteration would cost a forward solve; hence
@@ -35,6 +36,10 @@ pub const RELATIVE_OFFSET: f64 = 0.01;
 /// one's). Seed 3007 of the test-3 table took 12 fit solves, 9 of them chasing 0.01 in
 /// ½χ² at offsets below 0.1 (notes/identification.md).
 pub const RELATIVE_OFFSET_REJECTED: f64 = 0.1;
+/// A step in φ below which the loop ends: 1e-6 relative in θ, far below any interval.
+const SMALL_STEP: f64 = 1e-6;
+/// Iterations before the loop gives up.
+const MAX_ITERATIONS: usize = 25;
 
 /// Why the loop ended (identify.json `stopped`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -45,8 +50,11 @@ pub enum LmStop {
     /// A trial was rejected within `RELATIVE_OFFSET_REJECTED` σ: the rest is below the
     /// forward model's jitter between solves.
     RejectedNearOptimum,
-    /// A step below 1e-6 in φ.
+    /// An accepted step below 1e-6 in φ: converged.
     SmallStep,
+    /// Trials rejected until the damped step fell below 1e-6 in φ without one lowering the
+    /// cost (e.g. every solve failed): a limit, the start or last point is returned.
+    SmallRejectedStep,
     /// The damped step would gain less than asked (`enough`, the profiles' inner fits).
     GainBelowEnough,
     /// μ reached 1e8 without a trial that lowered the cost (e.g. every solve failed).
@@ -60,20 +68,38 @@ pub enum LmStop {
 impl LmStop {
     /// Whether the loop ended by a convergence rule rather than a limit.
     pub fn converged(self) -> bool {
-        !matches!(self, LmStop::DampingLimit | LmStop::IterationLimit)
+        !matches!(
+            self,
+            LmStop::SmallRejectedStep | LmStop::DampingLimit | LmStop::IterationLimit
+        )
     }
 
-    pub fn describe(self) -> &'static str {
+    /// The warning identify.json carries when the loop ended by a limit.
+    pub fn limit_warning(self) -> Option<String> {
+        (!self.converged()).then(|| {
+            format!(
+                "the fit stopped by a limit, not by convergence ({}): the estimate may not be the least-squares optimum",
+                self.describe()
+            )
+        })
+    }
+
+    pub fn describe(self) -> String {
+        let percent = |offset: f64| 100.0 * offset;
         match self {
-            LmStop::RelativeOffset => "converged (relative offset below 1 %)",
-            LmStop::RejectedNearOptimum => {
-                "converged to the model's jitter (a trial rejected within a relative offset of 10 %)"
+            LmStop::RelativeOffset => format!("converged (relative offset below {} %)", percent(RELATIVE_OFFSET)),
+            LmStop::RejectedNearOptimum => format!(
+                "converged to the model's jitter (a trial rejected within a relative offset of {} %)",
+                percent(RELATIVE_OFFSET_REJECTED)
+            ),
+            LmStop::SmallStep => format!("converged (accepted step below {SMALL_STEP:e} in the log-parameters)"),
+            LmStop::SmallRejectedStep => {
+                format!("no trial lowered the cost before the damped step fell below {SMALL_STEP:e} (solves failing?)")
             }
-            LmStop::SmallStep => "step below 1e-6",
-            LmStop::GainBelowEnough => "predicted gain below what was asked",
-            LmStop::DampingLimit => "damping limit (no trial lowered the cost)",
-            LmStop::IterationLimit => "iteration limit (25)",
-            LmStop::NothingFree => "no free parameter",
+            LmStop::GainBelowEnough => "predicted gain below what was asked".into(),
+            LmStop::DampingLimit => "damping limit (no trial lowered the cost)".into(),
+            LmStop::IterationLimit => format!("iteration limit ({MAX_ITERATIONS})"),
+            LmStop::NothingFree => "no free parameter".into(),
         }
     }
 }
@@ -156,7 +182,7 @@ fn lm_step<T: Trials>(
         for (&i, s) in free.iter().zip(step.iter()) {
             trial_phi[i] += s;
         }
-        let small = step.amax() < 1e-6;
+        let small = step.amax() < SMALL_STEP;
         let theta = to_theta(trials.paths(), &trial_phi);
         match trials.trial(&theta) {
             Some(trial) if half_chi2(trial.residuals()) < f0 => {
@@ -167,7 +193,7 @@ fn lm_step<T: Trials>(
                     small,
                 };
             }
-            _ if small => return Step::Stop(LmStop::SmallStep),
+            _ if small => return Step::Stop(LmStop::SmallRejectedStep),
             _ if within_offset(RELATIVE_OFFSET_REJECTED) => return Step::Stop(LmStop::RejectedNearOptimum),
             _ => *mu *= 10.0,
         }
@@ -196,7 +222,7 @@ pub(crate) fn levenberg_marquardt<T: Trials>(
     }
     result.stopped = LmStop::IterationLimit;
     let mut mu = 1e-3;
-    for _ in 0..25 {
+    for _ in 0..MAX_ITERATIONS {
         result.iterations += 1;
         match lm_step(trials, &result.phi, free, &result.best, &mut mu, enough) {
             Step::Accepted { point, phi, small } => {

@@ -188,6 +188,7 @@ fn a_failed_trial_far_from_the_optimum_damps_the_step_and_goes_on() {
 /// Every trial failing (a forward model that cannot solve away from the start) ends the
 /// loop with the start returned, once the damped step is below 1e-6 in φ: μ rises ×10
 /// from 1e-3 and the step ln(1/0.6)/(1 + μ) falls below 1e-6 at μ = 1e6, the 10th trial.
+/// That is a limit, not convergence: the caller must warn.
 #[test]
 fn every_trial_failing_ends_the_fit_at_the_start() {
     let mut line = Line::new(0.0, 0.0, &(1..100).collect::<Vec<_>>());
@@ -195,6 +196,32 @@ fn every_trial_failing_ends_the_fit_at_the_start() {
     let first = line.trial(&[start]).expect("the start solves");
     let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, 0.0);
     assert_eq!(result.best.theta, vec![start]);
-    assert_eq!(result.stopped, LmStop::SmallStep);
+    assert_eq!(result.stopped, LmStop::SmallRejectedStep);
+    let warning = result.stopped.limit_warning().expect("a limit warns");
+    assert!(
+        warning.contains("not by convergence") && warning.contains("1e-6"),
+        "{warning}"
+    );
     assert_eq!(line.solves, 11);
+}
+
+/// Each convergence rule is silent and each limit warns, naming its rule.
+#[test]
+fn limits_warn_and_convergence_rules_do_not() {
+    use LmStop::*;
+    for stop in [
+        RelativeOffset,
+        RejectedNearOptimum,
+        SmallStep,
+        GainBelowEnough,
+        NothingFree,
+    ] {
+        assert!(stop.limit_warning().is_none(), "{stop:?}");
+    }
+    for stop in [SmallRejectedStep, DampingLimit, IterationLimit] {
+        let warning = stop.limit_warning().unwrap_or_default();
+        assert!(warning.contains(&stop.describe()), "{stop:?}: {warning}");
+    }
+    assert!(RelativeOffset.describe().contains("1 %"));
+    assert!(RejectedNearOptimum.describe().contains("10 %"));
 }
