@@ -112,6 +112,7 @@ fn main() {
         profile: env_flag("SIZING_PROFILE"),
         mesh_control: true,
         control_ratio: None,
+        precision: None,
     };
     println!("| fit | method | median H (mm) | median error | noise interval covers (median width) | widened covers (median width) | profile covers | median forward solves | median wall s |");
     println!("|---|---|---|---|---|---|---|---|---|");

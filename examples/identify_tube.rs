@@ -60,6 +60,7 @@ fn main() {
         profile: false,
         mesh_control: true,
         control_ratio: None,
+        precision: None,
     };
     for e_true in [0.35, 0.55, 0.90] {
         let truth = tube(&[

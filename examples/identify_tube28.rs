@@ -15,12 +15,15 @@
 //!   0.01 MPa, i.e. 0.00625, finds no better neighbour; no E solved twice), V0 right, no
 //!   mesh control (its interval is the Gauss–Newton one at its optimum), first seed only
 //!   unless `SIZING_GRID_SEEDS` says more
-//!   (`SIZING_V0_SEEDS` likewise for `v0`, default all seeds).
+//!   (`SIZING_V0_SEEDS` likewise for `v0`, default all seeds);
+//! - `precision`: as `gradient`, but the fit stops once the Gauss–Newton step left is
+//!   below the grid's last step (0.00625 MPa): the two methods at equal precision; first
+//!   seed only unless `SIZING_PRECISION_SEEDS` says more.
 //!
 //! The truths run in parallel, then the fits as a queue taken in order by one worker per
 //! core (each modulus's first seeds before further seeds); every fit is logged on
 //! stderr as it ends, the table is printed at the end. `SIZING_E`, `SIZING_V0_E`,
-//! `SIZING_GRID_E` choose the moduli of each row; `SIZING_CACHE=DIR` keeps the
+//! `SIZING_GRID_E`, `SIZING_PRECISION_E` choose the moduli of each row; `SIZING_CACHE=DIR` keeps the
 //! recordings there and reuses them (no truth solve) on the next run; `SIZING_FIRST_SEED`
 //! skips the seeds below it. Each fit's trial solves are warm-started from its last
 //! converged one (`solver.warm_start`, notes/decisions.md). Run:
@@ -50,6 +53,10 @@ const V0_TRUE: f64 = 36.44;
 /// ~1 min for a fit solve).
 const CONTROL_RATIO: f64 = 1.25;
 const WALL_MM: f64 = 1.2;
+/// The grid's last level, 0.2/2⁵ MPa, the first at or below its 0.01 MPa precision: the
+/// optimum lies within that of its centre, and the `precision` row's fit stops once the
+/// Gauss–Newton step left is below it (the same precision, reached by the other method).
+const GRID_LAST_STEP: f64 = 0.2 / 32.0;
 
 /// The coarse test-3 problem (problems/ptsx405_tube28_coarse.toml) with `extra` overrides.
 fn tube28(extra: &[String]) -> Problem {
@@ -102,6 +109,7 @@ enum Method {
     Gradient,
     V0,
     Grid,
+    Precision,
 }
 
 impl Method {
@@ -110,6 +118,7 @@ impl Method {
             Method::Gradient => "gradient",
             Method::V0 => "v0",
             Method::Grid => "grid",
+            Method::Precision => "precision",
         }
     }
 
@@ -118,6 +127,7 @@ impl Method {
             Method::Gradient => "gradient, E, mesh control",
             Method::V0 => "gradient, E + V0 freed from 3 ml low, mesh control",
             Method::Grid => "study's grid, E, to 0.01 MPa",
+            Method::Precision => "gradient, E, stopped at the grid's last step (0.00625 MPa), mesh control",
         }
     }
 
@@ -127,6 +137,7 @@ impl Method {
             profile: false,
             mesh_control: true,
             control_ratio: Some(CONTROL_RATIO),
+            precision: None,
         };
         let e0 = laplace_start(rec);
         let e_path = ["site.wall.E".to_string()];
@@ -144,6 +155,13 @@ impl Method {
                     ..control
                 };
                 identify_grid_with(&tube28(&[]), rec, "site.wall.E", e0, 0.2, 0.01, &plain)
+            }
+            Method::Precision => {
+                let coarse = IdentifyOptions {
+                    precision: Some(vec![GRID_LAST_STEP]),
+                    ..control
+                };
+                identify_with(&tube28(&[]), rec, &e_path, &[e0], &coarse)
             }
         };
         result.map_err(|e| e.to_string())
@@ -225,22 +243,29 @@ fn main() {
     let seeds = env_usize("SIZING_SEEDS", 3);
     let grid_seeds = env_usize("SIZING_GRID_SEEDS", 1);
     let v0_seeds = env_usize("SIZING_V0_SEEDS", seeds);
-    let rows = std::env::var("SIZING_ROWS").unwrap_or_else(|_| "gradient,v0,grid".into());
+    let rows = std::env::var("SIZING_ROWS").unwrap_or_else(|_| "gradient,v0,grid,precision".into());
     let moduli = env_moduli("SIZING_E", &[0.35, 0.55, 0.90]);
     let v0_moduli = env_moduli("SIZING_V0_E", &moduli);
     let grid_moduli = env_moduli("SIZING_GRID_E", &moduli);
+    let precision_seeds = env_usize("SIZING_PRECISION_SEEDS", 1);
+    let precision_moduli = env_moduli("SIZING_PRECISION_E", &moduli);
     let cache = std::env::var("SIZING_CACHE").ok().map(PathBuf::from);
     let wanted = |name: &str| rows.split(',').any(|r| r.trim() == name);
     // Jobs in the order they run: every modulus's first seeds before more seeds of one.
     // `SIZING_FIRST_SEED` skips the seeds below it (to finish an interrupted table).
     let first_seed = env_usize("SIZING_FIRST_SEED", 0);
     let mut jobs = Vec::new();
-    for seed in first_seed..seeds.max(v0_seeds).max(grid_seeds) {
+    let needed = seeds.max(v0_seeds).max(grid_seeds).max(precision_seeds);
+    for seed in first_seed..needed {
         for (e, &e_true) in moduli.iter().enumerate() {
             let runs = [
                 (Method::Gradient, seed < seeds),
                 (Method::V0, seed < v0_seeds && v0_moduli.contains(&e_true)),
                 (Method::Grid, seed < grid_seeds && grid_moduli.contains(&e_true)),
+                (
+                    Method::Precision,
+                    seed < precision_seeds && precision_moduli.contains(&e_true),
+                ),
             ];
             for (method, run) in runs {
                 if run && wanted(method.name()) {
@@ -249,7 +274,6 @@ fn main() {
             }
         }
     }
-    let needed = seeds.max(v0_seeds).max(grid_seeds);
     let recs: Vec<Vec<Recording>> = moduli
         .par_iter()
         .map(|&e| recordings(e, needed, cache.as_deref()))
@@ -275,7 +299,7 @@ fn main() {
     println!("| E true (MPa) | method | seeds | median E | median error | median V0 (ml) | noise interval covers | widened covers (median width) | median forward solves | median wall s | failed |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (e, &e_true) in moduli.iter().enumerate() {
-        for method in [Method::Gradient, Method::V0, Method::Grid] {
+        for method in [Method::Gradient, Method::V0, Method::Grid, Method::Precision] {
             let mut row = Row::default();
             for (_, _, fit) in results.iter().filter(|r| r.0 == method && r.1 == e) {
                 row.add(fit.clone(), e_true);

@@ -218,6 +218,23 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         err.contains("--mesh-control-ratio 1") && err.contains("above 1"),
         "{err}"
     );
+    // A precision must be PATH=VALUE, positive, and name a fitted parameter.
+    for (bad, says) in [
+        ("balloon.thickness", "expected PATH=VALUE"),
+        ("balloon.thickness=-1", "positive"),
+        ("site.wall.E=0.01", "not a fitted parameter"),
+    ] {
+        let out = identify()
+            .args(["--param", "balloon.thickness=0.03", "--precision", bad])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("--precision {bad}")) && err.contains(says),
+            "{bad}: {err}"
+        );
+    }
 
     let out = identify()
         .args(["--param", "balloon.thickness=0.03", "--profile"])

@@ -11,6 +11,7 @@
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
 use sizing::inverse::identify::{identify_grid, identify_with, IdentifyOptions};
+use sizing::inverse::levenberg::LmStop;
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::inverse::Recording;
 use sizing::problem::Problem;
@@ -56,6 +57,7 @@ fn with(profile: bool, mesh_control: bool) -> IdentifyOptions {
         profile,
         mesh_control,
         control_ratio: None,
+        precision: None,
     }
 }
 
@@ -135,6 +137,45 @@ fn a_fit_started_at_its_own_optimum_stops_without_a_step() {
     let again = identify_with(&problem, &rec, &paths, &[h], &with(false, false)).unwrap();
     assert_eq!(again.forward_solves, 1, "{:?}", again.evaluations);
     assert_eq!(again.parameters[0].value, h);
+}
+
+/// A precision (the grid search's notion: the step left below it) ends the fit sooner,
+/// and where it ends lies within that precision of the fully converged answer. The
+/// precision here is the grid test's 0.0005 mm; the fit from 0.03 mm moves by ~0.012 mm
+/// in its first step (p ∝ H: the Gauss–Newton step in ln H is near exact), so the step
+/// left after it is far below 0.0005 while the relative offset (1 % of σ_H, ~1e-6 mm)
+/// asks one more solve. The Gauss–Newton step left estimates the distance to the optimum
+/// to its quadratic term, (step/H)² H ≈ 1e-5 of 0.0005 here: the bound is the precision.
+#[test]
+fn a_fit_asked_for_a_precision_stops_within_it_in_fewer_solves() {
+    let rec = recording(7, 69.75);
+    let problem = coarse(&[]);
+    let paths = vec!["balloon.thickness".to_string()];
+    let full = identify_with(&problem, &rec, &paths, &[0.03], &with(false, false)).unwrap();
+    let precision = 0.0005;
+    let coarse_fit = IdentifyOptions {
+        precision: Some(vec![precision]),
+        ..with(false, false)
+    };
+    let fit = identify_with(&problem, &rec, &paths, &[0.03], &coarse_fit).unwrap();
+    assert_eq!(fit.stopped, Some(LmStop::Precision), "{:?}", fit.evaluations);
+    let (h, h_full) = (fit.parameters[0].value, full.parameters[0].value);
+    assert!((h - h_full).abs() <= precision, "{h} against {h_full}");
+    assert!(
+        fit.forward_solves < full.forward_solves,
+        "{} against {}",
+        fit.forward_solves,
+        full.forward_solves
+    );
+    // One precision per parameter, positive: refused before any solve otherwise.
+    for bad in [vec![], vec![precision, precision], vec![0.0], vec![f64::NAN]] {
+        let options = IdentifyOptions {
+            precision: Some(bad.clone()),
+            ..with(false, false)
+        };
+        let err = identify_with(&problem, &rec, &paths, &[0.03], &options).unwrap_err();
+        assert!(err.to_string().starts_with("precision:"), "{bad:?}: {err}");
+    }
 }
 
 #[test]

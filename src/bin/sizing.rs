@@ -80,6 +80,11 @@ enum Command {
         /// neighbour (default start/60).
         #[arg(long)]
         grid_precision: Option<f64>,
+        /// Stop the gradient fit once the step left would move each parameter by at most
+        /// this, in its units (PATH=VALUE, one per --param; the grid's default precision
+        /// when --grid-precision is not given)
+        #[arg(long, value_name = "PATH=VALUE")]
+        precision: Vec<String>,
         /// Profile-likelihood intervals beside the Gauss–Newton ones (a few forward
         /// solves per parameter and side; notes/identification.md).
         #[arg(long)]
@@ -188,6 +193,7 @@ fn main() -> ExitCode {
             noise_d,
             grid_step,
             grid_precision,
+            precision,
             profile,
             no_mesh_control,
             mesh_control_ratio,
@@ -199,6 +205,7 @@ fn main() -> ExitCode {
                 noise_d,
                 grid_step,
                 grid_precision,
+                precision,
                 profile,
                 mesh_control: !no_mesh_control,
                 control_ratio: mesh_control_ratio,
@@ -384,9 +391,46 @@ struct IdentifyOptions {
     noise_d: Option<f64>,
     grid_step: Option<f64>,
     grid_precision: Option<f64>,
+    /// `--precision PATH=VALUE` as given.
+    precision: Vec<String>,
     profile: bool,
     mesh_control: bool,
     control_ratio: Option<f64>,
+}
+
+/// `--precision PATH=VALUE` values in the order of `paths` (None when none was given):
+/// every one must name a fitted parameter and every fitted parameter must have one.
+fn precisions(specs: &[String], paths: &[String]) -> Result<Option<Vec<f64>>> {
+    if specs.is_empty() {
+        return Ok(None);
+    }
+    let mut values = vec![None; paths.len()];
+    for spec in specs {
+        let (path, value) = spec
+            .split_once('=')
+            .with_context(|| format!("--precision {spec}: expected PATH=VALUE"))?;
+        let value: f64 = value
+            .trim()
+            .parse()
+            .with_context(|| format!("--precision {spec}: value"))?;
+        anyhow::ensure!(
+            value.is_finite() && value > 0.0,
+            "--precision {spec}: expected a positive precision"
+        );
+        let Some(slot) = paths.iter().position(|p| p == path.trim()) else {
+            anyhow::bail!(
+                "--precision {spec}: `{}` is not a fitted parameter (--param)",
+                path.trim()
+            );
+        };
+        values[slot] = Some(value);
+    }
+    values
+        .iter()
+        .zip(paths)
+        .map(|(v, path)| v.with_context(|| format!("--precision: none given for `{path}` (give one per --param)")))
+        .collect::<Result<Vec<_>>>()
+        .map(Some)
 }
 
 /// Current value of a numeric parameter path.
@@ -437,6 +481,7 @@ fn identify(
         profile: options.profile,
         mesh_control: options.mesh_control,
         control_ratio: options.control_ratio,
+        precision: precisions(&options.precision, &paths)?,
     };
     if let Some(r) = options.control_ratio {
         anyhow::ensure!(
@@ -453,7 +498,8 @@ fn identify(
                 paths.len()
             );
             let step = options.grid_step.unwrap_or(start[0].abs() / 3.0);
-            let precision = options.grid_precision.unwrap_or(start[0].abs() / 60.0);
+            let asked = fit_options.precision.as_ref().map(|p| p[0]);
+            let precision = options.grid_precision.or(asked).unwrap_or(start[0].abs() / 60.0);
             identify_grid_with(problem, &rec, &paths[0], start[0], step, precision, &fit_options)?
         }
         other => anyhow::bail!("--method {other}: expected `gradient` or `grid`"),

@@ -20,7 +20,7 @@
 use super::band::{pressure_diameter_band, PdBandPoint};
 use super::compare::{compare, Comparison, ModelCurve, Noise};
 use super::discretisation::{model_error, ModelError};
-use super::levenberg::{half_chi2, jacobian_phi, levenberg_marquardt, FitPoint, LmStop, Trials};
+use super::levenberg::{half_chi2, jacobian_phi, levenberg_marquardt, EarlyStop, FitPoint, LmStop, Trials};
 use super::profile::{profile_interval, ProfileSide};
 use super::recording::Recording;
 use super::sensitivity::{curve_sensitivities, SensitivityError};
@@ -59,10 +59,16 @@ pub enum IdentifyError {
     NoParameters,
     #[error("grid search: the first step ({first_step}) and the precision ({precision}) must be positive and finite")]
     GridSteps { first_step: f64, precision: f64 },
+    #[error("precision: {given} values for {paths} parameters; each must be positive and finite (got {values:?})")]
+    Precision {
+        given: usize,
+        paths: usize,
+        values: Vec<f64>,
+    },
 }
 
 /// What to compute beyond the fit and its Gauss–Newton interval.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct IdentifyOptions {
     /// Noise levels (None: estimated from the recording).
     pub noise: Option<Noise>,
@@ -75,6 +81,11 @@ pub struct IdentifyOptions {
     /// `FALLBACK_RATIO` when that mesh does not solve; Some(r): r alone, above 1, else the
     /// control is skipped with a warning).
     pub control_ratio: Option<f64>,
+    /// The gradient fit stops, before trying a step, once the Gauss–Newton step left
+    /// would move every parameter by at most its precision (one per path, in the
+    /// parameter's units: MPa for E, ml for V0); the grid search's sense of precision,
+    /// for comparing the two at equal precision. None: the relative-offset rules alone.
+    pub precision: Option<Vec<f64>>,
 }
 
 /// One fitted parameter.
@@ -346,6 +357,19 @@ fn check_start(paths: &[String], start: &[f64]) -> Result<(), IdentifyError> {
     Ok(())
 }
 
+fn check_precision(paths: &[String], precision: Option<&[f64]>) -> Result<(), IdentifyError> {
+    match precision {
+        Some(values) if values.len() != paths.len() || !values.iter().all(|v| v.is_finite() && *v > 0.0) => {
+            Err(IdentifyError::Precision {
+                given: values.len(),
+                paths: paths.len(),
+                values: values.to_vec(),
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Gauss–Newton/Levenberg–Marquardt fit of `paths` from `start` (no profile, no mesh
 /// control; `identify_with` for those).
 pub fn identify_gradient(
@@ -371,12 +395,17 @@ pub fn identify_with(
     options: &IdentifyOptions,
 ) -> Result<Identification, IdentifyError> {
     check_start(paths, start)?;
+    check_precision(paths, options.precision.as_deref())?;
     let clock = Instant::now();
     let mut evaluator = Evaluator::new(problem, recording, paths.to_vec(), options.noise);
     let phi = to_phi(paths, start)?;
     let first = evaluator.evaluate(start, true)?;
     let free: Vec<usize> = (0..paths.len()).collect();
-    let fit = levenberg_marquardt(&mut evaluator, phi, &free, first, 0.0);
+    let early = EarlyStop {
+        precision: options.precision.as_deref(),
+        ..EarlyStop::default()
+    };
+    let fit = levenberg_marquardt(&mut evaluator, phi, &free, first, early);
     let end = LoopEnd {
         iterations: fit.iterations,
         stopped: Some(fit.stopped),

@@ -16,7 +16,10 @@
 //! solves (the fold's path, ~0.01 in ½χ² on test 3) is as large as what is left to gain,
 //! and further trials with more damping only chase it. It also stops after an accepted
 //! step below 1e-6 in φ (converged), when rejected trials have damped the step below that
-//! (a limit: no trial lowered the cost), and after 25 iterations.
+//! (a limit: no trial lowered the cost), and after 25 iterations. A caller may also stop
+//! it, before trying the step, when the undamped step would move every θ_j by less than
+//! a precision of its own (`EarlyStop::precision`: the grid search's notion, so that the
+//! two methods can be compared at equal precision).
 //!
 //! argmin 0.11's trust-region solver never reports convergence (its `terminate` is
 //! always "not terminated"), so every extra iteration would cost a forward solve; hence
@@ -57,6 +60,9 @@ pub enum LmStop {
     SmallRejectedStep,
     /// The damped step would gain less than asked (`enough`, the profiles' inner fits).
     GainBelowEnough,
+    /// The undamped step left moves every parameter by less than its asked precision
+    /// (`IdentifyOptions::precision`): converged to that precision.
+    Precision,
     /// μ reached 1e8 without a trial that lowered the cost (e.g. every solve failed).
     DampingLimit,
     /// 25 iterations without meeting a rule above.
@@ -97,6 +103,7 @@ impl LmStop {
                 format!("no trial lowered the cost before the damped step fell below {SMALL_STEP:e} (solves failing?)")
             }
             LmStop::GainBelowEnough => "predicted gain below what was asked".into(),
+            LmStop::Precision => "converged to the asked precision (the step left is below it)".into(),
             LmStop::DampingLimit => "damping limit (no trial lowered the cost)".into(),
             LmStop::IterationLimit => format!("iteration limit ({MAX_ITERATIONS})"),
             LmStop::NothingFree => "no free parameter".into(),
@@ -139,6 +146,31 @@ pub(crate) fn jacobian_phi<P: FitPoint>(paths: &[String], point: &P) -> DMatrix<
     DMatrix::from_fn(r.len(), paths.len(), |i, j| jac[i][j] * scale[j])
 }
 
+/// Early stops a caller may ask for, besides the loop's own rules.
+#[derive(Debug, Default, Clone, Copy)]
+pub(crate) struct EarlyStop<'a> {
+    /// Steps predicted to gain less than this in ½χ² are not taken (0: converge fully).
+    pub enough: f64,
+    /// θ_j precisions, one per path: stop when the undamped Gauss–Newton step would move
+    /// every free θ_j by at most its precision (the grid search's sense of precision).
+    pub precision: Option<&'a [f64]>,
+}
+
+impl EarlyStop<'_> {
+    /// Whether the step δ (over `free`) from φ stays within the precision.
+    fn within_precision(&self, paths: &[String], phi: &[f64], free: &[usize], step: &DVector<f64>) -> bool {
+        let Some(precision) = self.precision else {
+            return false;
+        };
+        let mut moved = phi.to_vec();
+        for (&i, s) in free.iter().zip(step.iter()) {
+            moved[i] += s;
+        }
+        let (from, to) = (to_theta(paths, phi), to_theta(paths, &moved));
+        free.iter().all(|&i| (to[i] - from[i]).abs() <= precision[i])
+    }
+}
+
 enum Step<P> {
     Accepted { point: Box<P>, phi: Vec<f64>, small: bool },
     Stop(LmStop),
@@ -146,14 +178,14 @@ enum Step<P> {
 
 /// One Levenberg–Marquardt iteration over the parameters `free`: trials with rising
 /// damping until one lowers the cost (a trial whose forward solve fails is rejected).
-/// A step predicted to gain less than `enough` (in ½χ²) is not tried at all.
+/// A step predicted to gain less than `early.enough` (in ½χ²) is not tried at all.
 fn lm_step<T: Trials>(
     trials: &mut T,
     phi: &[f64],
     free: &[usize],
     best: &T::Point,
     mu: &mut f64,
-    enough: f64,
+    early: EarlyStop,
 ) -> Step<T::Point> {
     let j = jacobian_phi(trials.paths(), best).select_columns(free);
     let r = DVector::from_column_slice(best.residuals());
@@ -162,11 +194,15 @@ fn lm_step<T: Trials>(
     let f0 = half_chi2(best.residuals());
     let (n, k) = (r.len() as f64, free.len() as f64);
     // The relative offset is measured by the undamped Gauss–Newton step's gain.
-    let gauss_newton_gain = jtj.clone().cholesky().map(|c| 0.5 * g.dot(&c.solve(&g)));
+    let gauss_newton_step = jtj.clone().cholesky().map(|c| -c.solve(&g));
+    let gauss_newton_gain = gauss_newton_step.as_ref().map(|step| -0.5 * g.dot(step));
     let within_offset =
         |offset: f64| gauss_newton_gain.is_some_and(|gain| gain < offset.powi(2) * f0 * k / (n - k).max(1.0));
     if within_offset(RELATIVE_OFFSET) {
         return Step::Stop(LmStop::RelativeOffset);
+    }
+    if gauss_newton_step.is_some_and(|step| early.within_precision(trials.paths(), phi, free, &step)) {
+        return Step::Stop(LmStop::Precision);
     }
     while *mu < 1e8 {
         let damped = &jtj + DMatrix::from_diagonal(&jtj.diagonal().map(|d| *mu * d.max(1e-12)));
@@ -175,7 +211,7 @@ fn lm_step<T: Trials>(
             continue;
         };
         let predicted = -(g.dot(&step) + 0.5 * (&jtj * &step).dot(&step));
-        if predicted < enough {
+        if predicted < early.enough {
             return Step::Stop(LmStop::GainBelowEnough);
         }
         let mut trial_phi = phi.to_vec();
@@ -202,14 +238,14 @@ fn lm_step<T: Trials>(
 }
 
 /// Levenberg–Marquardt over the parameters `free` (indices into the paths), the others
-/// held at their values in `phi`; `first` is the trial at `phi`; steps predicted to
-/// gain less than `enough` in ½χ² are not taken (0: converge fully).
+/// held at their values in `phi`; `first` is the trial at `phi`; `early` may end it
+/// sooner (a gain or a precision that is enough).
 pub(crate) fn levenberg_marquardt<T: Trials>(
     trials: &mut T,
     phi: Vec<f64>,
     free: &[usize],
     first: T::Point,
-    enough: f64,
+    early: EarlyStop,
 ) -> LmResult<T::Point> {
     let mut result = LmResult {
         best: first,
@@ -224,7 +260,7 @@ pub(crate) fn levenberg_marquardt<T: Trials>(
     let mut mu = 1e-3;
     for _ in 0..MAX_ITERATIONS {
         result.iterations += 1;
-        match lm_step(trials, &result.phi, free, &result.best, &mut mu, enough) {
+        match lm_step(trials, &result.phi, free, &result.best, &mut mu, early) {
             Step::Accepted { point, phi, small } => {
                 result.best = *point;
                 result.phi = phi;

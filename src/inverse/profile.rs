@@ -22,7 +22,7 @@
 //! forward solve fails) has no bound and a note.
 
 use super::identify::{cost, to_theta, Evaluator, Optimum};
-use super::levenberg::levenberg_marquardt;
+use super::levenberg::{levenberg_marquardt, EarlyStop};
 
 /// χ²₁(0.95).
 pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
@@ -70,7 +70,11 @@ impl Profiler<'_, '_> {
         let free: Vec<usize> = (0..phi.len()).filter(|&i| i != self.j).collect();
         let first = self.ev.evaluate(&theta, !free.is_empty()).map_err(|e| e.to_string())?;
         let enough = 0.5 * INNER_ENOUGH * self.opt.s2; // in ½χ²
-        let inner = levenberg_marquardt(self.ev, phi, &free, first, enough);
+        let early = EarlyStop {
+            enough,
+            ..EarlyStop::default()
+        };
+        let inner = levenberg_marquardt(self.ev, phi, &free, first, early);
         self.warm = inner.phi;
         let delta = (2.0 * cost(&inner.best) - self.opt.chi2) / self.opt.s2;
         Ok(delta.max(0.0).sqrt() - CHI2_1_95.sqrt())

@@ -128,7 +128,7 @@ impl Trials for Line {
 fn fit(line: &mut Line) -> (f64, usize, LmStop) {
     let start = 0.6 * THETA_TRUE;
     let first = line.trial(&[start]).expect("the start solves");
-    let result = levenberg_marquardt(line, vec![start.ln()], &[0], first, 0.0);
+    let result = levenberg_marquardt(line, vec![start.ln()], &[0], first, EarlyStop::default());
     assert_eq!(result.best.theta[0].ln(), result.phi[0]);
     let distance = (result.phi[0] - line.optimum().ln()).abs() / line.sigma_phi();
     (distance, line.solves, result.stopped)
@@ -194,7 +194,7 @@ fn every_trial_failing_ends_the_fit_at_the_start() {
     let mut line = Line::new(0.0, 0.0, &(1..100).collect::<Vec<_>>());
     let start = 0.6 * THETA_TRUE;
     let first = line.trial(&[start]).expect("the start solves");
-    let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, 0.0);
+    let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, EarlyStop::default());
     assert_eq!(result.best.theta, vec![start]);
     assert_eq!(result.stopped, LmStop::SmallRejectedStep);
     let warning = result.stopped.limit_warning().expect("a limit warns");
@@ -224,4 +224,34 @@ fn limits_warn_and_convergence_rules_do_not() {
     }
     assert!(RelativeOffset.describe().contains("1 %"));
     assert!(RejectedNearOptimum.describe().contains("10 %"));
+}
+
+/// A precision in θ ends the fit once the Gauss–Newton step left is below it, before
+/// that step is tried. From 0.6 θ̂ the steps in φ = ln θ on this linear model land at
+/// 1.169 θ̂, 1.0116 θ̂, 1.00007 θ̂ (δφ = (θ̂ − θ)/θ), i.e. 0.34, 0.023, 1.4e-4 from θ̂ ≈ 2:
+/// a precision of 0.05 stops at the third solve, within 0.023 of the optimum; the
+/// relative offset alone takes more. A precision finer than the relative offset's reach
+/// (1e-9) changes nothing.
+#[test]
+fn a_precision_ends_the_fit_when_the_step_left_is_below_it() {
+    let run = |precision: Option<&[f64]>| {
+        let mut line = Line::new(0.0, 0.0, &[]);
+        let start = 0.6 * THETA_TRUE;
+        let first = line.trial(&[start]).expect("the start solves");
+        let early = EarlyStop {
+            precision,
+            ..EarlyStop::default()
+        };
+        let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, early);
+        (result.best.theta[0] - line.optimum(), line.solves, result.stopped)
+    };
+    let (error, solves, stopped) = run(Some(&[0.05]));
+    assert_eq!(stopped, LmStop::Precision);
+    assert!(error.abs() <= 0.05, "{error}");
+    assert_eq!(solves, 3);
+    let (_, full_solves, full_stopped) = run(None);
+    assert_eq!(full_stopped, LmStop::RelativeOffset);
+    assert!(full_solves > solves, "{full_solves}");
+    let (_, fine_solves, fine_stopped) = run(Some(&[1e-9]));
+    assert_eq!((fine_solves, fine_stopped), (full_solves, full_stopped));
 }
