@@ -13,9 +13,9 @@
 //! scale; with the noise levels right s² ≈ 1). With the mesh control on, the reported
 //! covariance is C = C_n + C_m (C_m from `discretisation`). 95 % interval: φ ± 1.96 √C_jj,
 //! mapped back through exp; `noise_lower95`/`noise_upper95` keep the C_n interval.
-//! argmin 0.11's trust-region solver never reports convergence (its `terminate` is
-//! always "not terminated"), so every extra iteration would cost a forward solve; the
-//! loop is therefore written out here (notes/decisions.md).
+//! The fit is `levenberg::levenberg_marquardt`, an argmin `Solver` of our own run by
+//! argmin's `Executor` (argmin 0.11's trust-region solver never reports convergence, so
+//! every extra iteration would cost a forward solve; notes/decisions.md).
 
 use super::band::{pressure_diameter_band, PdBandPoint};
 use super::compare::{compare, Comparison, ModelCurve, Noise};
@@ -59,6 +59,8 @@ pub enum IdentifyError {
     NoParameters,
     #[error("grid search: the first step ({first_step}) and the precision ({precision}) must be positive and finite")]
     GridSteps { first_step: f64, precision: f64 },
+    #[error("the optimiser's executor failed: {0}")]
+    Optimiser(String),
     #[error("precision: {given} values for {paths} parameters; each must be positive and finite (got {values:?})")]
     Precision {
         given: usize,
@@ -405,7 +407,8 @@ pub fn identify_with(
         precision: options.precision.as_deref(),
         ..EarlyStop::default()
     };
-    let fit = levenberg_marquardt(&mut evaluator, phi, &free, first, early);
+    let fit = levenberg_marquardt(&mut evaluator, phi, &free, first, early)
+        .map_err(|e| IdentifyError::Optimiser(e.to_string()))?;
     let end = LoopEnd {
         iterations: fit.iterations,
         stopped: Some(fit.stopped),

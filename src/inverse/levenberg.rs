@@ -23,9 +23,11 @@
 //!
 //! argmin 0.11's trust-region solver never reports convergence (its `terminate` is
 //! always "not terminated"), so every extra iteration would cost a forward solve; hence
-//! this loop (notes/decisions.md, "Identification loop written out").
+//! this loop, written as an argmin `Solver` whose `terminate` holds the rules above and
+//! run by argmin's `Executor` (notes/decisions.md, "Identification loop written out").
 
 use super::identify::{dtheta_dphi, to_theta};
+use argmin::core::{Error, Executor, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -42,7 +44,7 @@ pub const RELATIVE_OFFSET_REJECTED: f64 = 0.1;
 /// A step in φ below which the loop ends: 1e-6 relative in θ, far below any interval.
 const SMALL_STEP: f64 = 1e-6;
 /// Iterations before the loop gives up.
-const MAX_ITERATIONS: usize = 25;
+const MAX_ITERATIONS: u64 = 25;
 
 /// Why the loop ended (identify.json `stopped`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -237,45 +239,102 @@ fn lm_step<T: Trials>(
     Step::Stop(LmStop::DampingLimit)
 }
 
+/// The loop's iteration state in argmin: φ and ½χ².
+type LmState = IterState<Vec<f64>, (), (), (), (), f64>;
+
+/// The loop as an argmin solver: each iteration is one `lm_step` (trials with rising
+/// damping until one lowers the cost), the trials are the problem, and the stopping
+/// rules are its `terminate`; argmin's executor runs it and counts the iterations.
+struct LevenbergMarquardt<'a, P> {
+    free: &'a [usize],
+    early: EarlyStop<'a>,
+    mu: f64,
+    best: P,
+    stopped: Option<LmStop>,
+}
+
+impl<T: Trials> Solver<&mut T, LmState> for LevenbergMarquardt<'_, T::Point> {
+    fn name(&self) -> &str {
+        "Levenberg–Marquardt with relative-offset stops"
+    }
+
+    fn next_iter(&mut self, problem: &mut Problem<&mut T>, state: LmState) -> Result<(LmState, Option<KV>), Error> {
+        let trials = problem
+            .problem
+            .as_mut()
+            .ok_or_else(|| Error::msg("Levenberg–Marquardt: the executor holds no problem"))?;
+        let phi = state
+            .get_param()
+            .cloned()
+            .ok_or_else(|| Error::msg("Levenberg–Marquardt: the executor holds no parameters"))?;
+        match lm_step(*trials, &phi, self.free, &self.best, &mut self.mu, self.early) {
+            Step::Accepted { point, phi, small } => {
+                let cost = half_chi2(point.residuals());
+                self.best = *point;
+                if small {
+                    self.stopped = Some(LmStop::SmallStep);
+                }
+                Ok((state.param(phi).cost(cost), None))
+            }
+            Step::Stop(why) => {
+                self.stopped = Some(why);
+                Ok((state, None))
+            }
+        }
+    }
+
+    fn terminate(&mut self, _state: &LmState) -> TerminationStatus {
+        match self.stopped {
+            None => TerminationStatus::NotTerminated,
+            Some(stop) if stop.converged() => TerminationStatus::Terminated(TerminationReason::SolverConverged),
+            Some(stop) => TerminationStatus::Terminated(TerminationReason::SolverExit(stop.describe())),
+        }
+    }
+}
+
 /// Levenberg–Marquardt over the parameters `free` (indices into the paths), the others
 /// held at their values in `phi`; `first` is the trial at `phi`; `early` may end it
-/// sooner (a gain or a precision that is enough).
+/// sooner (a gain or a precision that is enough). Err only when argmin's executor fails
+/// (it runs here without observers, checkpoints or a Ctrl-C handler).
 pub(crate) fn levenberg_marquardt<T: Trials>(
     trials: &mut T,
     phi: Vec<f64>,
     free: &[usize],
     first: T::Point,
     early: EarlyStop,
-) -> LmResult<T::Point> {
-    let mut result = LmResult {
-        best: first,
-        phi,
-        iterations: 0,
-        stopped: LmStop::NothingFree,
-    };
+) -> Result<LmResult<T::Point>, Error> {
     if free.is_empty() {
-        return result;
+        return Ok(LmResult {
+            best: first,
+            phi,
+            iterations: 0,
+            stopped: LmStop::NothingFree,
+        });
     }
-    result.stopped = LmStop::IterationLimit;
-    let mut mu = 1e-3;
-    for _ in 0..MAX_ITERATIONS {
-        result.iterations += 1;
-        match lm_step(trials, &result.phi, free, &result.best, &mut mu, early) {
-            Step::Accepted { point, phi, small } => {
-                result.best = *point;
-                result.phi = phi;
-                if small {
-                    result.stopped = LmStop::SmallStep;
-                    break;
-                }
-            }
-            Step::Stop(why) => {
-                result.stopped = why;
-                break;
-            }
-        }
-    }
-    result
+    let cost = half_chi2(first.residuals());
+    let solver = LevenbergMarquardt {
+        free,
+        early,
+        mu: 1e-3,
+        best: first,
+        stopped: None,
+    };
+    let run = Executor::new(trials, solver)
+        .configure(|state| state.param(phi).cost(cost).max_iters(MAX_ITERATIONS))
+        .ctrlc(false)
+        .run()?;
+    let mut state = run.state;
+    let iterations = state.get_iter() as usize;
+    let phi = state
+        .take_param()
+        .ok_or_else(|| Error::msg("Levenberg–Marquardt: no parameters after the run"))?;
+    Ok(LmResult {
+        best: run.solver.best,
+        phi,
+        iterations,
+        // Only argmin's own limit (max_iters) ends the run without a rule of ours.
+        stopped: run.solver.stopped.unwrap_or(LmStop::IterationLimit),
+    })
 }
 
 #[cfg(test)]

@@ -74,7 +74,7 @@ impl Profiler<'_, '_> {
             enough,
             ..EarlyStop::default()
         };
-        let inner = levenberg_marquardt(self.ev, phi, &free, first, early);
+        let inner = levenberg_marquardt(self.ev, phi, &free, first, early).map_err(|e| e.to_string())?;
         self.warm = inner.phi;
         let delta = (2.0 * cost(&inner.best) - self.opt.chi2) / self.opt.s2;
         Ok(delta.max(0.0).sqrt() - CHI2_1_95.sqrt())

@@ -128,7 +128,7 @@ impl Trials for Line {
 fn fit(line: &mut Line) -> (f64, usize, LmStop) {
     let start = 0.6 * THETA_TRUE;
     let first = line.trial(&[start]).expect("the start solves");
-    let result = levenberg_marquardt(line, vec![start.ln()], &[0], first, EarlyStop::default());
+    let result = levenberg_marquardt(line, vec![start.ln()], &[0], first, EarlyStop::default()).expect("argmin runs");
     assert_eq!(result.best.theta[0].ln(), result.phi[0]);
     let distance = (result.phi[0] - line.optimum().ln()).abs() / line.sigma_phi();
     (distance, line.solves, result.stopped)
@@ -194,7 +194,8 @@ fn every_trial_failing_ends_the_fit_at_the_start() {
     let mut line = Line::new(0.0, 0.0, &(1..100).collect::<Vec<_>>());
     let start = 0.6 * THETA_TRUE;
     let first = line.trial(&[start]).expect("the start solves");
-    let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, EarlyStop::default());
+    let result =
+        levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, EarlyStop::default()).expect("argmin runs");
     assert_eq!(result.best.theta, vec![start]);
     assert_eq!(result.stopped, LmStop::SmallRejectedStep);
     let warning = result.stopped.limit_warning().expect("a limit warns");
@@ -242,7 +243,9 @@ fn a_precision_ends_the_fit_when_the_step_left_is_below_it() {
             precision,
             ..EarlyStop::default()
         };
-        let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, early);
+        let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, early).expect("argmin runs");
+        // Every trial accepted: each iteration solves once, the last (the stop) not at all.
+        assert_eq!(result.iterations, line.solves);
         (result.best.theta[0] - line.optimum(), line.solves, result.stopped)
     };
     let (error, solves, stopped) = run(Some(&[0.05]));
@@ -254,4 +257,36 @@ fn a_precision_ends_the_fit_when_the_step_left_is_below_it() {
     assert!(full_solves > solves, "{full_solves}");
     let (_, fine_solves, fine_stopped) = run(Some(&[1e-9]));
     assert_eq!((fine_solves, fine_stopped), (full_solves, full_stopped));
+}
+
+/// The line with its Jacobian 100× too steep: every step goes 1 % of the way, lowers the
+/// cost and is accepted, while the predicted gain (½ gᵀ(JᵀJ)⁻¹g, the same as the true
+/// Gauss–Newton gain) stays large, so no rule is met: argmin's iteration limit ends it.
+struct SteepLine(Line);
+
+impl Trials for SteepLine {
+    type Point = LinePoint;
+    fn paths(&self) -> &[String] {
+        &self.0.paths
+    }
+    fn trial(&mut self, theta: &[f64]) -> Option<LinePoint> {
+        let mut point = self.0.trial(theta)?;
+        point.jacobian.iter_mut().for_each(|row| row[0] *= 100.0);
+        Some(point)
+    }
+}
+
+#[test]
+fn a_fit_that_meets_no_rule_ends_at_the_iteration_limit_and_warns() {
+    let mut line = SteepLine(Line::new(0.0, 0.0, &[]));
+    let start = 0.6 * THETA_TRUE;
+    let first = line.trial(&[start]).expect("the start solves");
+    let result =
+        levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, EarlyStop::default()).expect("argmin runs");
+    assert_eq!(result.stopped, LmStop::IterationLimit);
+    assert_eq!(result.iterations as u64, MAX_ITERATIONS);
+    // One solve per iteration, each accepted, plus the start's.
+    assert_eq!(line.0.solves, 1 + MAX_ITERATIONS as usize);
+    assert!(result.best.theta[0] > start && result.best.theta[0] < line.0.optimum());
+    assert!(result.stopped.limit_warning().is_some());
 }
