@@ -116,16 +116,17 @@ fn a_fit_started_at_its_own_optimum_stops_without_a_step() {
     assert_eq!(fit.evaluations.len(), fit.forward_solves);
     assert!(fit.evaluations.iter().all(|e| e.stage == "fit"));
     assert_eq!(fit.evaluations[0].theta, vec![0.03]);
+    // The accepted solves are those below every earlier cost (a running minimum).
+    let mut lowest = f64::INFINITY;
     let accepted: Vec<f64> = fit
         .evaluations
         .iter()
         .filter_map(|e| e.half_chi2)
-        .scan(f64::INFINITY, |best, c| {
-            let lower = c < *best;
-            *best = best.min(c);
-            Some(lower.then_some(c))
+        .filter(|&c| {
+            let lower = c < lowest;
+            lowest = lowest.min(c);
+            lower
         })
-        .flatten()
         .collect();
     assert!(accepted.len() >= 2, "{:?}", fit.evaluations);
     let last = fit
