@@ -223,3 +223,34 @@ fn pressure_diameter_band_matches_a_monte_carlo_over_the_covariance() {
         eprintln!("point {k}: d = {:.3} mm, p = {:.3} mmHg, band σ {sigma_band:.4}, MC σ ratio {ratio:.3}, nonlinearity {:.4}", picks[k].diameter_mm, p_hat[k], rms(&diff) / rms(&dev_lin[k]));
     }
 }
+
+/// Source: issue 4 ("a plain warning when parameters are not identifiable from the given
+/// signals, e.g. wall E with an outer support at small strain"). Goal: the fit says so
+/// rather than reporting two numbers. Set-up: the coarse tube filled from its 18.85 ml to
+/// 20 ml (≈ 3 % radial strain), an elastic foundation k = 0.0066 MPa/mm (about the wall's
+/// own radial stiffness E t/R² = 0.55 · 1.2/10² MPa/mm), 40 samples, σ = 1 mmHg /
+/// 0.2 mm; E and k fitted together from 0.5 MPa and 0.005 MPa/mm. Expected: at small
+/// strain wall and support both add a radial stiffness linear in the displacement, so
+/// only E t/R² + k is seen: ln E and ln k correlate near −1 (−1.000 measured), past the
+/// 0.95 flag, with a warning naming both paths, and the intervals span decades.
+#[test]
+fn wall_modulus_and_outer_support_at_small_strain_are_flagged_not_identifiable() {
+    let small = |k: f64| tube(&["inflation.v_end_ml=20".into(), format!("site.support.k={k}")]);
+    let truth = small(0.0066);
+    let (model, curve) = run(&truth);
+    let sens = curve_sensitivities(&truth, &model, &curve, &[]).unwrap();
+    let rec = synthetic_recording(&ModelCurve::new(&curve, &sens), 40, 1.0, 0.2, 5);
+    let paths = ["site.wall.E".to_string(), "site.support.k".to_string()];
+    let fit = identify_gradient(&small(0.005), &rec, &paths, &[0.5, 0.005], None).unwrap();
+    let correlation = fit.correlations[0][1];
+    assert!(correlation < -0.95, "correlation {correlation}");
+    assert!(
+        fit.warnings.iter().any(|w| w.contains("site.wall.E")
+            && w.contains("site.support.k")
+            && w.contains("not separately identifiable")),
+        "{:?}",
+        fit.warnings
+    );
+    let e = &fit.parameters[0];
+    assert!(e.upper95 / e.lower95 > 10.0, "{e:?}");
+}
