@@ -211,10 +211,12 @@ fn log_fit(e_true: f64, method: Method, seed: usize, fit: &Result<Identification
     match fit {
         Ok(f) => {
             let p = &f.parameters[0];
-            let v0 = f
-                .parameters
-                .get(1)
-                .map_or(String::new(), |v| format!(", V0 {:.3} ml", v.value));
+            let v0 = f.parameters.get(1).map_or(String::new(), |v| {
+                format!(
+                    ", V0 {:.3} ml (noise [{:.3}, {:.3}], widened [{:.3}, {:.3}])",
+                    v.value, v.noise_lower95, v.noise_upper95, v.lower95, v.upper95
+                )
+            });
             eprintln!(
                 "E {e_true} {} seed {seed}: E {:.5} (start {:.4}), noise [{:.5}, {:.5}], widened [{:.5}, {:.5}], bias {:?}{v0}, Err_p {:.3} mmHg, Err_d {:.3} mm, {} solves, {:.0} s",
                 method.name(),
