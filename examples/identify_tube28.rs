@@ -18,7 +18,12 @@
 //!   (`SIZING_V0_SEEDS` likewise for `v0`, default all seeds);
 //! - `precision`: as `gradient`, but the fit stops once the Gauss–Newton step left is
 //!   below the grid's last step (0.00625 MPa): the two methods at equal precision; first
-//!   seed only unless `SIZING_PRECISION_SEEDS` says more.
+//!   seed only unless `SIZING_PRECISION_SEEDS` says more;
+//! - `grid_v0`: the grid on E and V0 at once from the `v0` row's start (steps 0.2 MPa
+//!   and 2 ml, halved together to 0.00625 MPa and 0.0625 ml), no mesh control; seeds and
+//!   moduli as `grid`;
+//! - `precision_v0`: as `v0`, stopped once the step left is below those last steps;
+//!   seeds and moduli as `precision`.
 //!
 //! The truths run in parallel, then the fits as a queue taken in order by one worker per
 //! core (each modulus's first seeds before further seeds); every fit is logged on
@@ -32,7 +37,9 @@
 use rayon::prelude::*;
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
-use sizing::inverse::identify::{identify_grid_with, identify_with, Identification, IdentifyOptions};
+use sizing::inverse::identify::{
+    identify_grid_search, identify_grid_with, identify_with, Identification, IdentifyOptions,
+};
 use sizing::inverse::laplace::laplace_e0;
 use sizing::inverse::recording::Recording;
 use sizing::inverse::synthetic::synthetic_recording;
@@ -57,6 +64,16 @@ const WALL_MM: f64 = 1.2;
 /// optimum lies within that of its centre, and the `precision` row's fit stops once the
 /// Gauss–Newton step left is below it (the same precision, reached by the other method).
 const GRID_LAST_STEP: f64 = 0.2 / 32.0;
+
+/// The `grid_v0` row's first step and precision in V0 (ml): the CLI's defaults, five
+/// halvings as for E (0.2 → 0.00625 MPa, 2 → 0.0625 ml).
+const V0_GRID_STEP: f64 = 2.0;
+const V0_GRID_PRECISION: f64 = 0.1;
+
+/// The coarse test-3 problem with V0 at `v0_ml`.
+fn v0_low(v0_ml: f64) -> Problem {
+    tube28(&[format!("inflation.v0_ml={v0_ml}")])
+}
 
 /// The coarse test-3 problem (problems/ptsx405_tube28_coarse.toml) with `extra` overrides.
 fn tube28(extra: &[String]) -> Problem {
@@ -110,6 +127,8 @@ enum Method {
     V0,
     Grid,
     Precision,
+    GridV0,
+    PrecisionV0,
 }
 
 impl Method {
@@ -119,6 +138,8 @@ impl Method {
             Method::V0 => "v0",
             Method::Grid => "grid",
             Method::Precision => "precision",
+            Method::GridV0 => "grid_v0",
+            Method::PrecisionV0 => "precision_v0",
         }
     }
 
@@ -128,6 +149,8 @@ impl Method {
             Method::V0 => "gradient, E + V0 freed from 3 ml low, mesh control",
             Method::Grid => "study's grid, E, to 0.01 MPa",
             Method::Precision => "gradient, E, stopped at the grid's last step (0.00625 MPa), mesh control",
+            Method::GridV0 => "study's grid on E + V0 from 3 ml low, to 0.01 MPa and 0.1 ml",
+            Method::PrecisionV0 => "gradient, E + V0 from 3 ml low, stopped at the grid's last steps, mesh control",
         }
     }
 
@@ -141,20 +164,26 @@ impl Method {
         };
         let e0 = laplace_start(rec);
         let e_path = ["site.wall.E".to_string()];
+        let low = V0_TRUE - 3.0;
+        let both = ["site.wall.E".to_string(), "inflation.v0_ml".to_string()];
+        let plain = IdentifyOptions {
+            mesh_control: false,
+            ..control.clone()
+        };
         let result = match self {
             Method::Gradient => identify_with(&tube28(&[]), rec, &e_path, &[e0], &control),
-            Method::V0 => {
-                let low = V0_TRUE - 3.0;
-                let problem = tube28(&[format!("inflation.v0_ml={low}")]);
-                let both = ["site.wall.E".to_string(), "inflation.v0_ml".to_string()];
-                identify_with(&problem, rec, &both, &[e0, low], &control)
+            Method::V0 => identify_with(&v0_low(low), rec, &both, &[e0, low], &control),
+            Method::Grid => identify_grid_with(&tube28(&[]), rec, "site.wall.E", e0, 0.2, 0.01, &plain),
+            Method::GridV0 => {
+                let (steps, precisions) = ([0.2, V0_GRID_STEP], [0.01, V0_GRID_PRECISION]);
+                identify_grid_search(&v0_low(low), rec, &both, &[e0, low], &steps, &precisions, &plain)
             }
-            Method::Grid => {
-                let plain = IdentifyOptions {
-                    mesh_control: false,
+            Method::PrecisionV0 => {
+                let coarse = IdentifyOptions {
+                    precision: Some(vec![GRID_LAST_STEP, V0_GRID_STEP / 32.0]),
                     ..control
                 };
-                identify_grid_with(&tube28(&[]), rec, "site.wall.E", e0, 0.2, 0.01, &plain)
+                identify_with(&v0_low(low), rec, &both, &[e0, low], &coarse)
             }
             Method::Precision => {
                 let coarse = IdentifyOptions {
@@ -245,7 +274,8 @@ fn main() {
     let seeds = env_usize("SIZING_SEEDS", 3);
     let grid_seeds = env_usize("SIZING_GRID_SEEDS", 1);
     let v0_seeds = env_usize("SIZING_V0_SEEDS", seeds);
-    let rows = std::env::var("SIZING_ROWS").unwrap_or_else(|_| "gradient,v0,grid,precision".into());
+    let rows =
+        std::env::var("SIZING_ROWS").unwrap_or_else(|_| "gradient,v0,grid,precision,grid_v0,precision_v0".into());
     let moduli = env_moduli("SIZING_E", &[0.35, 0.55, 0.90]);
     let v0_moduli = env_moduli("SIZING_V0_E", &moduli);
     let grid_moduli = env_moduli("SIZING_GRID_E", &moduli);
@@ -266,6 +296,11 @@ fn main() {
                 (Method::Grid, seed < grid_seeds && grid_moduli.contains(&e_true)),
                 (
                     Method::Precision,
+                    seed < precision_seeds && precision_moduli.contains(&e_true),
+                ),
+                (Method::GridV0, seed < grid_seeds && grid_moduli.contains(&e_true)),
+                (
+                    Method::PrecisionV0,
                     seed < precision_seeds && precision_moduli.contains(&e_true),
                 ),
             ];
@@ -301,7 +336,14 @@ fn main() {
     println!("| E true (MPa) | method | seeds | median E | median error | median V0 (ml) | noise interval covers | widened covers (median width) | median forward solves | median wall s | failed |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (e, &e_true) in moduli.iter().enumerate() {
-        for method in [Method::Gradient, Method::V0, Method::Grid, Method::Precision] {
+        for method in [
+            Method::Gradient,
+            Method::V0,
+            Method::Grid,
+            Method::Precision,
+            Method::GridV0,
+            Method::PrecisionV0,
+        ] {
             let mut row = Row::default();
             for (_, _, fit) in results.iter().filter(|r| r.0 == method && r.1 == e) {
                 row.add(fit.clone(), e_true);

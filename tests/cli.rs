@@ -235,6 +235,28 @@ fn synth_identify_and_sweep_write_their_contract_files() {
             "{bad}: {err}"
         );
     }
+    // The grid's steps: a bare value only with one parameter, a path must be fitted.
+    let two = [
+        "--method",
+        "grid",
+        "--param",
+        "balloon.thickness=0.03",
+        "--param",
+        "inflation.v0_ml",
+    ];
+    for (flag, bad, says) in [
+        ("--grid-step", "0.01", "name the one it is for"),
+        ("--grid-step", "site.wall.E=0.1", "not a fitted parameter"),
+        ("--grid-precision", "inflation.v0_ml=0", "positive"),
+    ] {
+        let out = identify().args(two).args([flag, bad]).output().unwrap();
+        assert_eq!(out.status.code(), Some(1), "{flag} {bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("{flag} {bad}")) && err.contains(says),
+            "{flag} {bad}: {err}"
+        );
+    }
 
     let out = identify()
         .args(["--param", "balloon.thickness=0.03", "--profile"])

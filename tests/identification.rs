@@ -10,7 +10,7 @@
 
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
-use sizing::inverse::identify::{identify_grid, identify_with, IdentifyOptions};
+use sizing::inverse::identify::{identify_grid, identify_grid_search, identify_with, IdentifyOptions, V0_PATH};
 use sizing::inverse::levenberg::LmStop;
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::inverse::Recording;
@@ -207,6 +207,73 @@ fn grid_search_baseline_finds_the_thickness_to_its_precision() {
     // A precision of zero would halve the step forever: refused before any solve.
     let err = identify_grid(&problem, &rec, "balloon.thickness", 0.03, 0.01, 0.0, None).unwrap_err();
     assert!(err.to_string().contains("precision (0)"), "{err}");
+}
+
+/// The study's search generalised to two parameters (`grid::identify_grid_search`): the
+/// thickness with V0 freed, on the recording of the V0 test below (V0 = 71.0 ml).
+#[test]
+fn grid_search_on_thickness_and_v0_ends_at_a_poll_with_no_better_neighbour() {
+    let rec = recording(9, 71.0);
+    let problem = coarse(&["inflation.increments=8"]);
+    let paths = vec!["balloon.thickness".to_string(), V0_PATH.to_string()];
+    let (steps, precisions) = ([0.005, 1.0], [0.00125, 0.25]);
+    let options = with(false, false);
+    let fit = identify_grid_search(&problem, &rec, &paths, &[0.035, 69.75], &steps, &precisions, &options).unwrap();
+    let (h, v0) = (fit.parameters[0].value, fit.parameters[1].value);
+    // Both steps halve twice together, to 0.00125 mm and 0.25 ml, the first levels at or
+    // below their precisions (coarse, to keep the test's ~20 solves short). The answer is a lattice point whose four
+    // neighbours at those steps were all solved (and none was better, or it would have
+    // moved): the record must hold them.
+    let last = [0.005 / 4.0, 1.0 / 4.0];
+    let solved: Vec<&[f64]> = fit.evaluations.iter().map(|e| e.theta.as_slice()).collect();
+    let near = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs());
+    for (j, step) in last.iter().enumerate() {
+        for sign in [-1.0, 1.0] {
+            let mut neighbour = vec![h, v0];
+            neighbour[j] += sign * step;
+            assert!(
+                solved.iter().any(|t| near(t, &neighbour)),
+                "neighbour {neighbour:?} of the answer not polled: {solved:?}"
+            );
+        }
+    }
+    // The Err_p·Err_d minimum lies within the last step of the answer on a unimodal
+    // objective, and the minimum sits off the truth by the noise's share: the gradient
+    // fit's intervals on this recording are ~±0.3 % of H and ~±0.1 ml of V0 (the test
+    // below); so last step + that: 0.00125 + 0.00013 mm and 0.25 + 0.1 ml.
+    assert!((h - H_TRUE).abs() <= 0.0014, "{h}");
+    assert!((v0 - 71.0).abs() <= 0.35, "{v0}");
+    // Every θ once, then the re-evaluation at the optimum (not counted as a solve). A
+    // warm-started solve that fails is retried cold and both count, so the solves are at
+    // least the θ searched and at most twice as many.
+    let (answer, searched) = solved.split_last().unwrap();
+    for (i, a) in searched.iter().enumerate() {
+        assert!(!searched[..i].iter().any(|b| near(a, b)), "{a:?} solved twice");
+    }
+    assert!(near(answer, &[h, v0]));
+    assert!((searched.len()..=2 * searched.len()).contains(&fit.forward_solves));
+    eprintln!("2-D grid: H {h}, V0 {v0}, {} solves", fit.forward_solves);
+    // Steps and precisions: one per parameter, each positive; the error names the path.
+    let err = identify_grid_search(&problem, &rec, &paths, &[0.035, 69.75], &steps, &[0.0005], &options).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("2 parameters but 2 first steps and 1 precisions"),
+        "{err}"
+    );
+    let err = identify_grid_search(
+        &problem,
+        &rec,
+        &paths,
+        &[0.035, 69.75],
+        &[0.005, -1.0],
+        &precisions,
+        &options,
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("`inflation.v0_ml`: the first step (-1)"),
+        "{err}"
+    );
 }
 
 #[test]

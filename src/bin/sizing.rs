@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{compare, ModelCurve, Noise};
-use sizing::inverse::identify::{identify_grid_with, identify_with, IdentifyOptions as FitOptions};
+use sizing::inverse::identify::{identify_grid_search, identify_with, IdentifyOptions as FitOptions, V0_PATH};
 use sizing::inverse::synthetic::synthetic_observed;
 use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
@@ -73,13 +73,15 @@ enum Command {
         /// Diameter noise σ in mm (default: estimated from the recording).
         #[arg(long)]
         noise_d: Option<f64>,
-        /// Grid method: first step (default a third of the start value).
-        #[arg(long)]
-        grid_step: Option<f64>,
-        /// Grid method: halve the step until a level at or below this finds no better
-        /// neighbour (default start/60).
-        #[arg(long)]
-        grid_precision: Option<f64>,
+        /// Grid method: first step, [PATH=]VALUE (repeatable; a bare VALUE with one --param
+        /// only; default a third of the start value, 2 ml for inflation.v0_ml).
+        #[arg(long, value_name = "[PATH=]VALUE")]
+        grid_step: Vec<String>,
+        /// Grid method: halve each step until a level with every step at or below its
+        /// precision finds no better neighbour, [PATH=]VALUE (repeatable; default the
+        /// --precision of that path, else start/60, 0.1 ml for inflation.v0_ml).
+        #[arg(long, value_name = "[PATH=]VALUE")]
+        grid_precision: Vec<String>,
         /// Stop the gradient fit once the step left would move each parameter by at most
         /// this, in its units (PATH=VALUE, one per --param; the grid's default precision
         /// when --grid-precision is not given)
@@ -389,13 +391,52 @@ struct IdentifyOptions {
     method: String,
     noise_p: Option<f64>,
     noise_d: Option<f64>,
-    grid_step: Option<f64>,
-    grid_precision: Option<f64>,
+    /// `--grid-step [PATH=]VALUE` as given.
+    grid_step: Vec<String>,
+    /// `--grid-precision [PATH=]VALUE` as given.
+    grid_precision: Vec<String>,
     /// `--precision PATH=VALUE` as given.
     precision: Vec<String>,
     profile: bool,
     mesh_control: bool,
     control_ratio: Option<f64>,
+}
+
+/// The grid's first steps for V0 when not given: ±2 ml reaches the 6 ml by which the
+/// study's two views disagree in three moves; and its precision, a twentieth of it as
+/// start/3 against start/60 for the other parameters (the same five halvings).
+const V0_GRID_STEP_ML: f64 = 2.0;
+const V0_GRID_PRECISION_ML: f64 = 0.1;
+
+/// `--grid-step`/`--grid-precision` values in the order of `paths`: `[PATH=]VALUE` each
+/// (a bare VALUE only when one parameter is fitted), `defaults` where none is given.
+fn grid_values(flag: &str, specs: &[String], paths: &[String], defaults: Vec<f64>) -> Result<Vec<f64>> {
+    let mut values = defaults;
+    for spec in specs {
+        let (slot, value) = match spec.split_once('=') {
+            Some((path, value)) => {
+                let Some(slot) = paths.iter().position(|p| p == path.trim()) else {
+                    anyhow::bail!("{flag} {spec}: `{}` is not a fitted parameter (--param)", path.trim());
+                };
+                (slot, value)
+            }
+            None => {
+                anyhow::ensure!(
+                    paths.len() == 1,
+                    "{flag} {spec}: with {} parameters, name the one it is for (PATH=VALUE)",
+                    paths.len()
+                );
+                (0, spec.as_str())
+            }
+        };
+        let value: f64 = value.trim().parse().with_context(|| format!("{flag} {spec}: value"))?;
+        anyhow::ensure!(
+            value.is_finite() && value > 0.0,
+            "{flag} {spec}: expected a positive value"
+        );
+        values[slot] = value;
+    }
+    Ok(values)
 }
 
 /// `--precision PATH=VALUE` values in the order of `paths` (None when none was given):
@@ -492,15 +533,28 @@ fn identify(
     let result = match options.method.as_str() {
         "gradient" => identify_with(problem, &rec, &paths, &start, &fit_options)?,
         "grid" => {
-            anyhow::ensure!(
-                paths.len() == 1,
-                "--method grid searches one parameter; {} given",
-                paths.len()
-            );
-            let step = options.grid_step.unwrap_or(start[0].abs() / 3.0);
-            let asked = fit_options.precision.as_ref().map(|p| p[0]);
-            let precision = options.grid_precision.or(asked).unwrap_or(start[0].abs() / 60.0);
-            identify_grid_with(problem, &rec, &paths[0], start[0], step, precision, &fit_options)?
+            let default_step: Vec<f64> = paths
+                .iter()
+                .zip(&start)
+                .map(|(p, s)| if p == V0_PATH { V0_GRID_STEP_ML } else { s.abs() / 3.0 })
+                .collect();
+            let default_precision: Vec<f64> = match &fit_options.precision {
+                Some(p) => p.clone(),
+                None => paths
+                    .iter()
+                    .zip(&start)
+                    .map(|(p, s)| {
+                        if p == V0_PATH {
+                            V0_GRID_PRECISION_ML
+                        } else {
+                            s.abs() / 60.0
+                        }
+                    })
+                    .collect(),
+            };
+            let steps = grid_values("--grid-step", &options.grid_step, &paths, default_step)?;
+            let precision = grid_values("--grid-precision", &options.grid_precision, &paths, default_precision)?;
+            identify_grid_search(problem, &rec, &paths, &start, &steps, &precision, &fit_options)?
         }
         other => anyhow::bail!("--method {other}: expected `gradient` or `grid`"),
     };

@@ -3,7 +3,7 @@
 //! Gauss–Newton Hessian, profile-likelihood intervals (`profile`), the fit mesh's
 //! discretisation error as a model-error covariance (`discretisation`), correlations and
 //! identifiability warnings, the site's pressure–diameter band (`band`); and the study's
-//! grid search as the baseline.
+//! grid search as the baseline (`grid`).
 //!
 //! Parameters φ_j = ln θ_j (θ > 0), except `inflation.v0_ml` (additive, φ = V0); the
 //! residuals are weighted, r = (model − recording)/σ, with the Jacobian J from the exact
@@ -20,6 +20,7 @@
 use super::band::{pressure_diameter_band, PdBandPoint};
 use super::compare::{compare, Comparison, ModelCurve, Noise};
 use super::discretisation::{model_error, ModelError};
+pub use super::grid::identify_grid_search;
 use super::levenberg::{half_chi2, jacobian_phi, levenberg_marquardt, EarlyStop, FitPoint, LmStop, Trials};
 use super::profile::{profile_interval, ProfileSide};
 use super::recording::Recording;
@@ -31,7 +32,8 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use std::time::Instant;
 
-pub(crate) const V0_PATH: &str = "inflation.v0_ml";
+/// The path of V0, the one parameter fitted on an additive scale.
+pub const V0_PATH: &str = "inflation.v0_ml";
 /// z of the two-sided 95 % normal interval.
 pub(crate) const Z95: f64 = 1.959964;
 /// Profile and Gauss–Newton intervals differing by more than this fraction of the
@@ -57,8 +59,18 @@ pub enum IdentifyError {
     StartCount(usize, usize),
     #[error("no parameter to fit")]
     NoParameters,
-    #[error("grid search: the first step ({first_step}) and the precision ({precision}) must be positive and finite")]
-    GridSteps { first_step: f64, precision: f64 },
+    #[error("grid search on `{path}`: the first step ({first_step}) and the precision ({precision}) must be positive and finite")]
+    GridSteps {
+        path: String,
+        first_step: f64,
+        precision: f64,
+    },
+    #[error("grid search: {paths} parameters but {steps} first steps and {precisions} precisions")]
+    GridStepCount {
+        paths: usize,
+        steps: usize,
+        precisions: usize,
+    },
     #[error("the optimiser's executor failed: {0}")]
     Optimiser(String),
     #[error("precision: {given} values for {paths} parameters; each must be positive and finite (got {values:?})")]
@@ -417,9 +429,9 @@ pub fn identify_with(
     finish(&mut evaluator, start, opt, end, clock, "gradient", options)
 }
 
-/// The study's search: from θ0, evaluate θ ± Δ, move to the best, halve Δ when neither
-/// neighbour is better, until a level with Δ ≤ `precision` finds no better neighbour;
-/// objective Err_p·Err_d (Err_p alone without diameters). No θ is solved twice.
+/// The study's search on one parameter (`grid::identify_grid_search`): from θ0, evaluate
+/// θ ± Δ, move to the best, halve Δ when neither neighbour is better, until a level with
+/// Δ ≤ `precision` finds no better neighbour; objective Err_p·Err_d. No θ is solved twice.
 pub fn identify_grid(
     problem: &Problem,
     recording: &Recording,
@@ -436,7 +448,8 @@ pub fn identify_grid(
     identify_grid_with(problem, recording, path, start, first_step, precision, &options)
 }
 
-/// The grid search with the intervals `options` ask for (computed at its optimum).
+/// The one-parameter grid search with the intervals `options` ask for (computed at its
+/// optimum).
 pub fn identify_grid_with(
     problem: &Problem,
     recording: &Recording,
@@ -446,69 +459,16 @@ pub fn identify_grid_with(
     precision: f64,
     options: &IdentifyOptions,
 ) -> Result<Identification, IdentifyError> {
-    let clock = Instant::now();
-    let paths = vec![path.to_string()];
-    to_phi(&paths, &[start])?;
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    if !(positive(first_step) && positive(precision)) {
-        return Err(IdentifyError::GridSteps { first_step, precision });
-    }
-    let mut evaluator = Evaluator::new(problem, recording, paths.clone(), options.noise);
-    evaluator.stage = "grid";
-    let objective = |e: &Evaluation| {
-        let c = &e.comparison;
-        if c.err_d_mm.is_finite() {
-            c.err_p_mmhg * c.err_d_mm
-        } else {
-            c.err_p_mmhg
-        }
-    };
-    // The objective at every θ solved so far: a move to a neighbour makes the old centre
-    // a neighbour again, and a search by hand would not rerun a simulation it has.
-    let mut solved: Vec<(f64, f64)> = Vec::new();
-    let mut objective_at = |theta: f64| -> Result<f64, IdentifyError> {
-        let same = |t: f64| (t - theta).abs() <= 1e-9 * theta.abs().max(1e-12);
-        if let Some(&(_, value)) = solved.iter().find(|(t, _)| same(*t)) {
-            return Ok(value);
-        }
-        let value = objective(&evaluator.evaluate(&[theta], false)?);
-        solved.push((theta, value));
-        Ok(value)
-    };
-    let mut centre = (start, objective_at(start)?);
-    let mut step = first_step;
-    let mut iterations = 0;
-    // Levels down to the first step at or below `precision`, which must find no better
-    // neighbour: the optimum of a unimodal objective then lies within that step.
-    while step > 0.0 {
-        iterations += 1;
-        let mut moved = false;
-        for candidate in [centre.0 - step, centre.0 + step] {
-            if candidate <= 0.0 && path != V0_PATH {
-                continue;
-            }
-            let value = objective_at(candidate)?;
-            if value < centre.1 {
-                centre = (candidate, value);
-                moved = true;
-            }
-        }
-        if !moved {
-            if step <= precision * (1.0 + 1e-9) {
-                break;
-            }
-            step *= 0.5;
-        }
-    }
-    let best = evaluator.evaluate(&[centre.0], true)?;
-    evaluator.forward_solves -= 1; // the re-evaluation only adds the Jacobian for the interval
-    let phi = to_phi(&paths, &best.theta)?;
-    let opt = Optimum::new(&paths, best, phi);
-    let end = LoopEnd {
-        iterations,
-        stopped: None,
-    };
-    finish(&mut evaluator, &[start], opt, end, clock, "grid", options)
+    let paths = [path.to_string()];
+    identify_grid_search(
+        problem,
+        recording,
+        &paths,
+        &[start],
+        &[first_step],
+        &[precision],
+        options,
+    )
 }
 
 /// The optimum with its Gauss–Newton statistics.
@@ -694,13 +654,13 @@ fn extras(
 }
 
 /// How the fit's loop ended.
-struct LoopEnd {
-    iterations: usize,
+pub(crate) struct LoopEnd {
+    pub iterations: usize,
     /// The gradient fit's stopping rule (None for the grid).
-    stopped: Option<LmStop>,
+    pub stopped: Option<LmStop>,
 }
 
-fn finish(
+pub(crate) fn finish(
     evaluator: &mut Evaluator,
     start: &[f64],
     opt: Optimum,

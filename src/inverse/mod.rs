@@ -5,6 +5,7 @@
 pub mod band;
 pub mod compare;
 pub mod discretisation;
+pub mod grid;
 pub mod identify;
 pub mod laplace;
 pub mod levenberg;

@@ -1,0 +1,143 @@
+//! The study's grid search, the baseline the gradient fit is measured against, on one
+//! parameter or several (V0 beside E, say).
+//!
+//! From θ0, with a step Δ_j per parameter: evaluate the 2k neighbours θ ± Δ_j e_j of the
+//! centre, move to the best of them when it beats the centre, and halve every Δ_j still
+//! above its precision when none does; stop at a level where every Δ_j is at or below its
+//! precision and no neighbour is better. With one parameter this is the study's E0 ± 0.20,
+//! then ± 0.10 MPa … search. Objective: Err_p·Err_d (Err_p alone without diameters), the
+//! study's. Every θ is solved once: a move makes the old centre a neighbour again, and a
+//! search by hand would not rerun a simulation it already has. The interval is the
+//! Gauss–Newton one at the grid's optimum (one more solve, with sensitivities, not counted:
+//! it only adds the Jacobian).
+
+use super::identify::{
+    finish, to_phi, Evaluation, Evaluator, Identification, IdentifyError, IdentifyOptions, LoopEnd, Optimum, V0_PATH,
+};
+use super::recording::Recording;
+use crate::problem::Problem;
+use std::time::Instant;
+
+/// Relative slack in "a step at or below its precision" (halving is exact in binary, but
+/// a precision typed as 0.00625 need not be).
+const AT_PRECISION: f64 = 1e-9;
+
+/// The grid search on `paths` from `start`, first steps `first_steps`, stopping at the
+/// precisions `precisions` (one of each per path, in the parameters' units).
+pub fn identify_grid_search(
+    problem: &Problem,
+    recording: &Recording,
+    paths: &[String],
+    start: &[f64],
+    first_steps: &[f64],
+    precisions: &[f64],
+    options: &IdentifyOptions,
+) -> Result<Identification, IdentifyError> {
+    let clock = Instant::now();
+    check_grid(paths, start, first_steps, precisions)?;
+    let mut evaluator = Evaluator::new(problem, recording, paths.to_vec(), options.noise);
+    evaluator.stage = "grid";
+    let mut solved: Vec<(Vec<f64>, f64)> = Vec::new();
+    let mut objective_at = |theta: &[f64]| -> Result<f64, IdentifyError> {
+        if let Some((_, value)) = solved.iter().find(|(t, _)| same_point(t, theta)) {
+            return Ok(*value);
+        }
+        let value = grid_objective(&evaluator.evaluate(theta, false)?);
+        solved.push((theta.to_vec(), value));
+        Ok(value)
+    };
+    let mut centre = (start.to_vec(), objective_at(start)?);
+    let mut steps = first_steps.to_vec();
+    let at_precision = |step: f64, precision: f64| step <= precision * (1.0 + AT_PRECISION);
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        let level_centre = centre.0.clone();
+        let mut moved = false;
+        for neighbour in neighbours(paths, &level_centre, &steps) {
+            let value = objective_at(&neighbour)?;
+            if value < centre.1 {
+                centre = (neighbour, value);
+                moved = true;
+            }
+        }
+        if moved {
+            continue;
+        }
+        if steps.iter().zip(precisions).all(|(&s, &p)| at_precision(s, p)) {
+            break;
+        }
+        for (s, &p) in steps.iter_mut().zip(precisions) {
+            if !at_precision(*s, p) {
+                *s *= 0.5;
+            }
+        }
+    }
+    let best = evaluator.evaluate(&centre.0, true)?;
+    evaluator.forward_solves -= 1;
+    let phi = to_phi(paths, &best.theta)?;
+    let opt = Optimum::new(paths, best, phi);
+    let end = LoopEnd {
+        iterations,
+        stopped: None,
+    };
+    finish(&mut evaluator, start, opt, end, clock, "grid", options)
+}
+
+/// The study's objective, Err_p·Err_d (mmHg·mm), or Err_p without diameters.
+fn grid_objective(e: &Evaluation) -> f64 {
+    let c = &e.comparison;
+    if c.err_d_mm.is_finite() {
+        c.err_p_mmhg * c.err_d_mm
+    } else {
+        c.err_p_mmhg
+    }
+}
+
+/// θ ± Δ_j e_j in the order −, + for each parameter; a log-scale parameter's neighbour at
+/// or below zero is left out (V0 may go anywhere).
+fn neighbours(paths: &[String], centre: &[f64], steps: &[f64]) -> Vec<Vec<f64>> {
+    let mut out = Vec::with_capacity(2 * paths.len());
+    for (j, path) in paths.iter().enumerate() {
+        for sign in [-1.0, 1.0] {
+            let mut theta = centre.to_vec();
+            theta[j] += sign * steps[j];
+            if theta[j] > 0.0 || path == V0_PATH {
+                out.push(theta);
+            }
+        }
+    }
+    out
+}
+
+fn same_point(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs().max(1e-12))
+}
+
+fn check_grid(paths: &[String], start: &[f64], steps: &[f64], precisions: &[f64]) -> Result<(), IdentifyError> {
+    if paths.is_empty() {
+        return Err(IdentifyError::NoParameters);
+    }
+    if start.len() != paths.len() {
+        return Err(IdentifyError::StartCount(paths.len(), start.len()));
+    }
+    if steps.len() != paths.len() || precisions.len() != paths.len() {
+        return Err(IdentifyError::GridStepCount {
+            paths: paths.len(),
+            steps: steps.len(),
+            precisions: precisions.len(),
+        });
+    }
+    to_phi(paths, start)?;
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    for ((path, &first_step), &precision) in paths.iter().zip(steps).zip(precisions) {
+        if !(positive(first_step) && positive(precision)) {
+            return Err(IdentifyError::GridSteps {
+                path: path.clone(),
+                first_step,
+                precision,
+            });
+        }
+    }
+    Ok(())
+}
