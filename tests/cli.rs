@@ -285,6 +285,11 @@ fn synth_identify_and_sweep_write_their_contract_files() {
     );
     let csv = std::fs::read_to_string(dir.path().join("pressure_diameter.csv")).unwrap();
     assert_eq!(csv.lines().count(), pd.len() + 1);
+    // The same curve plotted: one vertex of the fitted line per band point.
+    let svg = std::fs::read_to_string(dir.path().join("pressure_diameter.svg")).unwrap();
+    let line = svg.split(r#"class="fit" points=""#).nth(1).unwrap();
+    let vertices = line[..line.find('"').unwrap()].split(' ').count();
+    assert_eq!(vertices, pd.len(), "{svg}");
     for key in ["err_p_mmHg", "err_d_mm", "forward_solves", "wall_s"] {
         assert!(json[key].is_number(), "{key}");
     }

@@ -13,6 +13,7 @@ use sizing::inverse::identify::{identify_grid_search, identify_with, IdentifyOpt
 use sizing::inverse::synthetic::synthetic_observed;
 use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
+use sizing::report::pressure_diameter::pressure_diameter_svg;
 use sizing::report::run::{
     write_curve_csv, write_energies_csv, write_summary, write_vtk_series, ExplicitSummary, RunSummary,
 };
@@ -563,6 +564,10 @@ fn identify(
     std::fs::write(&path, serde_json::to_string_pretty(&result)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;
     write_pressure_diameter(out, &result.pressure_diameter)?;
+    if let Some(svg) = pressure_diameter_svg(&result.pressure_diameter, &rec) {
+        let path = out.join("pressure_diameter.svg");
+        std::fs::write(&path, svg).with_context(|| format!("writing {}", path.display()))?;
+    }
     for p in &result.parameters {
         eprintln!(
             "{} = {:.6} (95 % {:.6} .. {:.6}; noise only {:.6} .. {:.6})",

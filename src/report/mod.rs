@@ -6,6 +6,7 @@
 
 use std::path::PathBuf;
 
+pub mod pressure_diameter;
 pub mod run;
 pub mod stats;
 pub mod vtk;
