@@ -14,6 +14,7 @@ use sizing::inverse::band::{pressure_at_diameter, pressure_gradient_at_fixed_dia
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
 use sizing::inverse::identify::{identify_gradient, Evaluator, Identification};
+use sizing::inverse::levenberg::LmStop;
 use sizing::inverse::synthetic::synthetic_recording;
 use sizing::inverse::Recording;
 use sizing::problem::Problem;
@@ -232,7 +233,8 @@ fn pressure_diameter_band_matches_a_monte_carlo_over_the_covariance() {
 /// 0.2 mm; E and k fitted together from 0.5 MPa and 0.005 MPa/mm. Expected: at small
 /// strain wall and support both add a radial stiffness linear in the displacement, so
 /// only E t/R² + k is seen: ln E and ln k correlate near −1 (−1.000 measured), past the
-/// 0.95 flag, with a warning naming both paths, and the intervals span decades.
+/// 0.95 flag, with a warning naming both paths, and the intervals span decades; the fit
+/// stops once the determined combination has converged (`LmStop::IdentifiablePartConverged`).
 #[test]
 fn wall_modulus_and_outer_support_at_small_strain_are_flagged_not_identifiable() {
     let small = |k: f64| tube(&["inflation.v_end_ml=20".into(), format!("site.support.k={k}")]);
@@ -253,4 +255,16 @@ fn wall_modulus_and_outer_support_at_small_strain_are_flagged_not_identifiable()
     );
     let e = &fit.parameters[0];
     assert!(e.upper95 / e.lower95 > 10.0, "{e:?}");
+    // The fit ends once E t/R² + k, what the data see, has converged, instead of crawling
+    // along the valley to the iteration limit (40 solves before that rule, session 10),
+    // and says so. 10 solves measured with it; 15 says the crawl is gone without pinning
+    // the count.
+    assert_eq!(fit.stopped, Some(LmStop::IdentifiablePartConverged));
+    assert!(
+        fit.warnings.iter().any(|w| w.contains("not determined")),
+        "{:?}",
+        fit.warnings
+    );
+    eprintln!("support and E: {} solves", fit.forward_solves);
+    assert!(fit.forward_solves <= 15, "{} solves", fit.forward_solves);
 }

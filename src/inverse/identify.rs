@@ -672,7 +672,7 @@ pub(crate) fn finish(
     let paths = evaluator.paths.clone();
     let k = paths.len();
     let mut warnings = opt.warnings.clone();
-    warnings.extend(end.stopped.and_then(LmStop::limit_warning));
+    warnings.extend(end.stopped.and_then(LmStop::warning));
     let (profiles, profile_forward_solves, control) = extras(evaluator, &opt, options, &mut warnings);
     let cov = match &control {
         Some(m) => &opt.cov + &m.cov_phi,

@@ -15,7 +15,11 @@
 //! the model predicted to gain and that lost says the forward model's own jitter between
 //! solves (the fold's path, ~0.01 in ½χ² on test 3) is as large as what is left to gain,
 //! and further trials with more damping only chase it. It also stops after an accepted
-//! step below 1e-6 in φ (converged), when rejected trials have damped the step below that
+//! step below 1e-6 in φ (converged), when the directions the data determine have
+//! converged by the relative offset while some other direction is not determined at all
+//! (a singular value of J below 1.96: a unit move in φ along it changes χ² by less than
+//! 3.84; without this the loop crawls along such a valley to its iteration limit), when
+//! rejected trials have damped the step below that
 //! (a limit: no trial lowered the cost), and after 25 iterations. A caller may also stop
 //! it, before trying the step, when the undamped step would move every θ_j by less than
 //! a precision of its own (`EarlyStop::precision`: the grid search's notion, so that the
@@ -26,7 +30,7 @@
 //! this loop, written as an argmin `Solver` whose `terminate` holds the rules above and
 //! run by argmin's `Executor` (notes/decisions.md, "Identification loop written out").
 
-use super::identify::{dtheta_dphi, to_theta};
+use super::identify::{dtheta_dphi, to_theta, Z95};
 use argmin::core::{Error, Executor, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -43,6 +47,10 @@ pub const RELATIVE_OFFSET: f64 = 0.01;
 pub const RELATIVE_OFFSET_REJECTED: f64 = 0.1;
 /// A step in φ below which the loop ends: 1e-6 relative in θ, far below any interval.
 const SMALL_STEP: f64 = 1e-6;
+/// Singular values of the weighted Jacobian in φ below this are directions the data do
+/// not determine: a unit move along one (a factor e in log-parameters) changes χ² by less
+/// than 1.96², so its 95 % interval is wider than ±1 in φ.
+const IDENTIFIABLE_SINGULAR_VALUE: f64 = Z95;
 /// Iterations before the loop gives up.
 const MAX_ITERATIONS: u64 = 25;
 
@@ -57,6 +65,10 @@ pub enum LmStop {
     RejectedNearOptimum,
     /// An accepted step below 1e-6 in φ: converged.
     SmallStep,
+    /// The directions the data determine are converged (relative offset below
+    /// `RELATIVE_OFFSET` on them) and some combination of the parameters is not
+    /// determined at all: converged as far as the data go, with a warning.
+    IdentifiablePartConverged,
     /// Trials rejected until the damped step fell below 1e-6 in φ without one lowering the
     /// cost (e.g. every solve failed): a limit, the start or last point is returned.
     SmallRejectedStep,
@@ -82,8 +94,15 @@ impl LmStop {
         )
     }
 
-    /// The warning identify.json carries when the loop ended by a limit.
-    pub fn limit_warning(self) -> Option<String> {
+    /// The warning identify.json carries when the loop ended by a limit, or converged
+    /// only in the directions the data determine.
+    pub fn warning(self) -> Option<String> {
+        if self == LmStop::IdentifiablePartConverged {
+            return Some(format!(
+                "{}: along the undetermined combination the estimate is wherever the fit stopped; fix or constrain one of the correlated parameters",
+                self.describe()
+            ));
+        }
         (!self.converged()).then(|| {
             format!(
                 "the fit stopped by a limit, not by convergence ({}): the estimate may not be the least-squares optimum",
@@ -101,6 +120,10 @@ impl LmStop {
                 percent(RELATIVE_OFFSET_REJECTED)
             ),
             LmStop::SmallStep => format!("converged (accepted step below {SMALL_STEP:e} in the log-parameters)"),
+            LmStop::IdentifiablePartConverged => format!(
+                "converged in the directions the data determine (relative offset below {} % there); a combination of the parameters is not determined (singular value of the weighted Jacobian below {IDENTIFIABLE_SINGULAR_VALUE})",
+                percent(RELATIVE_OFFSET)
+            ),
             LmStop::SmallRejectedStep => {
                 format!("no trial lowered the cost before the damped step fell below {SMALL_STEP:e} (solves failing?)")
             }
@@ -203,6 +226,10 @@ fn lm_step<T: Trials>(
     if within_offset(RELATIVE_OFFSET) {
         return Step::Stop(LmStop::RelativeOffset);
     }
+    let offset_bound = RELATIVE_OFFSET.powi(2) * f0 * k / (n - k).max(1.0);
+    if identifiable_gain(&j, &r).is_some_and(|gain| gain < offset_bound) {
+        return Step::Stop(LmStop::IdentifiablePartConverged);
+    }
     if gauss_newton_step.is_some_and(|step| early.within_precision(trials.paths(), phi, free, &step)) {
         return Step::Stop(LmStop::Precision);
     }
@@ -237,6 +264,25 @@ fn lm_step<T: Trials>(
         }
     }
     Step::Stop(LmStop::DampingLimit)
+}
+
+/// The Gauss–Newton gain ½ Σ (u_iᵀ r)² over the directions whose singular value σ_i of
+/// J is at least `IDENTIFIABLE_SINGULAR_VALUE` (J = U Σ Vᵀ), or None when every direction
+/// is (then the full gain, already tested, is the measure).
+fn identifiable_gain(j: &DMatrix<f64>, r: &DVector<f64>) -> Option<f64> {
+    let svd = j.clone().svd(true, false);
+    let u = svd.u.as_ref()?;
+    let sigma = &svd.singular_values;
+    if sigma.iter().all(|&s| s >= IDENTIFIABLE_SINGULAR_VALUE) {
+        return None;
+    }
+    let gain = sigma
+        .iter()
+        .enumerate()
+        .filter(|(_, &s)| s >= IDENTIFIABLE_SINGULAR_VALUE)
+        .map(|(i, _)| 0.5 * u.column(i).dot(r).powi(2))
+        .sum();
+    Some(gain)
 }
 
 /// The loop's iteration state in argmin: φ and ½χ².

@@ -198,7 +198,7 @@ fn every_trial_failing_ends_the_fit_at_the_start() {
         levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, EarlyStop::default()).expect("argmin runs");
     assert_eq!(result.best.theta, vec![start]);
     assert_eq!(result.stopped, LmStop::SmallRejectedStep);
-    let warning = result.stopped.limit_warning().expect("a limit warns");
+    let warning = result.stopped.warning().expect("a limit warns");
     assert!(
         warning.contains("not by convergence") && warning.contains("1e-6"),
         "{warning}"
@@ -217,10 +217,10 @@ fn limits_warn_and_convergence_rules_do_not() {
         GainBelowEnough,
         NothingFree,
     ] {
-        assert!(stop.limit_warning().is_none(), "{stop:?}");
+        assert!(stop.warning().is_none(), "{stop:?}");
     }
     for stop in [SmallRejectedStep, DampingLimit, IterationLimit] {
-        let warning = stop.limit_warning().unwrap_or_default();
+        let warning = stop.warning().unwrap_or_default();
         assert!(warning.contains(&stop.describe()), "{stop:?}: {warning}");
     }
     assert!(RelativeOffset.describe().contains("1 %"));
@@ -288,5 +288,105 @@ fn a_fit_that_meets_no_rule_ends_at_the_iteration_limit_and_warns() {
     // One solve per iteration, each accepted, plus the start's.
     assert_eq!(line.0.solves, 1 + MAX_ITERATIONS as usize);
     assert!(result.best.theta[0] > start && result.best.theta[0] < line.0.optimum());
-    assert!(result.stopped.limit_warning().is_some());
+    assert!(result.stopped.warning().is_some());
+}
+
+/// Two parameters that trade almost exactly: y = θ₁ x + θ₂ x (1 + ε x) on the line's
+/// abscissae and noise, truth θ₁ = θ₂ = 1. Only θ₁ + θ₂ is seen at ε → 0 (as a wall
+/// modulus and an outer support at small strain, tests/tube_identification.rs); ε sets
+/// how weakly θ₁ − θ₂ is: the Jacobian's small singular value is ~ε.
+struct Pair {
+    paths: Vec<String>,
+    line: Line,
+    epsilon: f64,
+}
+
+impl Pair {
+    fn new(epsilon: f64) -> Pair {
+        let mut line = Line::new(0.0, 0.0, &[]);
+        for (y, x) in line.y.iter_mut().zip(&line.x) {
+            *y += (1.0 - THETA_TRUE) * x + x * (1.0 + epsilon * x);
+        }
+        Pair {
+            paths: vec!["site.wall.E".into(), "site.support.k".into()],
+            line,
+            epsilon,
+        }
+    }
+}
+
+impl Trials for Pair {
+    type Point = LinePoint;
+    fn paths(&self) -> &[String] {
+        &self.paths
+    }
+    fn trial(&mut self, theta: &[f64]) -> Option<LinePoint> {
+        self.line.solves += 1;
+        let (l, e) = (&self.line, self.epsilon);
+        let shape = |x: f64| x * (1.0 + e * x);
+        let residuals =
+            l.x.iter()
+                .zip(&l.y)
+                .map(|(&x, y)| (theta[0] * x + theta[1] * shape(x) - y) / SIGMA)
+                .collect();
+        let jacobian = l.x.iter().map(|&x| vec![x / SIGMA, shape(x) / SIGMA]).collect();
+        Some(LinePoint {
+            theta: theta.to_vec(),
+            residuals,
+            jacobian,
+        })
+    }
+}
+
+/// The least ½χ² of the pair, in closed form (the model is linear in θ).
+fn pair_minimum(pair: &Pair) -> f64 {
+    let l = &pair.line;
+    let shape = |x: f64| x * (1.0 + pair.epsilon * x);
+    let a = DMatrix::from_fn(N, 2, |i, j| if j == 0 { l.x[i] } else { shape(l.x[i]) } / SIGMA);
+    let b = DVector::from_iterator(N, l.y.iter().map(|y| y / SIGMA));
+    let theta = (a.transpose() * &a).cholesky().unwrap().solve(&(a.transpose() * &b));
+    0.5 * (a * theta - b).norm_squared()
+}
+
+fn fit_pair(epsilon: f64) -> (LmStop, usize, f64, f64) {
+    let mut pair = Pair::new(epsilon);
+    let first = pair.trial(&[0.6, 0.6]).unwrap();
+    let phi = vec![0.6f64.ln(); 2];
+    let result = levenberg_marquardt(&mut pair, phi, &[0, 1], first, EarlyStop::default()).unwrap();
+    let gap = half_chi2(&result.best.residuals) - pair_minimum(&pair);
+    let sum = result.best.theta[0] + result.best.theta[1];
+    (result.stopped, pair.line.solves, gap, sum)
+}
+
+/// A valley the data do not resolve ends the fit once the determined direction has
+/// converged. At ε = 1e-4 the weak singular value is ~0.1 (≪ 1.96): the loop used to
+/// crawl along the valley, each damped step gaining ~1e-5 in ½χ², to its iteration limit
+/// (36 solves measured before the rule); now it stops with a warning. Its ½χ² lies above
+/// the closed-form minimum (which sits elsewhere along the valley) by less than 0.5, the
+/// worth of a 1σ move: inside the minimum's 68 % likelihood region, so the data cannot
+/// tell the two points apart (0.012 measured); and θ₁ + θ₂, what the data see, is at
+/// the line's optimum to 1e-3 (its σ is ~0.2 %; the relative offset leaves 1 % of that).
+/// At ε = 0.1 both directions are determined and the rule stays out of the way: the
+/// relative offset ends that fit, within 0.01 of the minimum as the smooth line's test.
+#[test]
+fn a_direction_the_data_do_not_determine_ends_the_fit_with_a_warning() {
+    let (stop, solves, gap, sum) = fit_pair(1e-4);
+    assert_eq!(stop, LmStop::IdentifiablePartConverged);
+    assert!(solves <= 7, "{solves} solves");
+    assert!((0.0..0.5).contains(&gap), "½χ² {gap} above the minimum");
+    let line_optimum = Pair::new(0.0).line.optimum() - THETA_TRUE + 2.0;
+    assert!(
+        (sum / line_optimum - 1.0).abs() < 1e-3,
+        "θ₁ + θ₂ = {sum} against {line_optimum}"
+    );
+    assert!(stop.converged());
+    let warning = stop.warning().unwrap_or_default();
+    assert!(
+        warning.contains(&stop.describe()) && warning.contains("not determined"),
+        "{warning}"
+    );
+
+    let (stop, _, gap, _) = fit_pair(0.1);
+    assert_eq!(stop, LmStop::RelativeOffset);
+    assert!(gap < 0.01, "{gap}");
 }
