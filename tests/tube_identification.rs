@@ -257,8 +257,9 @@ fn wall_modulus_and_outer_support_at_small_strain_are_flagged_not_identifiable()
     assert!(e.upper95 / e.lower95 > 10.0, "{e:?}");
     // The fit ends once E t/R² + k, what the data see, has converged, instead of crawling
     // along the valley to the iteration limit (40 solves before that rule, session 10),
-    // and says so. 10 solves measured with it; 15 says the crawl is gone without pinning
-    // the count.
+    // and says so: the loop goes on only while the data prefer another point along the
+    // valley by more than a 1σ move (16 solves measured; 20 is half the crawl's 40 and
+    // leaves room).
     assert_eq!(fit.stopped, Some(LmStop::IdentifiablePartConverged));
     assert!(
         fit.warnings.iter().any(|w| w.contains("not determined")),
@@ -266,5 +267,5 @@ fn wall_modulus_and_outer_support_at_small_strain_are_flagged_not_identifiable()
         fit.warnings
     );
     eprintln!("support and E: {} solves", fit.forward_solves);
-    assert!(fit.forward_solves <= 15, "{} solves", fit.forward_solves);
+    assert!(fit.forward_solves <= 20, "{} solves", fit.forward_solves);
 }

@@ -18,7 +18,8 @@
 //! step below 1e-6 in φ (converged), when the directions the data determine have
 //! converged by the relative offset while some other direction is not determined at all
 //! (a singular value of J below 1.96: a unit move in φ along it changes χ² by less than
-//! 3.84; without this the loop crawls along such a valley to its iteration limit), when
+//! 3.84) and what is left along it is worth less than a 1σ move (without this the loop
+//! crawls along such a valley to its iteration limit), when
 //! rejected trials have damped the step below that
 //! (a limit: no trial lowered the cost), and after 25 iterations. A caller may also stop
 //! it, before trying the step, when the undamped step would move every θ_j by less than
@@ -66,8 +67,9 @@ pub enum LmStop {
     /// An accepted step below 1e-6 in φ: converged.
     SmallStep,
     /// The directions the data determine are converged (relative offset below
-    /// `RELATIVE_OFFSET` on them) and some combination of the parameters is not
-    /// determined at all: converged as far as the data go, with a warning.
+    /// `RELATIVE_OFFSET` on them), some combination of the parameters is not determined
+    /// at all, and the gain left along it is below a 1σ move's: converged as far as the
+    /// data go, with a warning.
     IdentifiablePartConverged,
     /// Trials rejected until the damped step fell below 1e-6 in φ without one lowering the
     /// cost (e.g. every solve failed): a limit, the start or last point is returned.
@@ -227,7 +229,13 @@ fn lm_step<T: Trials>(
         return Step::Stop(LmStop::RelativeOffset);
     }
     let offset_bound = RELATIVE_OFFSET.powi(2) * f0 * k / (n - k).max(1.0);
-    if identifiable_gain(&j, &r).is_some_and(|gain| gain < offset_bound) {
+    // What is left along the undetermined directions must also be below a 1σ move's
+    // worth (½ s², s² = 2 f0/(n − k) the residual variance): else the data do prefer
+    // another point there (a log-parameter started far too small, say) and the loop goes on.
+    let one_sigma = f0 / (n - k).max(1.0);
+    if split_gain(&j, &r)
+        .is_some_and(|(determined, undetermined)| determined < offset_bound && undetermined < one_sigma)
+    {
         return Step::Stop(LmStop::IdentifiablePartConverged);
     }
     if gauss_newton_step.is_some_and(|step| early.within_precision(trials.paths(), phi, free, &step)) {
@@ -266,23 +274,26 @@ fn lm_step<T: Trials>(
     Step::Stop(LmStop::DampingLimit)
 }
 
-/// The Gauss–Newton gain ½ Σ (u_iᵀ r)² over the directions whose singular value σ_i of
-/// J is at least `IDENTIFIABLE_SINGULAR_VALUE` (J = U Σ Vᵀ), or None when every direction
-/// is (then the full gain, already tested, is the measure).
-fn identifiable_gain(j: &DMatrix<f64>, r: &DVector<f64>) -> Option<f64> {
+/// The Gauss–Newton gain ½ Σ (u_iᵀ r)² (J = U Σ Vᵀ) split between the directions whose
+/// singular value σ_i is at least `IDENTIFIABLE_SINGULAR_VALUE` and the others; None
+/// when every direction is determined (then the full gain, already tested, is the measure).
+fn split_gain(j: &DMatrix<f64>, r: &DVector<f64>) -> Option<(f64, f64)> {
     let svd = j.clone().svd(true, false);
     let u = svd.u.as_ref()?;
     let sigma = &svd.singular_values;
     if sigma.iter().all(|&s| s >= IDENTIFIABLE_SINGULAR_VALUE) {
         return None;
     }
-    let gain = sigma
-        .iter()
-        .enumerate()
-        .filter(|(_, &s)| s >= IDENTIFIABLE_SINGULAR_VALUE)
-        .map(|(i, _)| 0.5 * u.column(i).dot(r).powi(2))
-        .sum();
-    Some(gain)
+    let mut split = (0.0, 0.0);
+    for (i, &s) in sigma.iter().enumerate() {
+        let gain = 0.5 * u.column(i).dot(r).powi(2);
+        if s >= IDENTIFIABLE_SINGULAR_VALUE {
+            split.0 += gain;
+        } else {
+            split.1 += gain;
+        }
+    }
+    Some(split)
 }
 
 /// The loop's iteration state in argmin: φ and ½χ².

@@ -371,6 +371,7 @@ fn fit_pair(epsilon: f64) -> (LmStop, usize, f64, f64) {
 #[test]
 fn a_direction_the_data_do_not_determine_ends_the_fit_with_a_warning() {
     let (stop, solves, gap, sum) = fit_pair(1e-4);
+    eprintln!("pair at ε = 1e-4: {stop:?} after {solves} solves, ½χ² {gap:.4} above the minimum");
     assert_eq!(stop, LmStop::IdentifiablePartConverged);
     assert!(solves <= 7, "{solves} solves");
     assert!((0.0..0.5).contains(&gap), "½χ² {gap} above the minimum");
@@ -389,4 +390,21 @@ fn a_direction_the_data_do_not_determine_ends_the_fit_with_a_warning() {
     let (stop, _, gap, _) = fit_pair(0.1);
     assert_eq!(stop, LmStop::RelativeOffset);
     assert!(gap < 0.01, "{gap}");
+}
+
+/// The rule must not end a fit whose parameter only looks undetermined where it starts:
+/// the line from θ0 = 0.002 (a thousandth of the optimum), where ∂r/∂ln θ = θ x/σ has
+/// norm ~0.5 < 1.96, but the data want θ ≈ 2 (a gain of ~10⁵ in ½χ² along that
+/// direction). The loop must go on to the optimum, as it does from 0.6 θ̂ (within
+/// 1.1 ε σ_φ, the smooth fit's bound above).
+#[test]
+fn a_parameter_started_where_it_looks_undetermined_is_still_fitted() {
+    let mut line = Line::new(0.0, 0.0, &[]);
+    let start: f64 = 0.002;
+    let first = line.trial(&[start]).unwrap();
+    let result = levenberg_marquardt(&mut line, vec![start.ln()], &[0], first, EarlyStop::default()).unwrap();
+    assert_ne!(result.stopped, LmStop::IdentifiablePartConverged);
+    assert!(result.stopped.converged(), "{:?}", result.stopped);
+    let distance = (result.phi[0] - line.optimum().ln()).abs() / line.sigma_phi();
+    assert!(distance < 1.1 * RELATIVE_OFFSET, "{distance} σ from the optimum");
 }
