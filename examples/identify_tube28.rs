@@ -37,6 +37,7 @@
 use rayon::prelude::*;
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
+use sizing::inverse::grid::{V0_FIRST_STEP_ML, V0_PRECISION_ML};
 use sizing::inverse::identify::{
     identify_grid_search, identify_grid_with, identify_with, Identification, IdentifyOptions,
 };
@@ -64,11 +65,6 @@ const WALL_MM: f64 = 1.2;
 /// optimum lies within that of its centre, and the `precision` row's fit stops once the
 /// Gauss–Newton step left is below it (the same precision, reached by the other method).
 const GRID_LAST_STEP: f64 = 0.2 / 32.0;
-
-/// The `grid_v0` row's first step and precision in V0 (ml): the CLI's defaults, five
-/// halvings as for E (0.2 → 0.00625 MPa, 2 → 0.0625 ml).
-const V0_GRID_STEP: f64 = 2.0;
-const V0_GRID_PRECISION: f64 = 0.1;
 
 /// The coarse test-3 problem with V0 at `v0_ml`.
 fn v0_low(v0_ml: f64) -> Problem {
@@ -175,12 +171,12 @@ impl Method {
             Method::V0 => identify_with(&v0_low(low), rec, &both, &[e0, low], &control),
             Method::Grid => identify_grid_with(&tube28(&[]), rec, "site.wall.E", e0, 0.2, 0.01, &plain),
             Method::GridV0 => {
-                let (steps, precisions) = ([0.2, V0_GRID_STEP], [0.01, V0_GRID_PRECISION]);
+                let (steps, precisions) = ([0.2, V0_FIRST_STEP_ML], [0.01, V0_PRECISION_ML]);
                 identify_grid_search(&v0_low(low), rec, &both, &[e0, low], &steps, &precisions, &plain)
             }
             Method::PrecisionV0 => {
                 let coarse = IdentifyOptions {
-                    precision: Some(vec![GRID_LAST_STEP, V0_GRID_STEP / 32.0]),
+                    precision: Some(vec![GRID_LAST_STEP, V0_FIRST_STEP_ML / 32.0]),
                     ..control
                 };
                 identify_with(&v0_low(low), rec, &both, &[e0, low], &coarse)

@@ -9,7 +9,8 @@ use rayon::prelude::*;
 use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{compare, ModelCurve, Noise};
-use sizing::inverse::identify::{identify_grid_search, identify_with, IdentifyOptions as FitOptions, V0_PATH};
+use sizing::inverse::grid::default_grid_steps;
+use sizing::inverse::identify::{identify_grid_search, identify_with, IdentifyOptions as FitOptions};
 use sizing::inverse::synthetic::synthetic_observed;
 use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
@@ -403,12 +404,6 @@ struct IdentifyOptions {
     control_ratio: Option<f64>,
 }
 
-/// The grid's first steps for V0 when not given: ±2 ml reaches the 6 ml by which the
-/// study's two views disagree in three moves; and its precision, a twentieth of it as
-/// start/3 against start/60 for the other parameters (the same five halvings).
-const V0_GRID_STEP_ML: f64 = 2.0;
-const V0_GRID_PRECISION_ML: f64 = 0.1;
-
 /// `--grid-step`/`--grid-precision` values in the order of `paths`: `[PATH=]VALUE` each
 /// (a bare VALUE only when one parameter is fitted), `defaults` where none is given.
 fn grid_values(flag: &str, specs: &[String], paths: &[String], defaults: Vec<f64>) -> Result<Vec<f64>> {
@@ -534,25 +529,8 @@ fn identify(
     let result = match options.method.as_str() {
         "gradient" => identify_with(problem, &rec, &paths, &start, &fit_options)?,
         "grid" => {
-            let default_step: Vec<f64> = paths
-                .iter()
-                .zip(&start)
-                .map(|(p, s)| if p == V0_PATH { V0_GRID_STEP_ML } else { s.abs() / 3.0 })
-                .collect();
-            let default_precision: Vec<f64> = match &fit_options.precision {
-                Some(p) => p.clone(),
-                None => paths
-                    .iter()
-                    .zip(&start)
-                    .map(|(p, s)| {
-                        if p == V0_PATH {
-                            V0_GRID_PRECISION_ML
-                        } else {
-                            s.abs() / 60.0
-                        }
-                    })
-                    .collect(),
-            };
+            let (default_step, default_precision) = default_grid_steps(&paths, &start);
+            let default_precision = fit_options.precision.clone().unwrap_or(default_precision);
             let steps = grid_values("--grid-step", &options.grid_step, &paths, default_step)?;
             let precision = grid_values("--grid-precision", &options.grid_precision, &paths, default_precision)?;
             identify_grid_search(problem, &rec, &paths, &start, &steps, &precision, &fit_options)?

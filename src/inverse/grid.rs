@@ -18,6 +18,30 @@ use super::recording::Recording;
 use crate::problem::Problem;
 use std::time::Instant;
 
+/// V0's first step when none is given (ml): ±2 ml reaches the 6 ml by which the study's
+/// two views disagree in three moves.
+pub const V0_FIRST_STEP_ML: f64 = 2.0;
+/// V0's precision when none is given (ml): a twentieth of its first step, as start/60
+/// against start/3 for a log-parameter, so both reach their last level after the same
+/// five halvings.
+pub const V0_PRECISION_ML: f64 = 0.1;
+
+/// The default first step and precision of each path: start/3 and start/60, or the V0
+/// constants above.
+pub fn default_grid_steps(paths: &[String], start: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    paths
+        .iter()
+        .zip(start)
+        .map(|(p, s)| {
+            if p == V0_PATH {
+                (V0_FIRST_STEP_ML, V0_PRECISION_ML)
+            } else {
+                (s.abs() / 3.0, s.abs() / 60.0)
+            }
+        })
+        .unzip()
+}
+
 /// Relative slack in "a step at or below its precision" (halving is exact in binary, but
 /// a precision typed as 0.00625 need not be).
 const AT_PRECISION: f64 = 1e-9;

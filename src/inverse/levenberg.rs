@@ -223,18 +223,18 @@ fn lm_step<T: Trials>(
     // The relative offset is measured by the undamped Gauss–Newton step's gain.
     let gauss_newton_step = jtj.clone().cholesky().map(|c| -c.solve(&g));
     let gauss_newton_gain = gauss_newton_step.as_ref().map(|step| -0.5 * g.dot(step));
-    let within_offset =
-        |offset: f64| gauss_newton_gain.is_some_and(|gain| gain < offset.powi(2) * f0 * k / (n - k).max(1.0));
+    // ½ s², s² = 2 f0/(n − k) the residual variance: the worth of a 1σ move in ½χ².
+    let half_s2 = f0 / (n - k).max(1.0);
+    let offset_bound = |offset: f64| offset.powi(2) * k * half_s2;
+    let within_offset = |offset: f64| gauss_newton_gain.is_some_and(|gain| gain < offset_bound(offset));
     if within_offset(RELATIVE_OFFSET) {
         return Step::Stop(LmStop::RelativeOffset);
     }
-    let offset_bound = RELATIVE_OFFSET.powi(2) * f0 * k / (n - k).max(1.0);
     // What is left along the undetermined directions must also be below a 1σ move's
-    // worth (½ s², s² = 2 f0/(n − k) the residual variance): else the data do prefer
-    // another point there (a log-parameter started far too small, say) and the loop goes on.
-    let one_sigma = f0 / (n - k).max(1.0);
+    // worth: else the data do prefer another point there (a log-parameter started far
+    // too small, say) and the loop goes on.
     if split_gain(&j, &r)
-        .is_some_and(|(determined, undetermined)| determined < offset_bound && undetermined < one_sigma)
+        .is_some_and(|(determined, undetermined)| determined < offset_bound(RELATIVE_OFFSET) && undetermined < half_s2)
     {
         return Step::Stop(LmStop::IdentifiablePartConverged);
     }

@@ -294,7 +294,7 @@ fn a_fit_that_meets_no_rule_ends_at_the_iteration_limit_and_warns() {
 /// Two parameters that trade almost exactly: y = θ₁ x + θ₂ x (1 + ε x) on the line's
 /// abscissae and noise, truth θ₁ = θ₂ = 1. Only θ₁ + θ₂ is seen at ε → 0 (as a wall
 /// modulus and an outer support at small strain, tests/tube_identification.rs); ε sets
-/// how weakly θ₁ − θ₂ is: the Jacobian's small singular value is ~ε.
+/// how weakly θ₁ − θ₂ is: the Jacobian's small singular value grows in proportion to ε.
 struct Pair {
     paths: Vec<String>,
     line: Line,
@@ -313,6 +313,11 @@ impl Pair {
             epsilon,
         }
     }
+
+    /// θ₂'s shape, x (1 + ε x).
+    fn shape(&self, x: f64) -> f64 {
+        x * (1.0 + self.epsilon * x)
+    }
 }
 
 impl Trials for Pair {
@@ -322,14 +327,13 @@ impl Trials for Pair {
     }
     fn trial(&mut self, theta: &[f64]) -> Option<LinePoint> {
         self.line.solves += 1;
-        let (l, e) = (&self.line, self.epsilon);
-        let shape = |x: f64| x * (1.0 + e * x);
+        let l = &self.line;
         let residuals =
             l.x.iter()
                 .zip(&l.y)
-                .map(|(&x, y)| (theta[0] * x + theta[1] * shape(x) - y) / SIGMA)
+                .map(|(&x, y)| (theta[0] * x + theta[1] * self.shape(x) - y) / SIGMA)
                 .collect();
-        let jacobian = l.x.iter().map(|&x| vec![x / SIGMA, shape(x) / SIGMA]).collect();
+        let jacobian = l.x.iter().map(|&x| vec![x / SIGMA, self.shape(x) / SIGMA]).collect();
         Some(LinePoint {
             theta: theta.to_vec(),
             residuals,
@@ -341,8 +345,7 @@ impl Trials for Pair {
 /// The least ½χ² of the pair, in closed form (the model is linear in θ).
 fn pair_minimum(pair: &Pair) -> f64 {
     let l = &pair.line;
-    let shape = |x: f64| x * (1.0 + pair.epsilon * x);
-    let a = DMatrix::from_fn(N, 2, |i, j| if j == 0 { l.x[i] } else { shape(l.x[i]) } / SIGMA);
+    let a = DMatrix::from_fn(N, 2, |i, j| if j == 0 { l.x[i] } else { pair.shape(l.x[i]) } / SIGMA);
     let b = DVector::from_iterator(N, l.y.iter().map(|y| y / SIGMA));
     let theta = (a.transpose() * &a).cholesky().unwrap().solve(&(a.transpose() * &b));
     0.5 * (a * theta - b).norm_squared()
@@ -359,9 +362,9 @@ fn fit_pair(epsilon: f64) -> (LmStop, usize, f64, f64) {
 }
 
 /// A valley the data do not resolve ends the fit once the determined direction has
-/// converged. At ε = 1e-4 the weak singular value is ~0.1 (≪ 1.96): the loop used to
-/// crawl along the valley, each damped step gaining ~1e-5 in ½χ², to its iteration limit
-/// (36 solves measured before the rule); now it stops with a warning. Its ½χ² lies above
+/// converged. At ε = 1e-4 the weak singular value is well below 1.96: the loop used to
+/// crawl along the valley to its iteration limit (36 solves measured before the rule,
+/// ending at ½χ² 24.4154 against 24.4156 where it now stops); now it stops with a warning. Its ½χ² lies above
 /// the closed-form minimum (which sits elsewhere along the valley) by less than 0.5, the
 /// worth of a 1σ move: inside the minimum's 68 % likelihood region, so the data cannot
 /// tell the two points apart (0.012 measured); and θ₁ + θ₂, what the data see, is at
@@ -375,7 +378,9 @@ fn a_direction_the_data_do_not_determine_ends_the_fit_with_a_warning() {
     assert_eq!(stop, LmStop::IdentifiablePartConverged);
     assert!(solves <= 7, "{solves} solves");
     assert!((0.0..0.5).contains(&gap), "½χ² {gap} above the minimum");
-    let line_optimum = Pair::new(0.0).line.optimum() - THETA_TRUE + 2.0;
+    // The pair's data are the line's (θ₁ + θ₂ = 1 + 1 = THETA_TRUE, the same noise), so
+    // at ε → 0 the sum's optimum is the line's.
+    let line_optimum = Line::new(0.0, 0.0, &[]).optimum();
     assert!(
         (sum / line_optimum - 1.0).abs() < 1e-3,
         "θ₁ + θ₂ = {sum} against {line_optimum}"
