@@ -7,12 +7,16 @@
 //! SIZING_BENCH_TRUTH as "n_around,element_length" meshes, default "24,4.0" and "32,3.0").
 //! Effects at fixed magnitudes, sign alternating between repetitions: transducer offset
 //! ±3 mmHg, line compliance 0.005 ml/mmHg (0.5 ml at 100 mmHg), V0 off by ±1 ml,
-//! thickness gradient ±10 % end to end; noise σ = 1 mmHg and 0.2 mm, 60 samples.
+//! cones thicker than the body, H (R/r)^a with a = 0.5, 0.3 (1.35×, 1.2× half-way down
+//! the cone; the end-to-end gradient of earlier runs is invisible by symmetry, see
+//! candidates/balloon_thickness.rs); noise σ = 1 mmHg and 0.2 mm, 60 samples.
 //! The recordings go to DIR/recordings/rec_NN.csv and their labels to DIR/labels.csv,
 //! which the diagnosis never reads; each diagnosis is what
 //! `sizing diagnose problems/ptsx405_free.toml --recording DIR/recordings/rec_NN.csv
 //!  --set balloon.n_around=24 --set balloon.element_length=4.0 --out DIR/out/rec_NN`
 //! writes (the same library call).
+//!
+//! `SIZING_BENCH_ONLY=balloon_thickness,none` runs only those rows (same names and seeds).
 //!
 //! `SIZING_BENCH_SITE=1` benchmarks the site candidates instead, on the lumen-filled tube
 //! of study test 2 (problems/tube_compliance.toml, filled to 99.24 mmHg; the balloon in
@@ -156,9 +160,10 @@ fn cases(reps: usize, n_clean: usize) -> Vec<(String, Vec<String>)> {
                 format!("inflation.v_end_ml={}", v_end + sign),
             ],
         ));
+        let cone_exponent = if r % 2 == 0 { 0.5 } else { 0.3 };
         cases.push((
             "balloon_thickness".into(),
-            vec![format!("balloon.thickness_gradient={}", 0.1 * sign)],
+            vec![format!("balloon.cone_thickening={cone_exponent}")],
         ));
     }
     for _ in 0..n_clean {
@@ -180,12 +185,19 @@ fn main() {
     };
     std::fs::create_dir_all(dir.join("recordings")).expect("bench dir");
     let cases = cases(reps, n_clean);
+    // SIZING_BENCH_ONLY=effect,...: run only these rows (the others' seeds and names stay).
+    let only: Vec<String> = std::env::var("SIZING_BENCH_ONLY")
+        .map(|v| v.split(',').map(|e| e.trim().to_string()).collect())
+        .unwrap_or_default();
     let mut labels = String::from("recording,effect,sets,seed\n");
     let mut confusion: BTreeMap<(String, String), usize> = BTreeMap::new();
     let mut rows = Vec::new();
     let (text, file) = problem_text();
     let problem = Problem::from_toml(text, file, &fit_mesh).expect("fit problem");
     for (k, (effect, sets)) in cases.iter().enumerate() {
+        if !only.is_empty() && !only.contains(effect) {
+            continue;
+        }
         let name = format!("rec_{k:02}");
         let seed = 5000 + k as u64;
         let mut all = truth_mesh.clone();

@@ -94,7 +94,8 @@ pub struct Model {
     pub law: MembraneOgden,
     /// Reference wall thickness, mm.
     pub thickness: f64,
-    /// Per-element factor on `thickness` (empty: uniform), from `balloon.thickness_gradient`.
+    /// Per-element factor on `thickness` (empty: uniform), from `balloon.thickness_gradient`
+    /// and `balloon.cone_thickening`.
     pub thickness_factor: Vec<f64>,
     /// Wall density, t/mm³ (explicit dynamics only; `balloon.density`).
     pub density: f64,
@@ -341,6 +342,33 @@ fn spec_reach(spec: &solid::rvot::PhantomSpec) -> f64 {
         + spec.thickness
 }
 
+/// Per-quad thickness factor of the revolved balloon (axis z, before any placement):
+/// (1 + g ζ)(R/r)^a, ζ ∈ [−1, 1] the quad centroid's axial position between the end
+/// planes, r its distance from the axis and R the largest node radius (the body).
+/// Empty when both are off (uniform wall).
+fn balloon_thickness_factor(b: &crate::problem::BalloonSpec, surface: &SurfaceMesh) -> Vec<f64> {
+    let (g, a) = (b.thickness_gradient, b.cone_thickening);
+    if g == 0.0 && a == 0.0 {
+        return Vec::new();
+    }
+    let nodes = &surface.nodes;
+    let (z_min, z_max) = nodes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p[2]), hi.max(p[2]))
+    });
+    let (mid, half) = (0.5 * (z_min + z_max), (0.5 * (z_max - z_min)).max(f64::MIN_POSITIVE));
+    let radius = |p: [f64; 3]| p[0].hypot(p[1]);
+    let body = nodes.iter().map(|&p| radius(p)).fold(0.0, f64::max);
+    surface
+        .quads
+        .iter()
+        .map(|q| {
+            let z = 0.25 * q.iter().map(|&n| nodes[n][2]).sum::<f64>();
+            let r = 0.25 * q.iter().map(|&n| radius(nodes[n])).sum::<f64>();
+            (1.0 + g * (z - mid) / half) * (body / r.max(f64::MIN_POSITIVE)).powf(a)
+        })
+        .collect()
+}
+
 fn norm3(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
@@ -391,6 +419,7 @@ impl Model {
     fn balloon_in_site(problem: &Problem, site: &SiteSpec) -> Result<Model, ModelError> {
         let (mut wall, lumen, held_wall) = tube_site(site, true)?;
         let (mut surface, held_balloon) = Model::balloon_surface(problem)?;
+        let thickness_factor = balloon_thickness_factor(&problem.balloon, &surface);
         let placed = match &site.rvot {
             Some(r) => Some(Model::place_in_phantom(problem, site, r, &mut surface)?),
             None => None,
@@ -402,7 +431,7 @@ impl Model {
         }
         wall.first_node = first;
         let held: Vec<bool> = held_balloon.into_iter().chain(held_wall).collect();
-        let mut model = Model::balloon_from_surface(problem, surface, &held)?;
+        let mut model = Model::balloon_from_surface(problem, surface, &held, thickness_factor)?;
         let faces: Vec<[usize; 4]> = lumen.quads.iter().map(|q| q.map(|n| n + first)).collect();
         model.wall_contact = Some(model.balloon_contact(faces, &site.contact));
         if let Some(ring) = wall.mesh.node_sets.get("valve") {
@@ -514,7 +543,14 @@ impl Model {
     }
 
     /// The balloon model on `surface` (which may carry further nodes after the balloon's).
-    fn balloon_from_surface(problem: &Problem, surface: SurfaceMesh, held: &[bool]) -> Result<Model, ModelError> {
+    /// `thickness_factor`: per quad of the balloon (`balloon_thickness_factor`, taken before
+    /// any placement moved the balloon off its own axis).
+    fn balloon_from_surface(
+        problem: &Problem,
+        surface: SurfaceMesh,
+        held: &[bool],
+        thickness_factor: Vec<f64>,
+    ) -> Result<Model, ModelError> {
         let b = &problem.balloon;
         let ogden = Ogden::new(b.ogden.mu.clone(), b.ogden.alpha.clone(), b.ogden.d.clone())?;
         let law = MembraneOgden {
@@ -524,16 +560,15 @@ impl Model {
         };
         let mut model = Model::new(surface, held, law, b.thickness, problem.inflation.v0_ml)?;
         model.density = b.density;
-        if b.thickness_gradient != 0.0 {
-            model.thickness_factor = model.linear_thickness_factor(b.thickness_gradient);
-        }
+        model.thickness_factor = thickness_factor;
         Ok(model)
     }
 
     fn balloon_alone(problem: &Problem) -> Result<Model, ModelError> {
         let b = &problem.balloon;
         let (surface, held) = Model::balloon_surface(problem)?;
-        let mut model = Model::balloon_from_surface(problem, surface, &held)?;
+        let thickness_factor = balloon_thickness_factor(&problem.balloon, &surface);
+        let mut model = Model::balloon_from_surface(problem, surface, &held, thickness_factor)?;
         model.rigid_cylinder = problem.contact.as_ref().map(|c| {
             (
                 crate::contact::RigidCylinder {
@@ -664,28 +699,6 @@ impl Model {
         model.start = model.mesh.nodes.clone();
         model.v_start = model.v_ref;
         Ok(model)
-    }
-
-    /// Factor 1 + g ζ per membrane element, ζ ∈ [−1, 1] the reference centroid's axial
-    /// position between the mesh's end planes (a thickness gradient along the axis).
-    pub fn linear_thickness_factor(&self, g: f64) -> Vec<f64> {
-        // Over the balloon's own nodes: a site's nodes may follow them in the mesh.
-        let (z_min, z_max) =
-            self.elements
-                .iter()
-                .flat_map(|e| e.nodes)
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), n| {
-                    let z = self.mesh.nodes[n][2];
-                    (lo.min(z), hi.max(z))
-                });
-        let (mid, half) = (0.5 * (z_min + z_max), (0.5 * (z_max - z_min)).max(f64::MIN_POSITIVE));
-        self.elements
-            .iter()
-            .map(|e| {
-                let z = 0.25 * e.nodes.iter().map(|&n| self.mesh.nodes[n][2]).sum::<f64>();
-                1.0 + g * (z - mid) / half
-            })
-            .collect()
     }
 
     /// Thickness of membrane element `k`, mm.

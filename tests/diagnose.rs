@@ -3,9 +3,9 @@
 //! Source: issue 7. Goals: (1) every candidate parameter's residual derivative, as the
 //! fit uses it (exact sensitivities from the KKT factor for model paths, the
 //! measurement chain's analytic derivatives for observation paths), equals a central
-//! difference of whole forward solves; (2) the thickness gradient is a per-element
-//! thickness H (1 + g ζ) that leaves the uniform model untouched at g = 0; (3) the pipeline
-//! names a planted effect and names none on clean data.
+//! difference of whole forward solves; (2) the thickness gradient and the cone thickening
+//! are per-element thicknesses H (1 + g ζ) and H (R/r)^a that leave the uniform model
+//! untouched at 0; (3) the pipeline names a planted effect and names none on clean data.
 //! Set-up: the coarse free inflation of tests/cli.rs (16 around, 6 mm along: ~0.3 s a
 //! solve), samples at the solved volumes so that the linearly interpolated parameter
 //! sensitivities (compare.rs) are exact there, noise σ = 1 mmHg and 0.2 mm.
@@ -65,6 +65,58 @@ fn thickness_gradient_is_a_per_element_factor_and_zero_leaves_the_model_alone() 
     assert!(err.contains("balloon.thickness_gradient"), "{err}");
 }
 
+#[test]
+fn cone_thickening_leaves_the_body_alone_and_thickens_towards_the_necks() {
+    let uniform = Model::from_problem(&coarse(&[])).unwrap();
+    let a = 0.5;
+    let coned = Model::from_problem(&coarse(&[format!("balloon.cone_thickening={a}")])).unwrap();
+    let f = &coned.thickness_factor;
+    assert_eq!(f.len(), coned.elements.len());
+    // Quad centroid radius on the reference surface (its nodes lie on circles about z).
+    let radius = |k: usize| {
+        let nodes = coned.elements[k].nodes;
+        0.25 * nodes
+            .iter()
+            .map(|&n| coned.mesh.nodes[n][0].hypot(coned.mesh.nodes[n][1]))
+            .sum::<f64>()
+    };
+    let body = 20.0; // the profile's body radius, mm
+    let neck = 2.0; // its end rings' radius, mm
+    let mut by_radius: Vec<(f64, f64)> = (0..f.len()).map(|k| (radius(k), f[k])).collect();
+    by_radius.sort_by(|x, y| x.0.total_cmp(&y.0));
+    for &(r, factor) in &by_radius {
+        if r > body * (1.0 - 1e-9) {
+            // The body keeps H: only the cones change.
+            assert!((factor - 1.0).abs() < 1e-12, "body element at r = {r}: {factor}");
+        } else {
+            // A cone element lies between the neck and the body: 1 < factor < (R/r_neck)^a.
+            assert!(factor > 1.0 && factor < (body / neck).powf(a), "r = {r}: {factor}");
+        }
+    }
+    // Narrower is thicker: the factor falls as the radius grows.
+    assert!(by_radius.windows(2).all(|w| w[1].1 <= w[0].1 + 1e-12));
+    // Both laws multiply, and the uniform model has no factor at all.
+    assert!(uniform.thickness_factor.is_empty());
+    let both = Model::from_problem(&coarse(&[
+        format!("balloon.cone_thickening={a}"),
+        "balloon.thickness_gradient=0.1".into(),
+    ]))
+    .unwrap();
+    let graded = Model::from_problem(&coarse(&["balloon.thickness_gradient=0.1".into()])).unwrap();
+    for ((fk, gk), bk) in f.iter().zip(&graded.thickness_factor).zip(&both.thickness_factor) {
+        let product = fk * gk;
+        assert!((bk - product).abs() < 1e-12 * product);
+    }
+    let err = Problem::from_toml(
+        include_str!("../problems/ptsx405_free.toml"),
+        "p.toml",
+        &["balloon.cone_thickening=3".into()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("balloon.cone_thickening"), "{err}");
+}
+
 /// A recording at the solved volumes of `problem` (values offset so residuals are not 0).
 fn recording_at_solved_volumes(problem: &Problem) -> Recording {
     let mc = model_curve(problem);
@@ -94,6 +146,7 @@ fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
     // state, not of a warm path's (which differs at the solver's tolerance).
     let problem = coarse(&[
         "balloon.thickness_gradient=0.1".into(),
+        "balloon.cone_thickening=0.2".into(),
         "solver.warm_start=false".into(),
     ]);
     let rec = recording_at_solved_volumes(&problem);
@@ -107,7 +160,7 @@ fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
     // At the recording's own solved volumes and C = 0, where the model paths'
     // interpolated sensitivities are exact; the chain off the solved volumes (C > 0) is
     // checked on an analytic curve in inverse::observation's unit tests.
-    let theta = [0.039857, 0.1, 69.75, 1.5, 0.0];
+    let theta = [0.039857, 0.1, 69.75, 1.5, 0.0, 0.2];
     let mut fp = FitProblem {
         problem: &problem,
         recording: &rec,
@@ -121,12 +174,13 @@ fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
             free("inflation.v0_ml", theta[2]),
             free("observation.pressure_offset_mmhg", theta[3]),
             free("observation.line_compliance_ml_per_mmhg", theta[4]),
+            free("balloon.cone_thickening", theta[5]),
         ],
         forward_solves: 0,
         warm: None,
     };
     let (r0, jac) = fp.residuals_at(&theta).unwrap();
-    let steps = [1e-5, 1e-3, 1e-3, 1e-3, 1e-6];
+    let steps = [1e-5, 1e-3, 1e-3, 1e-3, 1e-6, 1e-3];
     for (j, h) in steps.iter().enumerate() {
         let (mut plus, mut minus) = (theta, theta);
         plus[j] += h;
@@ -184,6 +238,54 @@ fn the_pipeline_names_a_planted_offset_and_nothing_on_clean_data() {
     }
     let h = &json["hypotheses"][0];
     assert!(h["effect"].is_string() && h["params"].is_object() && h["delta_aic"].is_number());
+}
+
+#[test]
+fn the_pipeline_names_planted_thick_cones() {
+    // a = 0.5 (cones 1.35× as thick half-way down, the body unchanged), recorded on the
+    // fit mesh: the cone exponent must be named first, and its refit's 95 % interval must
+    // cover the truth (it does with probability 0.95 over seeds; this seed is fixed) and be
+    // narrow enough to exclude a uniform wall by a margin (half-width below 0.2; measured
+    // 0.11 at 50 samples, σ = 1 mmHg and 0.2 mm).
+    let problem = coarse(&[]);
+    let rec = planted(&["balloon.cone_thickening=0.5".into()], ObservationSpec::default(), 21);
+    let options = DiagnoseOptions {
+        discretisation_control: false,
+        ..DiagnoseOptions::default()
+    };
+    let d = diagnose(&problem, &rec, &options).unwrap();
+    assert_eq!(d.verdict, "balloon_thickness", "{:#?}", d.hypotheses);
+    let [lo, hi] = d.hypotheses[0].intervals95["balloon.cone_thickening"];
+    assert!(
+        lo < 0.5 && 0.5 < hi && hi - lo < 0.4,
+        "[{lo}, {hi}]: {:#?}",
+        d.hypotheses[0]
+    );
+}
+
+#[test]
+fn a_line_compliance_fitted_below_zero_names_no_effect() {
+    // A recording whose pumped volume falls short of the balloon's by 0.004 ml/mmHg × p
+    // (a "negative compliance": no trapped air or soft line does that). The compliance
+    // refit follows it below zero, clearly away from the null, and must still not pass:
+    // the effect it stands for cannot take volume out of the recording.
+    let problem = coarse(&[]);
+    let obs = ObservationSpec {
+        pressure_offset_mmhg: 0.0,
+        line_compliance_ml_per_mmhg: -0.004,
+    };
+    let rec = synthetic_observed(&model_curve(&coarse(&[])), 50, 1.0, 0.2, 31, &obs);
+    let options = DiagnoseOptions {
+        discretisation_control: false,
+        candidates: Some(vec!["line_compliance".into()]),
+        ..DiagnoseOptions::default()
+    };
+    let d = diagnose(&problem, &rec, &options).unwrap();
+    let h = &d.hypotheses[0];
+    let c = h.params["observation.line_compliance_ml_per_mmhg"];
+    assert!(c < 0.0 && h.significant && h.away_from_null, "{h:#?}");
+    assert!(!h.physical && !h.passes, "{h:#?}");
+    assert_eq!(d.verdict, "none");
 }
 
 #[test]

@@ -143,6 +143,9 @@ pub struct Hypothesis {
     pub significant: bool,
     /// Every candidate parameter's 95 % interval excludes its null value.
     pub away_from_null: bool,
+    /// Every candidate parameter is on the side of its null where the effect exists
+    /// (`Candidate::physical`; a negative line compliance is not).
+    pub physical: bool,
     /// The refit's residuals are consistent with the noise.
     pub removes_mismatch: bool,
     pub passes: bool,
@@ -342,6 +345,7 @@ pub fn diagnose(
                 p_threshold: threshold,
                 significant: false,
                 away_from_null: false,
+                physical: false,
                 removes_mismatch: false,
                 passes: false,
                 fit: None,
@@ -511,6 +515,12 @@ fn judge(
         // A value stuck at its box has no trustworthy interval.
         !p.at_bound && (null.is_nan() || p.lower95 > null || p.upper95 < null)
     });
+    let physical = own.iter().all(|p| {
+        cparams
+            .iter()
+            .find(|c| c.path == p.path)
+            .is_none_or(|c| candidate.physical(c, p.value))
+    });
     let summary = FitSummary::new(fit);
     let significant = p_value < threshold;
     Hypothesis {
@@ -525,8 +535,9 @@ fn judge(
         p_threshold: threshold,
         significant,
         away_from_null: away,
+        physical,
         removes_mismatch: !summary.mismatch.present,
-        passes: significant && away,
+        passes: significant && away && physical,
         fit: Some(summary),
         error: None,
     }

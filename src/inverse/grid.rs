@@ -97,8 +97,11 @@ pub fn identify_grid_search(
             }
         }
     }
+    // The optimum was solved by the search; solving it again for its sensitivities (one
+    // solve, or two when the warm one is retried cold) is not a search solve.
+    let searched = evaluator.forward_solves;
     let best = evaluator.evaluate(&centre.0, true)?;
-    evaluator.forward_solves -= 1;
+    evaluator.forward_solves = searched;
     let phi = to_phi(paths, &best.theta)?;
     let opt = Optimum::new(paths, best, phi);
     let end = LoopEnd {

@@ -136,6 +136,12 @@ impl Problem {
             "a relative gradient with |g| < 1 (the thickness must stay positive at both ends)",
             b.thickness_gradient.to_string(),
         )?;
+        check(
+            b.cone_thickening.is_finite() && b.cone_thickening.abs() <= 2.0,
+            "balloon.cone_thickening",
+            "an exponent with |a| <= 2 (H (R/r)^a; a = 1 is thickness inverse to the hoop stretch)",
+            b.cone_thickening.to_string(),
+        )?;
         let o = &self.observation;
         check(
             o.pressure_offset_mmhg.is_finite(),

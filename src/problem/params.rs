@@ -34,7 +34,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "site.rvot.balloon_level" => "choice",
         "site.mesh_file" | "site.surface_file" => "file",
         "inflation.p_stop_mmhg" | "inflation.seat_pressure_mmhg" => "mmHg",
-        "balloon.thickness_gradient" => "1",
+        "balloon.thickness_gradient" | "balloon.cone_thickening" => "1",
         "observation.pressure_offset_mmhg" => "mmHg",
         "observation.line_compliance_ml_per_mmhg" => "ml/mmHg",
         "contact.rigid_cylinder_radius" => "mm",

@@ -62,6 +62,11 @@ pub struct BalloonSpec {
     /// Linear thickness gradient along the axis: H(z) = H (1 + g ζ), ζ = −1 at the first
     /// end ring and +1 at the last (g = 0.1: ±10 % end to end). Dimensionless, |g| < 1.
     pub thickness_gradient: f64,
+    /// Thicker cones (blow moulding stretches the parison least where the balloon is
+    /// narrow): H(r) = H (R/r)^a with r an element's reference radius and R the body's,
+    /// so the body keeps H; a = 1 is a thin parison's ideal moulding (thickness inverse to
+    /// the hoop stretch), 0 a uniform wall. Dimensionless, |a| ≤ 2.
+    pub cone_thickening: f64,
     /// Zero-pressure, stress-free meridian as (z, r) points in mm, z increasing.
     pub profile: Vec<[f64; 2]>,
     /// Number of elements around the circumference.
@@ -491,6 +496,7 @@ impl Default for BalloonSpec {
         BalloonSpec {
             thickness: 0.039857,
             thickness_gradient: 0.0,
+            cone_thickening: 0.0,
             profile: vec![[-34.05, 2.0], [-24.05, 20.0], [24.05, 20.0], [34.05, 2.0]],
             n_around: 64,
             element_length: 1.55,

@@ -35,4 +35,8 @@ impl Candidate for LineCompliance {
             upper: c + 0.05,
         }]
     }
+    fn physical(&self, param: &CandidateParam, value: f64) -> bool {
+        // Trapped air or a soft line only ever adds volume to the recording.
+        value >= param.null
+    }
 }

@@ -60,6 +60,13 @@ pub trait Candidate: Send + Sync {
     fn applies_to(&self, problem: &Problem) -> bool;
     /// Its parameters, with starts and bounds for this problem.
     fn params(&self, problem: &Problem) -> Vec<CandidateParam>;
+    /// Whether a fitted value is on the side of its null where the effect can exist at
+    /// all. The box may reach past the null (so that an interval can straddle it on clean
+    /// data), but a fit that lands on the unphysical side names no effect: e.g. a line
+    /// compliance below the problem's, which would take volume out of the recording.
+    fn physical(&self, _param: &CandidateParam, _value: f64) -> bool {
+        true
+    }
 }
 
 /// Every candidate in the library.
