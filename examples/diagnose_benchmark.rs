@@ -16,7 +16,8 @@
 //!  --set balloon.n_around=24 --set balloon.element_length=4.0 --out DIR/out/rec_NN`
 //! writes (the same library call).
 //!
-//! `SIZING_BENCH_ONLY=balloon_thickness,none` runs only those rows (same names and seeds).
+//! `SIZING_BENCH_ONLY=balloon_thickness,none` runs only those rows, `SIZING_BENCH_FROM=k`
+//! only the recordings from rec_k on (the others keep their names and seeds).
 //!
 //! `SIZING_BENCH_SITE=1` benchmarks the site candidates instead, on the lumen-filled tube
 //! of study test 2 (problems/tube_compliance.toml, filled to 99.24 mmHg; the balloon in
@@ -189,13 +190,14 @@ fn main() {
     let only: Vec<String> = std::env::var("SIZING_BENCH_ONLY")
         .map(|v| v.split(',').map(|e| e.trim().to_string()).collect())
         .unwrap_or_default();
+    let first: usize = env_or("SIZING_BENCH_FROM", 0);
     let mut labels = String::from("recording,effect,sets,seed\n");
     let mut confusion: BTreeMap<(String, String), usize> = BTreeMap::new();
     let mut rows = Vec::new();
     let (text, file) = problem_text();
     let problem = Problem::from_toml(text, file, &fit_mesh).expect("fit problem");
     for (k, (effect, sets)) in cases.iter().enumerate() {
-        if !only.is_empty() && !only.contains(effect) {
+        if (!only.is_empty() && !only.contains(effect)) || k < first {
             continue;
         }
         let name = format!("rec_{k:02}");
