@@ -18,14 +18,15 @@
 //! from the first, default all 5; SIZING_BENCH_MAX_WALL_S, a budget per level, default
 //! 1200 s, after which the curve so far is reported with status `time_limit`).
 
+// Only `env_usize` is used here; the rest serves the implicit-vs-explicit benchmarks.
+#[allow(dead_code)]
+mod common;
+
+use common::env_usize;
 use sizing::{solve_implicit, Model, Problem};
 use std::time::Instant;
 
 const LEVELS: [[usize; 3]; 5] = [[32, 20, 2], [64, 40, 2], [128, 80, 2], [128, 160, 4], [256, 254, 4]];
-
-fn env_usize(name: &str, default: usize) -> usize {
-    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
-}
 
 /// Peak resident memory of this process so far, GiB (Linux; NaN elsewhere).
 fn peak_rss_gib() -> f64 {

@@ -31,6 +31,13 @@ fn coarse(extra: &[String]) -> Problem {
     .unwrap()
 }
 
+/// The error of the free-inflation problem with one bad override.
+fn rejected(set: &str) -> String {
+    Problem::from_toml(include_str!("../problems/ptsx405_free.toml"), "p.toml", &[set.into()])
+        .unwrap_err()
+        .to_string()
+}
+
 fn model_curve(problem: &Problem) -> ModelCurve {
     let model = Model::from_problem(problem).unwrap();
     let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
@@ -55,13 +62,7 @@ fn thickness_gradient_is_a_per_element_factor_and_zero_leaves_the_model_alone() 
     let mean = f.iter().sum::<f64>() / f.len() as f64;
     assert!((mean - 1.0).abs() < 1e-12, "{mean}");
     // Out of range is bad input naming the field, not a panic.
-    let err = Problem::from_toml(
-        include_str!("../problems/ptsx405_free.toml"),
-        "p.toml",
-        &["balloon.thickness_gradient=1.2".into()],
-    )
-    .unwrap_err()
-    .to_string();
+    let err = rejected("balloon.thickness_gradient=1.2");
     assert!(err.contains("balloon.thickness_gradient"), "{err}");
 }
 
@@ -107,13 +108,7 @@ fn cone_thickening_leaves_the_body_alone_and_thickens_towards_the_necks() {
         let product = fk * gk;
         assert!((bk - product).abs() < 1e-12 * product);
     }
-    let err = Problem::from_toml(
-        include_str!("../problems/ptsx405_free.toml"),
-        "p.toml",
-        &["balloon.cone_thickening=3".into()],
-    )
-    .unwrap_err()
-    .to_string();
+    let err = rejected("balloon.cone_thickening=3");
     assert!(err.contains("balloon.cone_thickening"), "{err}");
 }
 

@@ -318,8 +318,8 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
             "--solver explicit: [contact] (rigid cylinder) is not supported"
         );
         anyhow::ensure!(
-            problem.balloon.thickness_gradient == 0.0 && problem.balloon.cone_thickening == 0.0,
-            "--solver explicit: balloon.thickness_gradient and balloon.cone_thickening are not supported (the lumped mass assumes a uniform wall)"
+            model.thickness_factor.is_empty(),
+            "--solver explicit: a balloon thickness that varies per element (balloon.thickness_gradient, balloon.cone_thickening) is not supported (the lumped mass assumes a uniform wall)"
         );
     }
     let bar = progress_bar();

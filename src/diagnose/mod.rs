@@ -505,29 +505,27 @@ fn judge(
         projected_gain(&fit.jacobian, baseline.params.len(), &b.weighted) / fit.s2()
     });
     let p_value = stats::noncentral_chi2_sf(lr, q, lambda);
-    let own: Vec<&fit::FittedValue> = fit
+    // The candidate's own fitted values, each with its parameter's null and box.
+    let own: Vec<(&fit::FittedValue, &candidates::CandidateParam)> = fit
         .params
         .iter()
-        .filter(|p| cparams.iter().any(|c| c.path == p.path))
+        .filter_map(|p| cparams.iter().find(|c| c.path == p.path).map(|c| (p, c)))
         .collect();
-    let away = own.iter().all(|p| {
-        let null = cparams.iter().find(|c| c.path == p.path).map_or(0.0, |c| c.null);
+    let away = own.iter().all(|(p, c)| {
         // A value stuck at its box has no trustworthy interval.
-        !p.at_bound && (null.is_nan() || p.lower95 > null || p.upper95 < null)
+        !p.at_bound && (c.null.is_nan() || p.lower95 > c.null || p.upper95 < c.null)
     });
-    let physical = own.iter().all(|p| {
-        cparams
-            .iter()
-            .find(|c| c.path == p.path)
-            .is_none_or(|c| candidate.physical(c, p.value))
-    });
+    let physical = own.iter().all(|(p, c)| candidate.physical(c, p.value));
     let summary = FitSummary::new(fit);
     let significant = p_value < threshold;
     Hypothesis {
         effect: candidate.id().into(),
         story: candidate.story().into(),
-        params: own.iter().map(|p| (p.path.clone(), p.value)).collect(),
-        intervals95: own.iter().map(|p| (p.path.clone(), [p.lower95, p.upper95])).collect(),
+        params: own.iter().map(|(p, _)| (p.path.clone(), p.value)).collect(),
+        intervals95: own
+            .iter()
+            .map(|(p, _)| (p.path.clone(), [p.lower95, p.upper95]))
+            .collect(),
         delta_aic: fit.aic() - baseline.aic(),
         lr_statistic: lr,
         discretisation_lambda: lambda,

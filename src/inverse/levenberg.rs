@@ -15,13 +15,12 @@
 //! the model predicted to gain and that lost says the forward model's own jitter between
 //! solves (the fold's path, ~0.01 in ½χ² on test 3) is as large as what is left to gain,
 //! and further trials with more damping only chase it. It also stops after an accepted
-//! step below 1e-6 in φ (converged), when the directions the data determine have
-//! converged by the relative offset while some other direction is not determined at all
-//! (a singular value of J below 1.96: a unit move in φ along it changes χ² by less than
-//! 3.84) and what is left along it is worth less than a 1σ move (without this the loop
-//! crawls along such a valley to its iteration limit), when
-//! rejected trials have damped the step below that
-//! (a limit: no trial lowered the cost), and after 25 iterations. A caller may also stop
+//! step below 1e-6 in φ (converged); when rejected trials have damped the step below
+//! 1e-6 (a limit: no trial lowered the cost); after 25 iterations; and when the
+//! directions the data determine have converged by the relative offset while some other
+//! direction is not determined at all (a singular value of J below 1.96: a unit move in
+//! φ along it changes χ² by less than 3.84) and what is left along it is worth less than
+//! a 1σ move (without this the loop crawls along such a valley to its iteration limit). A caller may also stop
 //! it, before trying the step, when the undamped step would move every θ_j by less than
 //! a precision of its own (`EarlyStop::precision`: the grid search's notion, so that the
 //! two methods can be compared at equal precision).

@@ -303,15 +303,17 @@ struct Pair {
 
 impl Pair {
     fn new(epsilon: f64) -> Pair {
-        let mut line = Line::new(0.0, 0.0, &[]);
-        for (y, x) in line.y.iter_mut().zip(&line.x) {
-            *y += (1.0 - THETA_TRUE) * x + x * (1.0 + epsilon * x);
-        }
-        Pair {
+        let mut pair = Pair {
             paths: vec!["site.wall.E".into(), "site.support.k".into()],
-            line,
+            line: Line::new(0.0, 0.0, &[]),
             epsilon,
+        };
+        // The line's data are THETA_TRUE x + noise: keep x of it (θ₁ = 1), add θ₂'s shape (θ₂ = 1).
+        let shapes: Vec<f64> = pair.line.x.iter().map(|&x| pair.shape(x)).collect();
+        for ((y, x), s) in pair.line.y.iter_mut().zip(&pair.line.x).zip(shapes) {
+            *y += (1.0 - THETA_TRUE) * x + s;
         }
+        pair
     }
 
     /// θ₂'s shape, x (1 + ε x).
