@@ -93,6 +93,8 @@ fn problem(mesh: &Mesh, extra: &[String]) -> Problem {
         format!("inflation.increments={}", mesh.increments),
         "inflation.seat_pressure_mmhg=1".into(),
         "solver.max_newton=15".into(),
+        // The tolerance the benchmark was measured with (the file has 1e-8 since session 13).
+        "solver.newton_tol=1e-9".into(),
         "output.vtk_every=0".into(),
         "explicit.fill_bulk_modulus=10".into(),
         "explicit.target_dt=5e-6".into(),

@@ -28,6 +28,15 @@
 //! 1.0 centred 8 mm from it (width 10 mm), pre-stretch λ = 1.15, 1.3. Each diagnosis is
 //! `sizing diagnose problems/tube_compliance.toml --recording REC --set
 //! site.tube.n_around=24 --set site.tube.n_along=20 --set site.tube.n_radial=2`.
+//!
+//! `SIZING_BENCH_SITE=tube28` benchmarks the same site effects with the balloon inside
+//! the site: study test 3 (the folded PTS-X405 in the 28 mm tube, 36.44 → 56.18 ml),
+//! fitted on problems/ptsx405_tube28_coarse.toml as it stands (balloon 32 × 3 mm, tube
+//! 32 × 30 × 1), truth SIZING_BENCH_TRUTH as "n_around,element_length,tube_around,
+//! tube_along,tube_radial" (default "40,2.4,40,38,2", the coarse mesh refined by 1.25).
+//! The magnitudes are the tube's above; against this tube's E h/R² = 0.0034 MPa/mm the
+//! supports are 15 % and 30 %. Each diagnosis is `sizing diagnose
+//! problems/ptsx405_tube28_coarse.toml --recording REC`.
 
 use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{diagnose, DiagnoseOptions};
@@ -43,18 +52,42 @@ use std::path::PathBuf;
 
 const PROBLEM: &str = include_str!("../problems/ptsx405_free.toml");
 const TUBE: &str = include_str!("../problems/tube_compliance.toml");
+const TUBE28: &str = include_str!("../problems/ptsx405_tube28_coarse.toml");
 
 /// The benchmark's problem file and its name.
 fn problem_text() -> (&'static str, &'static str) {
-    if site_mode() {
+    if balloon_in_site() {
+        (TUBE28, "ptsx405_tube28_coarse.toml")
+    } else if site_mode() {
         (TUBE, "tube_compliance.toml")
     } else {
         (PROBLEM, "ptsx405_free.toml")
     }
 }
 
+/// The site candidates' benchmark: on the lumen-filled tube ("1") or with the balloon
+/// inside the 28 mm tube ("tube28").
 fn site_mode() -> bool {
-    std::env::var("SIZING_BENCH_SITE").is_ok_and(|v| v == "1")
+    std::env::var("SIZING_BENCH_SITE").is_ok_and(|v| v == "1" || v == "tube28")
+}
+
+fn balloon_in_site() -> bool {
+    std::env::var("SIZING_BENCH_SITE").is_ok_and(|v| v == "tube28")
+}
+
+/// Balloon and tube mesh overrides from "n_around,element_length,tube_around,tube_along,
+/// tube_radial" (the balloon-in-tube benchmark).
+fn balloon_and_tube_mesh(name: &str, default: &str) -> Vec<String> {
+    let text = std::env::var(name).unwrap_or_else(|_| default.into());
+    let v: Vec<&str> = text.split(',').map(str::trim).collect();
+    assert_eq!(
+        v.len(),
+        5,
+        "{name}: n_around,element_length,tube_around,tube_along,tube_radial"
+    );
+    let mut sets = mesh_from(v[0], v[1]);
+    sets.extend(tube_mesh_from(&v[2..]));
+    sets
 }
 
 /// Tube mesh overrides from "n_around,n_along,n_radial".
@@ -62,6 +95,10 @@ fn tube_mesh(name: &str, default: &str) -> Vec<String> {
     let text = std::env::var(name).unwrap_or_else(|_| default.into());
     let v: Vec<&str> = text.split(',').map(str::trim).collect();
     assert_eq!(v.len(), 3, "{name}: n_around,n_along,n_radial");
+    tube_mesh_from(&v)
+}
+
+fn tube_mesh_from(v: &[&str]) -> Vec<String> {
     vec![
         format!("site.tube.n_around={}", v[0]),
         format!("site.tube.n_along={}", v[1]),
@@ -104,9 +141,13 @@ fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
 fn mesh(name: &str, default: &str) -> Vec<String> {
     let text = std::env::var(name).unwrap_or_else(|_| default.into());
     let (n, l) = text.split_once(',').expect("n_around,element_length");
+    mesh_from(n, l)
+}
+
+fn mesh_from(n_around: &str, element_length: &str) -> Vec<String> {
     vec![
-        format!("balloon.n_around={}", n.trim()),
-        format!("balloon.element_length={}", l.trim()),
+        format!("balloon.n_around={}", n_around.trim()),
+        format!("balloon.element_length={}", element_length.trim()),
     ]
 }
 
@@ -114,7 +155,13 @@ fn mesh(name: &str, default: &str) -> Vec<String> {
 /// increments), read through its measurement chain, with noise.
 fn record(sets: &[String], seed: u64) -> Result<Recording, String> {
     let mut last = String::new();
-    let tries: &[usize] = if site_mode() { &[30, 40, 24] } else { &[6, 8, 10] };
+    let tries: &[usize] = if balloon_in_site() {
+        &[8, 12, 10]
+    } else if site_mode() {
+        &[30, 40, 24]
+    } else {
+        &[6, 8, 10]
+    };
     for &increments in tries {
         let mut all = sets.to_vec();
         all.push(format!("inflation.increments={increments}"));
@@ -177,7 +224,13 @@ fn main() {
     let reps: usize = env_or("SIZING_BENCH_REPS", 2);
     let n_clean: usize = env_or("SIZING_BENCH_CLEAN", 4);
     let dir = PathBuf::from(std::env::var("SIZING_BENCH_DIR").unwrap_or_else(|_| "target/diagnose_bench".into()));
-    let (fit_mesh, truth_mesh) = if site_mode() {
+    let (fit_mesh, truth_mesh) = if balloon_in_site() {
+        // The fit mesh is the coarse file's own; the truth is its r = 1.25 refinement.
+        (
+            Vec::new(),
+            balloon_and_tube_mesh("SIZING_BENCH_TRUTH", "40,2.4,40,38,2"),
+        )
+    } else if site_mode() {
         let mut fit = tube_mesh("SIZING_BENCH_FIT", "24,20,2");
         fit.push("inflation.increments=12".into());
         (fit, tube_mesh("SIZING_BENCH_TRUTH", "32,30,3"))

@@ -41,8 +41,7 @@ fn the_coarse_test3_file_is_test3_on_the_coarse_mesh() {
         "site.tube.n_around=32",
         "site.tube.n_along=30",
         "site.tube.n_radial=1",
-        "inflation.seat_pressure_mmhg=1",
-        "solver.max_newton=15",
+        "solver.newton_tol=1e-9",
         "output.vtk_every=0",
     ]);
     let mut default = common::problem("ptsx405_tube28.toml", &overrides);

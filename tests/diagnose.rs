@@ -14,7 +14,7 @@ use sizing::diagnose::fit::{FitProblem, FreeParam};
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{ModelCurve, Noise};
 use sizing::inverse::curve_sensitivities;
-use sizing::inverse::synthetic::synthetic_observed;
+use sizing::inverse::synthetic::{synthetic_observed, synthetic_views};
 use sizing::inverse::{Recording, Sample};
 use sizing::problem::{ObservationSpec, Problem};
 use sizing::solve::ImplicitSettings;
@@ -197,6 +197,130 @@ fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
     }
 }
 
+/// Goal: with a recording of both views the fit's rows are the AP and LAT diameters, and
+/// their columns — the model's per-view sensitivities (here `balloon.thickness`, from the
+/// KKT factor) and the two views' scale errors — equal central differences of whole
+/// solves. Tolerance and steps as in the test above. (On this round balloon the views
+/// coincide, so the check cannot tell AP from LAT apart in the model's part.)
+#[test]
+fn view_rows_and_their_derivatives_match_central_differences() {
+    let problem = coarse(&["solver.warm_start=false".into()]);
+    let mut rec = recording_at_solved_volumes(&problem);
+    for s in &mut rec.samples {
+        let d = s.diameter_mm.unwrap();
+        (s.diameter_ap_mm, s.diameter_lat_mm) = (Some(d + 0.3), Some(d - 0.3));
+    }
+    assert!(rec.has_views());
+    let free = |path: &str, v: f64| FreeParam {
+        path: path.into(),
+        start: v,
+        lower: -1e9,
+        upper: 1e9,
+        log: false,
+    };
+    let theta = [0.039857, 0.02, -0.01];
+    let mut fp = FitProblem {
+        problem: &problem,
+        recording: &rec,
+        noise: Noise {
+            pressure_mmhg: 1.0,
+            diameter_mm: 0.2,
+        },
+        free: vec![
+            free("balloon.thickness", theta[0]),
+            free("observation.ap_scale_error", theta[1]),
+            free("observation.lat_scale_error", theta[2]),
+        ],
+        forward_solves: 0,
+        warm: None,
+    };
+    let (r0, jac) = fp.residuals_at(&theta).unwrap();
+    // Pressure, then AP, then LAT: three rows per sample.
+    assert_eq!(r0.len(), 3 * rec.samples.len());
+    let n = rec.samples.len();
+    // The AP scale moves only the AP rows, by d_AP/σ.
+    for i in 0..3 * n {
+        let expected_nonzero = (n..2 * n).contains(&i);
+        assert_eq!(jac[(i, 1)] != 0.0, expected_nonzero, "row {i}: {}", jac[(i, 1)]);
+    }
+    for (j, h) in [1e-5, 1e-4, 1e-4].iter().enumerate() {
+        let (mut plus, mut minus) = (theta, theta);
+        plus[j] += h;
+        minus[j] -= h;
+        let (rp, _) = fp.residuals_at(&plus).unwrap();
+        let (rm, _) = fp.residuals_at(&minus).unwrap();
+        let scale = jac.column(j).amax().max(1e-12);
+        for i in 0..r0.len() {
+            let fd = (rp[i] - rm[i]) / (2.0 * h);
+            assert!(
+                (jac[(i, j)] - fd).abs() <= 2e-4 * scale,
+                "{}: residual {i}: exact {} vs FD {fd}",
+                fp.free[j].path,
+                jac[(i, j)]
+            );
+        }
+    }
+}
+
+#[test]
+fn the_pipeline_names_a_miscalibrated_view_and_nothing_on_clean_views() {
+    // The LAT view 3 % large (a calibration object ~3 cm nearer the source than the
+    // balloon): the mismatch must be located in the LAT diameter, the verdict must name
+    // that view, and the fitted ε's 95 % interval must cover 0.03. Clean recordings of
+    // both views must name nothing, with the two view candidates in the family.
+    let problem = coarse(&[]);
+    let mc = model_curve(&problem);
+    let obs = ObservationSpec {
+        lat_scale_error: 0.03,
+        ..ObservationSpec::default()
+    };
+    let rec = synthetic_views(&mc, 50, 1.0, 0.2, 41, &obs);
+    let options = DiagnoseOptions {
+        discretisation_control: false,
+        ..DiagnoseOptions::default()
+    };
+    let d = diagnose(&problem, &rec, &options).unwrap();
+    assert_eq!(d.verdict, "lat_calibration", "{:#?}", d.hypotheses);
+    let flagged: Vec<&str> = d
+        .baseline
+        .mismatch
+        .signals
+        .iter()
+        .filter(|s| s.significant)
+        .map(|s| s.signal.name())
+        .collect();
+    assert_eq!(flagged, ["LAT diameter"], "{:?}", d.baseline.mismatch);
+    let [lo, hi] = d.hypotheses[0].intervals95["observation.lat_scale_error"];
+    assert!(lo < 0.03 && 0.03 < hi, "[{lo}, {hi}]");
+    let ap = d.hypotheses.iter().find(|h| h.effect == "ap_calibration").unwrap();
+    assert!(!ap.passes, "{ap:#?}");
+    let clean = synthetic_views(&mc, 50, 1.0, 0.2, 42, &ObservationSpec::default());
+    let d = diagnose(&problem, &clean, &options).unwrap();
+    assert_eq!(d.verdict, "none", "{:#?}", d.hypotheses);
+    assert!(d.hypotheses.iter().any(|h| h.effect == "ap_calibration"));
+    // A scale error of half the distance or more is bad input, named by its path.
+    let err = rejected("observation.lat_scale_error=0.5");
+    assert!(
+        err.contains("observation.lat_scale_error") && err.contains("|ε| < 0.5"),
+        "{err}"
+    );
+    // Without the views the candidates are not tried, and asking for one says why.
+    let mean_only = planted(&[], ObservationSpec::default(), 43);
+    let only = DiagnoseOptions {
+        candidates: Some(vec!["lat_calibration".into()]),
+        ..options
+    };
+    let d = diagnose(&problem, &mean_only, &only).unwrap();
+    assert!(d.hypotheses.is_empty(), "{:#?}", d.hypotheses);
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("lat_calibration") && n.contains("both views")),
+        "{:?}",
+        d.notes
+    );
+}
+
 fn planted(extra: &[String], obs: ObservationSpec, seed: u64) -> Recording {
     synthetic_observed(&model_curve(&coarse(extra)), 50, 1.0, 0.2, seed, &obs)
 }
@@ -208,7 +332,7 @@ fn the_pipeline_names_a_planted_offset_and_nothing_on_clean_data() {
         &[],
         ObservationSpec {
             pressure_offset_mmhg: 3.0,
-            line_compliance_ml_per_mmhg: 0.0,
+            ..ObservationSpec::default()
         },
         11,
     );
@@ -266,8 +390,8 @@ fn a_line_compliance_fitted_below_zero_names_no_effect() {
     // the effect it stands for cannot take volume out of the recording.
     let problem = coarse(&[]);
     let obs = ObservationSpec {
-        pressure_offset_mmhg: 0.0,
         line_compliance_ml_per_mmhg: -0.004,
+        ..ObservationSpec::default()
     };
     let rec = synthetic_observed(&model_curve(&coarse(&[])), 50, 1.0, 0.2, 31, &obs);
     let options = DiagnoseOptions {

@@ -145,7 +145,9 @@ fn cylinder_pressed_on_the_valve_level_is_physical() {
     }
 }
 
-fn cylinder_in_phantom(surface: &str) {
+/// The membrane cylinder placed at the valve level of a coarse phantom, filled 4.6 ml
+/// from its reference volume in 4 increments; `extra` overrides on top.
+fn cylinder_problem(surface: &str, extra: &[&str]) -> Problem {
     let mut items = common::CYLINDER_BALLOON.to_vec();
     items.push(surface);
     items.extend_from_slice(&[
@@ -163,11 +165,60 @@ fn cylinder_in_phantom(surface: &str) {
         "inflation.increments=4",
         "output.vtk_every=0",
     ]);
+    items.extend_from_slice(extra);
     let base = common::problem("rvot_balloon.toml", &common::sets(&items));
     let v_ref = Model::from_problem(&base).unwrap().v_ref / 1000.0;
     let mut problem = base;
     problem.inflation.v0_ml = v_ref;
     problem.inflation.v_end_ml = v_ref + 4.6;
+    problem
+}
+
+/// Source: DESIGN.md's views (AP: extent along x, LAT: along y) and issue 7's per-view
+/// localisation. Goal: the exact per-view sensitivities ∂d_AP/∂E and ∂d_LAT/∂E at the end
+/// point, through contact with the elliptic valve section, equal central differences of
+/// whole solves at E(1 ± 1e-2), and the two views differ (so the check can tell them
+/// apart, which the round balloon cannot). A step of 1e-2: d moves by only ~3e-5 mm, and
+/// the differences at 1e-3 and 1e-2 agree to 1e-4 (at 3e-2 the LAT one jumps by 3 %: the
+/// contact set changes). Expected: measured, the exact AP derivative is 4.3e-3 above the
+/// difference, the LAT one 1.0e-3 below, the mean 7.5e-4 (the round tube's ∂p/∂E: 1.4e-4,
+/// tests/balloon_wall_contact.rs). The held normals of the smoothed lumen are the one
+/// known inexactness and move more on this elliptic, bent lumen; that was not separated.
+/// The bound, 1e-2, passes that and fails a swapped view (a factor of 2 here) or a
+/// missing term.
+#[test]
+fn per_view_diameter_sensitivities_in_the_phantom_match_finite_differences() {
+    let surface = "site.contact.surface=smooth";
+    let tight = "site.contact.penetration_tol=1e-10";
+    let problem = cylinder_problem(surface, &[tight]);
+    let (model, curve) = common::solve(&problem);
+    let e = problem.site.as_ref().unwrap().wall.e;
+    let h = 1e-2 * e;
+    let end = |value: f64| {
+        let set = format!("site.wall.E={value}");
+        let (_, c) = common::solve(&cylinder_problem(surface, &[tight, &set]));
+        let p = *c.points.last().unwrap();
+        (p.diameter_ap_mm, p.diameter_lat_mm)
+    };
+    let s = sizing::inverse::curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()]).unwrap();
+    let last = curve.points.len() - 1;
+    let ((ap_p, lat_p), (ap_m, lat_m)) = (end(e + h), end(e - h));
+    let fd = [(ap_p - ap_m) / (2.0 * h), (lat_p - lat_m) / (2.0 * h)];
+    let exact = [s.params[0].diameter_ap_mm[last], s.params[0].diameter_lat_mm[last]];
+    println!("d(AP, LAT)/dE exact {exact:?}, FD {fd:?}");
+    for (x, f) in exact.iter().zip(&fd) {
+        assert!((x / f - 1.0).abs() < 1e-2, "exact {x} vs FD {f}");
+    }
+    assert!(
+        (exact[0] / exact[1] - 1.0).abs() > 1e-2,
+        "the views coincide: {exact:?}"
+    );
+    let mean = s.params[0].diameter_mm[last];
+    assert!((mean - 0.5 * (exact[0] + exact[1])).abs() < 1e-12 * mean.abs());
+}
+
+fn cylinder_in_phantom(surface: &str) {
+    let problem = cylinder_problem(surface, &[]);
     let t = std::time::Instant::now();
     let model = Model::from_problem(&problem).unwrap();
     let curve = sizing::solve_implicit(

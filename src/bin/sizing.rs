@@ -11,7 +11,7 @@ use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{compare, ModelCurve, Noise};
 use sizing::inverse::grid::default_grid_steps;
 use sizing::inverse::identify::{identify_grid_search, identify_with, IdentifyOptions as FitOptions};
-use sizing::inverse::synthetic::synthetic_observed;
+use sizing::inverse::synthetic::{synthetic_observed, synthetic_views};
 use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
 use sizing::report::pressure_diameter::pressure_diameter_svg;
@@ -162,6 +162,10 @@ enum Command {
         noise_d: f64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Record both fluoroscopic views (diameter_ap_mm, diameter_lat_mm, each with
+        /// noise σ_d; diameter_mm their mean)
+        #[arg(long)]
+        views: bool,
         /// Output CSV file.
         #[arg(long)]
         out: PathBuf,
@@ -230,8 +234,9 @@ fn main() -> ExitCode {
             noise_p,
             noise_d,
             seed,
+            views,
             out,
-        } => load(&problem, &set).and_then(|p| synth(&p, samples, noise_p, noise_d, seed, &out)),
+        } => load(&problem, &set).and_then(|p| synth(&p, samples, (noise_p, noise_d), seed, views, &out)),
         Command::Diagnose {
             problem,
             recording,
@@ -744,7 +749,7 @@ fn sweep_point(problem: &Problem, rec: Option<&Recording>) -> String {
     )
 }
 
-fn synth(problem: &Problem, samples: usize, noise_p: f64, noise_d: f64, seed: u64, out: &Path) -> Result<ExitCode> {
+fn synth(problem: &Problem, samples: usize, noise: (f64, f64), seed: u64, views: bool, out: &Path) -> Result<ExitCode> {
     anyhow::ensure!(samples >= 2, "--samples must be at least 2");
     let model = Model::from_problem(problem).context("building the model")?;
     let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
@@ -752,11 +757,12 @@ fn synth(problem: &Problem, samples: usize, noise_p: f64, noise_d: f64, seed: u6
         anyhow::bail!("the forward solve did not reach the end: {f}");
     }
     let sens = curve_sensitivities(problem, &model, &curve, &[])?;
-    let rec = synthetic_observed(
+    let record = if views { synthetic_views } else { synthetic_observed };
+    let rec = record(
         &ModelCurve::new(&curve, &sens),
         samples,
-        noise_p,
-        noise_d,
+        noise.0,
+        noise.1,
         seed,
         &problem.observation,
     );

@@ -13,7 +13,10 @@
 //! Covariance C = s² (JᵀJ)⁻¹ with s² = χ²/(n − k); 95 % intervals φ ± 1.96 √C_jj.
 
 use crate::inverse::compare::{ModelCurve, Noise};
-use crate::inverse::observation::{observe, COMPLIANCE_PATH, OFFSET_PATH};
+use crate::inverse::observation::{
+    observe, AP_SCALE_PATH, COMPLIANCE_PATH, LAT_SCALE_PATH, OBSERVATION_PATHS, OFFSET_PATH,
+};
+use crate::inverse::recording::Sample;
 use crate::inverse::{curve_sensitivities, Recording, SensitivityError};
 use crate::model::Model;
 use crate::problem::{ObservationSpec, Problem, ProblemError};
@@ -94,6 +97,41 @@ pub struct Prediction {
     pub volume_ml: f64,
     pub pressure_mmhg: f64,
     pub diameter_mm: f64,
+    pub diameter_ap_mm: f64,
+    pub diameter_lat_mm: f64,
+}
+
+impl Prediction {
+    /// The predicted value of `signal`.
+    pub fn value(&self, signal: Signal) -> f64 {
+        match signal {
+            Signal::Pressure => self.pressure_mmhg,
+            Signal::Diameter => self.diameter_mm,
+            Signal::DiameterAp => self.diameter_ap_mm,
+            Signal::DiameterLat => self.diameter_lat_mm,
+        }
+    }
+}
+
+/// The recorded value of `signal` at a sample, if recorded.
+pub fn recorded(s: &Sample, signal: Signal) -> Option<f64> {
+    match signal {
+        Signal::Pressure => Some(s.pressure_mmhg),
+        Signal::Diameter => s.diameter_mm,
+        Signal::DiameterAp => s.diameter_ap_mm,
+        Signal::DiameterLat => s.diameter_lat_mm,
+    }
+}
+
+/// The signals a recording is fitted on, in the order of the residual vector: pressure,
+/// then both views when the recording has them (their mean would add nothing), else the
+/// mean diameter.
+pub fn signals_of(rec: &Recording) -> Vec<Signal> {
+    if rec.has_views() {
+        vec![Signal::Pressure, Signal::DiameterAp, Signal::DiameterLat]
+    } else {
+        vec![Signal::Pressure, Signal::Diameter]
+    }
 }
 
 /// The result of a fit.
@@ -166,6 +204,8 @@ impl FitProblem<'_> {
             match p.path.as_str() {
                 OFFSET_PATH => obs.pressure_offset_mmhg = *v,
                 COMPLIANCE_PATH => obs.line_compliance_ml_per_mmhg = *v,
+                AP_SCALE_PATH => obs.ap_scale_error = *v,
+                LAT_SCALE_PATH => obs.lat_scale_error = *v,
                 path => {
                     sets.push(format!("{path}={v:e}"));
                     model_paths.push(path.to_string());
@@ -224,75 +264,86 @@ impl FitProblem<'_> {
     }
 
     /// Residuals and Jacobian columns in the order of `free`: model paths come from the
-    /// curve's parameters (same order), observation paths from the chain's last two.
+    /// curve's parameters (same order), observation paths from the chain's last four.
+    /// Rows are signal by signal (`signals_of`), each over the samples that record it.
     fn residuals(&self, mc: &ModelCurve, obs: &ObservationSpec, theta: &[f64]) -> Evaluation {
-        let k = self.free.len();
         let n_model = mc.params.len();
-        let column = |j: usize, model_index: &mut usize| -> usize {
-            match self.free[j].path.as_str() {
-                OFFSET_PATH => n_model,
-                COMPLIANCE_PATH => n_model + 1,
-                _ => {
-                    *model_index += 1;
-                    *model_index - 1
-                }
-            }
-        };
         let mut model_index = 0;
-        let columns: Vec<usize> = (0..k).map(|j| column(j, &mut model_index)).collect();
-        let (sp, sd) = (self.noise.pressure_mmhg, self.noise.diameter_mm);
-        let mut rows_p: Vec<(f64, Vec<f64>, Residual)> = Vec::new();
-        let mut rows_d: Vec<(f64, Vec<f64>, Residual)> = Vec::new();
-        let mut predictions = Vec::new();
-        let (mut ssp, mut ssd) = (0.0, 0.0);
-        for s in &self.recording.samples {
-            let o = observe(mc, s.volume_ml, obs);
-            predictions.push(Prediction {
+        let columns: Vec<usize> = self
+            .free
+            .iter()
+            .map(|p| match OBSERVATION_PATHS.iter().position(|o| *o == p.path) {
+                Some(k) => n_model + k,
+                None => {
+                    model_index += 1;
+                    model_index - 1
+                }
+            })
+            .collect();
+        let observed: Vec<_> = self
+            .recording
+            .samples
+            .iter()
+            .map(|s| observe(mc, s.volume_ml, obs))
+            .collect();
+        let predictions: Vec<Prediction> = self
+            .recording
+            .samples
+            .iter()
+            .zip(&observed)
+            .map(|(s, o)| Prediction {
                 volume_ml: s.volume_ml,
                 pressure_mmhg: o.pressure_mmhg,
                 diameter_mm: o.diameter_mm,
-            });
-            let e = o.pressure_mmhg - s.pressure_mmhg;
-            ssp += e * e;
-            rows_p.push((
-                e / sp,
-                columns.iter().map(|&c| o.dp[c] / sp).collect(),
-                Residual {
-                    signal: Signal::Pressure,
-                    volume_ml: s.volume_ml,
-                    weighted: e / sp,
-                    sigma: sp,
-                },
-            ));
-            if let Some(d) = s.diameter_mm {
-                let e = o.diameter_mm - d;
-                ssd += e * e;
-                rows_d.push((
-                    e / sd,
-                    columns.iter().map(|&c| o.dd[c] / sd).collect(),
+                diameter_ap_mm: o.views[0].diameter_mm,
+                diameter_lat_mm: o.views[1].diameter_mm,
+            })
+            .collect();
+        let mut rows: Vec<(f64, Vec<f64>, Residual)> = Vec::new();
+        let mut err = (f64::NAN, f64::NAN);
+        let mut ss_d = (0.0, 0usize);
+        for signal in signals_of(self.recording) {
+            let sigma = signal.sigma(self.noise);
+            let (mut ss, mut n) = (0.0, 0usize);
+            for ((s, o), pred) in self.recording.samples.iter().zip(&observed).zip(&predictions) {
+                let Some(y) = recorded(s, signal) else { continue };
+                let e = pred.value(signal) - y;
+                let derivative = match signal {
+                    Signal::Pressure => &o.dp,
+                    Signal::Diameter => &o.dd,
+                    Signal::DiameterAp => &o.views[0].dd,
+                    Signal::DiameterLat => &o.views[1].dd,
+                };
+                (ss, n) = (ss + e * e, n + 1);
+                rows.push((
+                    e / sigma,
+                    columns.iter().map(|&c| derivative[c] / sigma).collect(),
                     Residual {
-                        signal: Signal::Diameter,
+                        signal,
                         volume_ml: s.volume_ml,
-                        weighted: e / sd,
-                        sigma: sd,
+                        weighted: e / sigma,
+                        sigma,
                     },
                 ));
             }
+            if signal == Signal::Pressure {
+                err.0 = (ss / n.max(1) as f64).sqrt();
+            } else {
+                ss_d = (ss_d.0 + ss, ss_d.1 + n);
+            }
         }
-        let n_d = rows_d.len();
-        let n_p = rows_p.len().max(1);
-        rows_p.extend(rows_d);
-        let jacobian = DMatrix::from_fn(rows_p.len(), k, |i, j| rows_p[i].1[j]);
+        // Err_d over every diameter residual (both views pooled when recorded).
+        if ss_d.1 > 0 {
+            err.1 = (ss_d.0 / ss_d.1 as f64).sqrt();
+        }
+        let jacobian = DMatrix::from_fn(rows.len(), self.free.len(), |i, j| rows[i].1[j]);
         Evaluation {
             theta: theta.to_vec(),
-            residuals: rows_p.iter().map(|r| r.0).collect(),
+            residuals: rows.iter().map(|r| r.0).collect(),
             jacobian,
-            meta: rows_p.iter().map(|r| r.2).collect(),
+            meta: rows.iter().map(|r| r.2).collect(),
             predictions,
-            err: (
-                (ssp / n_p as f64).sqrt(),
-                if n_d > 0 { (ssd / n_d as f64).sqrt() } else { f64::NAN },
-            ),
+            err,
         }
     }
 

@@ -18,6 +18,7 @@
 //! α/(2 × number of signals) (Bonferroni over both tests and all signals).
 
 use super::stats::{chi2_sf, normal_cdf};
+use crate::inverse::compare::Noise;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
@@ -39,20 +40,41 @@ pub struct Residual {
 #[serde(rename_all = "snake_case")]
 pub enum Signal {
     Pressure,
+    /// The mean of the two views (a recording without them).
     Diameter,
+    /// The AP view's diameter (the section's extent along x).
+    DiameterAp,
+    /// The LAT view's diameter (extent along y).
+    DiameterLat,
 }
 
 impl Signal {
+    pub const ALL: [Signal; 4] = [
+        Signal::Pressure,
+        Signal::Diameter,
+        Signal::DiameterAp,
+        Signal::DiameterLat,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             Signal::Pressure => "pressure",
             Signal::Diameter => "diameter",
+            Signal::DiameterAp => "AP diameter",
+            Signal::DiameterLat => "LAT diameter",
         }
     }
     pub fn unit(self) -> &'static str {
         match self {
             Signal::Pressure => "mmHg",
-            Signal::Diameter => "mm",
+            _ => "mm",
+        }
+    }
+    /// The noise σ that weights this signal (each view has the diameter's σ).
+    pub fn sigma(self, noise: Noise) -> f64 {
+        match self {
+            Signal::Pressure => noise.pressure_mmhg,
+            _ => noise.diameter_mm,
         }
     }
 }
@@ -209,7 +231,7 @@ fn signal_mismatch(signal: Signal, res: &[&Residual], alpha_each: f64) -> Option
 /// Locate the mismatch of residuals (any order; sorted by volume per signal here).
 pub fn locate(residuals: &[Residual]) -> Mismatch {
     let mut per_signal = Vec::new();
-    for signal in [Signal::Pressure, Signal::Diameter] {
+    for signal in Signal::ALL {
         let mut res: Vec<&Residual> = residuals.iter().filter(|r| r.signal == signal).collect();
         res.sort_by(|a, b| a.volume_ml.total_cmp(&b.volume_ml));
         per_signal.push((signal, res));

@@ -38,7 +38,7 @@ use crate::inverse::discretisation::{control_problem, CONTROL_RATIO, FALLBACK_RA
 use crate::inverse::Recording;
 use crate::problem::Problem;
 use candidates::{Candidate, Enters};
-use fit::{Fit, FitError, FitProblem, FreeParam};
+use fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam};
 use locate::{locate, Mismatch, Signal};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -245,7 +245,13 @@ pub fn diagnose(
     options: &DiagnoseOptions,
 ) -> Result<Diagnosis, DiagnoseError> {
     let clock = Instant::now();
-    let noise = options.noise.unwrap_or_else(|| Noise::estimate(recording));
+    let noise = options.noise.unwrap_or_else(|| {
+        if recording.has_views() {
+            Noise::estimate_views(recording)
+        } else {
+            Noise::estimate(recording)
+        }
+    });
     let library = candidates::all();
     if let Some(only) = &options.candidates {
         for id in only {
@@ -282,10 +288,21 @@ pub fn diagnose(
             None
         }
     };
+    if let Some(only) = &options.candidates {
+        for c in library.iter().filter(|c| c.needs_views() && !recording.has_views()) {
+            if only.iter().any(|x| x == c.id()) {
+                notes.push(format!(
+                    "`{}` was not tried: it needs a recording with both views (diameter_ap_mm and diameter_lat_mm on every sample with a diameter)",
+                    c.id()
+                ));
+            }
+        }
+    }
     let chosen: Vec<&dyn Candidate> = library
         .iter()
         .map(|c| c.as_ref())
         .filter(|c| c.applies_to(problem))
+        .filter(|c| !c.needs_views() || recording.has_views())
         .filter(|c| !(options.v0_nuisance && c.id() == "v0"))
         .filter(|c| {
             options
@@ -459,13 +476,13 @@ fn discretisation_bias(
     };
     let r2 = ratio * ratio;
     let scale = r2 / (r2 - 1.0);
+    // Rows as the fit's residuals: signal by signal, over the samples that record it.
     let mut rows = Vec::with_capacity(baseline.n);
-    for (h, c) in baseline.predictions.iter().zip(&fine) {
-        rows.push(scale * (h.pressure_mmhg - c.pressure_mmhg) / noise.pressure_mmhg);
-    }
-    for ((h, c), s) in baseline.predictions.iter().zip(&fine).zip(&recording.samples) {
-        if s.diameter_mm.is_some() {
-            rows.push(scale * (h.diameter_mm - c.diameter_mm) / noise.diameter_mm);
+    for signal in signals_of(recording) {
+        for ((h, c), s) in baseline.predictions.iter().zip(&fine).zip(&recording.samples) {
+            if recorded(s, signal).is_some() {
+                rows.push(scale * (h.value(signal) - c.value(signal)) / signal.sigma(noise));
+            }
         }
     }
     let n_p = recording.samples.len();
@@ -544,23 +561,15 @@ fn judge(
 /// Per signal, the recorded volume where two fits' predictions differ most, relative to
 /// the noise.
 fn separate(effects: [&String; 2], a: &Fit, b: &Fit, noise: Noise, rec: &Recording) -> Vec<Separation> {
-    let has_d = rec.samples.iter().any(|s| s.diameter_mm.is_some());
     let mut out = Vec::new();
-    for (signal, sigma, recorded) in [
-        (Signal::Pressure, noise.pressure_mmhg, true),
-        (Signal::Diameter, noise.diameter_mm, has_d),
-    ] {
+    for signal in signals_of(rec) {
+        let sigma = signal.sigma(noise);
+        let recorded = rec.samples.iter().any(|s| recorded(s, signal).is_some());
         let best = a
             .predictions
             .iter()
             .zip(&b.predictions)
-            .map(|(x, y)| {
-                let d = match signal {
-                    Signal::Pressure => x.pressure_mmhg - y.pressure_mmhg,
-                    Signal::Diameter => x.diameter_mm - y.diameter_mm,
-                };
-                (x.volume_ml, d)
-            })
+            .map(|(x, y)| (x.volume_ml, x.value(signal) - y.value(signal)))
             .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()));
         if let Some((v, d)) = best {
             let z = d.abs() / sigma;

@@ -122,19 +122,24 @@ pub fn markdown(d: &Diagnosis) -> String {
     s
 }
 
-/// Two panels (pressure, diameter): weighted residuals against volume, baseline in grey
-/// and the verdict's refit in blue, with ±2σ lines.
+/// One panel per fitted signal (pressure, then the diameter or its two views): weighted
+/// residuals against volume, baseline in grey and the verdict's refit in blue, with ±2σ
+/// lines.
 pub fn residual_svg(d: &Diagnosis) -> String {
     let (w, h, margin) = (720.0, 260.0, 50.0);
     let verdict_fit = d.fits.iter().find(|(k, _)| *k == d.verdict).map(|(_, f)| f);
     let baseline = d.fits.iter().find(|(k, _)| k == "baseline").map(|(_, f)| f);
+    let signals: Vec<Signal> = Signal::ALL
+        .into_iter()
+        .filter(|sig| baseline.is_some_and(|f| f.residuals.iter().any(|r| r.signal == *sig)))
+        .collect();
     let mut s = String::new();
     let _ = writeln!(
         s,
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{}" font-family="sans-serif" font-size="12">"#,
-        2.0 * h
+        signals.len().max(1) as f64 * h
     );
-    for (panel, signal) in [Signal::Pressure, Signal::Diameter].into_iter().enumerate() {
+    for (panel, signal) in signals.into_iter().enumerate() {
         let y0 = panel as f64 * h;
         let series: Vec<(&str, &Fit)> = [("#999999", baseline), ("#1f5fbf", verdict_fit)]
             .into_iter()

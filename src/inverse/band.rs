@@ -111,6 +111,7 @@ mod tests {
                 ("inflation.v0_ml".into(), vec![0.0; 6], vec![0.0; 6]),
             ],
             volume_ml,
+            views: None,
         }
     }
 

@@ -25,6 +25,26 @@ pub struct ModelCurve {
     pub dd_dv: Vec<f64>,
     /// Per parameter: (path, dp/dθ, dd/dθ) at each solved point.
     pub params: Vec<(String, Vec<f64>, Vec<f64>)>,
+    /// The two fluoroscopic views (AP, LAT) whose mean `diameter_mm` is; None for a
+    /// curve made without them (unit tests' closed forms).
+    pub views: Option<[ViewCurve; 2]>,
+}
+
+/// One view's diameter along the curve: values, slopes dd/dV, and dd/dθ per parameter
+/// (in the order of `ModelCurve::params`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewCurve {
+    pub diameter_mm: Vec<f64>,
+    pub dd_dv: Vec<f64>,
+    pub params: Vec<Vec<f64>>,
+}
+
+/// One view's diameter at a volume: value, slope in V, derivatives per parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewValue {
+    pub diameter_mm: f64,
+    pub dd_dv: f64,
+    pub dd: Vec<f64>,
 }
 
 /// A model value at one volume: value, slope in V, and derivatives per parameter.
@@ -37,6 +57,8 @@ pub struct Interpolated {
     pub dd_dv: f64,
     pub dp: Vec<f64>,
     pub dd: Vec<f64>,
+    /// (AP, LAT), when the curve has them.
+    pub views: Option<[ViewValue; 2]>,
 }
 
 fn hermite(v: f64, v0: f64, v1: f64, (f0, f1): (f64, f64), (s0, s1): (f64, f64)) -> (f64, f64) {
@@ -68,7 +90,24 @@ impl ModelCurve {
                 .iter()
                 .map(|s| (s.path.clone(), s.pressure_mmhg.clone(), s.diameter_mm.clone()))
                 .collect(),
+            views: Some([
+                ViewCurve {
+                    diameter_mm: curve.points.iter().map(|p| p.diameter_ap_mm).collect(),
+                    dd_dv: sens.dd_ap_dv.clone(),
+                    params: sens.params.iter().map(|s| s.diameter_ap_mm.clone()).collect(),
+                },
+                ViewCurve {
+                    diameter_mm: curve.points.iter().map(|p| p.diameter_lat_mm).collect(),
+                    dd_dv: sens.dd_lat_dv.clone(),
+                    params: sens.params.iter().map(|s| s.diameter_lat_mm.clone()).collect(),
+                },
+            ]),
         }
+    }
+
+    /// Whether parameter `j` is V0, whose derivative is −d/dV (the Hermite slope).
+    fn is_v0(&self, j: usize) -> bool {
+        self.params[j].0 == "inflation.v0_ml"
     }
 
     /// Model at `volume_ml`; None outside the solved range.
@@ -99,14 +138,32 @@ impl ModelCurve {
         let (dp, dd) = self
             .params
             .iter()
-            .map(|(path, sp, sd)| {
-                if path == "inflation.v0_ml" {
+            .enumerate()
+            .map(|(j, (_, sp, sd))| {
+                if self.is_v0(j) {
                     (-dp_dv, -dd_dv)
                 } else {
                     (lerp(sp), lerp(sd))
                 }
             })
             .unzip();
+        let view = |c: &ViewCurve| {
+            let (d, dd_dv) = hermite(
+                volume_ml,
+                v0,
+                v1,
+                (c.diameter_mm[k], c.diameter_mm[k + 1]),
+                (c.dd_dv[k], c.dd_dv[k + 1]),
+            );
+            let dd = (0..c.params.len())
+                .map(|j| if self.is_v0(j) { -dd_dv } else { lerp(&c.params[j]) })
+                .collect();
+            ViewValue {
+                diameter_mm: d,
+                dd_dv,
+                dd,
+            }
+        };
         Some(Interpolated {
             pressure_mmhg: p,
             diameter_mm: d,
@@ -114,6 +171,7 @@ impl ModelCurve {
             dd_dv,
             dp,
             dd,
+            views: self.views.as_ref().map(|[ap, lat]| [view(ap), view(lat)]),
         })
     }
 }
@@ -156,6 +214,20 @@ impl Noise {
             pressure_mmhg: second_difference_sigma(&p).unwrap_or(1.0).max(0.01),
             diameter_mm: second_difference_sigma(&d).unwrap_or(0.2).max(0.001),
         }
+    }
+
+    /// As `estimate`, with the diameter's σ that of one view: the two views' variances
+    /// pooled (the mean column's scatter is smaller by √2 and is not what a view's
+    /// residual carries). Falls back to `estimate` without views.
+    pub fn estimate_views(rec: &Recording) -> Noise {
+        let mut noise = Noise::estimate(rec);
+        let view = |f: fn(&super::recording::Sample) -> Option<f64>| {
+            second_difference_sigma(&rec.samples.iter().filter_map(f).collect::<Vec<_>>())
+        };
+        if let (Some(ap), Some(lat)) = (view(|s| s.diameter_ap_mm), view(|s| s.diameter_lat_mm)) {
+            noise.diameter_mm = (0.5 * (ap * ap + lat * lat)).sqrt().max(0.001);
+        }
+        noise
     }
 }
 

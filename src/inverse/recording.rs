@@ -167,15 +167,38 @@ impl Recording {
         })
     }
 
-    /// Write in the contract's format (used to make synthetic recordings).
+    /// Whether every sample with a diameter has both views (AP and LAT), and one does.
+    pub fn has_views(&self) -> bool {
+        let mut with_d = self.samples.iter().filter(|s| s.diameter_mm.is_some()).peekable();
+        with_d.peek().is_some() && with_d.all(|s| s.diameter_ap_mm.is_some() && s.diameter_lat_mm.is_some())
+    }
+
+    /// Write in the contract's format (used to make synthetic recordings), with the
+    /// views' columns when any sample has them.
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("time_s,volume_ml,pressure_mmHg,diameter_mm\n");
+        let views = self
+            .samples
+            .iter()
+            .any(|s| s.diameter_ap_mm.is_some() || s.diameter_lat_mm.is_some());
+        let mut out = String::from("time_s,volume_ml,pressure_mmHg,diameter_mm");
+        out.push_str(if views {
+            ",diameter_ap_mm,diameter_lat_mm\n"
+        } else {
+            "\n"
+        });
+        let cell = |d: Option<f64>| d.map_or(String::new(), |d| format!("{d:.6}"));
         for s in &self.samples {
-            let d = s.diameter_mm.map_or(String::new(), |d| format!("{d:.6}"));
             out.push_str(&format!(
-                "{:.6},{:.6},{:.6},{d}\n",
-                s.time_s, s.volume_ml, s.pressure_mmhg
+                "{:.6},{:.6},{:.6},{}",
+                s.time_s,
+                s.volume_ml,
+                s.pressure_mmhg,
+                cell(s.diameter_mm)
             ));
+            if views {
+                out.push_str(&format!(",{},{}", cell(s.diameter_ap_mm), cell(s.diameter_lat_mm)));
+            }
+            out.push('\n');
         }
         out
     }
@@ -196,6 +219,19 @@ mod tests {
             Recording::parse(&rec.to_csv(), "again.csv").unwrap().samples,
             rec.samples
         );
+        assert!(!rec.has_views());
+        let views = "time_s,volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm\n\
+                     0,69.75,0,40.0,40.5,39.5\n10,70.5,12.5,,,\n20,71.0,30.0,40.6,41.0,40.2\n";
+        let rec = Recording::parse(views, "v.csv").unwrap();
+        assert!(rec.has_views());
+        assert_eq!(rec.samples[2].diameter_lat_mm, Some(40.2));
+        assert_eq!(
+            Recording::parse(&rec.to_csv(), "again.csv").unwrap().samples,
+            rec.samples
+        );
+        // One sample with a diameter but no LAT view: the views are not usable.
+        let partial = views.replace("41.0,40.2", "41.0,");
+        assert!(!Recording::parse(&partial, "p.csv").unwrap().has_views());
     }
 
     #[test]

@@ -49,6 +49,9 @@ pub struct ParamSensitivity {
     pub pressure_mmhg: Vec<f64>,
     /// ∂d/∂θ (mean diameter), mm per unit of θ.
     pub diameter_mm: Vec<f64>,
+    /// ∂d_AP/∂θ and ∂d_LAT/∂θ, the two views whose mean `diameter_mm` is.
+    pub diameter_ap_mm: Vec<f64>,
+    pub diameter_lat_mm: Vec<f64>,
 }
 
 /// Sensitivities of a curve.
@@ -59,6 +62,9 @@ pub struct CurveSensitivities {
     pub dp_dv: Vec<f64>,
     /// dd/dV along the curve, mm per ml.
     pub dd_dv: Vec<f64>,
+    /// d(d_AP)/dV and d(d_LAT)/dV, mm per ml.
+    pub dd_ap_dv: Vec<f64>,
+    pub dd_lat_dv: Vec<f64>,
     /// Balloon nodes in contact with less than `WEAK_CONTACT` of the largest nodal force,
     /// per point: where these are many, the active set may change within a small
     /// parameter change and the derivative is one-sided.
@@ -216,10 +222,14 @@ pub fn curve_sensitivities(
                 path: p.clone(),
                 pressure_mmhg: vec![0.0; n_points],
                 diameter_mm: vec![0.0; n_points],
+                diameter_ap_mm: vec![0.0; n_points],
+                diameter_lat_mm: vec![0.0; n_points],
             })
             .collect(),
         dp_dv: vec![0.0; n_points],
         dd_dv: vec![0.0; n_points],
+        dd_ap_dv: vec![0.0; n_points],
+        dd_lat_dv: vec![0.0; n_points],
         weakly_active: vec![0; n_points],
     };
     let mut newton = Newton::with_ordering(
@@ -247,15 +257,16 @@ pub fn curve_sensitivities(
         solve_tangent(&mut newton, &unshifted, &mut b);
         let gb = dot(&grad_v, &b);
         let extremes = extreme_points(x, &model.edges, model.section_z, tol);
-        let diameter_change = |dx_free: &[f64]| -> f64 {
-            extremes.as_ref().map_or(f64::NAN, |points| {
-                let (ap, lat) = diameter_derivatives(points, x, &nodal(model, dx_free));
-                0.5 * (ap + lat)
+        // (AP, LAT) change for a change of the free positions.
+        let diameter_change = |dx_free: &[f64]| -> (f64, f64) {
+            extremes.as_ref().map_or((f64::NAN, f64::NAN), |points| {
+                diameter_derivatives(points, x, &nodal(model, dx_free))
             })
         };
         // Per ml of delivered volume.
         result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / gb);
-        result.dd_dv[k] = diameter_change(&b.iter().map(|v| v * MM3_PER_ML / gb).collect::<Vec<_>>());
+        let (ap, lat) = diameter_change(&b.iter().map(|v| v * MM3_PER_ML / gb).collect::<Vec<_>>());
+        (result.dd_dv[k], result.dd_ap_dv[k], result.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
         for (param, out) in params.iter_mut().zip(result.params.iter_mut()) {
             let (a, target_change) = if param.models.is_none() {
                 (vec![0.0; b.len()], -MM3_PER_ML)
@@ -267,7 +278,8 @@ pub fn curve_sensitivities(
             let dp = (target_change - dot(&grad_v, &a)) / gb;
             let dx: Vec<f64> = a.iter().zip(&b).map(|(ai, bi)| ai + dp * bi).collect();
             out.pressure_mmhg[k] = mpa_to_mmhg(dp);
-            out.diameter_mm[k] = diameter_change(&dx);
+            let (ap, lat) = diameter_change(&dx);
+            (out.diameter_mm[k], out.diameter_ap_mm[k], out.diameter_lat_mm[k]) = (0.5 * (ap + lat), ap, lat);
         }
     }
     Ok(result)

@@ -22,6 +22,31 @@ pub fn synthetic_recording(model: &ModelCurve, n: usize, sigma_p: f64, sigma_d: 
     synthetic_observed(model, n, sigma_p, sigma_d, seed, &ObservationSpec::default())
 }
 
+/// As `synthetic_observed`, with both fluoroscopic views recorded: AP and LAT each with
+/// noise σ_d, and `diameter_mm` their mean (DESIGN.md's definition), so its noise is
+/// σ_d/√2. A separate function so that the mean-only recordings' noise stays as seeded.
+pub fn synthetic_views(
+    model: &ModelCurve,
+    n: usize,
+    sigma_p: f64,
+    sigma_d: f64,
+    seed: u64,
+    obs: &ObservationSpec,
+) -> Recording {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let noise_p = Normal::new(0.0, sigma_p.max(0.0)).expect("finite σ");
+    let noise_d = Normal::new(0.0, sigma_d.max(0.0)).expect("finite σ");
+    let mut rec = synthetic_observed(model, n, 0.0, 0.0, seed, obs);
+    for s in &mut rec.samples {
+        let m = observe(model, s.volume_ml, obs);
+        s.pressure_mmhg += noise_p.sample(&mut rng);
+        let ap = m.views[0].diameter_mm + noise_d.sample(&mut rng);
+        let lat = m.views[1].diameter_mm + noise_d.sample(&mut rng);
+        (s.diameter_ap_mm, s.diameter_lat_mm, s.diameter_mm) = (Some(ap), Some(lat), Some(0.5 * (ap + lat)));
+    }
+    rec
+}
+
 /// As `synthetic_recording`, seen through the measurement chain `obs`.
 pub fn synthetic_observed(
     model: &ModelCurve,

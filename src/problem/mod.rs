@@ -155,6 +155,17 @@ impl Problem {
             "a compliance >= 0 in ml/mmHg",
             o.line_compliance_ml_per_mmhg.to_string(),
         )?;
+        for (path, value) in [
+            ("observation.ap_scale_error", o.ap_scale_error),
+            ("observation.lat_scale_error", o.lat_scale_error),
+        ] {
+            check(
+                value.is_finite() && value.abs() < 0.5,
+                path,
+                "a relative calibration error with |ε| < 0.5 (the view scales distances by 1 + ε)",
+                value.to_string(),
+            )?;
+        }
         check(
             b.profile.len() >= 2,
             "balloon.profile",

@@ -37,6 +37,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "balloon.thickness_gradient" | "balloon.cone_thickening" => "1",
         "observation.pressure_offset_mmhg" => "mmHg",
         "observation.line_compliance_ml_per_mmhg" => "ml/mmHg",
+        "observation.ap_scale_error" | "observation.lat_scale_error" => "1",
         "contact.rigid_cylinder_radius" => "mm",
         "contact.penalty" => "N/mm",
         "site.contact.penalty" => "N/mm",

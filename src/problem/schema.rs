@@ -32,9 +32,11 @@ pub struct Problem {
 
 /// The measurement chain between the balloon and the recording. The solver never reads
 /// it; synthetic recordings and the diagnosis apply it to the model curve:
-///   p_recorded = p(V_b) + p0,   V_recorded = V_b + C p(V_b)
+///   p_recorded = p(V_b) + p0,   V_recorded = V_b + C p(V_b),
+///   d_AP,recorded = (1 + ε_AP) d_AP(V_b),   d_LAT,recorded = (1 + ε_LAT) d_LAT(V_b)
 /// (a transducer zero error p0; a compliant filling line, e.g. trapped air, that takes up
-/// C ml per mmHg before reaching the balloon).
+/// C ml per mmHg before reaching the balloon; a fluoroscopic view calibrated at another
+/// depth than the balloon's, which scales that view's distances by 1 + ε).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ObservationSpec {
@@ -42,6 +44,10 @@ pub struct ObservationSpec {
     pub pressure_offset_mmhg: f64,
     /// Filling-line compliance C, ml/mmHg.
     pub line_compliance_ml_per_mmhg: f64,
+    /// Relative scale error ε_AP of the AP view's calibration.
+    pub ap_scale_error: f64,
+    /// Relative scale error ε_LAT of the LAT view's calibration.
+    pub lat_scale_error: f64,
 }
 
 /// How the end rings of the balloon are held.

@@ -59,6 +59,12 @@ pub fn cylinder_in_tube(extra: &[&str]) -> Problem {
         "site.contact.penetration_tol=1e-6",
         "inflation.increments=4",
         "output.vtk_every=0",
+        // The settings these tests were written and measured with, before the test-3 file
+        // took the seating at 1 mmHg and newton_tol 1e-8 (its default mesh needs them): an
+        // unfolded cylinder needs no seating, and the sensitivity checks want 1e-9.
+        "inflation.seat_pressure_mmhg=0",
+        "solver.newton_tol=1e-9",
+        "solver.max_newton=40",
     ]);
     items.extend_from_slice(extra);
     let base = problem("ptsx405_tube28.toml", &sets(&items));

@@ -16,6 +16,7 @@ mod stiff_band;
 mod stiffening;
 mod support;
 mod v0;
+mod view_calibration;
 
 pub use balloon_thickness::BalloonThickness;
 pub use line_compliance::LineCompliance;
@@ -25,6 +26,7 @@ pub use stiff_band::{StiffBand, FACTOR_PATH};
 pub use stiffening::{Stiffening, STIFFENING_PATH};
 pub use support::{Support, SUPPORT_PATH};
 pub use v0::{V0, V0_PATH};
+pub use view_calibration::{View, ViewCalibration};
 
 use crate::problem::Problem;
 
@@ -67,6 +69,10 @@ pub trait Candidate: Send + Sync {
     fn physical(&self, _param: &CandidateParam, _value: f64) -> bool {
         true
     }
+    /// Whether it can only be seen in a recording of both views (AP and LAT).
+    fn needs_views(&self) -> bool {
+        false
+    }
 }
 
 /// Every candidate in the library.
@@ -80,6 +86,8 @@ pub fn all() -> Vec<Box<dyn Candidate>> {
         Box::new(Stiffening),
         Box::new(StiffBand),
         Box::new(Prestretch),
+        Box::new(ViewCalibration(View::Ap)),
+        Box::new(ViewCalibration(View::Lat)),
     ]
 }
 
