@@ -29,6 +29,11 @@
 //! `sizing diagnose problems/tube_compliance.toml --recording REC --set
 //! site.tube.n_around=24 --set site.tube.n_along=20 --set site.tube.n_radial=2`.
 //!
+//! `SIZING_BENCH_VIEWS=1` records both fluoroscopic views (AP and LAT, σ = 0.2 mm each,
+//! `sizing synth --views`) of the free inflation and plants a calibration error in one:
+//! AP scaled by 1 ∓ 0.02, LAT by 1 ± 0.03 (repetitions alternate the sign), plus clean
+//! recordings; meshes as above.
+//!
 //! `SIZING_BENCH_SITE=tube28` benchmarks the same site effects with the balloon inside
 //! the site: study test 3 (the folded PTS-X405 in the 28 mm tube, 36.44 → 56.18 ml),
 //! fitted on problems/ptsx405_tube28_coarse.toml as it stands (balloon 32 × 3 mm, tube
@@ -42,7 +47,7 @@ use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
-use sizing::inverse::synthetic::synthetic_observed;
+use sizing::inverse::synthetic::{synthetic_observed, synthetic_views};
 use sizing::inverse::Recording;
 use sizing::problem::Problem;
 use sizing::solve::ImplicitSettings;
@@ -69,6 +74,11 @@ fn problem_text() -> (&'static str, &'static str) {
 /// inside the 28 mm tube ("tube28").
 fn site_mode() -> bool {
     std::env::var("SIZING_BENCH_SITE").is_ok_and(|v| v == "1" || v == "tube28")
+}
+
+/// The views' benchmark: free inflation recorded in both views (AP and LAT).
+fn views_mode() -> bool {
+    std::env::var("SIZING_BENCH_VIEWS").is_ok_and(|v| v == "1")
 }
 
 fn balloon_in_site() -> bool {
@@ -174,7 +184,12 @@ fn record(sets: &[String], seed: u64) -> Result<Recording, String> {
             continue;
         }
         let sens = curve_sensitivities(&p, &model, &curve, &[]).map_err(|e| e.to_string())?;
-        let mut rec = synthetic_observed(&ModelCurve::new(&curve, &sens), 60, 1.0, 0.2, seed, &p.observation);
+        let record = if views_mode() {
+            synthetic_views
+        } else {
+            synthetic_observed
+        };
+        let mut rec = record(&ModelCurve::new(&curve, &sens), 60, 1.0, 0.2, seed, &p.observation);
         rec.source = String::new();
         return Ok(rec);
     }
@@ -193,6 +208,17 @@ fn cases(reps: usize, n_clean: usize) -> Vec<(String, Vec<String>)> {
             continue;
         }
         let sign = if r % 2 == 0 { 1.0 } else { -1.0 };
+        if views_mode() {
+            cases.push((
+                "ap_calibration".into(),
+                vec![format!("observation.ap_scale_error={}", -0.02 * sign)],
+            ));
+            cases.push((
+                "lat_calibration".into(),
+                vec![format!("observation.lat_scale_error={}", 0.03 * sign)],
+            ));
+            continue;
+        }
         cases.push((
             "pressure_offset".into(),
             vec![format!("observation.pressure_offset_mmhg={}", 3.0 * sign)],
@@ -313,8 +339,11 @@ fn main() {
     }
     let site = ["support", "stiffening", "stiff_band", "prestretch"];
     let observed = ["pressure_offset", "line_compliance", "v0"];
+    let views = ["ap_calibration", "lat_calibration"];
     let effects: Vec<&str> = if site_mode() {
         site.iter().chain(&["none"]).copied().collect()
+    } else if views_mode() {
+        views.iter().chain(&["none"]).copied().collect()
     } else {
         observed.iter().chain(&["balloon_thickness", "none"]).copied().collect()
     };
@@ -322,6 +351,13 @@ fn main() {
         site.iter()
             .chain(&observed)
             .chain(&["none", "error"])
+            .copied()
+            .collect()
+    } else if views_mode() {
+        views
+            .iter()
+            .chain(&observed)
+            .chain(&["balloon_thickness", "none", "error"])
             .copied()
             .collect()
     } else {

@@ -37,10 +37,11 @@ use crate::inverse::compare::Noise;
 use crate::inverse::discretisation::{control_problem, CONTROL_RATIO, FALLBACK_RATIO};
 use crate::inverse::Recording;
 use crate::problem::Problem;
-use candidates::{Candidate, Enters};
+use candidates::Candidate;
 use fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam};
 use locate::{locate, Mismatch, Signal};
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -315,35 +316,27 @@ pub fn diagnose(
     let threshold = options.alpha / m as f64;
     let mut hypotheses = Vec::new();
     let mut fits = vec![("baseline".to_string(), baseline.clone())];
-    for candidate in &chosen {
-        let cparams = candidate.params(problem);
-        // Warm start: the baseline's optimum plus the candidate's own start.
-        let mut free: Vec<FreeParam> = base_free
-            .iter()
-            .zip(&baseline.params)
-            .map(|(p, v)| FreeParam {
-                start: v.value,
-                ..p.clone()
-            })
-            .collect();
-        free.extend(cparams.iter().map(|c| FreeParam {
-            path: c.path.clone(),
-            start: c.start,
-            lower: c.lower,
-            upper: c.upper,
-            log: false,
-        }));
-        debug_assert!(candidate.enters() == Enters::Model || candidate.enters() == Enters::Observation);
-        let mut fp = FitProblem {
-            problem,
-            recording,
-            noise,
-            free,
-            forward_solves: 0,
-            warm: None,
-        };
-        let result = fp.fit();
-        forward_solves += fp.forward_solves;
+    // The refits are independent (each from the baseline's optimum and its last
+    // converged states): run them in parallel, judge them in the library's order.
+    let warm = base_problem.warm.clone();
+    let refits: Vec<(Vec<candidates::CandidateParam>, Result<Fit, FitError>, usize)> = chosen
+        .par_iter()
+        .map(|candidate| {
+            let cparams = candidate.params(problem);
+            let mut fp = FitProblem {
+                problem,
+                recording,
+                noise,
+                free: candidate_free(&base_free, &baseline, &cparams),
+                forward_solves: 0,
+                warm: warm.clone(),
+            };
+            let result = fp.fit();
+            (cparams, result, fp.forward_solves)
+        })
+        .collect();
+    for (candidate, (cparams, result, solves)) in chosen.iter().zip(refits) {
+        forward_solves += solves;
         let hypothesis = match result {
             Ok(fit) => {
                 let h = judge(*candidate, &cparams, &baseline, &fit, threshold, bias.as_ref());
@@ -556,6 +549,27 @@ fn judge(
         fit: Some(summary),
         error: None,
     }
+}
+
+/// A candidate's free parameters: the baseline's, starting at its optimum, then the
+/// candidate's own.
+fn candidate_free(base_free: &[FreeParam], baseline: &Fit, cparams: &[candidates::CandidateParam]) -> Vec<FreeParam> {
+    let mut free: Vec<FreeParam> = base_free
+        .iter()
+        .zip(&baseline.params)
+        .map(|(p, v)| FreeParam {
+            start: v.value,
+            ..p.clone()
+        })
+        .collect();
+    free.extend(cparams.iter().map(|c| FreeParam {
+        path: c.path.clone(),
+        start: c.start,
+        lower: c.lower,
+        upper: c.upper,
+        log: false,
+    }));
+    free
 }
 
 /// Per signal, the recorded volume where two fits' predictions differ most, relative to
