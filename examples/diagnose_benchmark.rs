@@ -32,7 +32,7 @@
 //! `SIZING_BENCH_VIEWS=1` records both fluoroscopic views (AP and LAT, σ = 0.2 mm each,
 //! `sizing synth --views`) of the free inflation and plants a calibration error in one:
 //! AP scaled by 1 ∓ 0.02, LAT by 1 ± 0.03 (repetitions alternate the sign), plus clean
-//! recordings; meshes as above.
+//! recordings; meshes as above. `SIZING_BENCH_VIEW_SCALE=f` multiplies both magnitudes.
 //!
 //! `SIZING_BENCH_SITE=tube28` benchmarks the same site effects with the balloon inside
 //! the site: study test 3 (the folded PTS-X405 in the 28 mm tube, 36.44 → 56.18 ml),
@@ -209,13 +209,14 @@ fn cases(reps: usize, n_clean: usize) -> Vec<(String, Vec<String>)> {
         }
         let sign = if r % 2 == 0 { 1.0 } else { -1.0 };
         if views_mode() {
+            let scale: f64 = env_or("SIZING_BENCH_VIEW_SCALE", 1.0);
             cases.push((
                 "ap_calibration".into(),
-                vec![format!("observation.ap_scale_error={}", -0.02 * sign)],
+                vec![format!("observation.ap_scale_error={}", -0.02 * sign * scale)],
             ));
             cases.push((
                 "lat_calibration".into(),
-                vec![format!("observation.lat_scale_error={}", 0.03 * sign)],
+                vec![format!("observation.lat_scale_error={}", 0.03 * sign * scale)],
             ));
             continue;
         }

@@ -145,45 +145,69 @@ fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
         "solver.warm_start=false".into(),
     ]);
     let rec = recording_at_solved_volumes(&problem);
-    let free = |path: &str, v: f64| FreeParam {
-        path: path.into(),
-        start: v,
-        lower: -1e9,
-        upper: 1e9,
-        log: false,
-    };
     // At the recording's own solved volumes and C = 0, where the model paths'
     // interpolated sensitivities are exact; the chain off the solved volumes (C > 0) is
     // checked on an analytic curve in inverse::observation's unit tests.
     let theta = [0.039857, 0.1, 69.75, 1.5, 0.0, 0.2];
-    let mut fp = FitProblem {
-        problem: &problem,
-        recording: &rec,
+    let mut fp = unbounded_fit(
+        &problem,
+        &rec,
+        &[
+            "balloon.thickness",
+            "balloon.thickness_gradient",
+            "inflation.v0_ml",
+            "observation.pressure_offset_mmhg",
+            "observation.line_compliance_ml_per_mmhg",
+            "balloon.cone_thickening",
+        ],
+        &theta,
+    );
+    let (r0, jac) = fp.residuals_at(&theta).unwrap();
+    columns_match_central_differences(&mut fp, &theta, &[1e-5, 1e-3, 1e-3, 1e-3, 1e-6, 1e-3], r0.len(), &jac);
+}
+
+/// The fit of `paths` (unbounded, linear scale) starting at `theta`, σ = 1 mmHg and 0.2 mm.
+fn unbounded_fit<'a>(problem: &'a Problem, rec: &'a Recording, paths: &[&str], theta: &[f64]) -> FitProblem<'a> {
+    FitProblem {
+        problem,
+        recording: rec,
         noise: Noise {
             pressure_mmhg: 1.0,
             diameter_mm: 0.2,
         },
-        free: vec![
-            free("balloon.thickness", theta[0]),
-            free("balloon.thickness_gradient", theta[1]),
-            free("inflation.v0_ml", theta[2]),
-            free("observation.pressure_offset_mmhg", theta[3]),
-            free("observation.line_compliance_ml_per_mmhg", theta[4]),
-            free("balloon.cone_thickening", theta[5]),
-        ],
+        free: paths
+            .iter()
+            .zip(theta)
+            .map(|(path, v)| FreeParam {
+                path: path.to_string(),
+                start: *v,
+                lower: -1e9,
+                upper: 1e9,
+                log: false,
+            })
+            .collect(),
         forward_solves: 0,
         warm: None,
-    };
-    let (r0, jac) = fp.residuals_at(&theta).unwrap();
-    let steps = [1e-5, 1e-3, 1e-3, 1e-3, 1e-6, 1e-3];
+    }
+}
+
+/// Every column of the fit's Jacobian at θ against central differences of whole solves
+/// with the given steps.
+fn columns_match_central_differences(
+    fp: &mut FitProblem,
+    theta: &[f64],
+    steps: &[f64],
+    n_rows: usize,
+    jac: &nalgebra::DMatrix<f64>,
+) {
     for (j, h) in steps.iter().enumerate() {
-        let (mut plus, mut minus) = (theta, theta);
+        let (mut plus, mut minus) = (theta.to_vec(), theta.to_vec());
         plus[j] += h;
         minus[j] -= h;
         let (rp, _) = fp.residuals_at(&plus).unwrap();
         let (rm, _) = fp.residuals_at(&minus).unwrap();
         let scale = jac.column(j).amax().max(1e-12);
-        for i in 0..r0.len() {
+        for i in 0..n_rows {
             let fd = (rp[i] - rm[i]) / (2.0 * h);
             // Whole solves converge to newton_tol 1e-9; central steps are chosen so
             // that truncation and solver noise stay below 1e-4 of the column's size.
@@ -211,29 +235,13 @@ fn view_rows_and_their_derivatives_match_central_differences() {
         (s.diameter_ap_mm, s.diameter_lat_mm) = (Some(d + 0.3), Some(d - 0.3));
     }
     assert!(rec.has_views());
-    let free = |path: &str, v: f64| FreeParam {
-        path: path.into(),
-        start: v,
-        lower: -1e9,
-        upper: 1e9,
-        log: false,
-    };
     let theta = [0.039857, 0.02, -0.01];
-    let mut fp = FitProblem {
-        problem: &problem,
-        recording: &rec,
-        noise: Noise {
-            pressure_mmhg: 1.0,
-            diameter_mm: 0.2,
-        },
-        free: vec![
-            free("balloon.thickness", theta[0]),
-            free("observation.ap_scale_error", theta[1]),
-            free("observation.lat_scale_error", theta[2]),
-        ],
-        forward_solves: 0,
-        warm: None,
-    };
+    let paths = [
+        "balloon.thickness",
+        "observation.ap_scale_error",
+        "observation.lat_scale_error",
+    ];
+    let mut fp = unbounded_fit(&problem, &rec, &paths, &theta);
     let (r0, jac) = fp.residuals_at(&theta).unwrap();
     // Pressure, then AP, then LAT: three rows per sample.
     assert_eq!(r0.len(), 3 * rec.samples.len());
@@ -243,23 +251,7 @@ fn view_rows_and_their_derivatives_match_central_differences() {
         let expected_nonzero = (n..2 * n).contains(&i);
         assert_eq!(jac[(i, 1)] != 0.0, expected_nonzero, "row {i}: {}", jac[(i, 1)]);
     }
-    for (j, h) in [1e-5, 1e-4, 1e-4].iter().enumerate() {
-        let (mut plus, mut minus) = (theta, theta);
-        plus[j] += h;
-        minus[j] -= h;
-        let (rp, _) = fp.residuals_at(&plus).unwrap();
-        let (rm, _) = fp.residuals_at(&minus).unwrap();
-        let scale = jac.column(j).amax().max(1e-12);
-        for i in 0..r0.len() {
-            let fd = (rp[i] - rm[i]) / (2.0 * h);
-            assert!(
-                (jac[(i, j)] - fd).abs() <= 2e-4 * scale,
-                "{}: residual {i}: exact {} vs FD {fd}",
-                fp.free[j].path,
-                jac[(i, j)]
-            );
-        }
-    }
+    columns_match_central_differences(&mut fp, &theta, &[1e-5, 1e-4, 1e-4], r0.len(), &jac);
 }
 
 #[test]

@@ -22,6 +22,15 @@ pub fn synthetic_recording(model: &ModelCurve, n: usize, sigma_p: f64, sigma_d: 
     synthetic_observed(model, n, sigma_p, sigma_d, seed, &ObservationSpec::default())
 }
 
+/// The seeded generator and the pressure and diameter noise distributions.
+fn noise(seed: u64, sigma_p: f64, sigma_d: f64) -> (rand::rngs::StdRng, Normal<f64>, Normal<f64>) {
+    (
+        rand::rngs::StdRng::seed_from_u64(seed),
+        Normal::new(0.0, sigma_p.max(0.0)).expect("finite σ"),
+        Normal::new(0.0, sigma_d.max(0.0)).expect("finite σ"),
+    )
+}
+
 /// As `synthetic_observed`, with both fluoroscopic views recorded: AP and LAT each with
 /// noise σ_d, and `diameter_mm` their mean (DESIGN.md's definition), so its noise is
 /// σ_d/√2. A separate function so that the mean-only recordings' noise stays as seeded.
@@ -33,9 +42,7 @@ pub fn synthetic_views(
     seed: u64,
     obs: &ObservationSpec,
 ) -> Recording {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let noise_p = Normal::new(0.0, sigma_p.max(0.0)).expect("finite σ");
-    let noise_d = Normal::new(0.0, sigma_d.max(0.0)).expect("finite σ");
+    let (mut rng, noise_p, noise_d) = noise(seed, sigma_p, sigma_d);
     let mut rec = synthetic_observed(model, n, 0.0, 0.0, seed, obs);
     for s in &mut rec.samples {
         let m = observe(model, s.volume_ml, obs);
@@ -56,9 +63,7 @@ pub fn synthetic_observed(
     seed: u64,
     obs: &ObservationSpec,
 ) -> Recording {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let noise_p = Normal::new(0.0, sigma_p.max(0.0)).expect("finite σ");
-    let noise_d = Normal::new(0.0, sigma_d.max(0.0)).expect("finite σ");
+    let (mut rng, noise_p, noise_d) = noise(seed, sigma_p, sigma_d);
     let (v_first, v_end) = (model.volume_ml[0], *model.volume_ml.last().expect("a curve"));
     let p_end = *model.pressure_mmhg.last().expect("a curve");
     let v_last = v_end + obs.line_compliance_ml_per_mmhg * p_end;
