@@ -199,6 +199,24 @@ fn synth_identify_and_sweep_write_their_contract_files() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // With --views both views are recorded and the mean column is their average.
+    let views = dir.path().join("views.csv");
+    let out = sizing()
+        .arg("synth")
+        .arg(problem())
+        .args(COARSE)
+        .args(["--samples", "10", "--views", "--out"])
+        .arg(&views)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let recorded = sizing::inverse::Recording::load(&views).unwrap();
+    assert!(recorded.has_views());
+    for s in &recorded.samples {
+        let (ap, lat) = (s.diameter_ap_mm.unwrap(), s.diameter_lat_mm.unwrap());
+        // Written with 6 decimals: the mean agrees to their rounding.
+        assert!((s.diameter_mm.unwrap() - 0.5 * (ap + lat)).abs() < 2e-6, "{s:?}");
+    }
 
     let identify = || {
         let mut command = sizing();
