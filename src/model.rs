@@ -173,6 +173,17 @@ pub struct WallContact {
     pub smooth: bool,
     /// The smoothed lumen's edge curves (`site.contact.surface` "smooth" or "hermite").
     pub edges: crate::contact::smooth::Edges,
+    /// Tangential sticking stiffness of each slave (N/mm; all 0 when frictionless,
+    /// `site.contact.sticking`): `solve::implicit` holds the slaves closed at the last
+    /// converged state there, tangentially.
+    pub sticking: Vec<f64>,
+}
+
+impl WallContact {
+    /// Whether the implicit solver holds closed slaves tangentially (`site.contact.sticking`).
+    pub fn sticks(&self) -> bool {
+        self.sticking.iter().any(|&k| k > 0.0)
+    }
 }
 
 /// The wall of a tube site, with its lumen as a closed surface (the cavity of test 2).
@@ -477,7 +488,9 @@ impl Model {
             .filter(|&n| areas[n] > 0.0 && (0..3).any(|c| self.dofs.equation[3 * n + c].is_some()))
             .collect();
         let mean = slaves.iter().map(|&n| areas[n]).sum::<f64>() / slaves.len().max(1) as f64;
+        let sticking = spec.sticking * self.law.ogden.initial_shear_modulus() * self.thickness;
         WallContact {
+            sticking: slaves.iter().map(|&n| sticking * areas[n] / mean).collect(),
             neighbours: crate::contact::smooth::face_neighbours(&faces),
             faces,
             penalty: slaves.iter().map(|&n| spec.penalty * areas[n] / mean).collect(),

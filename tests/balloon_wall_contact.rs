@@ -266,3 +266,42 @@ fn site_candidate_sensitivities_in_contact_match_finite_differences() {
         );
     }
 }
+
+/// Source: `site.contact.sticking` (solve::implicit, notes/rvot.md "Sticking"). Goal: the
+/// regularisation acts tangentially only and relaxes between increments, so on a case
+/// that converges frictionless it changes the curve by little, and its path dependence
+/// is refused where exact sensitivities would be claimed. Set-up: the shared cylinder in
+/// the circular tube with sticking 0.1 and 1 (k_t = factor × μ0 H per node of mean
+/// area). Expected: both converge; the end pressure and diameter stay within 1e-3 of
+/// the frictionless ones. Why that bound: by symmetry the frictionless nodes slide only
+/// axially; the springs hold that slide per increment, and their force k_t δ against the
+/// membrane's axial force is what moves p and d. Measured: factor 0.1 → |Δp|/p 4e-6,
+/// |Δd|/d 2e-5; factor 1 → 2e-5 and 6e-5. The bound leaves a factor 15 at the factor 1
+/// and still fails if the springs acted along the normal (they would then take part of
+/// the pressure's load on a closed node: a change of order 1).
+#[test]
+fn sticking_changes_a_frictionless_contact_by_little_and_refuses_sensitivities() {
+    let (_, free) = base_solve();
+    let end = free.points.last().unwrap();
+    for factor in ["0.1", "1"] {
+        let problem = cylinder_in_tube(&[&format!("site.contact.sticking={factor}")]);
+        let (model, curve) = common::solve(&problem);
+        let last = curve.points.last().unwrap();
+        let dp = (last.pressure_mmhg / end.pressure_mmhg - 1.0).abs();
+        let dd = (last.diameter_mm / end.diameter_mm - 1.0).abs();
+        assert!(dp < 1e-3 && dd < 1e-3, "sticking {factor}: Δp/p {dp:e}, Δd/d {dd:e}");
+        let err =
+            sizing::inverse::sensitivity::curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()])
+                .unwrap_err()
+                .to_string();
+        assert!(err.contains("site.contact.sticking") && err.contains("path"), "{err}");
+    }
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/ptsx405_tube28_coarse.toml");
+    let message = Problem::load(&path, &["site.contact.sticking=-0.1".to_string()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("site.contact.sticking") && message.contains("[0, 10]"),
+        "{message}"
+    );
+}

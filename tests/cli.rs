@@ -447,3 +447,24 @@ fn explicit_tube_run_names_the_wall_step_and_stops_at_the_pressure() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("[contact]"));
 }
+
+/// `site.contact.sticking` regularises the implicit solver only: the explicit one refuses
+/// it (exit 1, naming the path) instead of ignoring it, before any solve.
+#[test]
+fn explicit_run_refuses_sticking() {
+    let tube28 = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/ptsx405_tube28_coarse.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = sizing()
+        .arg("run")
+        .arg(&tube28)
+        .args(["--set", "site.contact.sticking=0.1", "--solver", "explicit", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("site.contact.sticking = 0.1") && stderr.contains("implicit"),
+        "{stderr}"
+    );
+}

@@ -320,3 +320,57 @@ fn frame_at_matches_the_generated_stations() {
         }
     }
 }
+
+/// Source: study test 4 (the folded PTS-X405 in the RVOT phantom, 31.00 → 50.44 ml) and
+/// notes/rvot.md, "Session 14". Goal: with `site.contact.sticking` the implicit solver
+/// gets through the folded balloon in the phantom (frictionless it crawls from the first
+/// increment on), and its curve meets the explicit solver's (frictionless, damped) at
+/// equal enclosed volume. Set-up: the coarse mesh; implicit with sticking 0.1 and the
+/// file's solver settings; explicit with the settings of notes/rvot.md (10 MPa fill,
+/// 5 µs target step, wall damping 500 /s) and no sticking. The explicit curve starts at
+/// the fold, the implicit one at the state seated at 1 mmHg, so the comparison is at the
+/// explicit end's enclosed volume. Expected: the implicit run converges; its pressure
+/// there is within 5 % of the explicit one. Why 5 %: measured, sticking 0.05 / 0.1 / 0.3
+/// gave 63.6 / 65.4 / 66.0 mmHg against the explicit 63.29 (the frictionless curve is
+/// not pinned down by the fold's flat valley, so the factor moves it by a few per cent),
+/// and the explicit damping put test 3 1.3 % above the implicit curve. ~5 min implicit
+/// and ~7 min explicit on this machine:
+/// `cargo test --release --test rvot_balloon -- --ignored study_test_4`.
+#[test]
+#[ignore]
+fn study_test_4_converges_implicitly_with_sticking_and_meets_the_explicit_curve() {
+    use sizing::solve::{run_explicit, ExplicitSettings, ImplicitSettings};
+    let implicit = coarse(&["site.contact.sticking=0.1", "output.vtk_every=0"]);
+    let model = Model::from_problem(&implicit).unwrap();
+    let curve = sizing::solve_implicit(&model, &ImplicitSettings::from_problem(&implicit), &mut |_| {});
+    assert!(curve.failure.is_none(), "{:?}", curve.failure);
+    let explicit = coarse(&[
+        "explicit.fill_bulk_modulus=10",
+        "explicit.target_dt=5e-6",
+        "explicit.wall_damping=500",
+        "output.vtk_every=0",
+    ]);
+    let explicit_model = Model::from_problem(&explicit).unwrap();
+    let run = run_explicit(&explicit_model, &ExplicitSettings::from_problem(&explicit), &mut |_| {});
+    assert!(run.curve.failure.is_none(), "{:?}", run.curve.failure);
+    // Enclosed volume (ml) of each point: recorded volume − V0 + the first state's.
+    let enclosed = |c: &sizing::Curve, m: &Model| {
+        let first = c.first_enclosed_volume(m) / 1000.0;
+        c.points
+            .iter()
+            .map(|p| (p.volume_ml - implicit.inflation.v0_ml + first, p.pressure_mmhg))
+            .collect::<Vec<_>>()
+    };
+    let (imp, exp) = (enclosed(&curve, &model), enclosed(&run.curve, &explicit_model));
+    let (v_end, p_explicit) = *exp.last().unwrap();
+    let k = imp
+        .windows(2)
+        .position(|w| w[0].0 <= v_end && v_end <= w[1].0)
+        .expect("volume inside the implicit curve");
+    let ((v0, p0), (v1, p1)) = (imp[k], imp[k + 1]);
+    let p_implicit = p0 + (p1 - p0) * (v_end - v0) / (v1 - v0);
+    assert!(
+        (p_implicit / p_explicit - 1.0).abs() < 0.05,
+        "at {v_end:.2} ml enclosed: implicit {p_implicit:.2} mmHg, explicit {p_explicit:.2} mmHg"
+    );
+}

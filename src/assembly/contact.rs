@@ -386,6 +386,20 @@ impl ContactTerm {
         s
     }
 
+    /// The unit gap gradient with respect to each closed slave's position at the last
+    /// assembly (the contact normal, into the lumen), None where open.
+    pub fn slave_normals(&self) -> Vec<Option<[f64; 3]>> {
+        self.closed
+            .iter()
+            .map(|c| {
+                let c = c.as_ref()?;
+                let g = [c.grad[0], c.grad[1], c.grad[2]];
+                let length = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                (length > 0.0).then(|| g.map(|v| v / length))
+            })
+            .collect()
+    }
+
     /// Nodal contact forces of the last assembly (N, 0 where open), per slave.
     pub fn forces(&self) -> Vec<f64> {
         self.closed

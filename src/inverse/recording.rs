@@ -2,6 +2,12 @@
 //! `time_s,volume_ml,pressure_mmHg,diameter_mm` (`diameter_mm` may be empty; extra
 //! columns such as `diameter_ap_mm` are allowed and kept when known).
 //!
+//! The two fluoroscopic views, `diameter_ap_mm` and `diameter_lat_mm`, come in pairs: a
+//! sample with one and not the other is refused (a fit on one view of a sample would
+//! weigh that view twice against the other). Where both views are given and the mean is
+//! empty, the mean is their average, d = (d_AP + d_LAT)/2, the model's own definition,
+//! so that a fit on the mean (identification) sees the sample too.
+//!
 //! Validation names the file, the line and what was expected: missing columns, values
 //! that are not numbers, NaN, volumes that do not increase (the pump only pushes),
 //! pressures and diameters outside physical ranges. Inside, volumes are ml and
@@ -132,7 +138,7 @@ impl Recording {
                     Ok(Some(v))
                 };
             let volume_ml = value(v_col, "volume_ml", VOLUME_RANGE_ML, false)?.unwrap_or_default();
-            let sample = Sample {
+            let mut sample = Sample {
                 time_s: value(t_col, "time_s", (0.0, f64::MAX), false)?.unwrap_or_default(),
                 volume_ml,
                 pressure_mmhg: value(p_col, "pressure_mmHg", PRESSURE_RANGE_MMHG, false)?.unwrap_or_default(),
@@ -146,6 +152,25 @@ impl Recording {
                     .transpose()?
                     .flatten(),
             };
+            match (sample.diameter_ap_mm, sample.diameter_lat_mm) {
+                (Some(ap), Some(lat)) => {
+                    sample.diameter_mm.get_or_insert(0.5 * (ap + lat));
+                }
+                (Some(_), None) | (None, Some(_)) => {
+                    let (given, missing) = if sample.diameter_ap_mm.is_some() {
+                        ("diameter_ap_mm", "diameter_lat_mm")
+                    } else {
+                        ("diameter_lat_mm", "diameter_ap_mm")
+                    };
+                    return Err(RecordingError::BadValue {
+                        file: file.into(),
+                        line,
+                        column: missing.into(),
+                        message: format!("empty while `{given}` is given; give both views or neither"),
+                    });
+                }
+                (None, None) => {}
+            }
             if let Some(previous) = samples.last() {
                 if sample.volume_ml <= previous.volume_ml {
                     return Err(RecordingError::NotIncreasing {
@@ -167,9 +192,15 @@ impl Recording {
         })
     }
 
-    /// Whether every sample with a diameter has both views (AP and LAT), and one does.
+    /// Whether every sample with any diameter has both views (AP and LAT), and one does.
+    /// A parsed recording has its views in pairs; one made in code may not, and then
+    /// its views are not used.
     pub fn has_views(&self) -> bool {
-        let mut with_d = self.samples.iter().filter(|s| s.diameter_mm.is_some()).peekable();
+        let mut with_d = self
+            .samples
+            .iter()
+            .filter(|s| s.diameter_mm.is_some() || s.diameter_ap_mm.is_some() || s.diameter_lat_mm.is_some())
+            .peekable();
         with_d.peek().is_some() && with_d.all(|s| s.diameter_ap_mm.is_some() && s.diameter_lat_mm.is_some())
     }
 
@@ -229,9 +260,24 @@ mod tests {
             Recording::parse(&rec.to_csv(), "again.csv").unwrap().samples,
             rec.samples
         );
-        // One sample with a diameter but no LAT view: the views are not usable.
+        // One sample with the AP view but no LAT view: refused, naming the line and the
+        // missing column.
         let partial = views.replace("41.0,40.2", "41.0,");
-        assert!(!Recording::parse(&partial, "p.csv").unwrap().has_views());
+        let err = Recording::parse(&partial, "p.csv").unwrap_err().to_string();
+        assert!(
+            err.contains("line 4") && err.contains("diameter_lat_mm") && err.contains("both views"),
+            "{err}"
+        );
+        // Both views without the mean: the mean is their average, and the views are used.
+        let no_mean = views.replace("40.6,41.0,40.2", ",41.0,40.2");
+        let rec = Recording::parse(&no_mean, "m.csv").unwrap();
+        assert!(rec.has_views());
+        assert_eq!(rec.samples[2].diameter_mm, Some(0.5 * (41.0 + 40.2)));
+        // Made in code: a sample with a diameter and no views leaves the views unused.
+        let mut mixed = rec.clone();
+        mixed.samples[0].diameter_ap_mm = None;
+        mixed.samples[0].diameter_lat_mm = None;
+        assert!(!mixed.has_views());
     }
 
     #[test]

@@ -86,6 +86,8 @@ pub enum SensitivityError {
     Indefinite { point: usize },
     #[error("building the perturbed model for `{path}`: {message}")]
     Model { path: String, message: String },
+    #[error("site.contact.sticking = {sticking}: the curve depends on the path through the sticking springs, and exact sensitivities of such a curve are not built; set it to 0 for identification and diagnosis")]
+    PathDependent { sticking: f64 },
 }
 
 const V0_PATH: &str = "inflation.v0_ml";
@@ -210,6 +212,11 @@ pub fn curve_sensitivities(
     curve: &Curve,
     paths: &[String],
 ) -> Result<CurveSensitivities, SensitivityError> {
+    if model.wall_contact.as_ref().is_some_and(|c| c.sticks()) {
+        return Err(SensitivityError::PathDependent {
+            sticking: problem.site.as_ref().map_or(0.0, |s| s.contact.sticking),
+        });
+    }
     let mut params: Vec<Perturbed> = paths
         .iter()
         .map(|p| perturbed(problem, model, p))

@@ -14,6 +14,10 @@ pub use schema::*;
 
 use std::path::Path;
 
+/// Largest `site.contact.sticking`: beyond ten times the membrane's own stiffness the
+/// springs would hold the balloon, not regularise it.
+const MAX_STICKING: f64 = 10.0;
+
 /// Bad input in a problem file or an override.
 #[derive(Debug, thiserror::Error)]
 pub enum ProblemError {
@@ -408,6 +412,12 @@ impl Problem {
                 c.penetration_tol.to_string(),
             )?;
             choice(&c.surface, "site.contact.surface", &["smooth", "hermite", "faceted"])?;
+            check(
+                c.sticking.is_finite() && (0.0..=MAX_STICKING).contains(&c.sticking),
+                "site.contact.sticking",
+                "a factor on the membrane's μ0 H in [0, 10] (0: frictionless)",
+                c.sticking.to_string(),
+            )?;
         }
         let s = &self.solver;
         check(

@@ -42,6 +42,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "contact.penalty" => "N/mm",
         "site.contact.penalty" => "N/mm",
         "site.contact.search_radius" | "site.contact.penetration_tol" => "mm",
+        "site.contact.sticking" => "1",
         "inflation.cavity" => "choice",
         "inflation.v0_ml" | "inflation.v_end_ml" => "ml",
         "inflation.flow_ml_per_h" => "ml/h",

@@ -316,6 +316,13 @@ pub struct WallContactSpec {
     /// taut balloon in a non-circular lumen, slower for a folded one, notes/decisions.md)
     /// or "faceted" (the flat faces).
     pub surface: String,
+    /// Tangential sticking per increment (0: off, frictionless): each balloon node in
+    /// contact at the last converged state is held there tangentially by a spring of
+    /// this factor × μ0 H (per node of mean area). A regularisation of the slack
+    /// balloon's near-mechanism in a non-circular lumen (notes/rvot.md): a friction-like
+    /// drag that relaxes between increments, so the curve depends on it and on the
+    /// increment size, and exact sensitivities are not available with it on.
+    pub sticking: f64,
 }
 
 impl Default for WallContactSpec {
@@ -326,6 +333,7 @@ impl Default for WallContactSpec {
             penetration_tol: 1e-3,
             max_updates: 20,
             surface: "smooth".to_string(),
+            sticking: 0.0,
         }
     }
 }

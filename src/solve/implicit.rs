@@ -13,6 +13,11 @@
 //! a Levenberg shift raised when the factorisation meets a non-positive pivot or a step
 //! is rejected, lowered after each accepted step.
 //!
+//! With `site.contact.sticking` > 0, Π also holds Σ ½ k_t (x_i − a_i)ᵀ(I − n_i n_iᵀ)(x_i − a_i)
+//! over the balloon nodes i closed at the last converged state, a_i and n_i their position
+//! and contact normal there (re-anchored after every converged state): a tangential drag
+//! that relaxes between increments (notes/decisions.md, "Tangential sticking per increment").
+//!
 //! Increments start from a secant predictor in (u, p); a failed increment is halved,
 //! and a run that cannot go on returns the converged part of the curve with a reason.
 //! The stages of a solve (seating, unfolding, volume control) and warm starts from a
@@ -164,6 +169,18 @@ pub struct Newton<'m> {
     /// The last increment failed: the wall's modes were last updated at a rejected
     /// iterate, so the next increment starts by relaxing them (`Assembler::set_relax_modes`).
     modes_stale: bool,
+    /// Tangential springs on the slaves closed at the last anchor (`anchor_sticking`).
+    sticking: Vec<StickNode>,
+}
+
+/// A closed slave held tangentially to where it was at the last anchor:
+/// ½ k (x − a)ᵀ (I − n nᵀ) (x − a), n the contact normal there (held fixed).
+struct StickNode {
+    dofs: [Option<usize>; 3],
+    node: usize,
+    anchor: [f64; 3],
+    tangential: [[f64; 3]; 3],
+    k: f64,
 }
 
 /// The Cholesky factorisation of `pattern`, ordered as `choice` says (`solve::ordering`).
@@ -228,6 +245,62 @@ impl<'m> Newton<'m> {
             stats,
             history: Vec::new(),
             modes_stale: false,
+            sticking: Vec::new(),
+        }
+    }
+
+    /// Hold every slave closed at the last assembly tangentially where it is at `state`
+    /// (`site.contact.sticking`; none when it is 0): the springs of the next increment.
+    pub fn anchor_sticking(&mut self, state: &State) {
+        let (Some(term), Some(c)) = (&self.assembler.contact, &self.model.wall_contact) else {
+            return;
+        };
+        if !c.sticks() {
+            return;
+        }
+        let x = self.model.positions(&state.u);
+        let model = self.model;
+        self.sticking = term
+            .slave_normals()
+            .iter()
+            .zip(&c.slaves)
+            .zip(&c.sticking)
+            .filter_map(|((n, &s), &k)| {
+                let n = (*n)?;
+                Some(StickNode {
+                    dofs: std::array::from_fn(|a| model.dofs.equation[3 * s + a]),
+                    node: s,
+                    anchor: x[s],
+                    tangential: std::array::from_fn(|a| {
+                        std::array::from_fn(|b| f64::from(u8::from(a == b)) - n[a] * n[b])
+                    }),
+                    k,
+                })
+            })
+            .collect();
+    }
+
+    /// Add Σ ½ k (x − a)ᵀ P (x − a) of the sticking springs (P = I − n nᵀ, held fixed, so
+    /// the term is an exact quadratic potential) to the last assembly.
+    fn add_sticking(&mut self, x: &[[f64; 3]]) {
+        let pattern = self.assembler.pattern();
+        let a = &mut self.assembled;
+        for s in &self.sticking {
+            let d: [f64; 3] = std::array::from_fn(|c| x[s.node][c] - s.anchor[c]);
+            let f: [f64; 3] = std::array::from_fn(|r| s.k * (0..3).map(|c| s.tangential[r][c] * d[c]).sum::<f64>());
+            a.energy += 0.5 * (0..3).map(|c| f[c] * d[c]).sum::<f64>();
+            for r in 0..3 {
+                let Some(i) = s.dofs[r] else { continue };
+                a.grad_energy[i] += f[r];
+                for c in 0..3 {
+                    let Some(j) = s.dofs[c] else { continue };
+                    if i >= j {
+                        if let Some(pos) = pattern.position(i, j) {
+                            a.matrix[pos] += s.k * s.tangential[r][c];
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -237,6 +310,9 @@ impl<'m> Newton<'m> {
         let assembled = self
             .assembler
             .assemble(self.model, &x, state.pressure, &mut self.assembled);
+        if assembled.is_ok() && !self.sticking.is_empty() {
+            self.add_sticking(&x);
+        }
         self.stats.assembly_s += t.elapsed().as_secs_f64();
         let a = &self.assembled;
         let r: f64 = a

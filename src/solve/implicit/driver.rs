@@ -101,7 +101,9 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
     if settings.max_wall_s > 0.0 {
         newton.set_deadline(start.checked_add(std::time::Duration::from_secs_f64(settings.max_wall_s)));
     }
-    let warm = warm.filter(|w| w.fits(model, settings.increments));
+    // With sticking the curve depends on the path, which a warm start would change.
+    let sticks = model.wall_contact.as_ref().is_some_and(|c| c.sticks());
+    let warm = warm.filter(|w| !sticks && w.fits(model, settings.increments));
     let mut state = state_from_positions(model, &model.start, 0.0);
     let mut v_first = model.v_start;
     if settings.seat_pressure_mmhg > 0.0 {
@@ -132,6 +134,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
         if let Err(error) = seated {
             return seating_failed(newton, start, error, settings);
         }
+        newton.anchor_sticking(&state);
         v_first = newton.assembled.volume;
     }
     let delivered_end = ml_to_mm3(settings.v_end_ml - model.v0_ml);
@@ -360,6 +363,7 @@ impl Driver<'_, '_> {
                 return delivered;
             }
             delivered += gained;
+            newton.anchor_sticking(state);
             newton.stats.increments += 1;
             newton.stats.pressure_driven_increments += 1;
             if gained < self.full_step {
@@ -415,6 +419,7 @@ impl Driver<'_, '_> {
                 Ok(iterations) => {
                     delivered += this_step;
                     previous = Some((saved, this_step));
+                    self.newton.anchor_sticking(state);
                     if self.record(state, iterations, delivered, progress) {
                         return;
                     }
