@@ -14,7 +14,7 @@
 
 use crate::inverse::compare::{ModelCurve, Noise};
 use crate::inverse::observation::{
-    observe, AP_SCALE_PATH, COMPLIANCE_PATH, LAT_SCALE_PATH, OBSERVATION_PATHS, OFFSET_PATH,
+    observe, Observed, AP_SCALE_PATH, COMPLIANCE_PATH, LAT_SCALE_PATH, OBSERVATION_PATHS, OFFSET_PATH,
 };
 use crate::inverse::recording::Sample;
 use crate::inverse::{curve_sensitivities, Recording, SensitivityError};
@@ -110,6 +110,17 @@ impl Prediction {
             Signal::DiameterAp => self.diameter_ap_mm,
             Signal::DiameterLat => self.diameter_lat_mm,
         }
+    }
+}
+
+/// The model's recorded value of `signal` and its derivative row (columns as
+/// `Observed::dp`).
+fn observed_signal(o: &Observed, signal: Signal) -> (f64, &[f64]) {
+    match signal {
+        Signal::Pressure => (o.pressure_mmhg, &o.dp),
+        Signal::Diameter => (o.diameter_mm, &o.dd),
+        Signal::DiameterAp => (o.views[0].diameter_mm, &o.views[0].dd),
+        Signal::DiameterLat => (o.views[1].diameter_mm, &o.views[1].dd),
     }
 }
 
@@ -305,15 +316,10 @@ impl FitProblem<'_> {
         for signal in signals_of(self.recording) {
             let sigma = signal.sigma(self.noise);
             let (mut ss, mut n) = (0.0, 0usize);
-            for ((s, o), pred) in self.recording.samples.iter().zip(&observed).zip(&predictions) {
+            for (s, o) in self.recording.samples.iter().zip(&observed) {
                 let Some(y) = recorded(s, signal) else { continue };
-                let e = pred.value(signal) - y;
-                let derivative = match signal {
-                    Signal::Pressure => &o.dp,
-                    Signal::Diameter => &o.dd,
-                    Signal::DiameterAp => &o.views[0].dd,
-                    Signal::DiameterLat => &o.views[1].dd,
-                };
+                let (value, derivative) = observed_signal(o, signal);
+                let e = value - y;
                 (ss, n) = (ss + e * e, n + 1);
                 rows.push((
                     e / sigma,
