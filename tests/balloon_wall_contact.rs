@@ -267,7 +267,7 @@ fn site_candidate_sensitivities_in_contact_match_finite_differences() {
     }
 }
 
-/// Source: `site.contact.sticking` (solve::implicit, notes/rvot.md "Sticking"). Goal: the
+/// Source: `site.contact.sticking` (solve::implicit, notes/rvot.md "Session 14"). Goal: the
 /// regularisation acts tangentially only and relaxes between increments, so on a case
 /// that converges frictionless it changes the curve by little, and its path dependence
 /// is refused where exact sensitivities would be claimed. Set-up: the shared cylinder in
@@ -278,11 +278,14 @@ fn site_candidate_sensitivities_in_contact_match_finite_differences() {
 /// membrane's axial force is what moves p and d. Measured: factor 0.1 → |Δp|/p 4e-6,
 /// |Δd|/d 2e-5; factor 1 → 2e-5 and 6e-5. The bound leaves a factor 15 at the factor 1
 /// and still fails if the springs acted along the normal (they would then take part of
-/// the pressure's load on a closed node: a change of order 1).
+/// the pressure's load on a closed node: a change of order 1). That they act at all is
+/// asserted too: |Δp|/p above 1e-7 (40× below the smaller measured change, 100× above the
+/// solves' own scatter at newton_tol 1e-9) and larger at the larger factor.
 #[test]
 fn sticking_changes_a_frictionless_contact_by_little_and_refuses_sensitivities() {
     let (_, free) = base_solve();
     let end = free.points.last().unwrap();
+    let mut previous = 0.0;
     for factor in ["0.1", "1"] {
         let problem = cylinder_in_tube(&[&format!("site.contact.sticking={factor}")]);
         let (model, curve) = common::solve(&problem);
@@ -290,6 +293,11 @@ fn sticking_changes_a_frictionless_contact_by_little_and_refuses_sensitivities()
         let dp = (last.pressure_mmhg / end.pressure_mmhg - 1.0).abs();
         let dd = (last.diameter_mm / end.diameter_mm - 1.0).abs();
         assert!(dp < 1e-3 && dd < 1e-3, "sticking {factor}: Δp/p {dp:e}, Δd/d {dd:e}");
+        assert!(
+            dp > 1e-7 && dp > previous,
+            "sticking {factor}: Δp/p {dp:e} (previous factor {previous:e})"
+        );
+        previous = dp;
         let err =
             sizing::inverse::sensitivity::curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()])
                 .unwrap_err()

@@ -331,7 +331,7 @@ fn frame_at_matches_the_generated_stations() {
 /// the fold, the implicit one at the state seated at 1 mmHg, so the comparison is at the
 /// explicit end's enclosed volume. Expected: the implicit run converges; its pressure
 /// there is within 5 % of the explicit one. Why 5 %: measured, sticking 0.05 / 0.1 / 0.3
-/// gave 63.6 / 65.4 / 66.0 mmHg against the explicit 63.29 (the frictionless curve is
+/// gave 63.5 / 65.4 / 66.0 mmHg against the explicit 63.29 (the frictionless curve is
 /// not pinned down by the fold's flat valley, so the factor moves it by a few per cent),
 /// and the explicit damping put test 3 1.3 % above the implicit curve. ~5 min implicit
 /// and ~7 min explicit on this machine:

@@ -3,10 +3,10 @@
 //! columns such as `diameter_ap_mm` are allowed and kept when known).
 //!
 //! The two fluoroscopic views, `diameter_ap_mm` and `diameter_lat_mm`, come in pairs: a
-//! sample with one and not the other is refused (a fit on one view of a sample would
-//! weigh that view twice against the other). Where both views are given and the mean is
-//! empty, the mean is their average, d = (d_AP + d_LAT)/2, the model's own definition,
-//! so that a fit on the mean (identification) sees the sample too.
+//! sample with one and not the other is refused (its mean would be that one view, and
+//! the fit view by view takes both at every diameter sample). Where both views are given
+//! and the mean is empty, the mean is their average, d = (d_AP + d_LAT)/2, the model's
+//! own definition, so that a fit on the mean (identification) sees the sample too.
 //!
 //! Validation names the file, the line and what was expected: missing columns, values
 //! that are not numbers, NaN, volumes that do not increase (the pump only pushes),
