@@ -719,6 +719,12 @@ impl Model {
         self.thickness * self.thickness_factor.get(k).copied().unwrap_or(1.0)
     }
 
+    /// Whether the implicit solver holds closed balloon nodes tangentially
+    /// (`site.contact.sticking` > 0), which makes its curve depend on the path.
+    pub fn sticks(&self) -> bool {
+        self.wall_contact.as_ref().is_some_and(|c| c.sticks())
+    }
+
     /// Enclosed volume of the surface at node positions `x` (mm³).
     pub fn enclosed_volume(&self, x: &[[f64; 3]]) -> f64 {
         let quads: f64 = self.mesh.quads.iter().map(|q| quad_volume(&q.map(|n| x[n]))).sum();

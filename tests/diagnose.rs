@@ -162,8 +162,8 @@ fn every_candidate_derivative_matches_central_differences_of_whole_solves() {
         ],
         &theta,
     );
-    let (r0, jac) = fp.residuals_at(&theta).unwrap();
-    columns_match_central_differences(&mut fp, &theta, &[1e-5, 1e-3, 1e-3, 1e-3, 1e-6, 1e-3], r0.len(), &jac);
+    let (_, jac) = fp.residuals_at(&theta).unwrap();
+    columns_match_central_differences(&mut fp, &theta, &[1e-5, 1e-3, 1e-3, 1e-3, 1e-6, 1e-3], &jac);
 }
 
 /// The fit of `paths` (unbounded, linear scale) starting at `theta`, σ = 1 mmHg and 0.2 mm.
@@ -193,13 +193,7 @@ fn unbounded_fit<'a>(problem: &'a Problem, rec: &'a Recording, paths: &[&str], t
 
 /// Every column of the fit's Jacobian at θ against central differences of whole solves
 /// with the given steps.
-fn columns_match_central_differences(
-    fp: &mut FitProblem,
-    theta: &[f64],
-    steps: &[f64],
-    n_rows: usize,
-    jac: &nalgebra::DMatrix<f64>,
-) {
+fn columns_match_central_differences(fp: &mut FitProblem, theta: &[f64], steps: &[f64], jac: &nalgebra::DMatrix<f64>) {
     for (j, h) in steps.iter().enumerate() {
         let (mut plus, mut minus) = (theta.to_vec(), theta.to_vec());
         plus[j] += h;
@@ -207,7 +201,7 @@ fn columns_match_central_differences(
         let (rp, _) = fp.residuals_at(&plus).unwrap();
         let (rm, _) = fp.residuals_at(&minus).unwrap();
         let scale = jac.column(j).amax().max(1e-12);
-        for i in 0..n_rows {
+        for i in 0..jac.nrows() {
             let fd = (rp[i] - rm[i]) / (2.0 * h);
             // Whole solves converge to newton_tol 1e-9; central steps are chosen so
             // that truncation and solver noise stay below 1e-4 of the column's size.
@@ -251,7 +245,7 @@ fn view_rows_and_their_derivatives_match_central_differences() {
         let expected_nonzero = (n..2 * n).contains(&i);
         assert_eq!(jac[(i, 1)] != 0.0, expected_nonzero, "row {i}: {}", jac[(i, 1)]);
     }
-    columns_match_central_differences(&mut fp, &theta, &[1e-5, 1e-4, 1e-4], r0.len(), &jac);
+    columns_match_central_differences(&mut fp, &theta, &[1e-5, 1e-4, 1e-4], &jac);
 }
 
 #[test]

@@ -327,7 +327,7 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
             "--solver explicit: a balloon thickness that varies per element (balloon.thickness_gradient, balloon.cone_thickening) is not supported (the lumped mass assumes a uniform wall)"
         );
         anyhow::ensure!(
-            !model.wall_contact.as_ref().is_some_and(|c| c.sticks()),
+            !model.sticks(),
             "--solver explicit: site.contact.sticking = {} is a regularisation of the implicit solver; the explicit contact is frictionless (its damping plays that part): set it to 0",
             problem.site.as_ref().map_or(0.0, |s| s.contact.sticking)
         );

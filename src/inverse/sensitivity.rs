@@ -212,7 +212,7 @@ pub fn curve_sensitivities(
     curve: &Curve,
     paths: &[String],
 ) -> Result<CurveSensitivities, SensitivityError> {
-    if model.wall_contact.as_ref().is_some_and(|c| c.sticks()) {
+    if model.sticks() {
         return Err(SensitivityError::PathDependent {
             sticking: problem.site.as_ref().map_or(0.0, |s| s.contact.sticking),
         });

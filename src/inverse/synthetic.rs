@@ -43,15 +43,23 @@ pub fn synthetic_views(
     obs: &ObservationSpec,
 ) -> Recording {
     let (mut rng, noise_p, noise_d) = noise(seed, sigma_p, sigma_d);
-    let mut rec = synthetic_observed(model, n, 0.0, 0.0, seed, obs);
-    for s in &mut rec.samples {
-        let m = observe(model, s.volume_ml, obs);
-        s.pressure_mmhg += noise_p.sample(&mut rng);
-        let ap = m.views[0].diameter_mm + noise_d.sample(&mut rng);
-        let lat = m.views[1].diameter_mm + noise_d.sample(&mut rng);
-        (s.diameter_ap_mm, s.diameter_lat_mm, s.diameter_mm) = (Some(ap), Some(lat), Some(0.5 * (ap + lat)));
-    }
-    rec
+    let samples = sample_volumes(model, n, obs)
+        .map(|(time_s, volume_ml)| {
+            let m = observe(model, volume_ml, obs);
+            let pressure_mmhg = m.pressure_mmhg + noise_p.sample(&mut rng);
+            let ap = m.views[0].diameter_mm + noise_d.sample(&mut rng);
+            let lat = m.views[1].diameter_mm + noise_d.sample(&mut rng);
+            Sample {
+                time_s,
+                volume_ml,
+                pressure_mmhg,
+                diameter_mm: Some(0.5 * (ap + lat)),
+                diameter_ap_mm: Some(ap),
+                diameter_lat_mm: Some(lat),
+            }
+        })
+        .collect();
+    synthetic(samples, seed)
 }
 
 /// As `synthetic_recording`, seen through the measurement chain `obs`.
@@ -64,16 +72,12 @@ pub fn synthetic_observed(
     obs: &ObservationSpec,
 ) -> Recording {
     let (mut rng, noise_p, noise_d) = noise(seed, sigma_p, sigma_d);
-    let (v_first, v_end) = (model.volume_ml[0], *model.volume_ml.last().expect("a curve"));
-    let p_end = *model.pressure_mmhg.last().expect("a curve");
-    let v_last = v_end + obs.line_compliance_ml_per_mmhg * p_end;
-    let samples = (0..n)
-        .map(|i| {
-            let v = v_first + (v_last - v_first) * i as f64 / (n - 1).max(1) as f64;
-            let m = observe(model, v, obs);
+    let samples = sample_volumes(model, n, obs)
+        .map(|(time_s, volume_ml)| {
+            let m = observe(model, volume_ml, obs);
             Sample {
-                time_s: (v - v_first) / PUMP_FLOW_ML_PER_S,
-                volume_ml: v,
+                time_s,
+                volume_ml,
                 pressure_mmhg: m.pressure_mmhg + noise_p.sample(&mut rng),
                 diameter_mm: Some(m.diameter_mm + noise_d.sample(&mut rng)),
                 diameter_ap_mm: None,
@@ -81,6 +85,22 @@ pub fn synthetic_observed(
             }
         })
         .collect();
+    synthetic(samples, seed)
+}
+
+/// The recorded times and volumes of n samples, evenly spaced from the curve's first
+/// volume to its last as the pump records it (the line's compliance adds C p_end).
+fn sample_volumes(model: &ModelCurve, n: usize, obs: &ObservationSpec) -> impl Iterator<Item = (f64, f64)> {
+    let (v_first, v_end) = (model.volume_ml[0], *model.volume_ml.last().expect("a curve"));
+    let p_end = *model.pressure_mmhg.last().expect("a curve");
+    let v_last = v_end + obs.line_compliance_ml_per_mmhg * p_end;
+    (0..n).map(move |i| {
+        let v = v_first + (v_last - v_first) * i as f64 / (n - 1).max(1) as f64;
+        ((v - v_first) / PUMP_FLOW_ML_PER_S, v)
+    })
+}
+
+fn synthetic(samples: Vec<Sample>, seed: u64) -> Recording {
     Recording {
         source: format!("synthetic (seed {seed})"),
         samples,

@@ -102,8 +102,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
         newton.set_deadline(start.checked_add(std::time::Duration::from_secs_f64(settings.max_wall_s)));
     }
     // With sticking the curve depends on the path, which a warm start would change.
-    let sticks = model.wall_contact.as_ref().is_some_and(|c| c.sticks());
-    let warm = warm.filter(|w| !sticks && w.fits(model, settings.increments));
+    let warm = warm.filter(|w| !model.sticks() && w.fits(model, settings.increments));
     let mut state = state_from_positions(model, &model.start, 0.0);
     let mut v_first = model.v_start;
     if settings.seat_pressure_mmhg > 0.0 {
