@@ -269,8 +269,8 @@ fn site_candidate_sensitivities_in_contact_match_finite_differences() {
 
 /// Source: `site.contact.sticking` (solve::implicit, notes/rvot.md "Session 14"). Goal: the
 /// regularisation acts tangentially only and relaxes between increments, so on a case
-/// that converges frictionless it changes the curve by little, and its path dependence
-/// is refused where exact sensitivities would be claimed. Set-up: the shared cylinder in
+/// that converges frictionless it changes the curve by little; a curve of a sticking
+/// model without its path cannot have sensitivities (they depend on the path). Set-up: the shared cylinder in
 /// the circular tube with sticking 0.1 and 1 (k_t = factor × μ0 H per node of mean
 /// area). Expected: both converge; the end pressure and diameter stay within 1e-3 of
 /// the frictionless ones. Why that bound: by symmetry the frictionless nodes slide only
@@ -282,7 +282,7 @@ fn site_candidate_sensitivities_in_contact_match_finite_differences() {
 /// asserted too: |Δp|/p above 1e-7 (40× below the smaller measured change, 100× above the
 /// solves' own scatter at newton_tol 1e-9) and larger at the larger factor.
 #[test]
-fn sticking_changes_a_frictionless_contact_by_little_and_refuses_sensitivities() {
+fn sticking_changes_a_frictionless_contact_by_little() {
     let (_, free) = base_solve();
     let end = free.points.last().unwrap();
     let mut previous = 0.0;
@@ -298,11 +298,20 @@ fn sticking_changes_a_frictionless_contact_by_little_and_refuses_sensitivities()
             "sticking {factor}: Δp/p {dp:e} (previous factor {previous:e})"
         );
         previous = dp;
-        let err =
-            sizing::inverse::sensitivity::curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()])
-                .unwrap_err()
-                .to_string();
-        assert!(err.contains("site.contact.sticking") && err.contains("path"), "{err}");
+        assert_eq!(
+            curve.sticking_path.len(),
+            curve.points.len() - 1,
+            "one anchoring per increment"
+        );
+        let mut pathless = curve.clone();
+        pathless.sticking_path.clear();
+        let err = sizing::inverse::sensitivity::curve_sensitivities(&problem, &model, &pathless, &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("site.contact.sticking") && err.contains("sticking path"),
+            "{err}"
+        );
     }
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/ptsx405_tube28_coarse.toml");
     let message = Problem::load(&path, &["site.contact.sticking=-0.1".to_string()])
@@ -312,4 +321,78 @@ fn sticking_changes_a_frictionless_contact_by_little_and_refuses_sensitivities()
         message.contains("site.contact.sticking") && message.contains("[0, 10]"),
         "{message}"
     );
+}
+
+/// Source: the path sensitivities of `inverse::sensitivity::chain` (each state solved with
+/// springs anchored at the one before: K̃_j dx_j − ∇V dp_j = −∂r_j/∂θ + k P dx_(j−1)
+/// − (∂k/∂θ) P d + k (dn (n·d) + n (dn·d)), d = x_j − a) and the seated state's volume,
+/// which every later target counts from. Goal: the end point's ∂p and ∂d against central
+/// differences of whole sticking solves. Set-up: the shared cylinder with sticking 10 (the
+/// top of its range, where the springs' terms are largest) on the faceted lumen (the
+/// smoothed lumen's held normals, the known inexactness of the frictionless checks above,
+/// are amplified along the chain: measured 2.6e-3 on ∂d/∂E there, from 3e-4 frictionless;
+/// faceted is a clean check of the chain itself). A: 4 increments from the unloaded
+/// cylinder, θ = E and the balloon's thickness H (k ∝ μ0 H, so ∂k/∂θ ≠ 0). B: seated at
+/// 450 mmHg, already pressed on the wall, then 0.6 ml in 2 increments, θ = E. Steps 1e-3
+/// relative (at 1e-4 the difference of d for H is 6.6e-7 mm and scatters by percents).
+/// Expected: measured agreement within 3e-6 everywhere. Bound 2e-5: truncation h² ~ 1e-6,
+/// the solves' residuals (1e-9) over a change of 1e-3 ~ 1e-6. Leaving out a term fails it,
+/// measured: the anchors' motion makes ∂d/∂E and ∂d/∂H 9 % low; the normals' change moves
+/// ∂d/∂E by 0.5 %, ∂p/∂E by 4.6e-4; ∂k/∂H moves ∂p/∂H by 4.2e-5 and ∂d/∂H by 1.9 %;
+/// the seated volume's change moves ∂p/∂E in B by 33 %.
+#[test]
+fn sticking_path_sensitivities_match_whole_solves() {
+    let base = [
+        "site.contact.sticking=10",
+        "site.contact.surface=faceted",
+        "site.contact.penetration_tol=1e-10",
+    ];
+    let seated = ["inflation.seat_pressure_mmhg=450", "inflation.increments=2"];
+    let build = |extra: &[&str], value: Option<(&str, f64)>| {
+        let set = value.map(|(path, v)| format!("{path}={v:e}"));
+        let mut items: Vec<&str> = base.iter().chain(extra).copied().collect();
+        items.extend(set.as_deref());
+        let mut problem = cylinder_in_tube(&items);
+        if !extra.is_empty() {
+            problem.inflation.v_end_ml = problem.inflation.v0_ml + 0.6;
+        }
+        problem
+    };
+    let end = |problem: &Problem| {
+        let (_, curve) = common::solve(problem);
+        let p = *curve.points.last().unwrap();
+        (p.pressure_mmhg, p.diameter_mm)
+    };
+    for (extra, paths) in [
+        (&[][..], &["site.wall.E", "balloon.thickness"][..]),
+        (&seated[..], &["site.wall.E"][..]),
+    ] {
+        let problem = build(extra, None);
+        let (model, curve) = common::solve(&problem);
+        assert!(!curve.sticking_path.is_empty());
+        let names: Vec<String> = paths.iter().map(|p| p.to_string()).collect();
+        let s = sizing::inverse::curve_sensitivities(&problem, &model, &curve, &names).unwrap();
+        let last = curve.points.len() - 1;
+        for (k, path) in paths.iter().enumerate() {
+            let value: f64 = problem
+                .params()
+                .into_iter()
+                .find(|e| e.path == *path)
+                .unwrap()
+                .value
+                .parse()
+                .unwrap();
+            let h = 1e-3 * value;
+            let ((pp, dp), (pm, dm)) = (
+                end(&build(extra, Some((path, value + h)))),
+                end(&build(extra, Some((path, value - h)))),
+            );
+            let fd = [(pp - pm) / (2.0 * h), (dp - dm) / (2.0 * h)];
+            let exact = [s.params[k].pressure_mmhg[last], s.params[k].diameter_mm[last]];
+            println!("seated {}: {path}: exact {exact:?} FD {fd:?}", !extra.is_empty());
+            for (x, f) in exact.iter().zip(&fd) {
+                assert!((x / f - 1.0).abs() < 2e-5, "{path}: exact {x} vs FD {f}");
+            }
+        }
+    }
 }

@@ -62,7 +62,7 @@ pub fn identify_grid_search(
     let mut evaluator = Evaluator::new(problem, recording, paths.to_vec(), options.noise);
     evaluator.stage = "grid";
     let mut solved: Vec<(Vec<f64>, f64)> = Vec::new();
-    let mut objective_at = |theta: &[f64]| -> Result<f64, IdentifyError> {
+    let objective_at = |theta: &[f64]| -> Result<f64, IdentifyError> {
         if let Some((_, value)) = solved.iter().find(|(t, _)| same_point(t, theta)) {
             return Ok(*value);
         }
@@ -70,16 +70,53 @@ pub fn identify_grid_search(
         solved.push((theta.to_vec(), value));
         Ok(value)
     };
-    let mut centre = (start.to_vec(), objective_at(start)?);
+    let (centre, iterations) = search(paths, start, first_steps, precisions, objective_at)?;
+    // The optimum was solved by the search; solving it again for its sensitivities (one
+    // solve, or two when the warm one is retried cold) is not a search solve.
+    let searched = evaluator.forward_solves;
+    let best = evaluator.evaluate(&centre, true)?;
+    evaluator.forward_solves = searched;
+    let phi = to_phi(paths, &best.theta)?;
+    let opt = Optimum::new(paths, best, phi);
+    let end = LoopEnd {
+        iterations,
+        stopped: None,
+    };
+    finish(&mut evaluator, start, opt, end, clock, "grid", options)
+}
+
+/// The search itself on `objective`: the best point found and the levels it took. A
+/// neighbour where the forward solve fails (a soft wall that cannot be seated, say)
+/// counts as no better than the centre, as a search by hand would skip a simulation that
+/// did not run; its failure stays in the evaluation history. The start must solve.
+fn search(
+    paths: &[String],
+    start: &[f64],
+    first_steps: &[f64],
+    precisions: &[f64],
+    mut objective: impl FnMut(&[f64]) -> Result<f64, IdentifyError>,
+) -> Result<(Vec<f64>, usize), IdentifyError> {
+    let mut centre = (start.to_vec(), objective(start)?);
     let mut steps = first_steps.to_vec();
     let at_precision = |step: f64, precision: f64| step <= precision * (1.0 + AT_PRECISION);
+    let mut failed: Vec<Vec<f64>> = Vec::new();
     let mut iterations = 0;
     loop {
         iterations += 1;
         let level_centre = centre.0.clone();
         let mut moved = false;
         for neighbour in neighbours(paths, &level_centre, &steps) {
-            let value = objective_at(&neighbour)?;
+            if failed.iter().any(|f| same_point(f, &neighbour)) {
+                continue;
+            }
+            let value = match objective(&neighbour) {
+                Ok(value) => value,
+                Err(IdentifyError::Forward { .. }) => {
+                    failed.push(neighbour);
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             if value < centre.1 {
                 centre = (neighbour, value);
                 moved = true;
@@ -89,7 +126,7 @@ pub fn identify_grid_search(
             continue;
         }
         if steps.iter().zip(precisions).all(|(&s, &p)| at_precision(s, p)) {
-            break;
+            return Ok((centre.0, iterations));
         }
         for (s, &p) in steps.iter_mut().zip(precisions) {
             if !at_precision(*s, p) {
@@ -97,18 +134,6 @@ pub fn identify_grid_search(
             }
         }
     }
-    // The optimum was solved by the search; solving it again for its sensitivities (one
-    // solve, or two when the warm one is retried cold) is not a search solve.
-    let searched = evaluator.forward_solves;
-    let best = evaluator.evaluate(&centre.0, true)?;
-    evaluator.forward_solves = searched;
-    let phi = to_phi(paths, &best.theta)?;
-    let opt = Optimum::new(paths, best, phi);
-    let end = LoopEnd {
-        iterations,
-        stopped: None,
-    };
-    finish(&mut evaluator, start, opt, end, clock, "grid", options)
 }
 
 /// The study's objective, Err_p·Err_d (mmHg·mm), or Err_p without diameters.
@@ -167,4 +192,45 @@ fn check_grid(paths: &[String], start: &[f64], steps: &[f64], precisions: &[f64]
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn failure(theta: f64) -> IdentifyError {
+        IdentifyError::Forward {
+            params: format!("[{theta}]"),
+            reason: "the folded balloon could not be seated at 1 mmHg".into(),
+        }
+    }
+
+    /// A quadratic objective with its minimum at 0.55 and no solve below 0.3 (the soft
+    /// wall that cannot be seated): the search from 0.43 with ± 0.2 steps skips 0.23,
+    /// moves up and halves down to 0.01, ending on the grid point nearest 0.55.
+    #[test]
+    fn a_neighbour_that_does_not_solve_is_skipped_and_the_search_goes_on() {
+        let paths = vec!["site.wall.E".to_string()];
+        let mut calls: Vec<f64> = Vec::new();
+        let objective = |theta: &[f64]| {
+            calls.push(theta[0]);
+            if theta[0] < 0.3 {
+                Err(failure(theta[0]))
+            } else {
+                Ok((theta[0] - 0.55).powi(2))
+            }
+        };
+        let (best, _) = search(&paths, &[0.43], &[0.2], &[0.01], objective).unwrap();
+        // Grid points reachable from 0.43 at the last step 0.00625: 0.43 + k 0.00625.
+        assert!((best[0] - 0.54875).abs() < 1e-9, "{best:?}");
+        let failed_calls = calls.iter().filter(|&&t| t < 0.3).count();
+        assert_eq!(failed_calls, 1, "the failed point is tried once: {calls:?}");
+    }
+
+    #[test]
+    fn a_start_that_does_not_solve_is_an_error() {
+        let paths = vec!["site.wall.E".to_string()];
+        let err = search(&paths, &[0.2], &[0.1], &[0.01], |t: &[f64]| Err(failure(t[0]))).unwrap_err();
+        assert!(err.to_string().contains("seated"), "{err}");
+    }
 }

@@ -24,7 +24,9 @@
 //! nearby converged curve are in `driver`; this module holds the Newton iterations.
 
 mod driver;
+mod sticking;
 pub use driver::{solve_implicit, solve_implicit_warm, WarmStart};
+pub use sticking::StickSpring;
 
 use super::linear::{LowerPattern, NotPositiveDefinite, SparseCholesky};
 use super::minres::minres;
@@ -170,17 +172,7 @@ pub struct Newton<'m> {
     /// iterate, so the next increment starts by relaxing them (`Assembler::set_relax_modes`).
     modes_stale: bool,
     /// Tangential springs on the slaves closed at the last anchor (`anchor_sticking`).
-    sticking: Vec<StickNode>,
-}
-
-/// A closed slave held tangentially to where it was at the last anchor:
-/// ½ k (x − a)ᵀ (I − n nᵀ) (x − a), n the contact normal there (held fixed).
-struct StickNode {
-    dofs: [Option<usize>; 3],
-    node: usize,
-    anchor: [f64; 3],
-    tangential: [[f64; 3]; 3],
-    k: f64,
+    sticking: Vec<StickSpring>,
 }
 
 /// The Cholesky factorisation of `pattern`, ordered as `choice` says (`solve::ordering`).
@@ -246,61 +238,6 @@ impl<'m> Newton<'m> {
             history: Vec::new(),
             modes_stale: false,
             sticking: Vec::new(),
-        }
-    }
-
-    /// Hold every slave closed at the last assembly tangentially where it is at `state`
-    /// (`site.contact.sticking`; none when it is 0): the springs of the next increment.
-    pub fn anchor_sticking(&mut self, state: &State) {
-        let (Some(term), Some(c)) = (&self.assembler.contact, &self.model.wall_contact) else {
-            return;
-        };
-        if !c.sticks() {
-            return;
-        }
-        let x = self.model.positions(&state.u);
-        let model = self.model;
-        self.sticking = term
-            .slave_normals()
-            .iter()
-            .zip(&c.slaves)
-            .zip(&c.sticking)
-            .filter_map(|((n, &s), &k)| {
-                let n = (*n)?;
-                Some(StickNode {
-                    dofs: std::array::from_fn(|a| model.dofs.equation[3 * s + a]),
-                    node: s,
-                    anchor: x[s],
-                    tangential: std::array::from_fn(|a| {
-                        std::array::from_fn(|b| f64::from(u8::from(a == b)) - n[a] * n[b])
-                    }),
-                    k,
-                })
-            })
-            .collect();
-    }
-
-    /// Add Σ ½ k (x − a)ᵀ P (x − a) of the sticking springs (P = I − n nᵀ, held fixed, so
-    /// the term is an exact quadratic potential) to the last assembly.
-    fn add_sticking(&mut self, x: &[[f64; 3]]) {
-        let pattern = self.assembler.pattern();
-        let a = &mut self.assembled;
-        for s in &self.sticking {
-            let d: [f64; 3] = std::array::from_fn(|c| x[s.node][c] - s.anchor[c]);
-            let f: [f64; 3] = std::array::from_fn(|r| s.k * (0..3).map(|c| s.tangential[r][c] * d[c]).sum::<f64>());
-            a.energy += 0.5 * (0..3).map(|c| f[c] * d[c]).sum::<f64>();
-            for r in 0..3 {
-                let Some(i) = s.dofs[r] else { continue };
-                a.grad_energy[i] += f[r];
-                for c in 0..3 {
-                    let Some(j) = s.dofs[c] else { continue };
-                    if i >= j {
-                        if let Some(pos) = pattern.position(i, j) {
-                            a.matrix[pos] += s.k * s.tangential[r][c];
-                        }
-                    }
-                }
-            }
         }
     }
 

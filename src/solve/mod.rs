@@ -9,7 +9,7 @@ pub mod minres;
 pub mod ordering;
 
 pub use explicit::{run_explicit, solve_explicit, ExplicitRun, ExplicitSettings};
-pub use implicit::{solve_implicit, solve_implicit_warm, ImplicitSettings, WarmStart};
+pub use implicit::{solve_implicit, solve_implicit_warm, ImplicitSettings, StickSpring, WarmStart};
 
 use crate::model::Model;
 use serde::Serialize;
@@ -143,6 +143,29 @@ pub struct Curve {
     /// Balloon-wall contact force of each slave (N, order of `WallContact::slaves`) at
     /// each point; empty without wall contact.
     pub contact_forces: Vec<Vec<f64>>,
+    /// With `site.contact.sticking`: every state that anchored springs, in order; empty
+    /// without sticking.
+    pub sticking_path: Vec<PathStep>,
+}
+
+/// A converged state that anchored the sticking springs (`site.contact.sticking`): the
+/// seated state, each pressure doubling of the unfolding, each accepted increment. The
+/// springs anchored at one state act in the solve of the next, so the curve depends on
+/// this path, and its sensitivities are a chain along it (`inverse::sensitivity`).
+#[derive(Debug, Clone)]
+pub struct PathStep {
+    /// The curve point that this state is; None for the doublings and for points that
+    /// `Curve::on_grid` left out.
+    pub point: Option<usize>,
+    /// Solved under volume control (the increments) or at a fixed pressure (the seating
+    /// and the doublings).
+    pub volume_controlled: bool,
+    pub positions: Vec<[f64; 3]>,
+    pub pressure_mpa: f64,
+    /// Contact force per slave at the state (N).
+    pub forces: Vec<f64>,
+    /// The springs anchored here, which the next state was solved with.
+    pub springs: Vec<StickSpring>,
 }
 
 /// The k of a volume on the grid v0_ml + k·step_ml, or None off it. Grid volumes carry
@@ -185,6 +208,16 @@ impl Curve {
             } else {
                 self.contact_forces.clone()
             },
+            // The whole path stays (the left-out points anchored springs too); its point
+            // indices follow the kept points.
+            sticking_path: self
+                .sticking_path
+                .iter()
+                .map(|step| PathStep {
+                    point: step.point.and_then(|k| keep.iter().position(|&kept| kept == k)),
+                    ..step.clone()
+                })
+                .collect(),
         }
     }
 }
@@ -214,11 +247,27 @@ mod tests {
             failure: None,
             stats: SolveStats::default(),
             contact_forces: volumes.iter().map(|&v| vec![v]).collect(),
+            // A seated start (point 0), a doubling between it and point 1, then each point.
+            sticking_path: [Some(0), None, Some(1), Some(2), Some(3), Some(4), Some(5)]
+                .into_iter()
+                .map(|point| PathStep {
+                    point,
+                    volume_controlled: point.is_some_and(|k| k > 0),
+                    positions: Vec::new(),
+                    pressure_mpa: 0.0,
+                    forces: Vec::new(),
+                    springs: Vec::new(),
+                })
+                .collect(),
         };
         let grid = curve.on_grid(36.44, 2.4675);
         let kept: Vec<f64> = grid.points.iter().map(|p| p.volume_ml).collect();
         assert_eq!(kept, vec![36.44, 38.9075, 41.375, 43.8425, 45.0]);
         assert!(grid.states.iter().zip(&kept).all(|(x, v)| x[0][0] == *v));
         assert!(grid.contact_forces.iter().zip(&kept).all(|(f, v)| f[0] == *v));
+        // The whole path stays; the cut-back point is no longer a point, the later ones
+        // follow the kept points' indices.
+        let points: Vec<Option<usize>> = grid.sticking_path.iter().map(|s| s.point).collect();
+        assert_eq!(points, vec![Some(0), None, Some(1), Some(2), None, Some(3), Some(4)]);
     }
 }

@@ -402,6 +402,7 @@ impl<'m> Explicit<'m> {
             failure: None,
             stats: SolveStats::default(),
             contact_forces: Vec::new(),
+            sticking_path: Vec::new(),
         };
         if let Some((_, forces)) = self.contact() {
             curve.contact_forces.push(vec![0.0; forces.len()]);

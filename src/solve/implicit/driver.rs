@@ -20,7 +20,7 @@
 use super::{state_from_positions, ImplicitSettings, IncrementError, Newton, State};
 use crate::model::Model;
 use crate::observe::observe_point;
-use crate::solve::{grid_index, Curve, CurvePoint, Failure, SolveStats};
+use crate::solve::{grid_index, Curve, CurvePoint, Failure, PathStep, SolveStats};
 use crate::units::{ml_to_mm3, mm3_to_ml, mmhg_to_mpa};
 use std::time::Instant;
 
@@ -136,6 +136,9 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
         newton.anchor_sticking(&state);
         v_first = newton.assembled.volume;
     }
+    let seated_step = (settings.seat_pressure_mmhg > 0.0)
+        .then(|| path_step(&newton, &state, Some(0), false))
+        .flatten();
     let delivered_end = ml_to_mm3(settings.v_end_ml - model.v0_ml);
     let mut driver = Driver {
         settings,
@@ -146,6 +149,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
             failure: None,
             stats: SolveStats::default(),
             contact_forces: newton.contact_forces().into_iter().collect(),
+            sticking_path: seated_step.into_iter().collect(),
         },
         v_first,
         // The curve's first point carries the recorded V0: volumes are V0 + (V − V_first).
@@ -218,7 +222,25 @@ fn seating_failed(mut newton: Newton, start: Instant, error: IncrementError, set
         failure: Some(failure),
         stats: newton.stats,
         contact_forces: Vec::new(),
+        sticking_path: Vec::new(),
     }
+}
+
+/// The state that `newton` has just anchored its sticking springs at (None without
+/// sticking).
+fn path_step(newton: &Newton, state: &State, point: Option<usize>, volume_controlled: bool) -> Option<PathStep> {
+    let model = newton.model;
+    if !model.sticks() {
+        return None;
+    }
+    Some(PathStep {
+        point,
+        volume_controlled,
+        positions: model.positions(&state.u),
+        pressure_mpa: state.pressure,
+        forces: newton.contact_forces().unwrap_or_default(),
+        springs: newton.sticking_springs().to_vec(),
+    })
 }
 
 /// Volume from `delivered` to the next multiple of `full_step` more than a thousandth of
@@ -363,6 +385,7 @@ impl Driver<'_, '_> {
             }
             delivered += gained;
             newton.anchor_sticking(state);
+            self.curve.sticking_path.extend(path_step(newton, state, None, false));
             newton.stats.increments += 1;
             newton.stats.pressure_driven_increments += 1;
             if gained < self.full_step {
@@ -419,6 +442,10 @@ impl Driver<'_, '_> {
                     delivered += this_step;
                     previous = Some((saved, this_step));
                     self.newton.anchor_sticking(state);
+                    let point = Some(self.curve.points.len());
+                    self.curve
+                        .sticking_path
+                        .extend(path_step(&self.newton, state, point, true));
                     if self.record(state, iterations, delivered, progress) {
                         return;
                     }

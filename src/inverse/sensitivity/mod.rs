@@ -23,14 +23,23 @@
 //! (`Newton::factor_at_with_contact`), valid while the active set does not change
 //! (strict complementarity); nodes with small forces are counted in `weakly_active`.
 //!
+//! With `site.contact.sticking` the curve depends on the path: each state was solved with
+//! springs anchored at the state before, and the sensitivities are a chain over every
+//! anchoring state (`chain`), the fixed-pressure states among them (seating, doublings)
+//! with dp = 0. Without sticking the chain still carries the seated state, whose volume
+//! V_first every later target counts from.
+//!
 //! Where K̃ is indefinite (a tube past its pressure-control limit point: the bordered
 //! system is still regular under volume control; a balloon free to turn in a tube) the
 //! Cholesky factor needs a shift larger than the floor; the solves with K̃ are then MINRES
 //! iterations preconditioned by that shifted factor (`minres`), so the sensitivities stay
 //! exact.
 
+mod chain;
+mod perturbed;
+
 use super::minres::minres;
-use crate::assembly::{Assembler, ContactTerm};
+use crate::assembly::ContactTerm;
 use crate::model::Model;
 use crate::observe::extreme::{diameter_derivatives, extreme_points};
 use crate::observe::section::{mesh_size, SECTION_REL_TOL};
@@ -39,7 +48,9 @@ use crate::solve::implicit::{state_from_positions, Newton};
 use crate::solve::linear::LowerPattern;
 use crate::solve::ordering::OrderingChoice;
 use crate::solve::Curve;
-use crate::units::{mmhg_to_mpa, mpa_to_mmhg, MM3_PER_ML};
+use crate::units::{mpa_to_mmhg, MM3_PER_ML};
+use chain::{add_anchor_motion, add_normal_change, add_stiffness_change, chain_states};
+use perturbed::{perturbed, Perturbed};
 
 /// Derivatives of one parameter at each curve point.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,87 +97,8 @@ pub enum SensitivityError {
     Indefinite { point: usize },
     #[error("building the perturbed model for `{path}`: {message}")]
     Model { path: String, message: String },
-    #[error("site.contact.sticking = {sticking}: the curve depends on the path through the sticking springs, and exact sensitivities of such a curve are not built; set it to 0 for identification and diagnosis")]
-    PathDependent { sticking: f64 },
-}
-
-const V0_PATH: &str = "inflation.v0_ml";
-
-/// A parameter's perturbed models for the central difference of the residual.
-struct Perturbed {
-    /// The difference's denominator: 2h central, h forward.
-    step: f64,
-    models: Option<(Model, Model, Assembler, Assembler)>,
-}
-
-fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<Perturbed, SensitivityError> {
-    if path == V0_PATH {
-        return Ok(Perturbed {
-            step: 1.0,
-            models: None,
-        });
-    }
-    let entry = problem.params().into_iter().find(|e| e.path == path);
-    let value: f64 = match entry {
-        Some(e) => e
-            .value
-            .parse()
-            .map_err(|_| SensitivityError::NotNumeric { path: path.into() })?,
-        None => {
-            // Let the override report the unknown path with the valid ones.
-            problem.with_overrides(&[format!("{path}=0")], "problem")?;
-            return Err(SensitivityError::NotNumeric { path: path.into() });
-        }
-    };
-    let step = 1e-6 * value.abs().max(1e-3);
-    let build = |v: f64| -> Result<Model, SensitivityError> {
-        let p = problem.with_overrides(&[format!("{path}={v:e}")], "problem")?;
-        Model::from_problem(&p).map_err(|e| SensitivityError::Model {
-            path: path.into(),
-            message: e.to_string(),
-        })
-    };
-    // Below the valid range (θ − h rejected as input): forward difference from θ.
-    let (plus, (minus, span)) = (
-        build(value + step)?,
-        match build(value - step) {
-            Ok(m) => (m, 2.0 * step),
-            Err(SensitivityError::Problem(_)) => (build(value)?, step),
-            Err(e) => return Err(e),
-        },
-    );
-    if plus.mesh.nodes != base.mesh.nodes || minus.mesh.nodes != base.mesh.nodes {
-        return Err(SensitivityError::ChangesMesh { path: path.into() });
-    }
-    let (mut ap, mut am) = (Assembler::new(&plus), Assembler::new(&minus));
-    // assembled at converged states of the curve, far apart: relaxed modes make each
-    // residual the exact reduced gradient at that state
-    ap.set_relax_modes(true);
-    am.set_relax_modes(true);
-    Ok(Perturbed {
-        step: span,
-        models: Some((plus, minus, ap, am)),
-    })
-}
-
-/// Residual derivative ∂r/∂θ at fixed positions and pressure (free dofs).
-fn residual_derivative(p: &mut Perturbed, x: &[[f64; 3]], pressure: f64) -> Result<Vec<f64>, SensitivityError> {
-    let (plus, minus, ap, am) = p.models.as_mut().expect("not the V0 parameter");
-    let mut out_p = ap.new_output();
-    let mut out_m = am.new_output();
-    let inverted = |e: crate::assembly::AssemblyError| SensitivityError::Model {
-        path: "-".into(),
-        message: e.to_string(),
-    };
-    ap.assemble(plus, x, pressure, &mut out_p).map_err(inverted)?;
-    am.assemble(minus, x, pressure, &mut out_m).map_err(inverted)?;
-    Ok((0..out_p.grad_energy.len())
-        .map(|i| {
-            let rp = out_p.grad_energy[i] - pressure * out_p.grad_volume[i];
-            let rm = out_m.grad_energy[i] - pressure * out_m.grad_volume[i];
-            (rp - rm) / p.step
-        })
-        .collect())
+    #[error("the model sticks (site.contact.sticking > 0), and curve point {point} is not on the curve's sticking path: its sensitivities depend on the path, so the curve must come from the implicit solver of this model")]
+    PathMissing { point: usize },
 }
 
 fn nodal(model: &Model, free: &[f64]) -> Vec<[f64; 3]> {
@@ -212,82 +144,117 @@ pub fn curve_sensitivities(
     curve: &Curve,
     paths: &[String],
 ) -> Result<CurveSensitivities, SensitivityError> {
-    if model.sticks() {
-        return Err(SensitivityError::PathDependent {
-            sticking: problem.site.as_ref().map_or(0.0, |s| s.contact.sticking),
-        });
-    }
     let mut params: Vec<Perturbed> = paths
         .iter()
         .map(|p| perturbed(problem, model, p))
         .collect::<Result<_, _>>()?;
-    let n_points = curve.points.len();
-    let mut result = CurveSensitivities {
-        params: paths
-            .iter()
-            .map(|p| ParamSensitivity {
-                path: p.clone(),
-                pressure_mmhg: vec![0.0; n_points],
-                diameter_mm: vec![0.0; n_points],
-                diameter_ap_mm: vec![0.0; n_points],
-                diameter_lat_mm: vec![0.0; n_points],
-            })
-            .collect(),
-        dp_dv: vec![0.0; n_points],
-        dd_dv: vec![0.0; n_points],
-        dd_ap_dv: vec![0.0; n_points],
-        dd_lat_dv: vec![0.0; n_points],
-        weakly_active: vec![0; n_points],
-    };
+    let states = chain_states(model, curve)?;
+    let mut result = CurveSensitivities::zero(paths, curve.points.len());
     let mut newton = Newton::with_ordering(
         model,
         problem.solver.regularisation,
         OrderingChoice::from_name(&problem.solver.ordering).unwrap_or_default(),
     );
     let tol = SECTION_REL_TOL * mesh_size(&model.mesh.nodes, &model.edges);
-    for k in 1..n_points {
-        let x = &curve.states[k];
-        let pressure = mmhg_to_mpa(curve.points[k].pressure_mmhg);
-        let state = state_from_positions(model, x, pressure);
-        let factored = match curve.contact_forces.get(k) {
-            Some(forces) => {
-                result.weakly_active[k] = ContactTerm::weakly_active(forces, WEAK_CONTACT);
-                newton.factor_at_with_contact(&state, forces)
-            }
+    // Per parameter: dx of the state before (the anchors' motion) and dV_first/dθ.
+    let mut previous: Vec<Vec<f64>> = vec![vec![0.0; model.dofs.n_free]; params.len()];
+    let mut first_volume_change = vec![0.0; params.len()];
+    for (j, s) in states.iter().enumerate() {
+        let (point_label, state) = (s.point.unwrap_or(j), state_from_positions(model, s.x, s.pressure));
+        // The springs' normals were taken at the state before: their change along each
+        // parameter's direction there, before this state's factor.
+        let normal_changes: Vec<Vec<Option<[f64; 3]>>> =
+            match (j.checked_sub(1).map(|i| &states[i]), s.springs.is_empty()) {
+                (Some(before), false) => {
+                    let at = state_from_positions(model, before.x, before.pressure);
+                    let forces = before.forces.unwrap_or_default();
+                    previous
+                        .iter()
+                        .map(|dx| newton.normal_derivatives(&at, forces, dx))
+                        .collect()
+                }
+                _ => vec![Vec::new(); params.len()],
+            };
+        newton.set_sticking(s.springs.to_vec());
+        let factored = match s.forces {
+            Some(forces) => newton.factor_at_with_contact(&state, forces),
             None => newton.factor_at(&state),
         };
-        let shift = factored.map_err(|_| SensitivityError::Indefinite { point: k })?;
+        let shift = factored.map_err(|_| SensitivityError::Indefinite { point: point_label })?;
         let unshifted = (shift > problem.solver.regularisation)
             .then(|| (newton.pattern().clone(), newton.assembled().matrix.clone()));
         let grad_v = newton.assembled().grad_volume.clone();
         let mut b = grad_v.clone();
         solve_tangent(&mut newton, &unshifted, &mut b);
         let gb = dot(&grad_v, &b);
-        let extremes = extreme_points(x, &model.edges, model.section_z, tol);
+        let extremes = s
+            .point
+            .and_then(|_| extreme_points(s.x, &model.edges, model.section_z, tol));
         // (AP, LAT) change for a change of the free positions.
         let diameter_change = |dx_free: &[f64]| -> (f64, f64) {
             extremes.as_ref().map_or((f64::NAN, f64::NAN), |points| {
-                diameter_derivatives(points, x, &nodal(model, dx_free))
+                diameter_derivatives(points, s.x, &nodal(model, dx_free))
             })
         };
-        // Per ml of delivered volume.
-        result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / gb);
-        let (ap, lat) = diameter_change(&b.iter().map(|v| v * MM3_PER_ML / gb).collect::<Vec<_>>());
-        (result.dd_dv[k], result.dd_ap_dv[k], result.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
-        for (param, out) in params.iter_mut().zip(result.params.iter_mut()) {
-            let (a, target_change) = if param.models.is_none() {
-                (vec![0.0; b.len()], -MM3_PER_ML)
+        if let (Some(k), true) = (s.point, s.volume_controlled) {
+            if let Some(forces) = s.forces {
+                result.weakly_active[k] = ContactTerm::weakly_active(forces, WEAK_CONTACT);
+            }
+            // Per ml of delivered volume.
+            result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / gb);
+            let (ap, lat) = diameter_change(&b.iter().map(|v| v * MM3_PER_ML / gb).collect::<Vec<_>>());
+            (result.dd_dv[k], result.dd_ap_dv[k], result.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
+        }
+        for (i, param) in params.iter_mut().enumerate() {
+            let mut a = if param.is_v0() {
+                vec![0.0; b.len()]
             } else {
-                let mut a: Vec<f64> = residual_derivative(param, x, pressure)?.iter().map(|v| -v).collect();
-                solve_tangent(&mut newton, &unshifted, &mut a);
-                (a, 0.0)
+                param.residual_derivative(s.x, s.pressure)?.iter().map(|v| -v).collect()
             };
-            let dp = (target_change - dot(&grad_v, &a)) / gb;
+            add_anchor_motion(s.springs, &previous[i], &mut a);
+            add_stiffness_change(s.springs, s.x, |slave| param.sticking_rate(slave), &mut a);
+            add_normal_change(s.springs, s.x, &normal_changes[i], &mut a);
+            solve_tangent(&mut newton, &unshifted, &mut a);
+            let dp = if s.volume_controlled {
+                let target_change = first_volume_change[i] - if param.is_v0() { MM3_PER_ML } else { 0.0 };
+                (target_change - dot(&grad_v, &a)) / gb
+            } else {
+                0.0
+            };
             let dx: Vec<f64> = a.iter().zip(&b).map(|(ai, bi)| ai + dp * bi).collect();
-            out.pressure_mmhg[k] = mpa_to_mmhg(dp);
-            let (ap, lat) = diameter_change(&dx);
-            (out.diameter_mm[k], out.diameter_ap_mm[k], out.diameter_lat_mm[k]) = (0.5 * (ap + lat), ap, lat);
+            if j == 0 && !s.volume_controlled {
+                first_volume_change[i] = dot(&grad_v, &dx);
+            }
+            if let Some(k) = s.point {
+                let out = &mut result.params[i];
+                out.pressure_mmhg[k] = mpa_to_mmhg(dp);
+                let (ap, lat) = diameter_change(&dx);
+                (out.diameter_mm[k], out.diameter_ap_mm[k], out.diameter_lat_mm[k]) = (0.5 * (ap + lat), ap, lat);
+            }
+            previous[i] = dx;
         }
     }
     Ok(result)
+}
+
+impl CurveSensitivities {
+    fn zero(paths: &[String], n_points: usize) -> CurveSensitivities {
+        CurveSensitivities {
+            params: paths
+                .iter()
+                .map(|p| ParamSensitivity {
+                    path: p.clone(),
+                    pressure_mmhg: vec![0.0; n_points],
+                    diameter_mm: vec![0.0; n_points],
+                    diameter_ap_mm: vec![0.0; n_points],
+                    diameter_lat_mm: vec![0.0; n_points],
+                })
+                .collect(),
+            dp_dv: vec![0.0; n_points],
+            dd_dv: vec![0.0; n_points],
+            dd_ap_dv: vec![0.0; n_points],
+            dd_lat_dv: vec![0.0; n_points],
+            weakly_active: vec![0; n_points],
+        }
+    }
 }

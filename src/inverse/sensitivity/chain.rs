@@ -1,0 +1,122 @@
+//! The states a curve's sensitivities are taken at, in the order the solve reached them.
+//!
+//! Without sticking every curve point is an equilibrium of its own parameters and its
+//! volume target only, so the points are independent, except through V_first: after a
+//! seating at p_s the targets are V_first + delivered, with V_first the seated state's
+//! volume, so dV̄/dθ = ∇V(x₀)ᵀ dx₀ from the seated state's pressure-controlled solve
+//!   K̃₀ dx₀ = −∂r₀/∂θ.
+//! With `site.contact.sticking` the state j is solved with springs anchored at state j − 1,
+//! r_j = r(x_j, p_j; θ) + Σ k P (x_j − a), a = x_(j−1), so ∂r_j/∂a = −k P and
+//!   K̃_j dx_j − ∇V dp_j = −∂r_j/∂θ − (∂k/∂θ) P (x_j − a) + k P dx_(j−1):
+//! a chain over every anchoring state (`Curve::sticking_path`: the seating, the
+//! unfolding's doublings at fixed pressure, every accepted increment), P and the closed
+//! set held as they were anchored.
+
+use super::SensitivityError;
+use crate::model::Model;
+use crate::solve::{Curve, StickSpring};
+use crate::units::mmhg_to_mpa;
+
+/// One converged state of the chain.
+pub(super) struct ChainState<'c> {
+    /// The curve point it is, if it is one.
+    pub point: Option<usize>,
+    /// Volume control (dp free, the target fixed) or a fixed pressure (dp = 0).
+    pub volume_controlled: bool,
+    pub x: &'c [[f64; 3]],
+    pub pressure: f64,
+    pub forces: Option<&'c [f64]>,
+    /// The springs this state was solved with (anchored at the one before).
+    pub springs: &'c [StickSpring],
+}
+
+/// The chain of `curve`: its sticking path when the model sticks, else its points (the
+/// first one at a fixed pressure when it was seated, left out when it is the slack start).
+pub(super) fn chain_states<'c>(model: &Model, curve: &'c Curve) -> Result<Vec<ChainState<'c>>, SensitivityError> {
+    if !model.sticks() {
+        let forces = |k: usize| curve.contact_forces.get(k).map(Vec::as_slice);
+        return Ok((0..curve.points.len())
+            .filter(|&k| k > 0 || curve.points[0].pressure_mmhg > 0.0)
+            .map(|k| ChainState {
+                point: Some(k),
+                volume_controlled: k > 0,
+                x: &curve.states[k],
+                pressure: mmhg_to_mpa(curve.points[k].pressure_mmhg),
+                forces: forces(k),
+                springs: &[],
+            })
+            .collect());
+    }
+    let path = &curve.sticking_path;
+    let missing = (1..curve.points.len()).find(|k| !path.iter().any(|s| s.point == Some(*k)));
+    if let Some(point) = missing {
+        return Err(SensitivityError::PathMissing { point });
+    }
+    Ok(path
+        .iter()
+        .enumerate()
+        .map(|(j, step)| ChainState {
+            point: step.point,
+            volume_controlled: step.volume_controlled,
+            x: &step.positions,
+            pressure: step.pressure_mpa,
+            forces: (!step.forces.is_empty()).then_some(step.forces.as_slice()),
+            springs: if j == 0 { &[] } else { &path[j - 1].springs },
+        })
+        .collect())
+}
+
+/// Σ over `springs` of k P dx_prev at each spring's node: the anchors' motion, in free dofs.
+pub(super) fn add_anchor_motion(springs: &[StickSpring], dx_prev: &[f64], rhs: &mut [f64]) {
+    for s in springs {
+        let d = s.dofs.map(|i| i.map_or(0.0, |i| dx_prev[i]));
+        for (i, f) in s.dofs.iter().zip(s.force(d)) {
+            if let Some(i) = i {
+                rhs[*i] += f;
+            }
+        }
+    }
+}
+
+/// −Σ (∂k/∂θ) P (x − a): the springs' own change with θ, `rate(slave)` giving ∂k/∂θ.
+pub(super) fn add_stiffness_change(
+    springs: &[StickSpring],
+    x: &[[f64; 3]],
+    rate: impl Fn(usize) -> f64,
+    rhs: &mut [f64],
+) {
+    for s in springs {
+        let dk = rate(s.slave);
+        if dk == 0.0 || s.k == 0.0 {
+            continue;
+        }
+        let d: [f64; 3] = std::array::from_fn(|c| x[s.node][c] - s.anchor[c]);
+        for (i, f) in s.dofs.iter().zip(s.force(d)) {
+            if let Some(i) = i {
+                rhs[*i] -= dk / s.k * f;
+            }
+        }
+    }
+}
+
+/// k (dn (n·d) + n (dn·d)), d = x − a: the springs' change with their normals n, dn the
+/// normals' change at the anchoring state (`Newton::normal_derivatives`, per slave), from
+/// r = k P d with dP = −(dn nᵀ + n dnᵀ).
+pub(super) fn add_normal_change(springs: &[StickSpring], x: &[[f64; 3]], dn: &[Option<[f64; 3]>], rhs: &mut [f64]) {
+    for s in springs {
+        let Some(dn) = dn.get(s.slave).copied().flatten() else {
+            continue;
+        };
+        let d: [f64; 3] = std::array::from_fn(|c| x[s.node][c] - s.anchor[c]);
+        let (n_d, dn_d) = (dot3(s.normal, d), dot3(dn, d));
+        for (c, i) in s.dofs.iter().enumerate() {
+            if let Some(i) = i {
+                rhs[*i] += s.k * (dn[c] * n_d + s.normal[c] * dn_d);
+            }
+        }
+    }
+}
+
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
