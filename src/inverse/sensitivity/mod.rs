@@ -49,7 +49,7 @@ use crate::solve::linear::LowerPattern;
 use crate::solve::ordering::OrderingChoice;
 use crate::solve::Curve;
 use crate::units::{mpa_to_mmhg, MM3_PER_ML};
-use chain::{add_anchor_motion, add_normal_change, add_stiffness_change, chain_states};
+use chain::{add_anchor_motion, add_normal_change, add_stiffness_change, chain_states, ChainState};
 use perturbed::{perturbed, Perturbed};
 
 /// Derivatives of one parameter at each curve point.
@@ -156,37 +156,10 @@ pub fn curve_sensitivities(
         OrderingChoice::from_name(&problem.solver.ordering).unwrap_or_default(),
     );
     let tol = SECTION_REL_TOL * mesh_size(&model.mesh.nodes, &model.edges);
-    // Per parameter: dx of the state before (the anchors' motion) and dV_first/dθ.
-    let mut previous: Vec<Vec<f64>> = vec![vec![0.0; model.dofs.n_free]; params.len()];
-    let mut first_volume_change = vec![0.0; params.len()];
+    let mut chains = vec![ParamChain::new(model.dofs.n_free); params.len()];
     for (j, s) in states.iter().enumerate() {
-        let (point_label, state) = (s.point.unwrap_or(j), state_from_positions(model, s.x, s.pressure));
-        // The springs' normals were taken at the state before: their change along each
-        // parameter's direction there, before this state's factor.
-        let normal_changes: Vec<Vec<Option<[f64; 3]>>> =
-            match (j.checked_sub(1).map(|i| &states[i]), s.springs.is_empty()) {
-                (Some(before), false) => {
-                    let at = state_from_positions(model, before.x, before.pressure);
-                    let forces = before.forces.unwrap_or_default();
-                    previous
-                        .iter()
-                        .map(|dx| newton.normal_derivatives(&at, forces, dx))
-                        .collect()
-                }
-                _ => vec![Vec::new(); params.len()],
-            };
-        newton.set_sticking(s.springs.to_vec());
-        let factored = match s.forces {
-            Some(forces) => newton.factor_at_with_contact(&state, forces),
-            None => newton.factor_at(&state),
-        };
-        let shift = factored.map_err(|_| SensitivityError::Indefinite { point: point_label })?;
-        let unshifted = (shift > problem.solver.regularisation)
-            .then(|| (newton.pattern().clone(), newton.assembled().matrix.clone()));
-        let grad_v = newton.assembled().grad_volume.clone();
-        let mut b = grad_v.clone();
-        solve_tangent(&mut newton, &unshifted, &mut b);
-        let gb = dot(&grad_v, &b);
+        let normal_changes = normal_changes(&mut newton, model, j.checked_sub(1).map(|i| &states[i]), s, &chains);
+        let factor = StateFactor::new(&mut newton, problem, model, s, j)?;
         let extremes = s
             .point
             .and_then(|_| extreme_points(s.x, &model.edges, model.section_z, tol));
@@ -201,40 +174,136 @@ pub fn curve_sensitivities(
                 result.weakly_active[k] = ContactTerm::weakly_active(forces, WEAK_CONTACT);
             }
             // Per ml of delivered volume.
-            result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / gb);
-            let (ap, lat) = diameter_change(&b.iter().map(|v| v * MM3_PER_ML / gb).collect::<Vec<_>>());
+            result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / factor.gb);
+            let per_ml: Vec<f64> = factor.b.iter().map(|v| v * MM3_PER_ML / factor.gb).collect();
+            let (ap, lat) = diameter_change(&per_ml);
             (result.dd_dv[k], result.dd_ap_dv[k], result.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
         }
-        for (i, param) in params.iter_mut().enumerate() {
-            let mut a = if param.is_v0() {
-                vec![0.0; b.len()]
-            } else {
-                param.residual_derivative(s.x, s.pressure)?.iter().map(|v| -v).collect()
-            };
-            add_anchor_motion(s.springs, &previous[i], &mut a);
-            add_stiffness_change(s.springs, s.x, |slave| param.sticking_rate(slave), &mut a);
-            add_normal_change(s.springs, s.x, &normal_changes[i], &mut a);
-            solve_tangent(&mut newton, &unshifted, &mut a);
-            let dp = if s.volume_controlled {
-                let target_change = first_volume_change[i] - if param.is_v0() { MM3_PER_ML } else { 0.0 };
-                (target_change - dot(&grad_v, &a)) / gb
-            } else {
-                0.0
-            };
-            let dx: Vec<f64> = a.iter().zip(&b).map(|(ai, bi)| ai + dp * bi).collect();
-            if j == 0 && !s.volume_controlled {
-                first_volume_change[i] = dot(&grad_v, &dx);
-            }
+        for ((param, chain), (out, dn)) in params
+            .iter_mut()
+            .zip(chains.iter_mut())
+            .zip(result.params.iter_mut().zip(&normal_changes))
+        {
+            let dp = chain.step(&mut newton, &factor, param, s, dn)?;
             if let Some(k) = s.point {
-                let out = &mut result.params[i];
                 out.pressure_mmhg[k] = mpa_to_mmhg(dp);
-                let (ap, lat) = diameter_change(&dx);
+                let (ap, lat) = diameter_change(&chain.previous);
                 (out.diameter_mm[k], out.diameter_ap_mm[k], out.diameter_lat_mm[k]) = (0.5 * (ap + lat), ap, lat);
             }
-            previous[i] = dx;
         }
     }
     Ok(result)
+}
+
+/// One state's factor of K̃ (springs and held contacts included) and b = K̃⁻¹∇V.
+struct StateFactor {
+    /// K̃ itself when the factor needed a shift above the floor (solves by MINRES).
+    unshifted: Option<(LowerPattern, Vec<f64>)>,
+    grad_v: Vec<f64>,
+    b: Vec<f64>,
+    gb: f64,
+}
+
+impl StateFactor {
+    fn new(
+        newton: &mut Newton,
+        problem: &Problem,
+        model: &Model,
+        s: &ChainState,
+        j: usize,
+    ) -> Result<StateFactor, SensitivityError> {
+        let state = state_from_positions(model, s.x, s.pressure);
+        newton.set_sticking(s.springs.to_vec());
+        let factored = match s.forces {
+            Some(forces) => newton.factor_at_with_contact(&state, forces),
+            None => newton.factor_at(&state),
+        };
+        let shift = factored.map_err(|_| SensitivityError::Indefinite {
+            point: s.point.unwrap_or(j),
+        })?;
+        let unshifted = (shift > problem.solver.regularisation)
+            .then(|| (newton.pattern().clone(), newton.assembled().matrix.clone()));
+        let grad_v = newton.assembled().grad_volume.clone();
+        let mut b = grad_v.clone();
+        solve_tangent(newton, &unshifted, &mut b);
+        let gb = dot(&grad_v, &b);
+        Ok(StateFactor {
+            unshifted,
+            grad_v,
+            b,
+            gb,
+        })
+    }
+}
+
+/// What one parameter carries along the chain: dx of the last state (the anchors' motion
+/// of the next) and dV_first/dθ (the seated volume that every later target counts from).
+#[derive(Clone)]
+struct ParamChain {
+    previous: Vec<f64>,
+    first_volume_change: f64,
+}
+
+impl ParamChain {
+    fn new(n_free: usize) -> ParamChain {
+        ParamChain {
+            previous: vec![0.0; n_free],
+            first_volume_change: 0.0,
+        }
+    }
+
+    /// dx and dp at state `s` (chain.rs's equation), dx kept as `previous`; returns dp.
+    fn step(
+        &mut self,
+        newton: &mut Newton,
+        factor: &StateFactor,
+        param: &mut Perturbed,
+        s: &ChainState,
+        normal_change: &[Option<[f64; 3]>],
+    ) -> Result<f64, SensitivityError> {
+        let mut a = if param.is_v0() {
+            vec![0.0; factor.b.len()]
+        } else {
+            param.residual_derivative(s.x, s.pressure)?.iter().map(|v| -v).collect()
+        };
+        add_anchor_motion(s.springs, &self.previous, &mut a);
+        add_stiffness_change(s.springs, s.x, |slave| param.sticking_rate(slave), &mut a);
+        add_normal_change(s.springs, s.x, normal_change, &mut a);
+        solve_tangent(newton, &factor.unshifted, &mut a);
+        let dp = if s.volume_controlled {
+            let target_change = self.first_volume_change - if param.is_v0() { MM3_PER_ML } else { 0.0 };
+            (target_change - dot(&factor.grad_v, &a)) / factor.gb
+        } else {
+            0.0
+        };
+        self.previous = a.iter().zip(&factor.b).map(|(ai, bi)| ai + dp * bi).collect();
+        if s.point == Some(0) && !s.volume_controlled {
+            self.first_volume_change = dot(&factor.grad_v, &self.previous);
+        }
+        Ok(dp)
+    }
+}
+
+/// Per parameter, the change of the normals of the springs that `s` was solved with,
+/// taken at the state `before` that anchored them along that parameter's dx there.
+fn normal_changes(
+    newton: &mut Newton,
+    model: &Model,
+    before: Option<&ChainState>,
+    s: &ChainState,
+    chains: &[ParamChain],
+) -> Vec<Vec<Option<[f64; 3]>>> {
+    match before {
+        Some(before) if !s.springs.is_empty() => {
+            let at = state_from_positions(model, before.x, before.pressure);
+            let forces = before.forces.unwrap_or_default();
+            chains
+                .iter()
+                .map(|c| newton.normal_derivatives(&at, forces, &c.previous))
+                .collect()
+        }
+        _ => vec![Vec::new(); chains.len()],
+    }
 }
 
 impl CurveSensitivities {
