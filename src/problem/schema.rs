@@ -321,7 +321,7 @@ pub struct WallContactSpec {
     /// this factor × μ0 H (per node of mean area). A regularisation of the slack
     /// balloon's near-mechanism in a non-circular lumen (notes/rvot.md): a friction-like
     /// drag that relaxes between increments, so the curve depends on it and on the
-    /// increment size, and exact sensitivities are not available with it on.
+    /// increment size, and the sensitivities follow the path (`inverse::sensitivity::chain`).
     pub sticking: f64,
 }
 
