@@ -233,8 +233,8 @@ impl FitProblem<'_> {
             message: e.to_string(),
         })?;
         // The slack start sometimes stalls for one increment count and not for another
-        // (notes/status.md): retry with more increments before giving up. The curve is
-        // path independent, so the retry changes nothing but the work.
+        // (notes/status.md): retry with more increments before giving up. Frictionless,
+        // the curve is path independent, so the retry changes nothing but the work.
         let base_increments = problem.inflation.increments;
         let mut problem = problem;
         let mut curve;
@@ -242,7 +242,11 @@ impl FitProblem<'_> {
         loop {
             self.forward_solves += 1;
             let settings = ImplicitSettings::from_problem(&problem);
-            curve = match self.warm.as_ref().filter(|_| problem.solver.warm_start && attempt == 0) {
+            curve = match self
+                .warm
+                .as_ref()
+                .filter(|_| problem.solver.warm_start && attempt == 0 && !model.sticks())
+            {
                 Some(warm) => solve_implicit_warm(&model, &settings, warm, &mut |_| {}),
                 None => solve_implicit(&model, &settings, &mut |_| {}),
             };
@@ -253,7 +257,9 @@ impl FitProblem<'_> {
                 .map(|d| base_increments as i64 + d)
                 .find(|n| *n >= 3);
             attempt += 1;
-            let Some(n) = next.filter(|_| attempt <= RETRY_INCREMENTS.len()) else {
+            // With sticking the curve depends on the increments, so a retry on others
+            // would be another model: the failure stands.
+            let Some(n) = next.filter(|_| attempt <= RETRY_INCREMENTS.len() && !model.sticks()) else {
                 return Err(FitError::Forward {
                     params: self.describe(theta),
                     reason: f.to_string(),
