@@ -6,11 +6,13 @@
 //! volume, so dV̄/dθ = ∇V(x₀)ᵀ dx₀ from the seated state's pressure-controlled solve
 //!   K̃₀ dx₀ = −∂r₀/∂θ.
 //! With `site.contact.sticking` the state j is solved with springs anchored at state j − 1,
-//! r_j = r(x_j, p_j; θ) + Σ k P (x_j − a), a = x_(j−1), so ∂r_j/∂a = −k P and
-//!   K̃_j dx_j − ∇V dp_j = −∂r_j/∂θ − (∂k/∂θ) P (x_j − a) + k P dx_(j−1):
+//! r_j = r(x_j, p_j; θ) + Σ k P (x_j − a), a = x_(j−1), P = I − n nᵀ with n the contact
+//! normal at the anchor, so with d = x_j − a and dP = −(dn nᵀ + n dnᵀ)
+//!   K̃_j dx_j − ∇V dp_j = −∂r_j/∂θ + k P dx_(j−1) − (∂k/∂θ) P d + k (dn (n·d) + n (dn·d)):
 //! a chain over every anchoring state (`Curve::sticking_path`: the seating, the
-//! unfolding's doublings at fixed pressure, every accepted increment), P and the closed
-//! set held as they were anchored.
+//! unfolding's doublings at fixed pressure, every accepted increment), the closed set
+//! held as it was anchored; dn is the normal's change at state j − 1 along dx_(j−1)
+//! (`Newton::normal_derivatives`).
 
 use super::SensitivityError;
 use crate::model::Model;
