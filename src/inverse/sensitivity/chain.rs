@@ -68,52 +68,29 @@ pub(super) fn chain_states<'c>(model: &Model, curve: &'c Curve) -> Result<Vec<Ch
         .collect())
 }
 
-/// Σ over `springs` of k P dx_prev at each spring's node: the anchors' motion, in free dofs.
-pub(super) fn add_anchor_motion(springs: &[StickSpring], dx_prev: &[f64], rhs: &mut [f64]) {
-    for s in springs {
-        let d = s.dofs.map(|i| i.map_or(0.0, |i| dx_prev[i]));
-        for (i, f) in s.dofs.iter().zip(s.force(d)) {
-            if let Some(i) = i {
-                rhs[*i] += f;
-            }
-        }
-    }
-}
-
-/// −Σ (∂k/∂θ) P (x − a): the springs' own change with θ, `rate(slave)` giving ∂k/∂θ.
-pub(super) fn add_stiffness_change(
+/// The springs' part of the right-hand side at a state, per spring (d = x − a):
+///   k P dx_prev − (∂k/∂θ) P d + k (dn (n·d) + n (dn·d)),
+/// the anchors' motion (dx_prev, free dofs, of the state that anchored them), the springs'
+/// own change with θ (`rate(slave)` = ∂k/∂θ) and their normals' change (`dn` per slave,
+/// `Newton::normal_derivatives`; r = k P d with dP = −(dn nᵀ + n dnᵀ)).
+pub(super) fn add_spring_terms(
     springs: &[StickSpring],
     x: &[[f64; 3]],
+    dx_prev: &[f64],
     rate: impl Fn(usize) -> f64,
+    dn: &[Option<[f64; 3]>],
     rhs: &mut [f64],
 ) {
     for s in springs {
-        let dk = rate(s.slave);
-        if dk == 0.0 || s.k == 0.0 {
-            continue;
-        }
+        let anchor_motion = s.force(s.dofs.map(|i| i.map_or(0.0, |i| dx_prev[i])));
         let d: [f64; 3] = std::array::from_fn(|c| x[s.node][c] - s.anchor[c]);
-        for (i, f) in s.dofs.iter().zip(s.force(d)) {
-            if let Some(i) = i {
-                rhs[*i] -= dk / s.k * f;
-            }
-        }
-    }
-}
-
-/// k (dn (n·d) + n (dn·d)), d = x − a: the springs' change with their normals n, dn the
-/// normals' change at the anchoring state (`Newton::normal_derivatives`, per slave), from
-/// r = k P d with dP = −(dn nᵀ + n dnᵀ).
-pub(super) fn add_normal_change(springs: &[StickSpring], x: &[[f64; 3]], dn: &[Option<[f64; 3]>], rhs: &mut [f64]) {
-    for s in springs {
-        let Some(dn) = dn.get(s.slave).copied().flatten() else {
-            continue;
-        };
-        let d: [f64; 3] = std::array::from_fn(|c| x[s.node][c] - s.anchor[c]);
-        let (n_d, dn_d) = (dot3(s.normal, d), dot3(dn, d));
+        let stiffness = if s.k == 0.0 { 0.0 } else { rate(s.slave) / s.k };
+        let held = s.force(d);
+        let (dn, n) = (dn.get(s.slave).copied().flatten().unwrap_or([0.0; 3]), s.normal);
+        let (n_d, dn_d) = (dot3(n, d), dot3(dn, d));
         for (c, i) in s.dofs.iter().enumerate() {
             if let Some(i) = i {
-                rhs[*i] += s.k * (dn[c] * n_d + s.normal[c] * dn_d);
+                rhs[*i] += anchor_motion[c] - stiffness * held[c] + s.k * (dn[c] * n_d + n[c] * dn_d);
             }
         }
     }

@@ -49,7 +49,7 @@ use crate::solve::linear::LowerPattern;
 use crate::solve::ordering::OrderingChoice;
 use crate::solve::Curve;
 use crate::units::{mpa_to_mmhg, MM3_PER_ML};
-use chain::{add_anchor_motion, add_normal_change, add_stiffness_change, chain_states, ChainState};
+use chain::{add_spring_terms, chain_states, ChainState};
 use perturbed::{perturbed, Perturbed};
 
 /// Derivatives of one parameter at each curve point.
@@ -266,9 +266,8 @@ impl ParamChain {
         } else {
             param.residual_derivative(s.x, s.pressure)?.iter().map(|v| -v).collect()
         };
-        add_anchor_motion(s.springs, &self.previous, &mut a);
-        add_stiffness_change(s.springs, s.x, |slave| param.sticking_rate(slave), &mut a);
-        add_normal_change(s.springs, s.x, normal_change, &mut a);
+        let rate = |slave| param.sticking_rate(slave);
+        add_spring_terms(s.springs, s.x, &self.previous, rate, normal_change, &mut a);
         solve_tangent(newton, &factor.unshifted, &mut a);
         let dp = if s.volume_controlled {
             let target_change = self.first_volume_change - if param.is_v0() { MM3_PER_ML } else { 0.0 };

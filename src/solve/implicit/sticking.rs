@@ -19,9 +19,8 @@ pub struct StickSpring {
     /// Index in `WallContact::slaves` (whose `sticking` gives k).
     pub(crate) slave: usize,
     pub(crate) anchor: [f64; 3],
-    /// The contact normal n at the anchor, and P = I − n nᵀ.
+    /// The contact normal n at the anchor (P = I − n nᵀ).
     pub(crate) normal: [f64; 3],
-    pub(crate) tangential: [[f64; 3]; 3],
     pub(crate) k: f64,
 }
 
@@ -29,7 +28,14 @@ impl StickSpring {
     /// k P d: the spring's force for a displacement d from the anchor (or its change for
     /// a change d of the node less the anchor's).
     pub(crate) fn force(&self, d: [f64; 3]) -> [f64; 3] {
-        std::array::from_fn(|r| self.k * (0..3).map(|c| self.tangential[r][c] * d[c]).sum::<f64>())
+        let n = self.normal;
+        let n_d = n[0] * d[0] + n[1] * d[1] + n[2] * d[2];
+        std::array::from_fn(|r| self.k * (d[r] - n[r] * n_d))
+    }
+
+    /// P's entry (r, c).
+    fn projector(&self, r: usize, c: usize) -> f64 {
+        f64::from(u8::from(r == c)) - self.normal[r] * self.normal[c]
     }
 }
 
@@ -59,9 +65,6 @@ impl Newton<'_> {
                     slave,
                     anchor: x[s],
                     normal: n,
-                    tangential: std::array::from_fn(|a| {
-                        std::array::from_fn(|b| f64::from(u8::from(a == b)) - n[a] * n[b])
-                    }),
                     k,
                 })
             })
@@ -95,7 +98,7 @@ impl Newton<'_> {
                     let Some(j) = s.dofs[c] else { continue };
                     if i >= j {
                         if let Some(pos) = pattern.position(i, j) {
-                            a.matrix[pos] += s.k * s.tangential[r][c];
+                            a.matrix[pos] += s.k * s.projector(r, c);
                         }
                     }
                 }
