@@ -321,6 +321,44 @@ fn frame_at_matches_the_generated_stations() {
     }
 }
 
+/// Source: session 15's test-4 fits, where the seating at 1 mmHg failed at 5 of 17
+/// moduli on this mesh (E = 0.5712 among them: 294 trial steps, stopped at |r| 1.2e-2 N
+/// against a scale of 2.5e-2 N). Cause (session 16, decisions.md "A refused step's
+/// re-assembly"): after a refused trial the state is re-assembled, and a slave that the
+/// trial had moved to the neighbouring patch of the smoothed lumen stays there
+/// (`STICKY_OVERSHOOT`), so the state's energy and residual change (|r| 2.4e-4 became
+/// 1.3e-2); the next step was compared with the stale energy and refused although it took
+/// |r| to 3.6e-6. Goal: the folded balloon seats at that modulus. Set-up: coarse phantom,
+/// E = 0.5712 MPa, seat pressure 1 mmHg from the folded start, the file's solver settings.
+/// Expected: the descent converges (`Ok`) within the file's newton_tol; the fold opens
+/// (enclosed volume above the folded start's); the contact's largest penetration is within
+/// the file's penetration_tol (the multiplier updates' stopping rule); the pressure stays
+/// 1 mmHg (pressure control). Checked to fail without the fix: with the stale energy the
+/// descent ends in `NoConvergence` here (session 16). ~1 min here.
+#[test]
+fn folded_balloon_seats_in_the_phantom_at_a_modulus_where_it_failed() {
+    use sizing::solve::implicit::{state_from_positions, Newton};
+    use sizing::solve::ImplicitSettings;
+    let problem = coarse(&["site.wall.E=0.5712", "output.vtk_every=0"]);
+    let model = Model::from_problem(&problem).unwrap();
+    let settings = ImplicitSettings::from_problem(&problem);
+    let p_seat = sizing::units::mmhg_to_mpa(settings.seat_pressure_mmhg);
+    let mut newton = Newton::with_ordering(&model, settings.regularisation, settings.ordering);
+    let mut state = state_from_positions(&model, &model.start, p_seat);
+    let seated = newton.solve_at_pressure(&mut state, &settings);
+    assert!(seated.is_ok(), "seating at 1 mmHg: {seated:?}");
+    assert_eq!(state.pressure, p_seat);
+    let volume = newton.assembled().volume;
+    assert!(
+        volume > model.v_start,
+        "seated {volume:.1} mm³, folded start {:.1} mm³",
+        model.v_start
+    );
+    let contact = newton.contact_summary().expect("the balloon touches the phantom");
+    let tol = problem.site.as_ref().unwrap().contact.penetration_tol;
+    assert!(contact.max_penetration_mm <= tol, "{contact:?}");
+}
+
 /// Source: study test 4 (the folded PTS-X405 in the RVOT phantom, 31.00 → 50.44 ml) and
 /// notes/rvot.md, "Session 14". Goal: with `site.contact.sticking` the implicit solver
 /// gets through the folded balloon in the phantom (frictionless it crawls from the first

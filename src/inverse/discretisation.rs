@@ -21,8 +21,9 @@
 //! interpolation between solved volumes is the curve's other discretisation).
 //! Control meshes exist for the free balloon (n_around and element length refined), for
 //! the generated tube with the lumen as the cavity (n_around, n_along, n_radial), and for
-//! a balloon inside the generated tube (both refined, q the wall's 1.44); imported and
-//! phantom sites are not refined.
+//! a balloon inside the generated tube (both refined, q the wall's 1.44), and for the RVOT
+//! phantom, lumen-filled or with the balloon (n_around, n_along, wall_layers, as the tube;
+//! the hex wall's order assumed the tube's); imported sites are not refined.
 
 use super::identify::{EvaluationRecord, Evaluator, IdentifyError, Optimum};
 use crate::problem::{Cavity, Problem};
@@ -94,8 +95,24 @@ pub fn control_problem(problem: &Problem, ratio: f64) -> Result<(Problem, f64, S
         let mesh = balloon_mesh(&mut p);
         return Ok((p, MEMBRANE_ORDER, mesh));
     };
-    if !site.mesh_file.is_empty() || !site.surface_file.is_empty() || site.rvot.is_some() {
-        return Err(ControlError::Unsupported("only the generated tube is refined"));
+    if !site.mesh_file.is_empty() || !site.surface_file.is_empty() {
+        return Err(ControlError::Unsupported(
+            "only generated sites (tube, RVOT phantom) are refined",
+        ));
+    }
+    if let Some(rvot) = &mut site.rvot {
+        // n_around a multiple of 4, so that nodes stay on the AP and LAT axes.
+        rvot.n_around = refined(rvot.n_around, ratio, 4);
+        rvot.n_along = refined(rvot.n_along, ratio, 1);
+        site.wall_layers = refined(site.wall_layers, ratio, 1);
+        let wall_mesh = format!("phantom {} × {} × {}", rvot.n_around, rvot.n_along, site.wall_layers);
+        return match problem.inflation.cavity {
+            Cavity::Lumen => Ok((p, TUBE_ORDER, wall_mesh)),
+            Cavity::Balloon => {
+                let mesh = format!("{}, {wall_mesh}", balloon_mesh(&mut p));
+                Ok((p, TUBE_ORDER.min(MEMBRANE_ORDER), mesh))
+            }
+        };
     }
     let t = &mut site.tube;
     // n_around a multiple of 4, so that nodes stay on the AP and LAT axes.
@@ -282,5 +299,51 @@ mod tests {
         let (c, _, _) = control_problem(&coarse, 1.25).unwrap();
         let t = &c.site.as_ref().unwrap().tube;
         assert_eq!((c.balloon.n_around, t.n_around, t.n_along, t.n_radial), (40, 40, 38, 2));
+    }
+
+    /// The phantom with the balloon (study test 4) on session 15's coarse fit mesh: the
+    /// balloon and the phantom refined together, n_around of the phantom a multiple of 4
+    /// (nodes on the AP and LAT axes), one hex layer becoming two; the default at 1.5;
+    /// the same phantom with an imported mesh is refused.
+    #[test]
+    fn control_mesh_refines_the_phantom_and_its_balloon() {
+        let coarse = Problem::from_toml(
+            include_str!("../../problems/rvot_balloon.toml"),
+            "rvot_balloon.toml",
+            &[
+                "balloon.n_around=32".into(),
+                "balloon.element_length=3".into(),
+                "site.rvot.n_around=32".into(),
+                "site.rvot.n_along=35".into(),
+                "site.wall_layers=1".into(),
+            ],
+        )
+        .unwrap();
+        let (c, order, mesh) = control_problem(&coarse, CONTROL_RATIO).unwrap();
+        let site = c.site.as_ref().unwrap();
+        let r = site.rvot.as_ref().unwrap();
+        assert_eq!(
+            (c.balloon.n_around, r.n_around, r.n_along, site.wall_layers),
+            (48, 48, 53, 2)
+        );
+        assert!((c.balloon.element_length - 2.0).abs() < 1e-12);
+        assert_eq!(order, TUBE_ORDER);
+        assert!(
+            mesh.contains("balloon 48 around") && mesh.contains("phantom 48 × 53 × 2"),
+            "{mesh}"
+        );
+        let (c, _, _) = control_problem(&coarse, FALLBACK_RATIO).unwrap();
+        let site = c.site.as_ref().unwrap();
+        let r = site.rvot.as_ref().unwrap();
+        assert_eq!(
+            (c.balloon.n_around, r.n_around, r.n_along, site.wall_layers),
+            (42, 44, 47, 2)
+        );
+        let mut imported = coarse.clone();
+        imported.site.as_mut().unwrap().mesh_file = "wall.msh".into();
+        assert!(matches!(
+            control_problem(&imported, CONTROL_RATIO),
+            Err(ControlError::Unsupported(_))
+        ));
     }
 }

@@ -413,7 +413,7 @@ impl<'m> Newton<'m> {
             // Force residual relative to the internal force, volume error relative to the
             // increment: both are O(1) at the start of an increment.
             let merit = |r: f64, scale: f64, c: f64| r / scale.max(f64::MIN_POSITIVE) + c.abs() / increment.abs();
-            let m0 = merit(r, scale, c);
+            let mut m0 = merit(r, scale, c);
             let mut accepted = false;
             for attempt in 0..6 {
                 // A rejected step raised the shift: the next direction is from a fresh factor.
@@ -473,7 +473,10 @@ impl<'m> Newton<'m> {
                     break;
                 }
                 shift = (shift * 100.0).max(1e-6);
-                self.assemble(state);
+                // As in `descend_at_pressure_relaxed`: the re-assembly may have moved a
+                // slave to the neighbouring patch, so the merit is retaken with it.
+                let again = self.assemble(state);
+                m0 = merit(again[0], again[1], again[2] - target);
             }
             if !accepted {
                 // No step decreases the merit: the tangent's jumps where Gauss points sit
@@ -600,6 +603,7 @@ impl Newton<'_> {
         let mut current = self.assemble(state);
         let mut energy = self.assembled.energy - p * self.assembled.volume;
         let mut rejected = 0;
+        let mut raise = 2.0;
         for iteration in 0..(8 * settings.max_newton) {
             let [r, scale, _] = current;
             if !r.is_finite() {
@@ -651,8 +655,15 @@ impl Newton<'_> {
                 let stagnates = at_rounding && next[0] > 0.9 * r;
                 *state = trial;
                 current = next;
+                // Nielsen's rule on the gain ratio ρ = actual / predicted decrease: the
+                // shift falls (to a third at most) where the quadratic model held and rises
+                // where it did not, instead of the fixed ×0.3 / ×10, which on the folded
+                // phantom settled into two steps taken and one refused (coarse test 4).
+                let predicted = self.predicted_decrease(&step, slope, shift);
+                let gain = if at_rounding { 1.0 } else { (energy - e1) / predicted };
                 energy = e1;
-                shift = (shift * 0.3).max(self.shift_floor);
+                shift = (shift * (1.0 - (2.0 * gain - 1.0).powi(3)).max(1.0 / 3.0)).max(self.shift_floor);
+                raise = 2.0;
                 rejected = if stagnates { rejected + 1 } else { 0 };
                 self.stats.newton_iterations += 1;
                 let [r1, scale1, _] = current;
@@ -670,13 +681,28 @@ impl Newton<'_> {
                 self.assemble(state);
                 return Ok(iteration);
             }
-            shift *= 10.0;
+            shift *= raise;
+            raise *= 2.0;
             if shift > MAX_SHIFT {
                 return Err(IncrementError::NoConvergence);
             }
             current = self.assemble(state);
+            // The re-assembly of the same state need not give the same energy: a slave
+            // keeps its last closed patch near an edge (`STICKY_OVERSHOOT`), and the
+            // rejected trial may have moved it to the neighbour. The next step is compared
+            // with the energy of the patches it starts from (measured at E = 0.5712 on the
+            // coarse phantom: |r| 2.4e-4 re-assembled as 1.3e-2, and a step to 3.6e-6
+            // refused against the stale energy).
+            energy = self.assembled.energy - p * self.assembled.volume;
         }
         Err(IncrementError::NoConvergence)
+    }
+
+    /// Decrease of Π − pV that the quadratic model predicts for the step δ = −(K̃ + σW)⁻¹ g:
+    /// −(gᵀδ + ½ δᵀK̃δ) = ½ (−gᵀδ + σ δᵀWδ), with `slope` = gᵀδ.
+    fn predicted_decrease(&self, step: &[f64], slope: f64, shift: f64) -> f64 {
+        let weighted: f64 = step.iter().zip(&self.shift_weights).map(|(d, w)| w * d * d).sum();
+        0.5 * (-slope + shift * weighted)
     }
 
     /// Solve an increment, then update the contact multipliers and solve again until the
