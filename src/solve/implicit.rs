@@ -900,3 +900,75 @@ pub fn state_from_positions(model: &Model, x: &[[f64; 3]], pressure_mpa: f64) ->
         pressure: pressure_mpa,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::MembraneOgden;
+    use crate::mesh::sphere::{cube_sphere, rigid_body_supports};
+
+    /// Source: Nielsen's shift rule in `descend_at_pressure_relaxed` divides the actual
+    /// decrease of Π − pV by `predicted_decrease`, ½(−gᵀδ + σ δᵀWδ) for the shifted step
+    /// δ = −(K̃ + σW)⁻¹g. Goal: that is the quadratic model's decrease −(gᵀδ + ½δᵀK̃δ).
+    /// Set-up: the cube-sphere (R = 10 mm, n = 8) stretched uniformly by 1.04, taut
+    /// everywhere (the energy is smooth there), at a pressure 20 % above its equilibrium
+    /// value, so g ≠ 0; shifts raised until the step is short. Expected: the gain ratio
+    /// ρ = actual / predicted tends to 1 with the step length (the cubic term of the
+    /// energy makes 1 − ρ = O(|δ|/R) at most; measured 9e-3 at |δ| 1.2 mm down to 5e-7 at
+    /// 5e-3 mm), so 1e-3 at the shortest step, and |1 − ρ| falling as the step shortens. A
+    /// formula without σδᵀWδ would give ρ → 2 as σ grows (there −gᵀδ ≈ σδᵀWδ), one with
+    /// it counted twice ρ → 2/3.
+    #[test]
+    fn predicted_decrease_is_the_quadratic_models_for_short_shifted_steps() {
+        let mesh = cube_sphere(10.0, 8);
+        let held = rigid_body_supports(&mesh, 10.0);
+        let model = Model::new(mesh, &held, MembraneOgden::ptsx405(), 0.05, 4.0).unwrap();
+        let mut newton = Newton::new(&model, 1e-8);
+        let mut u = vec![0.0; model.dofs.n_free];
+        for (dof, eq) in model.dofs.equation.iter().enumerate() {
+            if let Some(i) = eq {
+                u[*i] = 0.04 * model.mesh.nodes[dof / 3][dof % 3];
+            }
+        }
+        // Laplace on the sphere at λ = 1.04 sets the equilibrium pressure; take it from the
+        // volume gradient instead: p* = gᵀ∇V / |∇V|².
+        let at = State { u, pressure: 0.0 };
+        newton.assemble(&at);
+        let a = &newton.assembled;
+        let p_equilibrium = dot(&a.grad_energy, &a.grad_volume) / dot(&a.grad_volume, &a.grad_volume);
+        let state = State {
+            u: at.u.clone(),
+            pressure: 1.2 * p_equilibrium,
+        };
+        let p = state.pressure;
+        let mut ratios = Vec::new();
+        for shift in [1e-1, 1e0, 1e1, 1e2] {
+            newton.assemble(&state);
+            let e0 = newton.assembled.energy - p * newton.assembled.volume;
+            newton.factor(shift).unwrap();
+            let minus_residual = newton.negative_force_residual(p);
+            let mut step = minus_residual.clone();
+            newton.cholesky.solve_in_place(&mut step);
+            let slope = -dot(&minus_residual, &step);
+            let predicted = newton.predicted_decrease(&step, slope, shift);
+            let trial = State {
+                u: state.u.iter().zip(&step).map(|(u, d)| u + d).collect(),
+                pressure: p,
+            };
+            newton.assemble(&trial);
+            let e1 = newton.assembled.energy - p * newton.assembled.volume;
+            let length = norm(&step);
+            ratios.push((shift, length, (e0 - e1) / predicted));
+        }
+        eprintln!("(shift, |δ|, ρ): {ratios:?}");
+        let (_, _, last) = ratios[ratios.len() - 1];
+        assert!((last - 1.0).abs() < 1e-3, "{ratios:?}");
+        for w in ratios.windows(2) {
+            assert!(w[1].1 < w[0].1, "steps do not shorten: {ratios:?}");
+            assert!(
+                (w[1].2 - 1.0).abs() < (w[0].2 - 1.0).abs(),
+                "ρ does not approach 1: {ratios:?}"
+            );
+        }
+    }
+}
