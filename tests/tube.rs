@@ -141,6 +141,43 @@ fn gmsh_site_gives_the_same_curve_as_the_generated_tube() {
     assert!(err.contains("held") && err.contains("lumen"), "{err}");
 }
 
+/// Source: as the test below, for the descent at fixed pressure (the seating's, the
+/// unfolding's and the pressure-driven increments' solver), which with
+/// `solver.factor_reuse` takes its step by MINRES on the last factor first (session 16).
+/// Goal: the reused steps change the path, not the equilibrium. Set-up: the coarse tube
+/// (lumen filled) held at 60 mmHg from its unloaded state, reuse on and off. Expected:
+/// some steps are reused; the lumen volumes agree to 1e-8 relative: both stop at force
+/// residuals below newton_tol = 1e-9 of the internal force, and the tube at 60 mmHg is
+/// stiff against volume (ΔV/V of order 0.1 for the whole load), so the volume's
+/// difference is of that order times 1e-9 relative, 1e-8 with a margin for rounding.
+#[test]
+fn factor_reuse_gives_the_same_state_at_fixed_pressure() {
+    use sizing::solve::implicit::{state_from_positions, Newton};
+    use sizing::solve::ImplicitSettings;
+    let problem = tube(&[]);
+    let model = Model::from_problem(&problem).unwrap();
+    let settings = ImplicitSettings::from_problem(&problem);
+    let p = sizing::units::mmhg_to_mpa(60.0);
+    let solve = |reuse: bool| {
+        let mut newton = Newton::with_ordering(&model, settings.regularisation, settings.ordering);
+        newton.set_factor_reuse(reuse);
+        let mut state = state_from_positions(&model, &model.start, p);
+        let result = newton.solve_at_pressure(&mut state, &settings);
+        assert!(result.is_ok(), "reuse {reuse}: {result:?}");
+        (newton.assembled().volume, newton.stats.reused_directions)
+    };
+    let ((v_on, reused_on), (v_off, reused_off)) = (solve(true), solve(false));
+    eprintln!("reused {reused_on}; {v_on} vs {v_off} mm³");
+    assert!(reused_on > 0, "no step was reused");
+    assert_eq!(reused_off, 0);
+    assert!((v_on / v_off - 1.0).abs() < 1e-8, "{v_on} vs {v_off} mm³");
+    assert!(
+        v_on > model.v_start,
+        "the lumen did not fill: {v_on} vs {}",
+        model.v_start
+    );
+}
+
 /// Source: inexact Newton (Dembo, Eisenstat & Steihaug 1982): directions solved to a
 /// relative residual η ≤ ρ (the iterate's relative force residual) converge to the same
 /// equilibrium. Goal: `solver.factor_reuse` (MINRES on the last factor) changes how the

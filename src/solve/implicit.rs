@@ -292,13 +292,23 @@ impl<'m> Newton<'m> {
     /// and the caller refactors. Also None when a solve shows K̃ + shift W not positive
     /// (xᵀ b ≤ 0), where the direct path would have raised the shift.
     fn reused_direction(&mut self, shift: f64, pressure: f64, volume_error: f64, tol: f64) -> Option<(Vec<f64>, f64)> {
+        let rhs = self.negative_force_residual(pressure);
+        let grad_volume = self.assembled.grad_volume.clone();
+        let solved = self.reused_solves(shift, &[&rhs, &grad_volume], tol)?;
+        let [step, b]: [Vec<f64>; 2] = solved.try_into().ok()?;
+        Some(self.bordered(step, &b, volume_error))
+    }
+
+    /// (K̃ + shift W)⁻¹ b for each of `rhs` by MINRES preconditioned with the last factor
+    /// (`reused_direction`); None, counted as a reuse failure, when any one misses `tol`
+    /// within `REUSE_ITERATIONS` or shows xᵀb ≤ 0, or when reuse is off or nothing is
+    /// factored yet.
+    fn reused_solves(&mut self, shift: f64, rhs: &[&[f64]], tol: f64) -> Option<Vec<Vec<f64>>> {
         if !self.factor_reuse || !self.cholesky.is_factored() {
             return None;
         }
         let t = Instant::now();
         self.fill_shifted(shift);
-        let rhs = self.negative_force_residual(pressure);
-        let a = &self.assembled;
         let (pattern, values, cholesky) = (self.assembler.pattern(), &self.shifted, &mut self.cholesky);
         let mut products = 0;
         let mut apply = |v: &[f64], out: &mut [f64]| {
@@ -306,28 +316,30 @@ impl<'m> Newton<'m> {
             pattern.symmetric_mul(values, v, out)
         };
         let mut precondition = |v: &mut [f64]| cholesky.solve_in_place(v);
-        let mut solve = |b: &[f64]| -> Option<Vec<f64>> {
+        let mut solved = Vec::with_capacity(rhs.len());
+        for b in rhs {
             let x = minres(b, &mut apply, &mut precondition, 0.1 * tol, REUSE_ITERATIONS);
             let mut residual = vec![0.0; b.len()];
             apply(&x, &mut residual);
             let error = residual
                 .iter()
-                .zip(b)
+                .zip(b.iter())
                 .map(|(kx, bi)| (kx - bi).powi(2))
                 .sum::<f64>()
                 .sqrt();
-            (error <= tol * norm(b) && dot(&x, b) > 0.0).then_some(x)
-        };
-        let step = solve(&rhs);
-        let b = step.as_ref().and_then(|_| solve(&a.grad_volume));
+            if error > tol * norm(b) || dot(&x, b) <= 0.0 {
+                break;
+            }
+            solved.push(x);
+        }
         self.stats.reuse_products += products;
         self.stats.solve_s += t.elapsed().as_secs_f64();
-        let (Some(step), Some(b)) = (step, b) else {
+        if solved.len() < rhs.len() {
             self.stats.reuse_failures += 1;
             return None;
-        };
+        }
         self.stats.reused_directions += 1;
-        Some(self.bordered(step, &b, volume_error))
+        Some(solved)
     }
 
     /// Newton direction (δu, δp) from the current factor.
@@ -615,15 +627,27 @@ impl Newton<'_> {
             if r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
                 return Ok(iteration);
             }
-            while self.factor(shift).is_err() {
-                shift = (shift * 10.0).max(1e-6);
-                if shift > MAX_SHIFT {
-                    return Err(IncrementError::NoConvergence);
-                }
-            }
             let minus_residual = self.negative_force_residual(p);
-            let mut step = minus_residual.clone();
-            self.cholesky.solve_in_place(&mut step);
+            // With `factor_reuse`, the step first by MINRES on the last factor (an inexact
+            // step still descends: the solve is refused unless stepᵀ(−r) > 0).
+            let tol = (r / scale.max(f64::MIN_POSITIVE)).clamp(REUSE_TOL_MIN, REUSE_TOL_MAX);
+            let reused = self
+                .reused_solves(shift, &[&minus_residual], tol)
+                .and_then(|mut solved| solved.pop());
+            let step = match reused {
+                Some(step) => step,
+                None => {
+                    while self.factor(shift).is_err() {
+                        shift = (shift * 10.0).max(1e-6);
+                        if shift > MAX_SHIFT {
+                            return Err(IncrementError::NoConvergence);
+                        }
+                    }
+                    let mut step = minus_residual.clone();
+                    self.cholesky.solve_in_place(&mut step);
+                    step
+                }
+            };
             // Directional derivative of Π − pV along the step: −rᵀK̃⁻¹r < 0.
             let slope = -dot(&minus_residual, &step);
             let trial = State {
