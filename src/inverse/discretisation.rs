@@ -18,7 +18,9 @@
 //! variance and not a bias bound (or a bias correction): notes/decisions.md.
 //!
 //! The control also has r times as many volume increments when that solves (the Hermite
-//! interpolation between solved volumes is the curve's other discretisation).
+//! interpolation between solved volumes is the curve's other discretisation), except with
+//! `site.contact.sticking`, whose springs re-anchor per increment: there the increments
+//! are part of the model and the control keeps the fit's.
 //! Control meshes exist for the free balloon (n_around and element length refined), for
 //! the generated tube with the lumen as the cavity (n_around, n_along, n_radial), and for
 //! a balloon inside the generated tube (both refined, q the wall's 1.44), and for the RVOT
@@ -136,6 +138,24 @@ pub fn control_problem(problem: &Problem, ratio: f64) -> Result<(Problem, f64, S
 /// overestimates it); when that does not solve (the slack start stalls on some
 /// mesh/increment pairs, notes/status.md), the fit's increments, then the fallback ratio
 /// (only the given ratio when the caller names one).
+/// The (ratio, increments) pairs a control tries in turn: each ratio with r times the
+/// fit's increments, then with the fit's. With sticking the springs re-anchor at every
+/// increment, so the increments are part of the model, not of its discretisation: only
+/// the fit's (r times as many would count the sticking's path dependence as mesh error).
+fn control_attempts(ratios: &[f64], increments: usize, sticks: bool) -> Vec<(f64, usize)> {
+    ratios
+        .iter()
+        .flat_map(|&r| {
+            let more = (increments as f64 * r).ceil() as usize;
+            if sticks {
+                vec![(r, increments)]
+            } else {
+                vec![(r, more), (r, increments)]
+            }
+        })
+        .collect()
+}
+
 fn control_residuals(
     ev: &mut Evaluator,
     theta: &[f64],
@@ -147,10 +167,8 @@ fn control_residuals(
         Some(r) => vec![r],
         None => vec![CONTROL_RATIO, FALLBACK_RATIO],
     };
-    let attempts = ratios
-        .into_iter()
-        .flat_map(|r| [(r, (increments as f64 * r).ceil() as usize), (r, increments)]);
-    for (ratio, steps) in attempts {
+    let sticks = ev.problem.site.as_ref().is_some_and(|s| s.contact.sticking > 0.0);
+    for (ratio, steps) in control_attempts(&ratios, increments, sticks) {
         let (mut control, order, mesh) = control_problem(ev.problem, ratio)?;
         control.inflation.increments = steps;
         let mesh = format!("{mesh}, {steps} increments");
@@ -221,6 +239,18 @@ pub fn bias_phi(j: &DMatrix<f64>, e_w: &DVector<f64>) -> DVector<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Frictionless: 8 increments at 1.5 become 12, then the fit's 8, then 11 and 8 at 4/3;
+    /// with sticking only the fit's 8 at each ratio.
+    #[test]
+    fn control_keeps_the_fits_increments_with_sticking() {
+        let ratios = [CONTROL_RATIO, FALLBACK_RATIO];
+        assert_eq!(
+            control_attempts(&ratios, 8, false),
+            vec![(1.5, 12), (1.5, 8), (FALLBACK_RATIO, 11), (FALLBACK_RATIO, 8)]
+        );
+        assert_eq!(control_attempts(&ratios, 8, true), vec![(1.5, 8), (FALLBACK_RATIO, 8)]);
+    }
 
     #[test]
     fn bias_is_zero_without_mesh_difference_and_linear_in_it() {
