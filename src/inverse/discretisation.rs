@@ -132,12 +132,6 @@ pub fn control_problem(problem: &Problem, ratio: f64) -> Result<(Problem, f64, S
     }
 }
 
-/// Weighted residuals of the control at θ̂, with its ratio, order and mesh. The control
-/// first has r times the increments too (the Hermite interpolation between solved
-/// volumes is part of the curve's discretisation; it is O(h⁴), so the order-q factor
-/// overestimates it); when that does not solve (the slack start stalls on some
-/// mesh/increment pairs, notes/status.md), the fit's increments, then the fallback ratio
-/// (only the given ratio when the caller names one).
 /// The (ratio, increments) pairs a control tries in turn: each ratio with r times the
 /// fit's increments, then with the fit's. With sticking the springs re-anchor at every
 /// increment, so the increments are part of the model, not of its discretisation: only
@@ -156,6 +150,13 @@ fn control_attempts(ratios: &[f64], increments: usize, sticks: bool) -> Vec<(f64
         .collect()
 }
 
+/// Weighted residuals of the control at θ̂, with its ratio, order and mesh. The control
+/// first has r times the increments too (the Hermite interpolation between solved
+/// volumes is part of the curve's discretisation; it is O(h⁴), so the order-q factor
+/// overestimates it); when that does not solve (the slack start stalls on some
+/// mesh/increment pairs, notes/status.md), the fit's increments, then the fallback ratio
+/// (only the given ratio when the caller names one); with sticking, the fit's increments
+/// only (`control_attempts`).
 fn control_residuals(
     ev: &mut Evaluator,
     theta: &[f64],
