@@ -102,31 +102,24 @@ pub fn control_problem(problem: &Problem, ratio: f64) -> Result<(Problem, f64, S
             "only generated sites (tube, RVOT phantom) are refined",
         ));
     }
-    if let Some(rvot) = &mut site.rvot {
-        // n_around a multiple of 4, so that nodes stay on the AP and LAT axes.
+    // n_around a multiple of 4, so that nodes stay on the AP and LAT axes.
+    let wall_mesh = if let Some(rvot) = &mut site.rvot {
         rvot.n_around = refined(rvot.n_around, ratio, 4);
         rvot.n_along = refined(rvot.n_along, ratio, 1);
         site.wall_layers = refined(site.wall_layers, ratio, 1);
-        let wall_mesh = format!("phantom {} × {} × {}", rvot.n_around, rvot.n_along, site.wall_layers);
-        return match problem.inflation.cavity {
-            Cavity::Lumen => Ok((p, TUBE_ORDER, wall_mesh)),
-            Cavity::Balloon => {
-                let mesh = format!("{}, {wall_mesh}", balloon_mesh(&mut p));
-                Ok((p, TUBE_ORDER.min(MEMBRANE_ORDER), mesh))
-            }
-        };
-    }
-    let t = &mut site.tube;
-    // n_around a multiple of 4, so that nodes stay on the AP and LAT axes.
-    t.n_around = refined(t.n_around, ratio, 4);
-    t.n_along = refined(t.n_along, ratio, 1);
-    t.n_radial = refined(t.n_radial, ratio, 1);
-    let tube_mesh = format!("tube {} × {} × {}", t.n_around, t.n_along, t.n_radial);
+        format!("phantom {} × {} × {}", rvot.n_around, rvot.n_along, site.wall_layers)
+    } else {
+        let t = &mut site.tube;
+        t.n_around = refined(t.n_around, ratio, 4);
+        t.n_along = refined(t.n_along, ratio, 1);
+        t.n_radial = refined(t.n_radial, ratio, 1);
+        format!("tube {} × {} × {}", t.n_around, t.n_along, t.n_radial)
+    };
     match problem.inflation.cavity {
-        Cavity::Lumen => Ok((p, TUBE_ORDER, tube_mesh)),
+        Cavity::Lumen => Ok((p, TUBE_ORDER, wall_mesh)),
         // Both meshes refined by the same ratio; the wall's lower order bounds the pair's.
         Cavity::Balloon => {
-            let mesh = format!("{}, {tube_mesh}", balloon_mesh(&mut p));
+            let mesh = format!("{}, {wall_mesh}", balloon_mesh(&mut p));
             Ok((p, TUBE_ORDER.min(MEMBRANE_ORDER), mesh))
         }
     }
@@ -350,13 +343,13 @@ mod tests {
             ],
         )
         .unwrap();
+        let counts = |c: &Problem| {
+            let site = c.site.as_ref().unwrap();
+            let r = site.rvot.as_ref().unwrap();
+            (c.balloon.n_around, r.n_around, r.n_along, site.wall_layers)
+        };
         let (c, order, mesh) = control_problem(&coarse, CONTROL_RATIO).unwrap();
-        let site = c.site.as_ref().unwrap();
-        let r = site.rvot.as_ref().unwrap();
-        assert_eq!(
-            (c.balloon.n_around, r.n_around, r.n_along, site.wall_layers),
-            (48, 48, 53, 2)
-        );
+        assert_eq!(counts(&c), (48, 48, 53, 2));
         assert!((c.balloon.element_length - 2.0).abs() < 1e-12);
         assert_eq!(order, TUBE_ORDER);
         assert!(
@@ -364,12 +357,7 @@ mod tests {
             "{mesh}"
         );
         let (c, _, _) = control_problem(&coarse, FALLBACK_RATIO).unwrap();
-        let site = c.site.as_ref().unwrap();
-        let r = site.rvot.as_ref().unwrap();
-        assert_eq!(
-            (c.balloon.n_around, r.n_around, r.n_along, site.wall_layers),
-            (42, 44, 47, 2)
-        );
+        assert_eq!(counts(&c), (42, 44, 47, 2));
         let mut imported = coarse.clone();
         imported.site.as_mut().unwrap().mesh_file = "wall.msh".into();
         assert!(matches!(
