@@ -401,6 +401,8 @@ impl<'m> Newton<'m> {
         let mut current = self.assemble(state);
         self.assembler.set_relax_modes(false);
         let volume_scale = target.abs();
+        let falls_back = self.falls_back_by_pressure();
+        let mut merit_raises = 0;
         for iteration in 0..=settings.max_newton {
             let [r, scale, volume] = current;
             let c = volume - target;
@@ -474,6 +476,16 @@ impl<'m> Newton<'m> {
                         m1 < (1.0 - 1e-4 * step) * m0
                     };
                     if m1.is_finite() && acceptable {
+                        // A second lenient rise is a cycle between two states (coarse test
+                        // 3's first increment: merit 1.0, 0.48, 1.0, 0.60, 1.0, … for eight
+                        // iterations, then 18 refused trials): where the energy descent by
+                        // pressure can take over, hand the increment to it now.
+                        if iteration > 0 && m1 > m0 {
+                            merit_raises += 1;
+                            if falls_back && merit_raises > 1 {
+                                return Err(IncrementError::NoConvergence);
+                            }
+                        }
                         *state = trial;
                         current = next;
                         shift = (shift * 0.1).max(self.shift_floor);
@@ -485,6 +497,12 @@ impl<'m> Newton<'m> {
                     break;
                 }
                 shift = (shift * 100.0).max(1e-6);
+                // Shifts this large leave steps too short to matter (seen: ×100 up to 1e10,
+                // six factorisations and eighteen trials for nothing); with a fallback the
+                // increment is lost here, as when the factorisation's ladder ends.
+                if falls_back && shift > MAX_SHIFT {
+                    break;
+                }
                 // As in `descend_at_pressure_relaxed`: the re-assembly may have moved a
                 // slave to the neighbouring patch, so the merit is retaken with it.
                 let again = self.assemble(state);
@@ -700,7 +718,7 @@ impl Newton<'_> {
             rejected += 1;
             // At the rounding floor of the energy no step lowers it: accept a residual in
             // the stall band.
-            if rejected > 3 && within_stall_band(r, scale, settings.newton_tol) {
+            if rejected > 1 && within_stall_band(r, scale, settings.newton_tol) {
                 self.stats.stalled_increments += 1;
                 self.assemble(state);
                 return Ok(iteration);
@@ -738,9 +756,25 @@ impl Newton<'_> {
         increment: f64,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
+        let mut by_pressure = false;
         self.with_multiplier_updates(state, |newton, state| {
-            newton.solve_increment_or_by_pressure(state, target, increment, settings)
+            // A multiplier update does not open a fold the bordered Newton failed on: the
+            // re-solve goes by pressure at once (coarse test 3: the retried bordered Newton
+            // failed again, after 15 iterations and 18 line-search trials).
+            if by_pressure {
+                return newton.solve_increment_by_pressure(state, target, settings);
+            }
+            let before = newton.stats.pressure_driven_increments;
+            let result = newton.solve_increment_or_by_pressure(state, target, increment, settings);
+            by_pressure = newton.stats.pressure_driven_increments > before;
+            result
         })
+    }
+
+    /// Whether a failed bordered Newton hands its increment to the descent by pressure
+    /// (with wall contact or the fold's stabiliser, where slack zones make its steps long).
+    fn falls_back_by_pressure(&self) -> bool {
+        self.model.wall_contact.is_some() || self.model.stabiliser.is_some()
     }
 
     /// Run `solve`, then, with wall contact, update the multipliers λ̂ ← max(0, λ̂ − kg) and
@@ -786,10 +820,7 @@ impl Newton<'_> {
         let saved = state.clone();
         match self.solve_increment(state, target, increment, settings) {
             Ok(iterations) => Ok(iterations),
-            Err(e)
-                if e != IncrementError::TimeLimit
-                    && (self.model.wall_contact.is_some() || self.model.stabiliser.is_some()) =>
-            {
+            Err(e) if e != IncrementError::TimeLimit && self.falls_back_by_pressure() => {
                 *state = saved;
                 self.stats.pressure_driven_increments += 1;
                 self.solve_increment_by_pressure(state, target, settings)
