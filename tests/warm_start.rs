@@ -112,3 +112,22 @@ fn warm_start_reproduces_the_cold_curve_of_coarse_test_3() {
     // Measured 88 against 271 iterations (17.0 s against 64.7 s).
     assert!(2 * warmed.stats.newton_iterations < reference.stats.newton_iterations);
 }
+
+/// Goal: a warm start is used only where it reproduces the cold curve. With sticking the
+/// curve depends on the path (the springs re-anchor at every increment), and on another
+/// grid the warm states sit at other volumes: there `usable_for` says no, so the callers
+/// that retry a failed warm solve cold (identification, diagnosis) do not solve twice.
+#[test]
+fn warm_start_is_not_used_with_sticking_or_on_another_grid() {
+    let problem = cylinder_in_tube(0.55);
+    let curve = common::solve(&problem).1;
+    let start = WarmStart::from_curve(&curve, problem.inflation.v0_ml, problem.inflation.grid_step_ml()).unwrap();
+    let n = problem.inflation.increments;
+    let model = Model::from_problem(&problem).unwrap();
+    assert!(start.usable_for(&model, n));
+    assert!(!start.usable_for(&model, n + 1));
+    let sticking = common::cylinder_in_tube(&["site.wall.E=0.55", "site.contact.sticking=0.1"]);
+    let sticking_model = Model::from_problem(&sticking).unwrap();
+    assert!(sticking_model.sticks());
+    assert!(!start.usable_for(&sticking_model, n));
+}

@@ -245,7 +245,7 @@ impl FitProblem<'_> {
             curve = match self
                 .warm
                 .as_ref()
-                .filter(|_| problem.solver.warm_start && attempt == 0 && !model.sticks())
+                .filter(|w| problem.solver.warm_start && attempt == 0 && w.usable_for(&model, settings.increments))
             {
                 Some(warm) => solve_implicit_warm(&model, &settings, warm, &mut |_| {}),
                 None => solve_implicit(&model, &settings, &mut |_| {}),

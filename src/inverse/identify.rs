@@ -257,12 +257,10 @@ impl<'a> Evaluator<'a> {
     fn forward_solve(&mut self, problem: &Problem, model: &Model) -> Curve {
         let settings = ImplicitSettings::from_problem(problem);
         self.forward_solves += 1;
-        // With sticking the solver takes the cold path anyway (a warm start would change
-        // the path): no warm attempt, or a failure would be solved twice.
         if let Some(warm) = self
             .warm
             .as_ref()
-            .filter(|_| problem.solver.warm_start && !model.sticks())
+            .filter(|w| problem.solver.warm_start && w.usable_for(model, settings.increments))
         {
             let curve = solve_implicit_warm(model, &settings, warm, &mut |_| {});
             if curve.failure.is_none() {

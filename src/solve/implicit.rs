@@ -173,6 +173,10 @@ pub struct Newton<'m> {
     modes_stale: bool,
     /// Tangential springs on the slaves closed at the last anchor (`anchor_sticking`).
     sticking: Vec<StickSpring>,
+    /// Shift of the last successful factorisation (what a reused factor preconditions with).
+    factored_shift: f64,
+    /// Print each reuse attempt (the settings' `trace`, taken by the solve that runs).
+    trace: bool,
 }
 
 /// The Cholesky factorisation of `pattern`, ordered as `choice` says (`solve::ordering`).
@@ -238,6 +242,8 @@ impl<'m> Newton<'m> {
             history: Vec::new(),
             modes_stale: false,
             sticking: Vec::new(),
+            factored_shift: f64::NAN,
+            trace: false,
         }
     }
 
@@ -273,6 +279,9 @@ impl<'m> Newton<'m> {
         let t = Instant::now();
         self.fill_shifted(shift);
         let result = self.cholesky.factor(&self.shifted);
+        if result.is_ok() {
+            self.factored_shift = shift;
+        }
         self.stats.factorisations += 1;
         self.stats.factor_s += t.elapsed().as_secs_f64();
         result
@@ -334,6 +343,13 @@ impl<'m> Newton<'m> {
         }
         self.stats.reuse_products += products;
         self.stats.solve_s += t.elapsed().as_secs_f64();
+        if self.trace {
+            eprintln!(
+                "reuse at shift {shift:.1e} on the factor at {:.1e}: {products} products, {}",
+                self.factored_shift,
+                if solved.len() < rhs.len() { "failed" } else { "taken" }
+            );
+        }
         if solved.len() < rhs.len() {
             self.stats.reuse_failures += 1;
             return None;
@@ -394,6 +410,7 @@ impl<'m> Newton<'m> {
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
         self.history.clear();
+        self.trace = settings.trace;
         let mut shift = self.shift_floor;
         // After a failure the state is reset to the last converged one, far from where the
         // modes were last updated: relax them once rather than extrapolate from there.
@@ -629,6 +646,7 @@ impl Newton<'_> {
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
         let p = state.pressure;
+        self.trace = settings.trace;
         let mut shift = self.shift_floor.max(1e-4);
         let mut current = self.assemble(state);
         let mut energy = self.assembled.energy - p * self.assembled.volume;

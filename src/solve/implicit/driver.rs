@@ -67,6 +67,14 @@ impl WarmStart {
         Some(WarmStart { seated: at(0, 0), grid })
     }
 
+    /// Whether the solver starts from these states for `model` on `increments` steps: not
+    /// when the model sticks (the curve depends on the path, which a warm start would
+    /// change), nor when they are of another mesh or grid. Callers that retry a failed
+    /// warm solve cold ask this first, or the cold solve runs twice.
+    pub fn usable_for(&self, model: &Model, increments: usize) -> bool {
+        !model.sticks() && self.fits(model, increments)
+    }
+
     /// Whether the states are of `model`'s mesh and their grid of `increments` steps (the
     /// grid index is what matches a warm state to a target volume).
     fn fits(&self, model: &Model, increments: usize) -> bool {
@@ -101,8 +109,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
     if settings.max_wall_s > 0.0 {
         newton.set_deadline(start.checked_add(std::time::Duration::from_secs_f64(settings.max_wall_s)));
     }
-    // With sticking the curve depends on the path, which a warm start would change.
-    let warm = warm.filter(|w| !model.sticks() && w.fits(model, settings.increments));
+    let warm = warm.filter(|w| w.usable_for(model, settings.increments));
     let mut state = state_from_positions(model, &model.start, 0.0);
     let mut v_first = model.v_start;
     if settings.seat_pressure_mmhg > 0.0 {
