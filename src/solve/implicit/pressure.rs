@@ -1,0 +1,312 @@
+//! The routes at fixed pressure, and volume control through them, for the folded balloon
+//! and the balloon in a site (where slack zones make the bordered Newton's steps long):
+//!   x*(p) = argmin Π(x) − p V(x)        (`descend_at_pressure`: Levenberg–Marquardt,
+//!                                         Nielsen's shift rule on the gain ratio),
+//!   p ← p + (V̄ − V(x*)) / (dV/dp),  dV/dp = ∇Vᵀ K̃⁻¹ ∇V   (`solve_increment_by_pressure`),
+//! and, with wall contact, the augmented Lagrangian's multiplier updates
+//! λ̂ ← max(0, λ̂ − k g) around either route (`with_multiplier_updates`).
+
+use super::{
+    dot, within_stall_band, ImplicitSettings, IncrementError, Newton, State, MAX_SHIFT, NORMAL_TOL, REUSE_TOL_MAX,
+    REUSE_TOL_MIN,
+};
+
+impl Newton<'_> {
+    /// Equilibrium at a fixed pressure: min Π(x) − p V(x) by Newton with the shifted K̃
+    /// and an Armijo line search on that energy (a true merit under pressure control, so
+    /// the zero-pressure mechanisms of a folded balloon are crossed by descent), with the
+    /// contact multiplier updates of `solve_increment_with_contact`.
+    pub fn solve_at_pressure(
+        &mut self,
+        state: &mut State,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        self.with_multiplier_updates(state, |newton, state| newton.descend_at_pressure(state, settings))
+    }
+
+    /// Levenberg–Marquardt descent on Π − pV: a step that does not lower the energy raises
+    /// the shift (×2, ×4, … after successive refusals: shorter steps, turning towards the
+    /// area-weighted gradient) instead of backtracking along a direction that the slack
+    /// zones make far too long.
+    pub(super) fn descend_at_pressure(
+        &mut self,
+        state: &mut State,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        // The line search compares energies, so the wall's modes are relaxed at every
+        // evaluation (Π a function of x alone), not updated once along the path.
+        self.assembler.set_relax_modes(true);
+        let result = self.descend_at_pressure_relaxed(state, settings);
+        self.assembler.set_relax_modes(false);
+        self.modes_stale = result.is_err();
+        result
+    }
+
+    fn descend_at_pressure_relaxed(
+        &mut self,
+        state: &mut State,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let p = state.pressure;
+        self.trace = settings.trace;
+        let mut shift = self.shift_floor.max(1e-4);
+        let mut current = self.assemble(state);
+        let mut energy = self.assembled.energy - p * self.assembled.volume;
+        let mut rejected = 0;
+        let mut raise = 2.0;
+        for iteration in 0..(8 * settings.max_newton) {
+            let [r, scale, _] = current;
+            if !r.is_finite() {
+                return Err(IncrementError::NonFinite);
+            }
+            if self.past_deadline() {
+                return Err(IncrementError::TimeLimit);
+            }
+            if r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
+                return Ok(iteration);
+            }
+            let minus_residual = self.negative_force_residual(p);
+            // With `factor_reuse`, the step first by MINRES on the last factor (an inexact
+            // step still descends: the solve is refused unless stepᵀ(−r) > 0).
+            let tol = (r / scale.max(f64::MIN_POSITIVE)).clamp(REUSE_TOL_MIN, REUSE_TOL_MAX);
+            let reused = self
+                .reused_solves(shift, &[&minus_residual], tol)
+                .and_then(|mut solved| solved.pop());
+            let step = match reused {
+                Some(step) => step,
+                None => {
+                    while self.factor(shift).is_err() {
+                        shift = (shift * 10.0).max(1e-6);
+                        if shift > MAX_SHIFT {
+                            return Err(IncrementError::NoConvergence);
+                        }
+                    }
+                    let mut step = minus_residual.clone();
+                    self.cholesky.solve_in_place(&mut step);
+                    step
+                }
+            };
+            // Directional derivative of Π − pV along the step: −rᵀK̃⁻¹r < 0.
+            let slope = -dot(&minus_residual, &step);
+            let trial = State {
+                u: state.u.iter().zip(&step).map(|(u, d)| u + d).collect(),
+                pressure: p,
+            };
+            let next = self.assemble(&trial);
+            let e1 = self.assembled.energy - p * self.assembled.volume;
+            if settings.trace {
+                eprintln!(
+                    "seat {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e} (scale {scale:.3e}), energy {energy:.9e} -> {e1:.9e}",
+                    next[0]
+                );
+            }
+            // Near the minimum the energy change falls to its rounding level (1e-16 of the
+            // stored energies): there a step that lowers the residual is taken instead.
+            let at_rounding = (e1 - energy).abs() <= 1e-11 * energy.abs().max(f64::MIN_POSITIVE);
+            let descends = if at_rounding {
+                next[0] < r
+            } else {
+                e1 <= energy + 1e-4 * slope
+            };
+            if next[0].is_finite() && descends {
+                // A step that lowers the residual by less than a tenth at the energy's
+                // rounding level counts as a stall, not as progress: at the residual's own
+                // rounding floor such steps would otherwise reset the count forever while
+                // the shift climbs to its limit (seen seating a 40-around balloon: |r|
+                // 1.06e-10 against a stall band of 2.2e-9, "seating failed").
+                let stagnates = at_rounding && next[0] > 0.9 * r;
+                *state = trial;
+                current = next;
+                // Nielsen's rule on the gain ratio ρ = actual / predicted decrease: the
+                // shift falls (to a third at most) where the quadratic model held and rises
+                // where it did not, instead of the fixed ×0.3 / ×10, which on the folded
+                // phantom settled into two steps taken and one refused (coarse test 4).
+                let predicted = self.predicted_decrease(&step, slope, shift);
+                let gain = if at_rounding { 1.0 } else { (energy - e1) / predicted };
+                energy = e1;
+                shift = (shift * (1.0 - (2.0 * gain - 1.0).powi(3)).max(1.0 / 3.0)).max(self.shift_floor);
+                raise = 2.0;
+                rejected = if stagnates { rejected + 1 } else { 0 };
+                self.stats.newton_iterations += 1;
+                let [r1, scale1, _] = current;
+                if stagnates && rejected > 3 && within_stall_band(r1, scale1, settings.newton_tol) {
+                    self.stats.stalled_increments += 1;
+                    return Ok(iteration + 1);
+                }
+                continue;
+            }
+            rejected += 1;
+            // At the rounding floor of the energy no step lowers it: accept a residual in
+            // the stall band.
+            if rejected > 1 && within_stall_band(r, scale, settings.newton_tol) {
+                self.stats.stalled_increments += 1;
+                self.assemble(state);
+                return Ok(iteration);
+            }
+            shift *= raise;
+            raise *= 2.0;
+            if shift > MAX_SHIFT {
+                return Err(IncrementError::NoConvergence);
+            }
+            current = self.assemble(state);
+            // The re-assembly of the same state need not give the same energy: a slave
+            // keeps its last closed patch near an edge (`STICKY_OVERSHOOT`), and the
+            // rejected trial may have moved it to the neighbour. The next step is compared
+            // with the energy of the patches it starts from (measured at E = 0.5712 on the
+            // coarse phantom: |r| 2.4e-4 re-assembled as 1.3e-2, and a step to 3.6e-6
+            // refused against the stale energy).
+            energy = self.assembled.energy - p * self.assembled.volume;
+        }
+        Err(IncrementError::NoConvergence)
+    }
+
+    /// Decrease of Π − pV that the quadratic model predicts for the step δ = −(K̃ + σW)⁻¹ g:
+    /// −(gᵀδ + ½ δᵀK̃δ) = ½ (−gᵀδ + σ δᵀWδ), with `slope` = gᵀδ.
+    pub(super) fn predicted_decrease(&self, step: &[f64], slope: f64, shift: f64) -> f64 {
+        let weighted: f64 = step.iter().zip(&self.shift_weights).map(|(d, w)| w * d * d).sum();
+        0.5 * (-slope + shift * weighted)
+    }
+
+    /// Solve an increment, then update the contact multipliers and solve again until the
+    /// largest penetration is below the tolerance (augmented Lagrangian).
+    pub(super) fn solve_increment_with_contact(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        increment: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let mut by_pressure = false;
+        self.with_multiplier_updates(state, |newton, state| {
+            // A multiplier update does not open a fold the bordered Newton failed on: the
+            // re-solve goes by pressure at once (coarse test 3: the retried bordered Newton
+            // failed again, after 15 iterations and 18 line-search trials).
+            if by_pressure {
+                return newton.solve_increment_by_pressure(state, target, settings);
+            }
+            let before = newton.stats.pressure_driven_increments;
+            let result = newton.solve_increment_or_by_pressure(state, target, increment, settings);
+            by_pressure = newton.stats.pressure_driven_increments > before;
+            result
+        })
+    }
+
+    /// Whether a failed bordered Newton hands its increment to the descent by pressure
+    /// (with wall contact or the fold's stabiliser, where slack zones make its steps long).
+    pub(super) fn falls_back_by_pressure(&self) -> bool {
+        self.model.wall_contact.is_some() || self.model.stabiliser.is_some()
+    }
+
+    /// Run `solve`, then, with wall contact, update the multipliers λ̂ ← max(0, λ̂ − kg) and
+    /// run it again until the largest penetration is below the tolerance (augmented
+    /// Lagrangian) and the smoothed lumen's normals, retaken at the solution, have stopped
+    /// moving (so that the result does not depend on where the increment started); the
+    /// iterations of all solves.
+    fn with_multiplier_updates(
+        &mut self,
+        state: &mut State,
+        mut solve: impl FnMut(&mut Self, &mut State) -> Result<usize, IncrementError>,
+    ) -> Result<usize, IncrementError> {
+        let mut iterations = solve(self, state)?;
+        let Some(c) = self.model.wall_contact.as_ref() else {
+            return Ok(iterations);
+        };
+        for _ in 0..c.max_updates {
+            let penetrated = self.contact_summary().unwrap_or_default().max_penetration_mm > c.penetration_tol;
+            let x = self.model.positions(&state.u);
+            let Some(term) = &mut self.assembler.contact else { break };
+            let turned = term.refresh_normals(c, &x) > NORMAL_TOL;
+            if !penetrated && !turned {
+                break;
+            }
+            if penetrated {
+                term.update_multipliers(c);
+                self.stats.contact_updates += 1;
+            }
+            iterations += solve(self, state)?;
+        }
+        Ok(iterations)
+    }
+
+    /// The bordered Newton of `solve_increment`; where it fails (the long, nearly free
+    /// steps of a folded balloon's slack zones), the same increment by pressure steps.
+    fn solve_increment_or_by_pressure(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        increment: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let saved = state.clone();
+        match self.solve_increment(state, target, increment, settings) {
+            Ok(iterations) => Ok(iterations),
+            Err(e) if e != IncrementError::TimeLimit && self.falls_back_by_pressure() => {
+                *state = saved;
+                self.stats.pressure_driven_increments += 1;
+                self.solve_increment_by_pressure(state, target, settings)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Volume control as an outer Newton on the pressure around a robust inner solve:
+    /// x*(p) = argmin Π − pV (`descend_at_pressure`), and p ← p + (V̄ − V)/(dV/dp) with
+    /// dV/dp = ∇VᵀK̃⁻¹∇V from the factor at x*(p), which also gives the tangent predictor
+    /// δx = δp K̃⁻¹∇V. Valid on a rising pressure-volume curve (dV/dp > 0).
+    fn solve_increment_by_pressure(
+        &mut self,
+        state: &mut State,
+        target: f64,
+        settings: &ImplicitSettings,
+    ) -> Result<usize, IncrementError> {
+        let mut iterations = self.descend_at_pressure(state, settings)?;
+        for _ in 0..settings.max_newton {
+            let volume = self.assembled.volume;
+            let error = target - volume;
+            if error.abs() <= settings.volume_tol * target.abs() {
+                return Ok(iterations);
+            }
+            self.factor_floor()?;
+            let mut b = self.assembled.grad_volume.clone();
+            self.cholesky.solve_in_place(&mut b);
+            let dv_dp = dot(&self.assembled.grad_volume, &b);
+            if dv_dp.is_nan() || dv_dp <= 0.0 {
+                return Err(IncrementError::NoConvergence);
+            }
+            let dp = error / dv_dp;
+            let base = state.clone();
+            let mut fraction = 1.0;
+            loop {
+                *state = State {
+                    u: base.u.iter().zip(&b).map(|(u, d)| u + fraction * dp * d).collect(),
+                    pressure: base.pressure + fraction * dp,
+                };
+                match self.descend_at_pressure(state, settings) {
+                    Ok(n) => {
+                        iterations += n + 1;
+                        break;
+                    }
+                    Err(_) if fraction > 1e-3 => fraction *= 0.25,
+                    Err(e) => {
+                        *state = base;
+                        return Err(e);
+                    }
+                }
+            }
+        }
+        Err(IncrementError::NoConvergence)
+    }
+
+    /// Factor the last assembly with the smallest shift (from the floor, ×100) that gives
+    /// positive pivots.
+    fn factor_floor(&mut self) -> Result<f64, IncrementError> {
+        let mut shift = self.shift_floor;
+        loop {
+            match self.factor(shift) {
+                Ok(()) => return Ok(shift),
+                Err(_) if shift * 100.0 > MAX_SHIFT => return Err(IncrementError::NoConvergence),
+                Err(_) => shift = (shift * 100.0).max(1e-6),
+            }
+        }
+    }
+}
