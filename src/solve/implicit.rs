@@ -178,8 +178,6 @@ pub struct Newton<'m> {
     sticking: Vec<StickSpring>,
     /// Shift of the last successful factorisation (what a reused factor preconditions with).
     factored_shift: f64,
-    /// Print each reuse attempt (the settings' `trace`, taken by the solve that runs).
-    trace: bool,
 }
 
 /// The Cholesky factorisation of `pattern`, ordered as `choice` says (`solve::ordering`).
@@ -246,7 +244,6 @@ impl<'m> Newton<'m> {
             modes_stale: false,
             sticking: Vec::new(),
             factored_shift: f64::NAN,
-            trace: false,
         }
     }
 
@@ -303,10 +300,17 @@ impl<'m> Newton<'m> {
     /// solves reach the relative residual `tol` within `REUSE_ITERATIONS`; None otherwise,
     /// and the caller refactors. Also None when a solve shows K̃ + shift W not positive
     /// (xᵀ b ≤ 0), where the direct path would have raised the shift.
-    fn reused_direction(&mut self, shift: f64, pressure: f64, volume_error: f64, tol: f64) -> Option<(Vec<f64>, f64)> {
+    fn reused_direction(
+        &mut self,
+        shift: f64,
+        pressure: f64,
+        volume_error: f64,
+        tol: f64,
+        trace: bool,
+    ) -> Option<(Vec<f64>, f64)> {
         let rhs = self.negative_force_residual(pressure);
         let grad_volume = self.assembled.grad_volume.clone();
-        let solved = self.reused_solves(shift, &[&rhs, &grad_volume], tol)?;
+        let solved = self.reused_solves(shift, &[&rhs, &grad_volume], tol, trace)?;
         let [step, b]: [Vec<f64>; 2] = solved.try_into().ok()?;
         Some(self.bordered(step, &b, volume_error))
     }
@@ -314,8 +318,8 @@ impl<'m> Newton<'m> {
     /// (K̃ + shift W)⁻¹ b for each of `rhs` by MINRES preconditioned with the last factor
     /// (`reused_direction`); None, counted as a reuse failure, when any one misses `tol`
     /// within `REUSE_ITERATIONS` or shows xᵀb ≤ 0, or when reuse is off or nothing is
-    /// factored yet.
-    fn reused_solves(&mut self, shift: f64, rhs: &[&[f64]], tol: f64) -> Option<Vec<Vec<f64>>> {
+    /// factored yet. With `trace`, each attempt is printed (its shift against the factor's).
+    fn reused_solves(&mut self, shift: f64, rhs: &[&[f64]], tol: f64, trace: bool) -> Option<Vec<Vec<f64>>> {
         if !self.factor_reuse || !self.cholesky.is_factored() {
             return None;
         }
@@ -346,7 +350,7 @@ impl<'m> Newton<'m> {
         }
         self.stats.reuse_products += products;
         self.stats.solve_s += t.elapsed().as_secs_f64();
-        if self.trace {
+        if trace {
             eprintln!(
                 "reuse at shift {shift:.1e} on the factor at {:.1e}: {products} products, {}",
                 self.factored_shift,
@@ -413,7 +417,6 @@ impl<'m> Newton<'m> {
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
         self.history.clear();
-        self.trace = settings.trace;
         let mut shift = self.shift_floor;
         // After a failure the state is reset to the last converged one, far from where the
         // modes were last updated: relax them once rather than extrapolate from there.
@@ -453,7 +456,7 @@ impl<'m> Newton<'m> {
                 // A rejected step raised the shift: the next direction is from a fresh factor.
                 let tol = (r / scale.max(f64::MIN_POSITIVE)).clamp(REUSE_TOL_MIN, REUSE_TOL_MAX);
                 let reused = if attempt == 0 {
-                    self.reused_direction(shift, state.pressure, c, tol)
+                    self.reused_direction(shift, state.pressure, c, tol, settings.trace)
                 } else {
                     None
                 };
@@ -498,11 +501,12 @@ impl<'m> Newton<'m> {
                     if m1.is_finite() && acceptable {
                         // A second lenient rise is a cycle between two states (coarse test
                         // 3's first increment: merit 1.0, 0.48, 1.0, 0.60, 1.0, … for eight
-                        // iterations, then 18 refused trials): where the energy descent by
-                        // pressure can take over, hand the increment to it now.
-                        if iteration > 0 && m1 > m0 {
+                        // iterations, then seven more to `max_newton`, 21 factorisations in
+                        // all): where the energy descent by pressure can take over, hand
+                        // the increment to it now.
+                        if falls_back && iteration > 0 && m1 > m0 {
                             merit_raises += 1;
-                            if falls_back && merit_raises > 1 {
+                            if merit_raises > 1 {
                                 return Err(IncrementError::NoConvergence);
                             }
                         }

@@ -48,7 +48,6 @@ impl Newton<'_> {
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
         let p = state.pressure;
-        self.trace = settings.trace;
         let mut shift = self.shift_floor.max(1e-4);
         let mut current = self.assemble(state);
         let mut energy = self.assembled.energy - p * self.assembled.volume;
@@ -70,7 +69,7 @@ impl Newton<'_> {
             // step still descends: the solve is refused unless stepᵀ(−r) > 0).
             let tol = (r / scale.max(f64::MIN_POSITIVE)).clamp(REUSE_TOL_MIN, REUSE_TOL_MAX);
             let reused = self
-                .reused_solves(shift, &[&minus_residual], tol)
+                .reused_solves(shift, &[&minus_residual], tol, settings.trace)
                 .and_then(|mut solved| solved.pop());
             let step = match reused {
                 Some(step) => step,
@@ -176,18 +175,12 @@ impl Newton<'_> {
         increment: f64,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
+        // A multiplier update does not open a fold the bordered Newton failed on: once the
+        // increment has gone by pressure, its re-solves do too (coarse test 3: the retried
+        // bordered Newton failed again, after 15 iterations and 22 factorisations).
         let mut by_pressure = false;
         self.with_multiplier_updates(state, |newton, state| {
-            // A multiplier update does not open a fold the bordered Newton failed on: the
-            // re-solve goes by pressure at once (coarse test 3: the retried bordered Newton
-            // failed again, after 15 iterations and 18 line-search trials).
-            if by_pressure {
-                return newton.solve_increment_by_pressure(state, target, settings);
-            }
-            let before = newton.stats.pressure_driven_increments;
-            let result = newton.solve_increment_or_by_pressure(state, target, increment, settings);
-            by_pressure = newton.stats.pressure_driven_increments > before;
-            result
+            newton.solve_increment_or_by_pressure(state, target, increment, settings, &mut by_pressure)
         })
     }
 
@@ -229,20 +222,26 @@ impl Newton<'_> {
     }
 
     /// The bordered Newton of `solve_increment`; where it fails (the long, nearly free
-    /// steps of a folded balloon's slack zones), the same increment by pressure steps.
+    /// steps of a folded balloon's slack zones), the same increment by pressure steps,
+    /// and `by_pressure` set. Already set: by pressure at once.
     fn solve_increment_or_by_pressure(
         &mut self,
         state: &mut State,
         target: f64,
         increment: f64,
         settings: &ImplicitSettings,
+        by_pressure: &mut bool,
     ) -> Result<usize, IncrementError> {
+        if *by_pressure {
+            return self.solve_increment_by_pressure(state, target, settings);
+        }
         let saved = state.clone();
         match self.solve_increment(state, target, increment, settings) {
             Ok(iterations) => Ok(iterations),
             Err(e) if e != IncrementError::TimeLimit && self.falls_back_by_pressure() => {
                 *state = saved;
                 self.stats.pressure_driven_increments += 1;
+                *by_pressure = true;
                 self.solve_increment_by_pressure(state, target, settings)
             }
             Err(e) => Err(e),
