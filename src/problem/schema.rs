@@ -496,6 +496,10 @@ pub struct ExplicitSpec {
     pub output_points: usize,
     /// The run stops with a partial curve after this many time steps.
     pub max_steps: usize,
+    /// Evaluate the wall's element tangents at every step (the condensation always
+    /// current) instead of only when the stable step is refreshed (the default, false:
+    /// gradient-only steps on frozen condensation matrices). For comparison.
+    pub wall_tangent: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -579,6 +583,7 @@ impl Default for ExplicitSpec {
             taut_pressure_mmhg: 20.0,
             output_points: 0,
             max_steps: 20_000_000,
+            wall_tangent: false,
         }
     }
 }

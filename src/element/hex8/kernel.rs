@@ -13,10 +13,8 @@ use crate::vec3::{cross, dot};
 use nalgebra::SMatrix;
 
 /// (I, J) of the slots of c = (C11, C22, C33, C23, C13, C12).
-const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
+pub(super) const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
 
-/// Local Newton steps allowed in [`Hex8::relax_alpha`] (quadratic convergence needs ~4).
-const RELAX_ITERATIONS: usize = 25;
 
 impl Hex8 {
     /// Generalised nodes in use: the 8 nodes, plus the 3 modes if they are on.
@@ -29,7 +27,7 @@ impl Hex8 {
     }
 
     /// Columns f_I of F at Gauss point g, and c; errors if det F <= 0.
-    fn kinematics(
+    pub(super) fn kinematics(
         &self,
         g: usize,
         x: &[[f64; 3]; NODES],
@@ -62,7 +60,7 @@ impl Hex8 {
         Ok((f, c))
     }
 
-    fn material(&self, g: usize, c: [f64; 6], theta: f64, law: &WallMaterial) -> Result<WallEval<7>, HexError> {
+    pub(super) fn material(&self, g: usize, c: [f64; 6], theta: f64, law: &WallMaterial) -> Result<WallEval<7>, HexError> {
         let wrap = |source| HexError::Material {
             element: self.element,
             gauss: g,
@@ -82,6 +80,27 @@ impl Hex8 {
             out.hess[i][..6].copy_from_slice(&r.hess[i]);
         }
         Ok(out)
+    }
+
+    /// W and its gradient over (c, θ) at Gauss point g, without the Hessian where the
+    /// law has closed forms (mean dilatation goes through the duals either way).
+    fn material_grad(
+        &self,
+        g: usize,
+        c: [f64; 6],
+        theta: f64,
+        law: &WallMaterial,
+    ) -> Result<(f64, [f64; 7]), HexError> {
+        if self.formulation.mean_dilatation {
+            let m = self.material(g, c, theta, law)?;
+            return Ok((m.energy, m.grad));
+        }
+        let (energy, grad) = law.energy_grad(c).map_err(|source| HexError::Material {
+            element: self.element,
+            gauss: g,
+            source,
+        })?;
+        Ok((energy, std::array::from_fn(|k| if k < 6 { grad[k] } else { 0.0 })))
     }
 
     /// Π(x, α) (for line searches and checks); `alpha` is ignored without modes.
@@ -264,6 +283,51 @@ impl Hex8 {
         Ok(())
     }
 
+    /// Energy and gradient over all 33 unknowns, without the tangent: the explicit
+    /// solver's per-step path (its cost is the kinematics and one 6 × 33 product per
+    /// Gauss point, against the tangent's 33 × 33 ones). The same sums as
+    /// [`Self::energy_grad_hess_full`]'s gradient, in the same order.
+    pub fn energy_grad_full(
+        &self,
+        x: &[[f64; 3]; NODES],
+        alpha: &[f64; ALPHA],
+        law: &WallMaterial,
+    ) -> Result<(f64, [f64; DOFS]), HexError> {
+        let na = self.generalised();
+        let md = self.formulation.mean_dilatation;
+        let theta = if md { self.dilatation(x) } else { 1.0 };
+        let (mut energy, mut grad) = (0.0, [0.0; DOFS]);
+        let mut w_t = 0.0;
+        for g in 0..8 {
+            let (f, c) = self.kinematics(g, x, alpha)?;
+            let (w, w_c) = self.material_grad(g, c, theta, law)?;
+            let s = self.gauss[g].weight;
+            let b = &self.gauss[g].b;
+            energy += s * w;
+            let gk: [f64; 6] = std::array::from_fn(|k| s * w_c[k]);
+            for a in 0..na {
+                for l in 0..3 {
+                    let d: [f64; 6] = std::array::from_fn(|k| {
+                        let (i, j) = PAIRS[k];
+                        b[a][i] * f[j][l] + b[a][j] * f[i][l]
+                    });
+                    grad[3 * a + l] +=
+                        gk[0] * d[0] + gk[1] * d[1] + gk[2] * d[2] + gk[3] * d[3] + gk[4] * d[4] + gk[5] * d[5];
+                }
+            }
+            if md {
+                w_t += s * w_c[6];
+            }
+        }
+        if md {
+            let dil = self.dilatation_derivatives(x);
+            for p in 0..24 {
+                grad[p] += w_t * dil.grad[p];
+            }
+        }
+        Ok((energy, grad))
+    }
+
     /// Condensed energy, gradient and tangent, and the α update data (module doc protocol).
     pub fn energy_grad_hess(
         &self,
@@ -274,6 +338,11 @@ impl Hex8 {
     ) -> Result<(), HexError> {
         let mut full = HexFull::default();
         self.energy_grad_hess_full(x, alpha, law, &mut full)?;
+        self.condense(&full, out)
+    }
+
+    /// r*, K* and the α update data from the uncondensed output (module doc).
+    pub(super) fn condense(&self, full: &HexFull, out: &mut HexOut) -> Result<(), HexError> {
         *out = HexOut::default();
         out.energy = full.energy;
         out.grad.copy_from_slice(&full.grad[..24]);
@@ -283,7 +352,7 @@ impl Hex8 {
         if !self.formulation.incompatible_modes {
             return Ok(());
         }
-        let sol = self.solve_modes(&full)?;
+        let sol = self.solve_modes(full)?;
         for i in 0..ALPHA {
             out.alpha_residual[i] = sol[(i, 0)];
             for q in 0..24 {
@@ -345,40 +414,6 @@ impl Hex8 {
         }
         std::array::from_fn(|i| {
             alpha[i] - out.alpha_residual[i] - (0..24).map(|p| out.alpha_coupling[i][p] * dx[p]).sum::<f64>()
-        })
-    }
-
-    /// Local Newton on r_α(x, α) = 0 at fixed x, until a step is below `tol` × V^(1/3)
-    /// (α is a displacement); returns the number of steps. No-op without modes.
-    pub fn relax_alpha(
-        &self,
-        x: &[[f64; 3]; NODES],
-        alpha: &mut [f64; ALPHA],
-        law: &WallMaterial,
-        tol: f64,
-    ) -> Result<usize, HexError> {
-        if !self.formulation.incompatible_modes {
-            return Ok(0);
-        }
-        let limit = tol * self.volume.cbrt();
-        let mut full = HexFull::default();
-        let mut step = f64::INFINITY;
-        for it in 1..=RELAX_ITERATIONS {
-            self.energy_grad_hess_full(x, alpha, law, &mut full)?;
-            let sol = self.solve_modes(&full)?;
-            step = 0.0;
-            for i in 0..ALPHA {
-                alpha[i] -= sol[(i, 0)];
-                step = step.max(sol[(i, 0)].abs());
-            }
-            if step <= limit {
-                return Ok(it);
-            }
-        }
-        Err(HexError::ModesNotConverged {
-            element: self.element,
-            iterations: RELAX_ITERATIONS,
-            step,
         })
     }
 

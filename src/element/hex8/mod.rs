@@ -70,8 +70,10 @@
 //!    from α = 0 each time (sensitivities: `Assembler::set_relax_modes`); K* is the exact
 //!    Hessian of Π* at relaxed α.
 
+mod frozen;
 mod kernel;
 mod reference;
+mod relax;
 mod volume;
 
 #[cfg(test)]
@@ -83,6 +85,7 @@ mod tests;
 #[cfg(test)]
 mod verification;
 
+pub use frozen::FrozenModes;
 pub use volume::Dilatation;
 
 // The one path into the wall laws, as the main crate mounts them (the scratch crate

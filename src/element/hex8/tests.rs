@@ -317,8 +317,13 @@ fn cost_per_element() {
                 acc += out.hess[0][0];
             }
             let us = t.elapsed().as_secs_f64() / n as f64 * 1e6;
+            let t = std::time::Instant::now();
+            for _ in 0..n {
+                acc += hex.energy_grad_full(&x, &alpha0(), &law).unwrap().1[0];
+            }
+            let us_grad = t.elapsed().as_secs_f64() / n as f64 * 1e6;
             println!(
-                "{:12} {formulation:?}: {us:.1} µs per element ({acc:.1})",
+                "{:12} {formulation:?}: {us:.1} µs per element with the tangent, {us_grad:.2} µs gradient only ({acc:.1})",
                 law.law().name()
             );
         }
@@ -350,6 +355,132 @@ fn vector_and_portable_kernels_agree_bit_for_bit() {
                 .flatten()
                 .zip(plain.hess.iter().flatten())
                 .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+}
+
+#[test]
+fn gradient_only_path_gives_the_tangent_paths_energy_and_gradient() {
+    // The same sums in the same order: equal to rounding, for every law and formulation.
+    let reference = reference();
+    let x = deformed(&reference);
+    for law in laws() {
+        for formulation in formulations() {
+            let hex = Hex8::with_formulation(0, [0, 1, 2, 3, 4, 5, 6, 7], &reference, formulation).unwrap();
+            let mut full = HexFull::default();
+            hex.energy_grad_hess_full(&x, &alpha0(), &law, &mut full).unwrap();
+            let (energy, grad) = hex.energy_grad_full(&x, &alpha0(), &law).unwrap();
+            let scale = max_abs(&full.grad);
+            assert!(
+                (energy - full.energy).abs() <= 1e-14 * full.energy.abs(),
+                "{formulation:?}"
+            );
+            for p in 0..33 {
+                assert!((grad[p] - full.grad[p]).abs() <= 1e-13 * scale, "{formulation:?} {p}");
+            }
+        }
+    }
+}
+
+/// The reduced force r*(x) at the relaxed modes, from `alpha` as the start.
+fn reduced_force(hex: &Hex8, x: &[[f64; 3]; NODES], alpha: &[f64; ALPHA], law: &WallMaterial) -> [f64; 24] {
+    let mut relaxed = *alpha;
+    hex.relax_alpha(x, &mut relaxed, law, 1e-15).unwrap();
+    let mut out = HexOut::default();
+    hex.energy_grad_hess(x, &relaxed, law, &mut out).unwrap();
+    out.grad
+}
+
+#[test]
+fn frozen_condensation_force_is_second_order_in_the_step() {
+    // One step δx from a relaxed state with the matrices frozen there: α_p is the
+    // linearised α* (error O(δx²)), so r* = r_x − Aᵀ r_α is the reduced force to O(δx²)
+    // at least: a ten times smaller step, at least a hundred times smaller error. (It is
+    // O(δx³) here, 1.0e-8 → 1.0e-11: the matrices are exact at x0, and Π is stationary
+    // in α, so the error enters as (A(x1) − A(x0))ᵀ r_α.)
+    let reference = reference();
+    let x0 = deformed(&reference);
+    let law = WallMaterial::new(WallLaw::Hencky, 1.0, 0.45).unwrap();
+    let hex = Hex8::new(0, [0, 1, 2, 3, 4, 5, 6, 7], &reference).unwrap();
+    let mut alpha0 = alpha0();
+    hex.relax_alpha(&x0, &mut alpha0, &law, 1e-15).unwrap();
+    let mut out = HexOut::default();
+    let frozen = hex.energy_grad_hess_frozen(&x0, &alpha0, &law, &mut out).unwrap();
+    let mut errors = Vec::new();
+    for scale in [1e-3, 1e-4] {
+        let x1: [[f64; 3]; NODES] =
+            std::array::from_fn(|a| std::array::from_fn(|i| x0[a][i] + scale * ((3 * a + i) as f64 * 0.7).sin()));
+        let mut alpha = alpha0;
+        let (_, force) = hex.condensed_grad_frozen(&x1, &x0, &mut alpha, &frozen, &law).unwrap();
+        let exact = reduced_force(&hex, &x1, &alpha0, &law);
+        errors.push(max_abs(&std::array::from_fn::<f64, 24, _>(|p| force[p] - exact[p])));
+    }
+    assert!(errors[1] < 0.02 * errors[0], "{errors:?}");
+}
+
+#[test]
+fn frozen_condensation_tracks_the_modes_along_a_path() {
+    // N steps δ = D/N along a path that changes the strain by ~5 % (D), all on the
+    // matrices of its start. With A frozen a step's prediction misses α* by
+    // (A − A_frozen) δ = O(D δ), and the frozen correction contracts the modes' error by
+    // q = ‖I − K_αα,frozen⁻¹ K_αα‖ = O(D) < 1; so the error stays at O(D δ) = O(D²/N)
+    // instead of accumulating, and halves when N doubles (measured 4.5e-4 → 2.2e-4 of
+    // the force). An error that did not contract would grow with N.
+    let reference = reference();
+    let x0 = deformed(&reference);
+    let law = WallMaterial::new(WallLaw::Hencky, 1.0, 0.45).unwrap();
+    let hex = Hex8::new(0, [0, 1, 2, 3, 4, 5, 6, 7], &reference).unwrap();
+    let mut alpha0 = alpha0();
+    hex.relax_alpha(&x0, &mut alpha0, &law, 1e-15).unwrap();
+    let mut out = HexOut::default();
+    let frozen = hex.energy_grad_hess_frozen(&x0, &alpha0, &law, &mut out).unwrap();
+    let path = |t: f64| -> [[f64; 3]; NODES] {
+        std::array::from_fn(|a| std::array::from_fn(|i| x0[a][i] * (1.0 + 0.05 * t * ((a + 2 * i) as f64).cos())))
+    };
+    let end = path(1.0);
+    let exact = reduced_force(&hex, &end, &alpha0, &law);
+    let scale = max_abs(&exact);
+    let mut errors = Vec::new();
+    for steps in [50, 100] {
+        let (mut alpha, mut last) = (alpha0, x0);
+        let mut force = [0.0; 24];
+        for k in 1..=steps {
+            let x = path(k as f64 / steps as f64);
+            force = hex
+                .condensed_grad_frozen(&x, &last, &mut alpha, &frozen, &law)
+                .unwrap()
+                .1;
+            last = x;
+        }
+        errors.push(max_abs(&std::array::from_fn::<f64, 24, _>(|p| force[p] - exact[p])) / scale);
+    }
+    assert!(errors[1] < 0.6 * errors[0] && errors[0] < 1e-3, "{errors:?}");
+}
+
+#[test]
+fn mode_block_is_the_full_kernels_alpha_rows() {
+    // The same sums, in another order: equal to rounding (1e-13 of the largest entry),
+    // for every law, with and without mean dilatation (which has no αα terms).
+    let reference = reference();
+    let x = deformed(&reference);
+    for law in laws() {
+        for mean_dilatation in [true, false] {
+            let formulation = Formulation {
+                incompatible_modes: true,
+                mean_dilatation,
+            };
+            let hex = Hex8::with_formulation(0, [0, 1, 2, 3, 4, 5, 6, 7], &reference, formulation).unwrap();
+            let mut full = HexFull::default();
+            hex.energy_grad_hess_full(&x, &alpha0(), &law, &mut full).unwrap();
+            let (r, k) = hex.mode_residual_and_block(&x, &alpha0(), &law).unwrap();
+            let (rs, ks) = (max_abs(&full.grad), max_abs(full.hess.iter().flatten()));
+            for i in 0..ALPHA {
+                assert!((r[i] - full.grad[24 + i]).abs() <= 1e-13 * rs, "{formulation:?} r {i}");
+                for j in 0..ALPHA {
+                    let d = k[i][j] - full.hess[24 + i][24 + j];
+                    assert!(d.abs() <= 1e-13 * ks, "{formulation:?} K {i},{j}: {d:e}");
+                }
+            }
         }
     }
 }

@@ -292,8 +292,9 @@ fn volume(c: &V6) -> Result<Volume, WallError> {
 }
 
 impl WallMaterial {
-    /// W, ∂W/∂c, ∂²W/∂c² by the closed forms of the module doc.
-    pub(super) fn closed_form(&self, c: [f64; 6]) -> Result<WallEval<6>, WallError> {
+    /// W, ∂W/∂c, ∂²W/∂c² by the closed forms of the module doc; with `hessian` false
+    /// the Hessian is left zero (the explicit solver's gradient-only path).
+    pub(super) fn closed_form(&self, c: [f64; 6], hessian: bool) -> Result<WallEval<6>, WallError> {
         let vol = volume(&c)?;
         let mut out = WallEval {
             energy: 0.0,
@@ -342,6 +343,9 @@ impl WallMaterial {
                 let mut hb = [[0.0; 6]; 6];
                 for m in 0..6 {
                     gb[m] = (0..3).map(|k| phi.g[k] * grads[k][m]).sum();
+                    if !hessian {
+                        continue;
+                    }
                     for q in 0..6 {
                         let mut v =
                             phi.g[1] * (DELTA[m] * DELTA[q] - if m == q { MULT[m] } else { 0.0 }) + phi.g[2] * h3[m][q];
@@ -360,6 +364,9 @@ impl WallMaterial {
                 out.energy = mu * phi.v;
                 for n in 0..6 {
                     out.grad[n] = mu * (s * gb[n] + gc * sg[n]);
+                    if !hessian {
+                        continue;
+                    }
                     for p in 0..6 {
                         out.hess[n][p] = mu
                             * (s * s * hb[n][p]
@@ -379,6 +386,9 @@ impl WallMaterial {
         let inv_d = 1.0 / vol.d;
         for n in 0..6 {
             out.grad[n] += q * ln_d * vol.dg[n] * inv_d;
+            if !hessian {
+                continue;
+            }
             for p in 0..6 {
                 out.hess[n][p] +=
                     q * ((1.0 - ln_d) * vol.dg[n] * vol.dg[p] * inv_d * inv_d + ln_d * vol.dh[n][p] * inv_d);

@@ -238,9 +238,19 @@ impl WallMaterial {
     /// `closed_form` (the hex8 wall's hot path).
     pub fn energy_grad_hess(&self, c: [f64; 6]) -> Result<WallEval<6>, WallError> {
         if self.terms.is_identity() {
-            return self.closed_form(c);
+            return self.closed_form(c, true);
         }
-        site_terms::compose(&self.terms, self.e, c, |ce| self.closed_form(ce))
+        site_terms::compose(&self.terms, self.e, c, |ce| self.closed_form(ce, true))
+    }
+
+    /// W and ∂W/∂c without the Hessian (the same closed forms, the same sums).
+    pub fn energy_grad(&self, c: [f64; 6]) -> Result<(f64, [f64; 6]), WallError> {
+        let e = if self.terms.is_identity() {
+            self.closed_form(c, false)?
+        } else {
+            site_terms::compose(&self.terms, self.e, c, |ce| self.closed_form(ce, false))?
+        };
+        Ok((e.energy, e.grad))
     }
 
     /// The same by second-order duals through [`Self::energy`]: the reference that the

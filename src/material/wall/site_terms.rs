@@ -126,6 +126,8 @@ mod tests {
         for law in WallLaw::ALL {
             let m = WallMaterial::new(law, 0.55, 0.45).unwrap().with_terms(terms);
             let (a, b) = (m.energy_grad_hess(c).unwrap(), m.energy_grad_hess_dual(c).unwrap());
+            // The gradient-only path is the same sums without the Hessian's.
+            assert_eq!(m.energy_grad(c).unwrap(), (a.energy, a.grad), "{law}");
             // Both are exact to rounding (the duals carry no truncation error).
             let tol = 1e-10 * (1.0 + a.energy.abs());
             assert!((a.energy - b.energy).abs() < tol, "{law}");

@@ -127,6 +127,9 @@ pub struct ExplicitSettings {
     /// The run ends at the first output point at or above this pressure (MPa; 0: none),
     /// as the implicit solver's `inflation.p_stop_mmhg`.
     pub p_stop: f64,
+    /// The wall's element tangent at every step, not only at the bound's refreshes
+    /// (`explicit.wall_tangent`; `wall` module doc).
+    pub wall_tangent: bool,
 }
 
 impl ExplicitSettings {
@@ -158,6 +161,7 @@ impl ExplicitSettings {
             samples: 400,
             taut_pressure: mmhg_to_mpa(e.taut_pressure_mmhg),
             p_stop: mmhg_to_mpa(inf.p_stop_mmhg),
+            wall_tangent: e.wall_tangent,
         }
     }
 }
@@ -313,7 +317,10 @@ impl<'m> Explicit<'m> {
             },
             mass,
             forces: MembraneForces::new(model),
-            wall: model.wall.as_ref().map(|w| WallForces::new(w, &model.start)),
+            wall: model
+                .wall
+                .as_ref()
+                .map(|w| WallForces::new(w, &model.start, settings.wall_tangent)),
             extra: model
                 .wall_contact
                 .iter()
@@ -332,7 +339,8 @@ impl<'m> Explicit<'m> {
     }
 
     /// Stable-step eigenvalue bounds at positions `x` with volume `volume` and gradient
-    /// `grad_v`; the wall's from the tangents of the last evaluation (which was at `x`).
+    /// `grad_v`; the wall's from the tangents of its last refresh (`WallForces::refresh`
+    /// at `x` before this call, or the first evaluation).
     pub fn limits(&self, x: &[[f64; 3]], volume: f64, grad_v: &[[f64; 3]]) -> Limits {
         let membrane = element_bounds(self.model, x, &self.mass.element)
             .into_iter()
@@ -542,6 +550,14 @@ impl<'m> Explicit<'m> {
                 break;
             }
             if volume >= next_recompute {
+                if let (Some(forces), Some(w)) = (&mut self.wall, &model.wall) {
+                    if forces.refresh(w, &x).is_err() {
+                        curve.failure = Some(Failure::NonFinite {
+                            volume_ml: model.v0_ml + mm3_to_ml(volume - model.v_start),
+                        });
+                        break;
+                    }
+                }
                 let limits = self.limits(&x, volume, &gv);
                 dt = limits.step(s.courant);
                 record.note(&limits, dt);
