@@ -13,8 +13,10 @@ use crate::vec3::{cross, dot};
 use nalgebra::SMatrix;
 
 /// (I, J) of the slots of c = (C11, C22, C33, C23, C13, C12).
-pub(super) const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
+const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
 
+/// Local Newton steps allowed in [`Hex8::relax_alpha`] (quadratic convergence needs ~4).
+const RELAX_ITERATIONS: usize = 25;
 
 impl Hex8 {
     /// Generalised nodes in use: the 8 nodes, plus the 3 modes if they are on.
@@ -27,7 +29,7 @@ impl Hex8 {
     }
 
     /// Columns f_I of F at Gauss point g, and c; errors if det F <= 0.
-    pub(super) fn kinematics(
+    fn kinematics(
         &self,
         g: usize,
         x: &[[f64; 3]; NODES],
@@ -60,7 +62,7 @@ impl Hex8 {
         Ok((f, c))
     }
 
-    pub(super) fn material(&self, g: usize, c: [f64; 6], theta: f64, law: &WallMaterial) -> Result<WallEval<7>, HexError> {
+    fn material(&self, g: usize, c: [f64; 6], theta: f64, law: &WallMaterial) -> Result<WallEval<7>, HexError> {
         let wrap = |source| HexError::Material {
             element: self.element,
             gauss: g,
@@ -414,6 +416,40 @@ impl Hex8 {
         }
         std::array::from_fn(|i| {
             alpha[i] - out.alpha_residual[i] - (0..24).map(|p| out.alpha_coupling[i][p] * dx[p]).sum::<f64>()
+        })
+    }
+
+    /// Local Newton on r_α(x, α) = 0 at fixed x, until a step is below `tol` × V^(1/3)
+    /// (α is a displacement); returns the number of steps. No-op without modes.
+    pub fn relax_alpha(
+        &self,
+        x: &[[f64; 3]; NODES],
+        alpha: &mut [f64; ALPHA],
+        law: &WallMaterial,
+        tol: f64,
+    ) -> Result<usize, HexError> {
+        if !self.formulation.incompatible_modes {
+            return Ok(0);
+        }
+        let limit = tol * self.volume.cbrt();
+        let mut full = HexFull::default();
+        let mut step = f64::INFINITY;
+        for it in 1..=RELAX_ITERATIONS {
+            self.energy_grad_hess_full(x, alpha, law, &mut full)?;
+            let sol = self.solve_modes(&full)?;
+            step = 0.0;
+            for i in 0..ALPHA {
+                alpha[i] -= sol[(i, 0)];
+                step = step.max(sol[(i, 0)].abs());
+            }
+            if step <= limit {
+                return Ok(it);
+            }
+        }
+        Err(HexError::ModesNotConverged {
+            element: self.element,
+            iterations: RELAX_ITERATIONS,
+            step,
         })
     }
 

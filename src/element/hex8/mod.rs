@@ -73,7 +73,6 @@
 mod frozen;
 mod kernel;
 mod reference;
-mod relax;
 mod volume;
 
 #[cfg(test)]

@@ -456,31 +456,3 @@ fn frozen_condensation_tracks_the_modes_along_a_path() {
     }
     assert!(errors[1] < 0.6 * errors[0] && errors[0] < 1e-3, "{errors:?}");
 }
-
-#[test]
-fn mode_block_is_the_full_kernels_alpha_rows() {
-    // The same sums, in another order: equal to rounding (1e-13 of the largest entry),
-    // for every law, with and without mean dilatation (which has no αα terms).
-    let reference = reference();
-    let x = deformed(&reference);
-    for law in laws() {
-        for mean_dilatation in [true, false] {
-            let formulation = Formulation {
-                incompatible_modes: true,
-                mean_dilatation,
-            };
-            let hex = Hex8::with_formulation(0, [0, 1, 2, 3, 4, 5, 6, 7], &reference, formulation).unwrap();
-            let mut full = HexFull::default();
-            hex.energy_grad_hess_full(&x, &alpha0(), &law, &mut full).unwrap();
-            let (r, k) = hex.mode_residual_and_block(&x, &alpha0(), &law).unwrap();
-            let (rs, ks) = (max_abs(&full.grad), max_abs(full.hess.iter().flatten()));
-            for i in 0..ALPHA {
-                assert!((r[i] - full.grad[24 + i]).abs() <= 1e-13 * rs, "{formulation:?} r {i}");
-                for j in 0..ALPHA {
-                    let d = k[i][j] - full.hess[24 + i][24 + j];
-                    assert!(d.abs() <= 1e-13 * ks, "{formulation:?} K {i},{j}: {d:e}");
-                }
-            }
-        }
-    }
-}
