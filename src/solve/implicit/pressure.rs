@@ -75,6 +75,9 @@ impl Newton<'_> {
                 Some(step) => step,
                 None => {
                     while self.factor(shift).is_err() {
+                        if settings.trace {
+                            eprintln!("seat factorisation failed at shift {shift:.1e}");
+                        }
                         shift = (shift * 10.0).max(1e-6);
                         if shift > MAX_SHIFT {
                             return Err(IncrementError::NoConvergence);
