@@ -22,6 +22,7 @@
 //! matrices; along a path on frozen ones the end error halves when the steps halve).
 //! Without modes A = 0, K_αα⁻¹ = 0 and r* = r_x.
 
+use super::kernel::nodal_step;
 use super::{Hex8, HexError, HexFull, HexOut, WallMaterial, ALPHA, NODES};
 use nalgebra::SMatrix;
 
@@ -44,12 +45,7 @@ impl Default for FrozenModes {
 impl FrozenModes {
     /// α_p = α − A (x − x_last).
     pub fn predict(&self, alpha: &[f64; ALPHA], x_last: &[[f64; 3]; NODES], x: &[[f64; 3]; NODES]) -> [f64; ALPHA] {
-        let mut dx = [0.0; 24];
-        for a in 0..NODES {
-            for l in 0..3 {
-                dx[3 * a + l] = x[a][l] - x_last[a][l];
-            }
-        }
+        let dx = nodal_step(x_last, x);
         std::array::from_fn(|i| alpha[i] - (0..24).map(|p| self.coupling[i][p] * dx[p]).sum::<f64>())
     }
 }

@@ -408,12 +408,7 @@ impl Hex8 {
         x_last: &[[f64; 3]; NODES],
         x: &[[f64; 3]; NODES],
     ) -> [f64; ALPHA] {
-        let mut dx = [0.0; 24];
-        for a in 0..NODES {
-            for l in 0..3 {
-                dx[3 * a + l] = x[a][l] - x_last[a][l];
-            }
-        }
+        let dx = nodal_step(x_last, x);
         std::array::from_fn(|i| {
             alpha[i] - out.alpha_residual[i] - (0..24).map(|p| out.alpha_coupling[i][p] * dx[p]).sum::<f64>()
         })
@@ -498,6 +493,11 @@ impl Hex8 {
             ]
         }))
     }
+}
+
+/// x − x_last, node-major (24).
+pub(super) fn nodal_step(x_last: &[[f64; 3]; NODES], x: &[[f64; 3]; NODES]) -> [f64; 24] {
+    std::array::from_fn(|p| x[p / 3][p % 3] - x_last[p / 3][p % 3])
 }
 
 /// ∂θ/∂q_p: zero for the α unknowns.

@@ -391,13 +391,9 @@ fn reduced_force(hex: &Hex8, x: &[[f64; 3]; NODES], alpha: &[f64; ALPHA], law: &
     out.grad
 }
 
-#[test]
-fn frozen_condensation_force_is_second_order_in_the_step() {
-    // One step δx from a relaxed state with the matrices frozen there: α_p is the
-    // linearised α* (error O(δx²)), so r* = r_x − Aᵀ r_α is the reduced force to O(δx²)
-    // at least: a ten times smaller step, at least a hundred times smaller error. (It is
-    // O(δx³) here, 1.0e-8 → 1.0e-11: the matrices are exact at x0, and Π is stationary
-    // in α, so the error enters as (A(x1) − A(x0))ᵀ r_α.)
+/// The distorted Hencky element at its deformed state with relaxed modes, and the
+/// condensation frozen there.
+fn frozen_at_a_relaxed_state() -> (Hex8, WallMaterial, [[f64; 3]; NODES], [f64; ALPHA], super::FrozenModes) {
     let reference = reference();
     let x0 = deformed(&reference);
     let law = WallMaterial::new(WallLaw::Hencky, 1.0, 0.45).unwrap();
@@ -406,6 +402,17 @@ fn frozen_condensation_force_is_second_order_in_the_step() {
     hex.relax_alpha(&x0, &mut alpha0, &law, 1e-15).unwrap();
     let mut out = HexOut::default();
     let frozen = hex.energy_grad_hess_frozen(&x0, &alpha0, &law, &mut out).unwrap();
+    (hex, law, x0, alpha0, frozen)
+}
+
+#[test]
+fn frozen_condensation_force_is_second_order_in_the_step() {
+    // One step δx from a relaxed state with the matrices frozen there: α_p is the
+    // linearised α* (error O(δx²)), so r* = r_x − Aᵀ r_α is the reduced force to O(δx²)
+    // at least: a ten times smaller step, at least a hundred times smaller error. (It is
+    // O(δx³) here, 1.0e-8 → 1.0e-11: the matrices are exact at x0, and Π is stationary
+    // in α, so the error enters as (A(x1) − A(x0))ᵀ r_α.)
+    let (hex, law, x0, alpha0, frozen) = frozen_at_a_relaxed_state();
     let mut errors = Vec::new();
     for scale in [1e-3, 1e-4] {
         let x1: [[f64; 3]; NODES] =
@@ -426,14 +433,7 @@ fn frozen_condensation_tracks_the_modes_along_a_path() {
     // q = ‖I − K_αα,frozen⁻¹ K_αα‖ = O(D) < 1; so the error stays at O(D δ) = O(D²/N)
     // instead of accumulating, and halves when N doubles (measured 4.5e-4 → 2.2e-4 of
     // the force). An error that did not contract would grow with N.
-    let reference = reference();
-    let x0 = deformed(&reference);
-    let law = WallMaterial::new(WallLaw::Hencky, 1.0, 0.45).unwrap();
-    let hex = Hex8::new(0, [0, 1, 2, 3, 4, 5, 6, 7], &reference).unwrap();
-    let mut alpha0 = alpha0();
-    hex.relax_alpha(&x0, &mut alpha0, &law, 1e-15).unwrap();
-    let mut out = HexOut::default();
-    let frozen = hex.energy_grad_hess_frozen(&x0, &alpha0, &law, &mut out).unwrap();
+    let (hex, law, x0, alpha0, frozen) = frozen_at_a_relaxed_state();
     let path = |t: f64| -> [[f64; 3]; NODES] {
         std::array::from_fn(|a| std::array::from_fn(|i| x0[a][i] * (1.0 + 0.05 * t * ((a + 2 * i) as f64).cos())))
     };
