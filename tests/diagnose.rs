@@ -346,6 +346,39 @@ fn the_pipeline_names_a_planted_offset_and_nothing_on_clean_data() {
 }
 
 #[test]
+fn two_control_meshes_agree_on_the_smooth_free_balloon_and_the_gate_takes_the_larger() {
+    // A clean recording from a finer mesh (24 around, 4 mm) diagnosed on the coarse one
+    // with the discretisation control on. Both controls (r = 1.5 and 4/3) must solve and be
+    // reported; each hypothesis carries both λ and the gate's λ is their maximum. The free
+    // balloon converges smoothly (order 2.05 in pressure, notes/verification.md), so the
+    // two Richardson estimates describe one error: no disagreement note (the rule's
+    // thresholds, cosine 0.9 and length ratio 1.5, are the module's; measured here in the
+    // assertion message). And the verdict on clean data is none.
+    let problem = coarse(&[]);
+    let finer = coarse(&["balloon.n_around=24".into(), "balloon.element_length=4".into()]);
+    let rec = synthetic_observed(&model_curve(&finer), 50, 1.0, 0.2, 13, &ObservationSpec::default());
+    let options = DiagnoseOptions {
+        candidates: Some(vec!["v0".into(), "pressure_offset".into()]),
+        ..DiagnoseOptions::default()
+    };
+    let d = diagnose(&problem, &rec, &options).unwrap();
+    let ratios: Vec<f64> = d.discretisation_controls.iter().map(|c| c.ratio).collect();
+    assert_eq!(ratios, vec![1.5, 4.0 / 3.0], "{:?}", d.notes);
+    let [cosine, length] = d.discretisation_agreement.expect("two estimates");
+    assert!(
+        !d.notes.iter().any(|n| n.contains("disagree")),
+        "cosine {cosine}, length ratio {length}: {:?}",
+        d.notes
+    );
+    for h in &d.hypotheses {
+        assert_eq!(h.discretisation_lambdas.len(), 2, "{h:#?}");
+        let max = h.discretisation_lambdas.iter().copied().fold(0.0, f64::max);
+        assert_eq!(h.discretisation_lambda, max, "{h:#?}");
+    }
+    assert_eq!(d.verdict, "none", "{:#?}", d.hypotheses);
+}
+
+#[test]
 fn the_pipeline_names_planted_thick_cones() {
     // a = 0.5 (cones 1.35× as thick half-way down, the body unchanged), recorded on the
     // fit mesh: the cone exponent must be named first, and its refit's 95 % interval must

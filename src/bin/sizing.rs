@@ -140,7 +140,7 @@ enum Command {
         /// Family-wise false-alarm level.
         #[arg(long, default_value_t = sizing::diagnose::DEFAULT_ALPHA)]
         alpha: f64,
-        /// Skip the finer control mesh that estimates the fit mesh's discretisation
+        /// Skip the two finer control meshes that estimate the fit mesh's discretisation
         /// error (only right when the recording was simulated on this very mesh).
         #[arg(long)]
         no_mesh_control: bool,

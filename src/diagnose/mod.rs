@@ -14,12 +14,12 @@
 //!      LR that the fit mesh's own discretisation error e(V) alone would give the
 //!      candidate (the part of e/σ in the candidate's Jacobian column orthogonal to the
 //!      baseline's, over s²_c); e(V) = (y_h − y_c) r²/(r² − 1) from the baseline optimum
-//!      solved on the fit mesh h and on a finer control mesh c = h/r (r = 1.5, or 4/3 when
-//!      that mesh does not solve): the fit
-//!      mesh's error for second-order convergence (y_c's own error is 1/r² of it).
-//!      Without it a mesh coarser than the truth's names `v0` on clean data
-//!      (notes/diagnosis.md); a coarser control overestimated the error fourfold
-//!      (pre-asymptotic coarse meshes), so the control is finer;
+//!      solved on the fit mesh h and on two finer control meshes c = h/r, r = 1.5 and
+//!      4/3, and λ the larger of the two (`discretisation`: where the mesh is not in its
+//!      asymptotic range the two estimates differ, and the larger allowance keeps a mesh
+//!      error from being named). Without it a mesh coarser than the truth's names `v0`
+//!      on clean data (notes/diagnosis.md); a coarser control overestimated the error
+//!      fourfold (pre-asymptotic coarse meshes), so the controls are finer;
 //!    - the candidate's 95 % interval must exclude its null value;
 //!    - whether its refit leaves residuals consistent with the noise (`locate`).
 //! 4. Verdict: the best ΔAIC among candidates that pass both the gate and the interval
@@ -28,19 +28,19 @@
 //!    (the measurement that would separate them).
 
 pub mod candidates;
+pub mod discretisation;
 pub mod fit;
 pub mod locate;
 pub mod report;
 pub mod stats;
 
 use crate::inverse::compare::Noise;
-use crate::inverse::discretisation::{control_problem, CONTROL_RATIO, FALLBACK_RATIO};
 use crate::inverse::Recording;
 use crate::problem::Problem;
 use candidates::Candidate;
+use discretisation::{discretisation_bias, Bias, ControlReport};
 use fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam};
 use locate::{locate, Mismatch, Signal};
-use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -136,8 +136,11 @@ pub struct Hypothesis {
     pub intervals95: BTreeMap<String, [f64; 2]>,
     pub delta_aic: f64,
     pub lr_statistic: f64,
-    /// Noncentrality: the LR the fit mesh's discretisation error alone would give.
+    /// Noncentrality: the LR the fit mesh's discretisation error alone would give (the
+    /// larger of the controls', `discretisation`).
     pub discretisation_lambda: f64,
+    /// Each control's λ, in the order of `Diagnosis::discretisation_controls`.
+    pub discretisation_lambdas: Vec<f64>,
     pub p_value: f64,
     /// α/m: the Bonferroni level the p-value must beat.
     pub p_threshold: f64,
@@ -182,8 +185,13 @@ pub struct Diagnosis {
     pub candidates_tried: usize,
     pub noise_pressure_mmHg: f64,
     pub noise_diameter_mm: f64,
-    /// RMS of the estimated discretisation error over σ (pressure, diameter), if known.
+    /// RMS of the estimated discretisation error over σ (pressure, diameter), if known:
+    /// the larger of the controls'.
     pub discretisation_rms_sigma: Option<[f64; 2]>,
+    /// Each control mesh that solved: its ratio and RMS.
+    pub discretisation_controls: Vec<ControlReport>,
+    /// cos ∠(e₁, e₂) and |e₂|/|e₁| of the two controls' estimates (`discretisation`).
+    pub discretisation_agreement: Option<[f64; 2]>,
     pub recording: String,
     pub forward_solves: usize,
     pub wall_s: f64,
@@ -281,8 +289,10 @@ pub fn diagnose(
         .transpose()
     {
         Ok(b) => {
-            forward_solves += usize::from(matches!(b, Some(Some(_))));
-            b.flatten()
+            let b = b.flatten();
+            forward_solves += b.as_ref().map_or(0, Bias::solves);
+            notes.extend(b.as_ref().map_or_else(Vec::new, Bias::notes));
+            b
         }
         Err(e) => {
             notes.push(format!("no discretisation control: {e}"));
@@ -351,6 +361,7 @@ pub fn diagnose(
                 delta_aic: f64::NAN,
                 lr_statistic: f64::NAN,
                 discretisation_lambda: f64::NAN,
+                discretisation_lambdas: Vec::new(),
                 p_value: f64::NAN,
                 p_threshold: threshold,
                 significant: false,
@@ -417,88 +428,15 @@ pub fn diagnose(
         candidates_tried: chosen.len(),
         noise_pressure_mmHg: noise.pressure_mmhg,
         noise_diameter_mm: noise.diameter_mm,
-        discretisation_rms_sigma: bias.as_ref().map(|b| b.rms_sigma),
+        discretisation_rms_sigma: bias.as_ref().map(Bias::rms_sigma),
+        discretisation_controls: bias.as_ref().map_or_else(Vec::new, Bias::reports),
+        discretisation_agreement: bias.as_ref().and_then(Bias::agreement),
         recording: recording.source.clone(),
         forward_solves,
         wall_s: clock.elapsed().as_secs_f64(),
         notes,
         fits,
     })
-}
-
-/// The fit mesh's estimated discretisation error, weighted like the residuals.
-pub struct Bias {
-    pub weighted: DVector<f64>,
-    pub rms_sigma: [f64; 2],
-}
-
-fn discretisation_bias(
-    problem: &Problem,
-    recording: &Recording,
-    noise: Noise,
-    free: &[FreeParam],
-    theta: &[f64],
-    baseline: &Fit,
-) -> Result<Option<Bias>, FitError> {
-    // The slack start stalls on some meshes whatever the increments (notes/status.md):
-    // a second, milder refinement is the fallback.
-    let mut last_error = None;
-    let mut found = None;
-    for ratio in [CONTROL_RATIO, FALLBACK_RATIO] {
-        let Ok((control, _, _)) = control_problem(problem, ratio) else {
-            return Ok(None);
-        };
-        let mut fp = FitProblem {
-            problem: &control,
-            recording,
-            noise,
-            free: free.to_vec(),
-            forward_solves: 0,
-            warm: None,
-        };
-        match fp.predict(theta) {
-            Ok(fine) => {
-                found = Some((ratio, fine));
-                break;
-            }
-            Err(e) => last_error = Some(e),
-        }
-    }
-    let Some((ratio, fine)) = found else {
-        return Err(last_error.expect("a control was tried"));
-    };
-    let r2 = ratio * ratio;
-    let scale = r2 / (r2 - 1.0);
-    // Rows as the fit's residuals: signal by signal, over the samples that record it.
-    let mut rows = Vec::with_capacity(baseline.n);
-    for signal in signals_of(recording) {
-        for ((h, c), s) in baseline.predictions.iter().zip(&fine).zip(&recording.samples) {
-            if recorded(s, signal).is_some() {
-                rows.push(scale * (h.value(signal) - c.value(signal)) / signal.sigma(noise));
-            }
-        }
-    }
-    let n_p = recording.samples.len();
-    let rms = |r: &[f64]| (r.iter().map(|v| v * v).sum::<f64>() / r.len().max(1) as f64).sqrt();
-    Ok(Some(Bias {
-        rms_sigma: [rms(&rows[..n_p]), rms(&rows[n_p..])],
-        weighted: DVector::from_vec(rows),
-    }))
-}
-
-/// |P_full b|² − |P_base b|²: the χ² decrease that fitting the bias b alone would give
-/// when the columns after the first `k_base` are added (linearised at the refit).
-fn projected_gain(j: &DMatrix<f64>, k_base: usize, b: &DVector<f64>) -> f64 {
-    let explained = |cols: DMatrix<f64>| -> f64 {
-        let jtb = cols.transpose() * b;
-        (cols.transpose() * &cols)
-            .cholesky()
-            .map_or(0.0, |c| jtb.dot(&c.solve(&jtb)))
-    };
-    if j.nrows() != b.len() {
-        return 0.0;
-    }
-    (explained(j.clone()) - explained(j.columns(0, k_base).into_owned())).max(0.0)
 }
 
 fn judge(
@@ -511,9 +449,8 @@ fn judge(
 ) -> Hypothesis {
     let q = cparams.len();
     let lr = ((baseline.chi2 - fit.chi2) / fit.s2()).max(0.0);
-    let lambda = bias.map_or(0.0, |b| {
-        projected_gain(&fit.jacobian, baseline.params.len(), &b.weighted) / fit.s2()
-    });
+    let lambdas = bias.map_or_else(Vec::new, |b| b.lambdas(&fit.jacobian, baseline.params.len(), fit.s2()));
+    let lambda = lambdas.iter().copied().fold(0.0, f64::max);
     let p_value = stats::noncentral_chi2_sf(lr, q, lambda);
     // The candidate's own fitted values, each with its parameter's null and box.
     let own: Vec<(&fit::FittedValue, &candidates::CandidateParam)> = fit
@@ -539,6 +476,7 @@ fn judge(
         delta_aic: fit.aic() - baseline.aic(),
         lr_statistic: lr,
         discretisation_lambda: lambda,
+        discretisation_lambdas: lambdas,
         p_value,
         p_threshold: threshold,
         significant,

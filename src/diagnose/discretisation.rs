@@ -1,0 +1,306 @@
+//! The gate's allowance for the fit mesh's discretisation error, from two control meshes.
+//!
+//! At the baseline optimum θ̂ the model is solved on two control meshes c_i = h/r_i,
+//! r₁ = 1.5 and r₂ = 4/3, and each gives a Richardson estimate of the fit mesh's error at
+//! every recorded sample, weighted like the residuals:
+//!   e_i = (y_h − y_{c_i}) r_i²/(r_i² − 1) / σ.
+//! A candidate's likelihood ratio under that error alone (no noise) is its projected gain
+//!   λ_i = (|P_full e_i|² − |P_base e_i|²) / s²_c,
+//! P the projections on the refit's and on the baseline's Jacobian columns, and the gate
+//! tests the candidate's LR against the noncentral χ²_q(λ) with λ = max_i λ_i.
+//!
+//! Why two, and why the larger: in the asymptotic range both controls estimate the same
+//! vector (e₁ = e₂, so λ₁ = λ₂, and the second solve only confirms it). Where the
+//! convergence is not monotone they differ, and neither is the fit mesh's error. The folded
+//! balloon's unfolding on test 3 is such a case (notes/diagnosis.md, "Two controls"): the
+//! end pressure moves +0.15 mmHg from the fit mesh to the one refined by 1.25 and −0.46 to
+//! the one refined by 1.5; a single r = 1.5 control put the v0 candidate's λ at 0.33
+//! where the r = 1.25 truth's own mesh difference gives 10.9, and a clean recording was
+//! named `v0`. A diagnosis that names a mesh error as physics is worse than one that
+//! misses a small effect, so the gate takes the larger allowance; the two estimates'
+//! agreement (cosine and length ratio) is reported so that a user sees when the mesh is
+//! not in its asymptotic range.
+
+use super::fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam};
+use crate::inverse::compare::Noise;
+use crate::inverse::discretisation::{control_problem, CONTROL_RATIO, FALLBACK_RATIO};
+use crate::inverse::Recording;
+use crate::problem::Problem;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// The control meshes' refinement ratios, in the order they are reported.
+pub const CONTROL_RATIOS: [f64; 2] = [CONTROL_RATIO, FALLBACK_RATIO];
+/// Two estimates agree when the angle between them is below ~25° and their lengths are
+/// within a factor 1.5: then both describe the same error to within what one more
+/// refinement would tell (a Richardson estimate off by its next-order term).
+const AGREEING_COSINE: f64 = 0.9;
+const AGREEING_LENGTH_RATIO: f64 = 1.5;
+
+/// One control's estimate of the fit mesh's error, weighted like the residuals.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlEstimate {
+    pub ratio: f64,
+    pub weighted: DVector<f64>,
+    /// RMS over σ of the pressure rows and of the diameter rows.
+    pub rms_sigma: [f64; 2],
+}
+
+/// What the controls said, for diagnosis.json.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ControlReport {
+    pub ratio: f64,
+    pub rms_sigma: [f64; 2],
+}
+
+/// The fit mesh's estimated discretisation error: one estimate per control that solved,
+/// and the ratio and error of each that did not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bias {
+    pub estimates: Vec<ControlEstimate>,
+    pub failures: Vec<(f64, String)>,
+}
+
+impl Bias {
+    /// λ_i of every estimate for a refit whose Jacobian is `j` (the first `k_base`
+    /// columns the baseline's), with the refit's residual variance `s2`.
+    pub fn lambdas(&self, j: &DMatrix<f64>, k_base: usize, s2: f64) -> Vec<f64> {
+        self.estimates
+            .iter()
+            .map(|e| projected_gain(j, k_base, &e.weighted) / s2)
+            .collect()
+    }
+
+    /// The gate's λ: the largest of `lambdas` (0 without estimates).
+    pub fn lambda(&self, j: &DMatrix<f64>, k_base: usize, s2: f64) -> f64 {
+        self.lambdas(j, k_base, s2).into_iter().fold(0.0, f64::max)
+    }
+
+    /// Per signal, the larger RMS of the estimates.
+    pub fn rms_sigma(&self) -> [f64; 2] {
+        let max = |i: usize| self.estimates.iter().map(|e| e.rms_sigma[i]).fold(0.0, f64::max);
+        [max(0), max(1)]
+    }
+
+    pub fn reports(&self) -> Vec<ControlReport> {
+        self.estimates
+            .iter()
+            .map(|e| ControlReport {
+                ratio: e.ratio,
+                rms_sigma: e.rms_sigma,
+            })
+            .collect()
+    }
+
+    /// cos ∠(e₁, e₂) and |e₂|/|e₁| of the first two estimates (None with fewer, or with a
+    /// zero estimate).
+    pub fn agreement(&self) -> Option<[f64; 2]> {
+        let [a, b] = [self.estimates.first()?, self.estimates.get(1)?].map(|e| &e.weighted);
+        let (na, nb) = (a.norm(), b.norm());
+        (na > 0.0 && nb > 0.0).then(|| [a.dot(b) / (na * nb), nb / na])
+    }
+
+    /// The forward solves the controls took, failed ones included.
+    pub fn solves(&self) -> usize {
+        self.estimates.len() + self.failures.len()
+    }
+
+    /// Sentences for the report: a control that did not solve, or two estimates that
+    /// describe different errors.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes: Vec<String> = self
+            .failures
+            .iter()
+            .map(|(ratio, e)| {
+                format!("the control mesh refined by {ratio:.3} did not solve ({e}): the gate allows for the other control's estimate alone")
+            })
+            .collect();
+        notes.extend(self.disagreement_note());
+        notes
+    }
+
+    /// A sentence for the report when the two estimates describe different errors.
+    pub fn disagreement_note(&self) -> Option<String> {
+        let [cosine, length] = self.agreement()?;
+        let agree =
+            cosine >= AGREEING_COSINE && (1.0 / AGREEING_LENGTH_RATIO..=AGREEING_LENGTH_RATIO).contains(&length);
+        (!agree).then(|| {
+            format!(
+                "the two control meshes' estimates of the fit mesh's discretisation error disagree \
+                 (cosine {cosine:.2}, length ratio {length:.2}): the mesh is not in its asymptotic \
+                 range, and the gate allows for the larger of the two"
+            )
+        })
+    }
+}
+
+/// |P_full b|² − |P_base b|²: the χ² decrease that fitting the bias b alone would give
+/// when the columns after the first `k_base` are added (linearised at the refit).
+pub fn projected_gain(j: &DMatrix<f64>, k_base: usize, b: &DVector<f64>) -> f64 {
+    let explained = |cols: DMatrix<f64>| -> f64 {
+        let jtb = cols.transpose() * b;
+        (cols.transpose() * &cols)
+            .cholesky()
+            .map_or(0.0, |c| jtb.dot(&c.solve(&jtb)))
+    };
+    if j.nrows() != b.len() {
+        return 0.0;
+    }
+    (explained(j.clone()) - explained(j.columns(0, k_base).into_owned())).max(0.0)
+}
+
+/// Both controls at the baseline optimum θ, solved in parallel. Ok(None): no control
+/// mesh for this problem; an error only when neither control solves.
+pub fn discretisation_bias(
+    problem: &Problem,
+    recording: &Recording,
+    noise: Noise,
+    free: &[FreeParam],
+    theta: &[f64],
+    baseline: &Fit,
+) -> Result<Option<Bias>, FitError> {
+    let mut controls = Vec::with_capacity(CONTROL_RATIOS.len());
+    for ratio in CONTROL_RATIOS {
+        let Ok((control, _, _)) = control_problem(problem, ratio) else {
+            return Ok(None);
+        };
+        controls.push((ratio, control));
+    }
+    let solve = |control: &Problem| {
+        FitProblem {
+            problem: control,
+            recording,
+            noise,
+            free: free.to_vec(),
+            forward_solves: 0,
+            warm: None,
+        }
+        .predict(theta)
+    };
+    let (first, second) = rayon::join(|| solve(&controls[0].1), || solve(&controls[1].1));
+    let mut bias = Bias {
+        estimates: Vec::new(),
+        failures: Vec::new(),
+    };
+    let mut last_error = None;
+    for ((ratio, _), solved) in controls.iter().zip([first, second]) {
+        match solved {
+            Ok(fine) => bias.estimates.push(estimate(*ratio, recording, noise, baseline, &fine)),
+            Err(e) => {
+                bias.failures.push((*ratio, e.to_string()));
+                last_error = Some(e);
+            }
+        }
+    }
+    match last_error {
+        Some(e) if bias.estimates.is_empty() => Err(e),
+        _ => Ok(Some(bias)),
+    }
+}
+
+/// e = (y_h − y_c) r²/(r² − 1)/σ, rows as the fit's residuals: signal by signal, over the
+/// samples that record it.
+fn estimate(
+    ratio: f64,
+    recording: &Recording,
+    noise: Noise,
+    baseline: &Fit,
+    fine: &[super::fit::Prediction],
+) -> ControlEstimate {
+    let r2 = ratio * ratio;
+    let scale = r2 / (r2 - 1.0);
+    let mut rows = Vec::with_capacity(baseline.n);
+    for signal in signals_of(recording) {
+        for ((h, c), s) in baseline.predictions.iter().zip(fine).zip(&recording.samples) {
+            if recorded(s, signal).is_some() {
+                rows.push(scale * (h.value(signal) - c.value(signal)) / signal.sigma(noise));
+            }
+        }
+    }
+    let n_p = recording.samples.len().min(rows.len());
+    let rms = |r: &[f64]| (r.iter().map(|v| v * v).sum::<f64>() / r.len().max(1) as f64).sqrt();
+    ControlEstimate {
+        ratio,
+        rms_sigma: [rms(&rows[..n_p]), rms(&rows[n_p..])],
+        weighted: DVector::from_vec(rows),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn estimate_of(ratio: f64, v: &[f64]) -> ControlEstimate {
+        ControlEstimate {
+            ratio,
+            weighted: DVector::from_row_slice(v),
+            rms_sigma: [0.0, 0.0],
+        }
+    }
+
+    /// Baseline column (1, 1, 1, 1), candidate column (1, −1, 1, −1): an error along the
+    /// baseline's column is absorbed by the baseline (gain 0); one along the candidate's
+    /// column of length 2 gives gain |e|² = 4.
+    fn jacobian() -> DMatrix<f64> {
+        DMatrix::from_row_slice(4, 2, &[1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0, -1.0])
+    }
+
+    #[test]
+    fn gate_takes_the_larger_of_two_disagreeing_estimates() {
+        let bias = Bias {
+            estimates: vec![
+                estimate_of(1.5, &[0.5, 0.5, 0.5, 0.5]),
+                estimate_of(4.0 / 3.0, &[1.0, -1.0, 1.0, -1.0]),
+            ],
+            failures: Vec::new(),
+        };
+        let s2 = 2.0;
+        let lambdas = bias.lambdas(&jacobian(), 1, s2);
+        assert!(lambdas[0].abs() < 1e-12, "baseline-shaped error: {lambdas:?}");
+        assert!(
+            (lambdas[1] - 4.0 / s2).abs() < 1e-12,
+            "candidate-shaped error: {lambdas:?}"
+        );
+        assert_eq!(bias.lambda(&jacobian(), 1, s2), lambdas[1]);
+        // Orthogonal estimates: cosine 0, and the report says so.
+        let [cosine, length] = bias.agreement().unwrap();
+        assert!(cosine.abs() < 1e-12 && (length - 2.0).abs() < 1e-12);
+        assert!(bias.disagreement_note().unwrap().contains("disagree"));
+    }
+
+    #[test]
+    fn agreeing_estimates_give_one_lambda_and_no_note() {
+        // The asymptotic range: the second control's estimate is the first's to 5 %.
+        let e = [0.3, -0.7, 0.2, 0.4];
+        let bias = Bias {
+            estimates: vec![estimate_of(1.5, &e), estimate_of(4.0 / 3.0, &e.map(|v| 1.05 * v))],
+            failures: Vec::new(),
+        };
+        let l = bias.lambdas(&jacobian(), 1, 1.0);
+        assert!((l[1] / l[0] - 1.05f64.powi(2)).abs() < 1e-12, "{l:?}");
+        assert!(bias.notes().is_empty());
+        // One estimate alone (the other control failed): its λ, nothing to compare, and
+        // the failure named with its ratio.
+        let single = Bias {
+            estimates: vec![estimate_of(1.5, &e)],
+            failures: vec![(4.0 / 3.0, "no convergence".into())],
+        };
+        assert_eq!(single.lambda(&jacobian(), 1, 1.0), l[0]);
+        assert_eq!(single.agreement(), None);
+        assert_eq!(single.solves(), 2);
+        let notes = single.notes();
+        assert!(
+            notes.len() == 1 && notes[0].contains("1.333") && notes[0].contains("no convergence"),
+            "{notes:?}"
+        );
+    }
+
+    #[test]
+    fn projected_gain_is_what_the_added_columns_explain() {
+        // The bias along the candidate column alone: fully explained by the refit.
+        let b = DVector::from_row_slice(&[1.0, -1.0, 1.0, -1.0]);
+        assert!((projected_gain(&jacobian(), 1, &b) - 4.0).abs() < 1e-12);
+        // A Jacobian of the wrong height explains nothing (no panic).
+        assert_eq!(projected_gain(&DMatrix::zeros(3, 2), 1, &b), 0.0);
+    }
+}
