@@ -12,11 +12,11 @@
 //! Why two, and why the larger: in the asymptotic range both controls estimate the same
 //! vector (e₁ = e₂, so λ₁ = λ₂, and the second solve only confirms it). Where the
 //! convergence is not monotone they differ, and neither is the fit mesh's error. The folded
-//! balloon's unfolding on test 3 is such a case (notes/diagnosis.md, "Two controls"): the
-//! end pressure moves +0.15 mmHg from the fit mesh to the one refined by 1.25 and −0.46 to
-//! the one refined by 1.5; a single r = 1.5 control put the v0 candidate's λ at 0.33
-//! where the r = 1.25 truth's own mesh difference gives 10.9, and a clean recording was
-//! named `v0`. A diagnosis that names a mesh error as physics is worse than one that
+//! balloon on test 3 is such a case (notes/diagnosis.md, "Two controls"): its seated volume
+//! scatters by ±0.13 ml with the element length, the end pressure moves +0.15 mmHg from
+//! the fit mesh to the one refined by 1.25 and −0.46 to the one refined by 1.5, and a
+//! single r = 1.5 control allowed the v0 candidate 0.33 σ² of χ² where the r = 1.25
+//! truth's own mesh difference gives 10.9 σ²: a clean recording was named `v0`. A diagnosis that names a mesh error as physics is worse than one that
 //! misses a small effect, so the gate takes the larger allowance; the two estimates'
 //! agreement (cosine and length ratio) is reported so that a user sees when the mesh is
 //! not in its asymptotic range.
