@@ -351,9 +351,9 @@ fn two_control_meshes_agree_on_the_smooth_free_balloon_and_the_gate_takes_the_la
     // with the discretisation control on. Both controls (r = 1.5 and 4/3) must solve and be
     // reported; each hypothesis carries both λ and the gate's λ is their maximum. The free
     // balloon converges smoothly (order 2.05 in pressure, notes/verification.md), so the
-    // two Richardson estimates describe one error: no disagreement note (the rule's
-    // thresholds, cosine 0.9 and length ratio 1.5, are the module's; measured here in the
-    // assertion message). And the verdict on clean data is none.
+    // two Richardson estimates describe one error: no disagreement note (the module's
+    // thresholds are cosine 0.9 and length ratio 1.5; measured here: cosine 0.989, length
+    // ratio 1.009). And the verdict on clean data is none.
     let problem = coarse(&[]);
     let finer = coarse(&["balloon.n_around=24".into(), "balloon.element_length=4".into()]);
     let rec = synthetic_observed(&model_curve(&finer), 50, 1.0, 0.2, 13, &ObservationSpec::default());
