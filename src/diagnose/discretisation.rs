@@ -21,12 +21,13 @@
 //! agreement (cosine and length ratio) is reported so that a user sees when the mesh is
 //! not in its asymptotic range.
 
-use super::fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam};
+use super::fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam, Prediction};
 use crate::inverse::compare::Noise;
 use crate::inverse::discretisation::{control_problem, CONTROL_RATIO, FALLBACK_RATIO};
 use crate::inverse::Recording;
 use crate::problem::Problem;
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The control meshes' refinement ratios, in the order they are reported.
@@ -73,7 +74,7 @@ impl Bias {
 
     /// The gate's λ: the largest of `lambdas` (0 without estimates).
     pub fn lambda(&self, j: &DMatrix<f64>, k_base: usize, s2: f64) -> f64 {
-        self.lambdas(j, k_base, s2).into_iter().fold(0.0, f64::max)
+        largest(&self.lambdas(j, k_base, s2))
     }
 
     /// Per signal, the larger RMS of the estimates.
@@ -120,7 +121,7 @@ impl Bias {
     }
 
     /// A sentence for the report when the two estimates describe different errors.
-    pub fn disagreement_note(&self) -> Option<String> {
+    fn disagreement_note(&self) -> Option<String> {
         let [cosine, length] = self.agreement()?;
         let agree =
             cosine >= AGREEING_COSINE && (1.0 / AGREEING_LENGTH_RATIO..=AGREEING_LENGTH_RATIO).contains(&length);
@@ -132,6 +133,11 @@ impl Bias {
             )
         })
     }
+}
+
+/// The gate's λ of the controls' λ_i: the largest (0 without any).
+pub fn largest(lambdas: &[f64]) -> f64 {
+    lambdas.iter().copied().fold(0.0, f64::max)
 }
 
 /// |P_full b|² − |P_base b|²: the χ² decrease that fitting the bias b alone would give
@@ -149,7 +155,7 @@ pub fn projected_gain(j: &DMatrix<f64>, k_base: usize, b: &DVector<f64>) -> f64 
     (explained(j.clone()) - explained(j.columns(0, k_base).into_owned())).max(0.0)
 }
 
-/// Both controls at the baseline optimum θ, solved in parallel. Ok(None): no control
+/// The controls at the baseline optimum θ, solved in parallel. Ok(None): no control
 /// mesh for this problem; an error only when neither control solves.
 pub fn discretisation_bias(
     problem: &Problem,
@@ -166,28 +172,30 @@ pub fn discretisation_bias(
         };
         controls.push((ratio, control));
     }
-    let solve = |control: &Problem| {
-        FitProblem {
-            problem: control,
-            recording,
-            noise,
-            free: free.to_vec(),
-            forward_solves: 0,
-            warm: None,
-        }
-        .predict(theta)
-    };
-    let (first, second) = rayon::join(|| solve(&controls[0].1), || solve(&controls[1].1));
+    let solved: Vec<(f64, Result<Vec<Prediction>, FitError>)> = controls
+        .par_iter()
+        .map(|(ratio, control)| {
+            let mut fp = FitProblem {
+                problem: control,
+                recording,
+                noise,
+                free: free.to_vec(),
+                forward_solves: 0,
+                warm: None,
+            };
+            (*ratio, fp.predict(theta))
+        })
+        .collect();
     let mut bias = Bias {
         estimates: Vec::new(),
         failures: Vec::new(),
     };
     let mut last_error = None;
-    for ((ratio, _), solved) in controls.iter().zip([first, second]) {
-        match solved {
-            Ok(fine) => bias.estimates.push(estimate(*ratio, recording, noise, baseline, &fine)),
+    for (ratio, result) in solved {
+        match result {
+            Ok(fine) => bias.estimates.push(estimate(ratio, recording, noise, baseline, &fine)),
             Err(e) => {
-                bias.failures.push((*ratio, e.to_string()));
+                bias.failures.push((ratio, e.to_string()));
                 last_error = Some(e);
             }
         }
@@ -200,13 +208,7 @@ pub fn discretisation_bias(
 
 /// e = (y_h − y_c) r²/(r² − 1)/σ, rows as the fit's residuals: signal by signal, over the
 /// samples that record it.
-fn estimate(
-    ratio: f64,
-    recording: &Recording,
-    noise: Noise,
-    baseline: &Fit,
-    fine: &[super::fit::Prediction],
-) -> ControlEstimate {
+fn estimate(ratio: f64, recording: &Recording, noise: Noise, baseline: &Fit, fine: &[Prediction]) -> ControlEstimate {
     let r2 = ratio * ratio;
     let scale = r2 / (r2 - 1.0);
     let mut rows = Vec::with_capacity(baseline.n);

@@ -450,7 +450,7 @@ fn judge(
     let q = cparams.len();
     let lr = ((baseline.chi2 - fit.chi2) / fit.s2()).max(0.0);
     let lambdas = bias.map_or_else(Vec::new, |b| b.lambdas(&fit.jacobian, baseline.params.len(), fit.s2()));
-    let lambda = lambdas.iter().copied().fold(0.0, f64::max);
+    let lambda = discretisation::largest(&lambdas);
     let p_value = stats::noncentral_chi2_sf(lr, q, lambda);
     // The candidate's own fitted values, each with its parameter's null and box.
     let own: Vec<(&fit::FittedValue, &candidates::CandidateParam)> = fit

@@ -293,7 +293,7 @@ fn volume(c: &V6) -> Result<Volume, WallError> {
 
 impl WallMaterial {
     /// W, ∂W/∂c, ∂²W/∂c² by the closed forms of the module doc; with `hessian` false the
-    /// dear Hessian loops (Hencky's, the volumetric term's) are skipped and `hess` is not
+    /// costly Hessian loops (Hencky's, the volumetric term's) are skipped and `hess` is not
     /// to be read (the explicit solver's gradient-only path, `energy_grad`).
     pub(super) fn closed_form(&self, c: [f64; 6], hessian: bool) -> Result<WallEval<6>, WallError> {
         let vol = volume(&c)?;
