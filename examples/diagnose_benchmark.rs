@@ -42,9 +42,13 @@
 //! The magnitudes are the tube's above; against this tube's E h/R² = 0.0034 MPa/mm the
 //! supports are 15 % and 30 %. Each diagnosis is `sizing diagnose
 //! problems/ptsx405_tube28_coarse.toml --recording REC`.
+//!
+//! Each planted row also gives its size over the diagnosis's detectable size for that
+//! effect (`Hypothesis::detectable_size`, 80 % power): below 1 a miss is what the data
+//! allow, not a wrong verdict.
 
 use sizing::diagnose::report::write_diagnosis;
-use sizing::diagnose::{diagnose, DiagnoseOptions};
+use sizing::diagnose::{candidates, diagnose, DiagnoseOptions, Diagnosis};
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
 use sizing::inverse::synthetic::{synthetic_observed, synthetic_views};
@@ -308,8 +312,9 @@ fn main() {
         write_diagnosis(&dir.join("out").join(&name), &d).expect("write diagnosis");
         let best = d.hypotheses.first().map_or("-".to_string(), |h| h.effect.clone());
         let verdict_h = d.hypotheses.iter().find(|h| h.effect == d.verdict);
+        let visible = planted_over_detectable(&problem, effect, sets, &d);
         eprintln!(
-            "{name}: truth {effect:<17} verdict {:<17} (equivalent {:?}) best ΔAIC {:<17} baseline Err_p {:.2} → {:.2} mmHg, {} solves, {:.0} s",
+            "{name}: truth {effect:<17} verdict {:<17} (equivalent {:?}) best ΔAIC {:<17} planted/detectable {visible} baseline Err_p {:.2} → {:.2} mmHg, {} solves, {:.0} s",
             d.verdict,
             d.equivalent,
             best,
@@ -320,7 +325,7 @@ fn main() {
         );
         *confusion.entry((effect.clone(), d.verdict.clone())).or_default() += 1;
         rows.push(format!(
-            "| {name} | {effect} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.1} |",
+            "| {name} | {effect} | {visible} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.1} |",
             d.verdict,
             if d.equivalent.is_empty() {
                 "-".into()
@@ -383,11 +388,38 @@ fn main() {
         table.push_str(&format!("| {e} | {} |\n", cells.join(" | ")));
     }
     let report = format!(
-        "Fit mesh {:?}, truth mesh {:?}\n\n{table}\n| recording | truth | verdict | equivalent | Err_p before | Err_p after | Err_d before | Err_d after | ΔAIC |\n|---|---|---|---|---|---|---|---|---|\n{}\n",
+        "Fit mesh {:?}, truth mesh {:?}\n\n{table}\n| recording | truth | planted / detectable | verdict | equivalent | Err_p before | Err_p after | Err_d before | Err_d after | ΔAIC |\n|---|---|---|---|---|---|---|---|---|---|\n{}\n",
         fit_mesh,
         truth_mesh,
         rows.join("\n")
     );
     std::fs::write(dir.join("confusion.md"), &report).expect("write table");
     println!("{report}");
+}
+
+/// The planted size over the diagnosis's detectable size for the truth's own candidate,
+/// per planted parameter that has a null ("-" for a clean recording or a location).
+fn planted_over_detectable(problem: &Problem, effect: &str, sets: &[String], d: &Diagnosis) -> String {
+    let (Some(h), Some(c)) = (
+        d.hypotheses.iter().find(|h| h.effect == effect),
+        candidates::all().into_iter().find(|c| c.id() == effect),
+    ) else {
+        return "-".into();
+    };
+    let params = c.params(problem);
+    let ratios: Vec<String> = sets
+        .iter()
+        .filter_map(|s| {
+            let (path, value) = s.split_once('=')?;
+            let value: f64 = value.parse().ok()?;
+            let null = params.iter().find(|p| p.path == path)?.null;
+            let size = h.detectable_size.get(path)?;
+            Some(format!("{:.2}", (value - null).abs() / size))
+        })
+        .collect();
+    if ratios.is_empty() {
+        "-".into()
+    } else {
+        ratios.join(", ")
+    }
 }

@@ -345,6 +345,60 @@ fn the_pipeline_names_a_planted_offset_and_nothing_on_clean_data() {
     assert!(h["effect"].is_string() && h["params"].is_object() && h["delta_aic"].is_number());
 }
 
+/// Source: `diagnose::detectability` (what a recording can see). Goal: the reported
+/// detectable size is the size the gate names. Set-up: the offset test's clean recording
+/// (seed 12) gives the pressure offset's δ*; offsets of 2 δ* and δ*/4 are planted with
+/// other seeds. Expected: δ* is at least the size that 50 pressure rows alone would need
+/// (the baseline can only absorb part of an offset, so it cannot be smaller); at 2 δ* the
+/// noncentrality is 4 μ*, √(4μ*) − √c ≈ 4.5 standard deviations beyond the gate, named
+/// with probability > 0.9999; at δ*/4 it is μ*/16 and the gate passes with probability
+/// ≈ 0.04 (q = 1: P((Z + √μ)² > c)), so the fixed seed names nothing there.
+#[test]
+fn an_offset_at_twice_its_detectable_size_is_named_and_at_a_quarter_is_not() {
+    use sizing::diagnose::detectability::{critical_lr, noncentrality_for_power, DETECTION_POWER};
+    let problem = coarse(&[]);
+    let options = DiagnoseOptions {
+        discretisation_control: false,
+        ..DiagnoseOptions::default()
+    };
+    let path = "observation.pressure_offset_mmhg";
+    let clean = diagnose(&problem, &planted(&[], ObservationSpec::default(), 12), &options).unwrap();
+    let h = clean.hypotheses.iter().find(|h| h.effect == "pressure_offset").unwrap();
+    let size = h.detectable_size[path];
+    let fit = h.fit.as_ref().unwrap();
+    let s2 = fit.chi2 / (fit.n_residuals - fit.params.len()) as f64;
+    let c = critical_lr(1, h.discretisation_lambda, h.p_threshold);
+    let mu = noncentrality_for_power(1, c, DETECTION_POWER);
+    let pressure_rows = 50.0 / clean.noise_pressure_mmHg.powi(2);
+    let floor = (s2 * mu / pressure_rows).sqrt();
+    eprintln!("pressure offset: δ* {size:.4} mmHg, floor of the pressure rows alone {floor:.4}");
+    assert!(
+        size.is_finite() && size >= floor * (1.0 - 1e-9),
+        "δ* {size} below the floor {floor}"
+    );
+    assert!(
+        size < 3.0,
+        "an offset is a direction the thickness barely absorbs: δ* {size} mmHg"
+    );
+    let at = |factor: f64, seed: u64| {
+        let obs = ObservationSpec {
+            pressure_offset_mmhg: factor * size,
+            ..ObservationSpec::default()
+        };
+        diagnose(&problem, &planted(&[], obs, seed), &options).unwrap()
+    };
+    let large = at(2.0, 21);
+    assert_eq!(
+        large.verdict,
+        "pressure_offset",
+        "2 δ* = {}: {:#?}",
+        2.0 * size,
+        large.hypotheses
+    );
+    let small = at(0.25, 22);
+    assert_eq!(small.verdict, "none", "δ*/4 = {}: {:#?}", 0.25 * size, small.hypotheses);
+}
+
 #[test]
 fn two_control_meshes_agree_on_the_smooth_free_balloon_and_the_gate_takes_the_larger() {
     // A clean recording from a finer mesh (24 around, 4 mm) diagnosed on the coarse one

@@ -28,6 +28,7 @@
 //!    (the measurement that would separate them).
 
 pub mod candidates;
+pub mod detectability;
 pub mod discretisation;
 pub mod fit;
 pub mod locate;
@@ -153,6 +154,10 @@ pub struct Hypothesis {
     /// The refit's residuals are consistent with the noise.
     pub removes_mismatch: bool,
     pub passes: bool,
+    /// Per candidate parameter with a null value: the distance from the null at which
+    /// the gate would name this effect with 80 % probability (`detectability`; linearised
+    /// at the refit, in the parameter's unit; null in JSON when the baseline absorbs it).
+    pub detectable_size: BTreeMap<String, f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fit: Option<FitSummary>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -369,6 +374,7 @@ pub fn diagnose(
                 physical: false,
                 removes_mismatch: false,
                 passes: false,
+                detectable_size: BTreeMap::new(),
                 fit: None,
                 error: Some(e.to_string()),
             },
@@ -463,6 +469,18 @@ fn judge(
         !p.at_bound && (c.null.is_nan() || p.lower95 > c.null || p.upper95 < c.null)
     });
     let physical = own.iter().all(|(p, c)| candidate.physical(c, p.value));
+    let k_base = baseline.params.len();
+    let detectable_size = fit
+        .params
+        .iter()
+        .enumerate()
+        .filter_map(|(col, p)| cparams.iter().find(|c| c.path == p.path).map(|c| (col, c)))
+        .filter(|(_, c)| c.null.is_finite())
+        .map(|(col, c)| {
+            let size = detectability::detectable_size(&fit.jacobian, k_base, col, q, lambda, threshold, fit.s2());
+            (c.path.clone(), size)
+        })
+        .collect();
     let summary = FitSummary::new(fit);
     let significant = p_value < threshold;
     Hypothesis {
@@ -484,6 +502,7 @@ fn judge(
         physical,
         removes_mismatch: !summary.mismatch.present,
         passes: significant && away && physical,
+        detectable_size,
         fit: Some(summary),
         error: None,
     }

@@ -73,9 +73,9 @@ pub fn markdown(d: &Diagnosis) -> String {
     );
     let _ = writeln!(
         s,
-        "| effect | parameters (95 % interval) | ΔAIC | LR | p | passes | residuals then noise-like | Err_p mmHg | Err_d mm |"
+        "| effect | parameters (95 % interval) | ΔAIC | LR | p | passes | residuals then noise-like | Err_p mmHg | Err_d mm | named at 80 % from |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     for h in &d.hypotheses {
         let params: Vec<String> = h
             .params
@@ -91,7 +91,7 @@ pub fn markdown(d: &Diagnosis) -> String {
             .map_or((f64::NAN, f64::NAN), |f| (f.err_p_mmHg, f.err_d_mm));
         let _ = writeln!(
             s,
-            "| {} | {} | {:.2} | {:.2} | {:.2e} | {} | {} | {:.3} | {:.3} |",
+            "| {} | {} | {:.2} | {:.2} | {:.2e} | {} | {} | {:.3} | {:.3} | {} |",
             h.effect,
             h.error
                 .as_deref()
@@ -102,9 +102,14 @@ pub fn markdown(d: &Diagnosis) -> String {
             if h.passes { "yes" } else { "no" },
             if h.removes_mismatch { "yes" } else { "no" },
             ep,
-            ed
+            ed,
+            detectable_sizes(h)
         );
     }
+    let _ = writeln!(
+        s,
+        "\n\"Named at 80 % from\": how far from its null each effect would have to be for this recording to name it four times in five (linearised at the refit, noise and mesh allowance as above); a smaller effect would pass unseen, and \"none\" does not rule it out."
+    );
     if !d.separation.is_empty() {
         let _ = writeln!(s, "\nTo separate the equivalent explanations:\n");
         for sep in &d.separation {
@@ -200,4 +205,25 @@ pub fn residual_svg(d: &Diagnosis) -> String {
     }
     s.push_str("</svg>\n");
     s
+}
+
+/// A hypothesis's detectable sizes, `path ±size` each ("absorbed" when the baseline
+/// takes the whole effect).
+fn detectable_sizes(h: &super::Hypothesis) -> String {
+    let parts: Vec<String> = h
+        .detectable_size
+        .iter()
+        .map(|(k, v)| {
+            if v.is_finite() {
+                format!("{k} ±{v:.3e}")
+            } else {
+                format!("{k}: absorbed by the baseline")
+            }
+        })
+        .collect();
+    if parts.is_empty() {
+        "–".into()
+    } else {
+        parts.join("; ")
+    }
 }
