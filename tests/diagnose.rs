@@ -508,3 +508,103 @@ fn the_cli_names_a_missing_recording_and_exits_1() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("nowhere.csv"), "{err}");
 }
+
+/// Source: `diagnose::plan` against a closed form. Goal: the planned detectable size of a
+/// transducer offset is the one the free balloon's physics gives. Set-up: the coarse free
+/// balloon with 39 increments and 40 samples, so that every sample is a solved volume
+/// (between solved volumes the parameter sensitivities are interpolated linearly,
+/// compare.rs, and ∂p/∂H is then not p/H: at 70.10 ml, 0.35 ml into a 2.3 ml increment,
+/// H ∂p/∂H is 6.1 mmHg where p is 1.3), σ_p 1.5 mmHg, σ_d 0.3 mm, control off. With a
+/// uniform thickness H the membrane's forces scale with H and the shape at a given volume
+/// does not, so ∂p/∂H = p(V)/H and ∂d/∂H = 0 (measured on this mesh: |H ∂d/∂H| < 1e-10
+/// mm); an offset's column is 1/σ_p on the pressure rows. What the baseline cannot absorb
+/// is then g = (n − (Σp)²/Σp²)/σ_p² over the noiseless recording's pressures, and
+/// δ* = √(μ*/g) with μ* from the gate's level α/m. Expected: equal to 1e-6 relative (the
+/// sensitivities come from the KKT factor, exact to the solver's tolerance).
+#[test]
+fn a_planned_offset_size_matches_the_closed_form_of_a_uniform_membrane() {
+    use sizing::diagnose::detectability::{critical_lr, noncentrality_for_power, DETECTION_POWER};
+    use sizing::diagnose::plan::{noiseless_recording, plan, PlanOptions};
+    let problem = coarse(&["inflation.increments=39".into()]);
+    let options = PlanOptions {
+        samples: 40,
+        noise: Noise {
+            pressure_mmhg: 1.5,
+            diameter_mm: 0.3,
+        },
+        views: false,
+        alpha: 0.05,
+        candidates: None,
+        discretisation_control: false,
+    };
+    let planned = plan(&problem, &options).unwrap();
+    let size = planned
+        .effects
+        .iter()
+        .find(|e| e.effect == "pressure_offset")
+        .unwrap()
+        .detectable_size["observation.pressure_offset_mmhg"];
+    let rec = noiseless_recording(&problem, 40, false).unwrap();
+    let p: Vec<f64> = rec.samples.iter().map(|s| s.pressure_mmhg).collect();
+    let (sum, sum2) = (p.iter().sum::<f64>(), p.iter().map(|x| x * x).sum::<f64>());
+    let g = (p.len() as f64 - sum * sum / sum2) / 1.5f64.powi(2);
+    let c = critical_lr(1, 0.0, planned.p_threshold);
+    let expected = (noncentrality_for_power(1, c, DETECTION_POWER) / g).sqrt();
+    eprintln!("planned δ* {size:.5} mmHg, closed form {expected:.5}");
+    assert!((size / expected - 1.0).abs() < 1e-6, "{size} vs {expected}");
+    assert_eq!(planned.p_threshold, 0.05 / planned.effects.len() as f64);
+    assert!(
+        planned.effects.iter().all(|e| e.error.is_none()),
+        "{:?}",
+        planned.effects
+    );
+}
+
+/// Bad input to a plan is named before any solve: too few samples, a non-positive σ, an
+/// unknown candidate; and the CLI exits 1 on it.
+#[test]
+fn a_plan_names_bad_input_and_the_cli_exits_1() {
+    use sizing::diagnose::plan::{plan, PlanOptions};
+    let problem = coarse(&[]);
+    let good = PlanOptions {
+        samples: 60,
+        noise: Noise {
+            pressure_mmhg: 1.0,
+            diameter_mm: 0.2,
+        },
+        views: false,
+        alpha: 0.05,
+        candidates: None,
+        discretisation_control: false,
+    };
+    let err = |o: PlanOptions| plan(&problem, &o).unwrap_err().to_string();
+    let e = err(PlanOptions {
+        samples: 3,
+        ..good.clone()
+    });
+    assert!(e.contains("--samples 3"), "{e}");
+    let e = err(PlanOptions {
+        noise: Noise {
+            pressure_mmhg: 0.0,
+            diameter_mm: 0.2,
+        },
+        ..good.clone()
+    });
+    assert!(e.contains("σ_p 0"), "{e}");
+    let e = err(PlanOptions {
+        candidates: Some(vec!["gravity".into()]),
+        ..good
+    });
+    assert!(e.contains("gravity") && e.contains("pressure_offset"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sizing"))
+        .arg("plan")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/ptsx405_free.toml"))
+        .args(["--samples", "2", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--samples 2"), "{stderr}");
+}

@@ -6,7 +6,8 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use sizing::diagnose::report::write_diagnosis;
+use sizing::diagnose::plan::{plan, PlanOptions};
+use sizing::diagnose::report::{write_diagnosis, write_plan};
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{compare, ModelCurve, Noise};
 use sizing::inverse::grid::default_grid_steps;
@@ -147,6 +148,36 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Before recording: the smallest size of each candidate effect that a diagnosis of
+    /// such a recording would name with 80 % probability (plan.json, plan.md).
+    Plan {
+        problem: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Samples the recording will have, evenly spaced in volume.
+        #[arg(long, default_value_t = 60)]
+        samples: usize,
+        /// Pressure noise σ of the transducer, mmHg.
+        #[arg(long, default_value_t = 1.0)]
+        noise_p: f64,
+        /// Diameter noise σ of the fluoroscopy, mm (per view with --views).
+        #[arg(long, default_value_t = 0.2)]
+        noise_d: f64,
+        /// Both views (AP and LAT) will be recorded.
+        #[arg(long)]
+        views: bool,
+        /// Only this candidate effect (repeatable; default: every one that applies).
+        #[arg(long = "candidate", value_name = "EFFECT")]
+        candidates: Vec<String>,
+        /// Family-wise false-alarm level of the diagnosis.
+        #[arg(long, default_value_t = sizing::diagnose::DEFAULT_ALPHA)]
+        alpha: f64,
+        /// Leave out the mesh allowance (two control solves).
+        #[arg(long)]
+        no_mesh_control: bool,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Write a synthetic recording of a problem's simulated curve with Gaussian noise.
     Synth {
         problem: PathBuf,
@@ -258,6 +289,47 @@ fn main() -> ExitCode {
                 discretisation_control: !no_mesh_control,
             };
             diagnose_cmd(&p, &rec, &options, &out)
+        }),
+        Command::Plan {
+            problem,
+            set,
+            samples,
+            noise_p,
+            noise_d,
+            views,
+            candidates,
+            alpha,
+            no_mesh_control,
+            out,
+        } => load(&problem, &set).and_then(|p| {
+            anyhow::ensure!(
+                alpha > 0.0 && alpha < 1.0,
+                "--alpha {alpha}: expected a level in (0, 1)"
+            );
+            let options = PlanOptions {
+                samples,
+                noise: Noise {
+                    pressure_mmhg: noise_p,
+                    diameter_mm: noise_d,
+                },
+                views,
+                alpha,
+                candidates: (!candidates.is_empty()).then_some(candidates),
+                discretisation_control: !no_mesh_control,
+            };
+            let result = plan(&p, &options)?;
+            write_plan(&out, &result)?;
+            for e in &result.effects {
+                let sizes: Vec<String> = e.detectable_size.iter().map(|(k, v)| format!("{k} ±{v:.3e}")).collect();
+                eprintln!("{:<18} {}", e.effect, e.error.clone().unwrap_or(sizes.join("; ")));
+            }
+            eprintln!(
+                "{} forward solves, {:.1} s; written to {}",
+                result.forward_solves,
+                result.wall_s,
+                out.join("plan.json").display()
+            );
+            Ok(ExitCode::SUCCESS)
         }),
         Command::Demo { out } => Problem::from_toml(DEMO_PROBLEM, "problems/ptsx405_free.toml (bundled)", &[])
             .map_err(anyhow::Error::from)

@@ -32,6 +32,7 @@ pub mod detectability;
 pub mod discretisation;
 pub mod fit;
 pub mod locate;
+pub mod plan;
 pub mod report;
 pub mod stats;
 
@@ -267,14 +268,13 @@ pub fn diagnose(
         }
     });
     let library = candidates::all();
-    if let Some(only) = &options.candidates {
-        for id in only {
-            if !library.iter().any(|c| c.id() == id) {
-                let known: Vec<&str> = library.iter().map(|c| c.id()).collect();
-                return Err(DiagnoseError::UnknownCandidate(id.clone(), known.join(", ")));
-            }
-        }
-    }
+    let chosen = chosen_candidates(
+        &library,
+        problem,
+        recording.has_views(),
+        options.v0_nuisance,
+        options.candidates.as_ref(),
+    )?;
     let base_free = baseline_params(problem, options.v0_nuisance)?;
     let mut base_problem = FitProblem {
         problem,
@@ -314,19 +314,6 @@ pub fn diagnose(
             }
         }
     }
-    let chosen: Vec<&dyn Candidate> = library
-        .iter()
-        .map(|c| c.as_ref())
-        .filter(|c| c.applies_to(problem))
-        .filter(|c| !c.needs_views() || recording.has_views())
-        .filter(|c| !(options.v0_nuisance && c.id() == "v0"))
-        .filter(|c| {
-            options
-                .candidates
-                .as_ref()
-                .is_none_or(|o| o.iter().any(|x| x == c.id()))
-        })
-        .collect();
     let m = chosen.len().max(1);
     let threshold = options.alpha / m as f64;
     let mut hypotheses = Vec::new();
@@ -443,6 +430,32 @@ pub fn diagnose(
         notes,
         fits,
     })
+}
+
+/// The candidates a diagnosis (or a plan) tries: those that apply to the problem and the
+/// recorded signals, without `v0` when V0 is a nuisance of the baseline, restricted to
+/// `only` when given (an unknown id there is bad input).
+fn chosen_candidates<'a>(
+    library: &'a [Box<dyn Candidate>],
+    problem: &Problem,
+    has_views: bool,
+    v0_nuisance: bool,
+    only: Option<&Vec<String>>,
+) -> Result<Vec<&'a dyn Candidate>, DiagnoseError> {
+    for id in only.into_iter().flatten() {
+        if !library.iter().any(|c| c.id() == id) {
+            let known: Vec<&str> = library.iter().map(|c| c.id()).collect();
+            return Err(DiagnoseError::UnknownCandidate(id.clone(), known.join(", ")));
+        }
+    }
+    Ok(library
+        .iter()
+        .map(|c| c.as_ref())
+        .filter(|c| c.applies_to(problem))
+        .filter(|c| !c.needs_views() || has_views)
+        .filter(|c| !(v0_nuisance && c.id() == "v0"))
+        .filter(|c| only.is_none_or(|o| o.iter().any(|x| x == c.id())))
+        .collect())
 }
 
 fn judge(

@@ -4,6 +4,7 @@
 
 use super::fit::Fit;
 use super::locate::Signal;
+use super::plan::Plan;
 use super::Diagnosis;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -226,4 +227,65 @@ fn detectable_sizes(h: &super::Hypothesis) -> String {
     } else {
         parts.join("; ")
     }
+}
+
+/// Write plan.json and plan.md into `dir` (created).
+pub fn write_plan(dir: &Path, plan: &Plan) -> Result<(), ReportError> {
+    std::fs::create_dir_all(dir).map_err(|e| ReportError::Io {
+        file: dir.display().to_string(),
+        message: e.to_string(),
+    })?;
+    write(&dir.join("plan.json"), &(serde_json::to_string_pretty(plan)? + "\n"))?;
+    write(&dir.join("plan.md"), &plan_markdown(plan))
+}
+
+/// The plan as a table a researcher reads before recording.
+pub fn plan_markdown(plan: &Plan) -> String {
+    let mut s = String::new();
+    let base: Vec<String> = plan.baseline.iter().map(|(k, v)| format!("{k} = {v:.6}")).collect();
+    let _ = writeln!(
+        s,
+        "# What a recording of this problem could reveal\n\n{} samples{}, noise σ_p {} mmHg, σ_d {} mm{}; baseline {}; a diagnosis at family-wise α = {} over {} candidates (α/m = {:.4}).\n",
+        plan.samples,
+        if plan.views { " of both views" } else { "" },
+        plan.noise_pressure_mmHg,
+        plan.noise_diameter_mm,
+        if plan.views { " per view" } else { "" },
+        base.join(", "),
+        plan.alpha_family,
+        plan.effects.len(),
+        plan.p_threshold
+    );
+    let _ = writeln!(
+        s,
+        "| effect | named at 80 % from (distance from its null) | mesh allowance λ |"
+    );
+    let _ = writeln!(s, "|---|---|---|");
+    for e in &plan.effects {
+        let sizes: Vec<String> = e
+            .detectable_size
+            .iter()
+            .map(|(k, v)| {
+                if v.is_finite() {
+                    format!("{k} ±{v:.3e}")
+                } else {
+                    format!("{k}: absorbed by the baseline")
+                }
+            })
+            .collect();
+        let cell = e
+            .error
+            .as_deref()
+            .map_or(sizes.join("; "), |err| format!("failed: {err}"));
+        let _ = writeln!(s, "| {} | {} | {:.2} |", e.effect, cell, e.discretisation_lambda);
+    }
+    let _ = writeln!(
+        s,
+        "\nLinearised at the problem as written (notes/diagnosis.md, \"What each recording can see\"). An effect smaller than its size would pass a diagnosis unseen; a mesh allowance well above the noise's few units means the fit mesh, not the instrument, limits what is seen."
+    );
+    for n in &plan.notes {
+        let _ = writeln!(s, "\nNote: {n}.");
+    }
+    let _ = writeln!(s, "\n{} forward solves, {:.1} s.", plan.forward_solves, plan.wall_s);
+    s
 }
