@@ -45,7 +45,7 @@
 //!
 //! Each planted row also gives its size over the diagnosis's detectable size for that
 //! effect (`Hypothesis::detectable_size`, 80 % power): below 1 a miss is what the data
-//! allow, not a wrong verdict.
+//! allow, not a wrong verdict; the report counts the right verdicts on each side of δ*.
 
 use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{candidates, diagnose, DiagnoseOptions, Diagnosis};
@@ -278,6 +278,8 @@ fn main() {
     let mut labels = String::from("recording,effect,sets,seed\n");
     let mut confusion: BTreeMap<(String, String), usize> = BTreeMap::new();
     let mut rows = Vec::new();
+    // (named right, planted) for the planted recordings below and at or above their δ*.
+    let mut by_visibility = [(0usize, 0usize); 2];
     let (text, file) = problem_text();
     let problem = Problem::from_toml(text, file, &fit_mesh).expect("fit problem");
     for (k, (effect, sets)) in cases.iter().enumerate() {
@@ -312,7 +314,17 @@ fn main() {
         write_diagnosis(&dir.join("out").join(&name), &d).expect("write diagnosis");
         let best = d.hypotheses.first().map_or("-".to_string(), |h| h.effect.clone());
         let verdict_h = d.hypotheses.iter().find(|h| h.effect == d.verdict);
-        let visible = planted_over_detectable(&problem, effect, sets, &d);
+        let ratios = planted_over_detectable(&problem, effect, sets, &d);
+        if let Some(smallest) = ratios.iter().copied().reduce(f64::min) {
+            let side = &mut by_visibility[usize::from(smallest >= 1.0)];
+            side.0 += usize::from(d.verdict == *effect);
+            side.1 += 1;
+        }
+        let visible = if ratios.is_empty() {
+            "-".to_string()
+        } else {
+            ratios.iter().map(|r| format!("{r:.2}")).collect::<Vec<_>>().join(", ")
+        };
         eprintln!(
             "{name}: truth {effect:<17} verdict {:<17} (equivalent {:?}) best ΔAIC {:<17} planted/detectable {visible} baseline Err_p {:.2} → {:.2} mmHg, {} solves, {:.0} s",
             d.verdict,
@@ -387,8 +399,12 @@ fn main() {
             .collect();
         table.push_str(&format!("| {e} | {} |\n", cells.join(" | ")));
     }
+    let visibility = format!(
+        "Planted at or above their detectable size: named right {}/{}; below it: {}/{}.\n",
+        by_visibility[1].0, by_visibility[1].1, by_visibility[0].0, by_visibility[0].1
+    );
     let report = format!(
-        "Fit mesh {:?}, truth mesh {:?}\n\n{table}\n| recording | truth | planted / detectable | verdict | equivalent | Err_p before | Err_p after | Err_d before | Err_d after | ΔAIC |\n|---|---|---|---|---|---|---|---|---|---|\n{}\n",
+        "Fit mesh {:?}, truth mesh {:?}\n\n{table}\n{visibility}\n| recording | truth | planted / detectable | verdict | equivalent | Err_p before | Err_p after | Err_d before | Err_d after | ΔAIC |\n|---|---|---|---|---|---|---|---|---|---|\n{}\n",
         fit_mesh,
         truth_mesh,
         rows.join("\n")
@@ -398,28 +414,22 @@ fn main() {
 }
 
 /// The planted size over the diagnosis's detectable size for the truth's own candidate,
-/// per planted parameter that has a null ("-" for a clean recording or a location).
-fn planted_over_detectable(problem: &Problem, effect: &str, sets: &[String], d: &Diagnosis) -> String {
+/// per planted parameter that has a null (empty for a clean recording or a location).
+fn planted_over_detectable(problem: &Problem, effect: &str, sets: &[String], d: &Diagnosis) -> Vec<f64> {
     let (Some(h), Some(c)) = (
         d.hypotheses.iter().find(|h| h.effect == effect),
         candidates::all().into_iter().find(|c| c.id() == effect),
     ) else {
-        return "-".into();
+        return Vec::new();
     };
     let params = c.params(problem);
-    let ratios: Vec<String> = sets
-        .iter()
+    sets.iter()
         .filter_map(|s| {
             let (path, value) = s.split_once('=')?;
             let value: f64 = value.parse().ok()?;
             let null = params.iter().find(|p| p.path == path)?.null;
             let size = h.detectable_size.get(path)?;
-            Some(format!("{:.2}", (value - null).abs() / size))
+            Some((value - null).abs() / size)
         })
-        .collect();
-    if ratios.is_empty() {
-        "-".into()
-    } else {
-        ratios.join(", ")
-    }
+        .collect()
 }
