@@ -75,6 +75,9 @@ pub struct ContactTerm {
     /// Gap of every slave with a face in range at the last assembly (∞ otherwise).
     gaps: Vec<f64>,
     closed: Vec<Option<Closed>>,
+    /// The patches the next assembly prefers in place of `closed`'s, once
+    /// (`restore_patches`: a refused trial's must not become the state's).
+    preference: Option<Vec<Option<usize>>>,
     /// Coupling entries dropped at the last assembly because the pattern lacked them.
     pub pattern_misses: usize,
     /// Unit normal per node of the smoothed lumen (empty when the lumen is faceted).
@@ -131,6 +134,7 @@ impl ContactTerm {
             candidates,
             gaps: vec![f64::INFINITY; n],
             closed: vec![None; n],
+            preference: None,
             pattern_misses: 0,
             normals: Vec::new(),
             penalty_scale: 1.0,
@@ -181,6 +185,21 @@ impl ContactTerm {
         self.candidates != fresh
     }
 
+    /// The patch each slave closed on at the last assembly: the one the next assembly
+    /// keeps near its edges (`smooth::STICKY_OVERSHOOT`).
+    pub fn patches(&self) -> Vec<Option<usize>> {
+        self.closed.iter().map(|c| c.as_ref().map(|c| c.face)).collect()
+    }
+
+    /// Make `patches` the next assembly's preference. A trial state that the solver
+    /// refuses has moved some slaves to the neighbouring patch; without this, the state
+    /// re-assembled after it has another energy than before the trial, and a descent on
+    /// a flat valley compares each step with an energy that jumps by more than the steps
+    /// gain (the 60k balloon-in-tube: 9e-6 against 1e-6, notes/benchmarks.md).
+    pub fn restore_patches(&mut self, patches: Vec<Option<usize>>) {
+        self.preference = Some(patches);
+    }
+
     /// Evaluate every slave at positions `x` (parallel), then add Ψ, ∇Ψ and ∇²Ψ into the
     /// global arrays (serial). Fails only on a degenerate lumen face.
     #[allow(clippy::too_many_arguments)]
@@ -195,32 +214,27 @@ impl ContactTerm {
         matrix: &mut [f64],
     ) -> Result<(), ContactError> {
         let grid = FaceGrid::new(x, &contact.faces, contact.search_radius)?;
+        let preferred = self.preference.take().unwrap_or_else(|| self.patches());
         let results: Vec<Result<(f64, Option<Closed>), ContactError>> = contact
             .slaves
             .par_iter()
             .zip(&self.multipliers)
             .zip(&contact.penalty)
-            .zip(&self.closed)
-            .map(|(((&s, &lambda_hat), &k), last)| {
+            .zip(&preferred)
+            .map(|(((&s, &lambda_hat), &k), &last)| {
                 let k = k * self.penalty_scale;
                 let Some(near) = grid.nearest(x[s])? else {
                     return Ok((f64::INFINITY, None));
                 };
-                let (face_index, gap, derivatives) = match self.smooth_gap(
-                    contact,
-                    x,
-                    x[s],
-                    near.face,
-                    near.projection.xi,
-                    last.as_ref().map(|c| c.face),
-                ) {
-                    Some((f, gap, zeta)) => (f, gap, Derivatives::Smooth(zeta)),
-                    None => {
-                        let nodes = contact.faces[near.face].map(|n| x[n]);
-                        let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
-                        (near.face, g.gap, Derivatives::Faceted(Box::new((g.grad, g.hess))))
-                    }
-                };
+                let (face_index, gap, derivatives) =
+                    match self.smooth_gap(contact, x, x[s], near.face, near.projection.xi, last) {
+                        Some((f, gap, zeta)) => (f, gap, Derivatives::Smooth(zeta)),
+                        None => {
+                            let nodes = contact.faces[near.face].map(|n| x[n]);
+                            let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
+                            (near.face, g.gap, Derivatives::Faceted(Box::new((g.grad, g.hess))))
+                        }
+                    };
                 let force = lambda_hat - k * gap;
                 if force <= 0.0 {
                     return Ok((gap, None));

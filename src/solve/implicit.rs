@@ -247,6 +247,20 @@ impl<'m> Newton<'m> {
         }
     }
 
+    /// The contact patches of the last assembly (None without contact).
+    fn contact_patches(&self) -> Option<Vec<Option<usize>>> {
+        self.assembler.contact.as_ref().map(|c| c.patches())
+    }
+
+    /// `assemble`, with the contact keeping `patches` near its edges (those of the state a
+    /// trial starts from), not the last assembly's.
+    fn assemble_from(&mut self, state: &State, patches: &Option<Vec<Option<usize>>>) -> [f64; 3] {
+        if let (Some(p), Some(c)) = (patches, self.assembler.contact.as_mut()) {
+            c.restore_patches(p.clone());
+        }
+        self.assemble(state)
+    }
+
     fn assemble(&mut self, state: &State) -> [f64; 3] {
         let t = Instant::now();
         let x = self.model.positions(&state.u);
@@ -478,12 +492,14 @@ impl<'m> Newton<'m> {
                 // Early iterations may raise the merit (the predictor is force-free);
                 // later ones must decrease it (Armijo with halving), which stops the
                 // cycling that the tangent's jumps at regime boundaries can cause.
+                // Every trial is judged with the contact patches of the state it starts from.
+                let patches = self.contact_patches();
                 for step in [1.0, 0.5, 0.25] {
                     let trial = State {
                         u: state.u.iter().zip(&du).map(|(u, d)| u + step * d).collect(),
                         pressure: state.pressure + step * dp,
                     };
-                    let next = self.assemble(&trial);
+                    let next = self.assemble_from(&trial, &patches);
                     let m1 = merit(next[0], next[1], next[2] - target);
                     if settings.trace {
                         eprintln!(
@@ -527,9 +543,9 @@ impl<'m> Newton<'m> {
                 if falls_back && shift > MAX_SHIFT {
                     break;
                 }
-                // As in `descend_at_pressure_relaxed`: the re-assembly may have moved a
-                // slave to the neighbouring patch, so the merit is retaken with it.
-                let again = self.assemble(state);
+                // As in `descend_at_pressure_relaxed`: the state is re-assembled on its own
+                // patches (`ContactTerm::restore_patches`), so its merit is what it was.
+                let again = self.assemble_from(state, &patches);
                 m0 = merit(again[0], again[1], again[2] - target);
             }
             if !accepted {

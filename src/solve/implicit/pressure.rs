@@ -94,7 +94,8 @@ impl Newton<'_> {
                 u: state.u.iter().zip(&step).map(|(u, d)| u + d).collect(),
                 pressure: p,
             };
-            let next = self.assemble(&trial);
+            let patches = self.contact_patches();
+            let next = self.assemble_from(&trial, &patches);
             let e1 = self.assembled.energy - p * self.assembled.volume;
             if settings.trace {
                 eprintln!(
@@ -142,7 +143,7 @@ impl Newton<'_> {
             // the stall band.
             if rejected > 1 && within_stall_band(r, scale, settings.newton_tol) {
                 self.stats.stalled_increments += 1;
-                self.assemble(state);
+                self.assemble_from(state, &patches);
                 return Ok(iteration);
             }
             shift *= raise;
@@ -150,13 +151,14 @@ impl Newton<'_> {
             if shift > MAX_SHIFT {
                 return Err(IncrementError::NoConvergence);
             }
-            current = self.assemble(state);
-            // The re-assembly of the same state need not give the same energy: a slave
-            // keeps its last closed patch near an edge (`STICKY_OVERSHOOT`), and the
-            // rejected trial may have moved it to the neighbour. The next step is compared
-            // with the energy of the patches it starts from (measured at E = 0.5712 on the
-            // coarse phantom: |r| 2.4e-4 re-assembled as 1.3e-2, and a step to 3.6e-6
-            // refused against the stale energy).
+            // The state is re-assembled on its own contact patches: a slave keeps its last
+            // closed patch near an edge (`STICKY_OVERSHOOT`), and the refused trial may
+            // have moved it to the neighbour. Re-assembled on the trial's patches, the same
+            // state had another energy and residual (the coarse phantom at E = 0.5712:
+            // |r| 2.4e-4 came back as 1.3e-2; the 60k balloon-in-tube: energy jumps of
+            // 9e-6 against steps gaining 1e-6, and the descent cycled). The energy is
+            // still retaken from this assembly (it equals the one before the trial).
+            current = self.assemble_from(state, &patches);
             energy = self.assembled.energy - p * self.assembled.volume;
         }
         Err(IncrementError::NoConvergence)
