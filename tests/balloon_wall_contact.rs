@@ -396,3 +396,71 @@ fn sticking_path_sensitivities_match_whole_solves() {
         }
     }
 }
+
+/// Source: `ContactTerm::restore_patches` (decisions.md, "A refused trial's contact
+/// patches are not kept"). Goal: a state re-assembled after a trial that moved slaves
+/// across lumen edges has its own energy back when its patches are restored, and another
+/// one when they are not (what made the 60k descent cycle). Set-up: the cylinder in the
+/// tube, every slave pressed 0.1 mm into the smoothed lumen with λ̂ = 0.02 N; state A puts
+/// it 4 % of a half-face past the lumen vertex it faces (ζ ≈ −0.96 on the face after the
+/// vertex), trial B at the middle of the face before it. Expected: A after B with A's
+/// patches restored equals A bit for bit (the same positions, patches and multipliers);
+/// without the restore the slaves stay on B's patch, A lying only 0.04 past its edge
+/// (within `STICKY_OVERSHOOT` = 0.1), and the energy differs.
+#[test]
+fn a_state_reassembled_on_its_own_patches_keeps_its_energy() {
+    let model = Model::from_problem(&cylinder_in_tube(&[])).unwrap();
+    let contact = model.wall_contact.as_ref().unwrap();
+    let half_face = std::f64::consts::PI / 48.0;
+    // The lumen's vertex angles (48 around), wherever the generator starts them.
+    let lumen_angles: Vec<f64> = contact
+        .faces
+        .iter()
+        .flatten()
+        .map(|&n| model.start[n][1].atan2(model.start[n][0]))
+        .collect();
+    let placed = |turn: f64| {
+        let mut x = model.start.clone();
+        for &s in &contact.slaves {
+            let own = x[s][1].atan2(x[s][0]);
+            let gap =
+                |a: &f64| (a - own + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let vertex = own
+                + lumen_angles
+                    .iter()
+                    .map(gap)
+                    .min_by(|p, q| p.abs().total_cmp(&q.abs()))
+                    .unwrap();
+            let angle = vertex + turn;
+            x[s] = [10.6 * angle.cos(), 10.6 * angle.sin(), x[s][2] * 1.001 + 0.37];
+        }
+        x
+    };
+    let (a, b) = (placed(0.04 * half_face), placed(-half_face));
+    let mut assembler = Assembler::new(&model);
+    if let Some(term) = &mut assembler.contact {
+        term.multipliers.iter_mut().for_each(|l| *l = 0.02);
+    }
+    let mut out = assembler.new_output();
+    let mut energy_at = |x: &Vec<[f64; 3]>, restore: Option<Vec<Option<usize>>>| {
+        if let (Some(p), Some(term)) = (restore, assembler.contact.as_mut()) {
+            term.restore_patches(p);
+        }
+        assembler.assemble(&model, x, 0.0, &mut out).unwrap();
+        let patches = assembler.contact.as_ref().unwrap().patches();
+        (out.energy, patches)
+    };
+    let (e_a, patches_a) = energy_at(&a, None);
+    let closed = patches_a.iter().flatten().count();
+    assert!(closed > 20, "only {closed} slaves closed");
+    let (_, patches_b) = energy_at(&b, None);
+    let moved = patches_a.iter().zip(&patches_b).filter(|(p, q)| p != q).count();
+    assert!(moved > 20, "trial B moved only {moved} slaves to another patch");
+    let (e_stale, _) = energy_at(&a, None);
+    energy_at(&b, None);
+    let (e_restored, patches_restored) = energy_at(&a, Some(patches_a.clone()));
+    eprintln!("energy A {e_a:.12e}, after B on B's patches {e_stale:.12e}, restored {e_restored:.12e}");
+    assert_eq!(e_restored, e_a);
+    assert_eq!(patches_restored, patches_a);
+    assert!((e_stale - e_a).abs() > 1e-12 * e_a.abs(), "{e_stale} vs {e_a}");
+}
