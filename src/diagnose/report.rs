@@ -104,7 +104,7 @@ pub fn markdown(d: &Diagnosis) -> String {
             if h.removes_mismatch { "yes" } else { "no" },
             ep,
             ed,
-            detectable_sizes(h)
+            sizes_cell(&h.detectable_size)
         );
     }
     let _ = writeln!(
@@ -208,11 +208,10 @@ pub fn residual_svg(d: &Diagnosis) -> String {
     s
 }
 
-/// A hypothesis's detectable sizes, `path ±size` each ("absorbed" when the baseline
-/// takes the whole effect).
-fn detectable_sizes(h: &super::Hypothesis) -> String {
-    let parts: Vec<String> = h
-        .detectable_size
+/// Detectable sizes as a table cell, `path ±size` each ("absorbed" when the baseline
+/// takes the whole effect, "–" for none).
+fn sizes_cell(sizes: &std::collections::BTreeMap<String, f64>) -> String {
+    let parts: Vec<String> = sizes
         .iter()
         .map(|(k, v)| {
             if v.is_finite() {
@@ -262,21 +261,10 @@ pub fn plan_markdown(plan: &Plan) -> String {
     );
     let _ = writeln!(s, "|---|---|---|");
     for e in &plan.effects {
-        let sizes: Vec<String> = e
-            .detectable_size
-            .iter()
-            .map(|(k, v)| {
-                if v.is_finite() {
-                    format!("{k} ±{v:.3e}")
-                } else {
-                    format!("{k}: absorbed by the baseline")
-                }
-            })
-            .collect();
         let cell = e
             .error
             .as_deref()
-            .map_or(sizes.join("; "), |err| format!("failed: {err}"));
+            .map_or_else(|| sizes_cell(&e.detectable_size), |err| format!("failed: {err}"));
         let _ = writeln!(s, "| {} | {} | {:.2} |", e.effect, cell, e.discretisation_lambda);
     }
     let _ = writeln!(
