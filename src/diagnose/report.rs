@@ -24,12 +24,16 @@ fn write(path: &Path, text: &str) -> Result<(), ReportError> {
     })
 }
 
-/// Write diagnosis.json, diagnosis.md and residuals.svg into `dir` (created).
-pub fn write_diagnosis(dir: &Path, d: &Diagnosis) -> Result<(), ReportError> {
+fn create_dir(dir: &Path) -> Result<(), ReportError> {
     std::fs::create_dir_all(dir).map_err(|e| ReportError::Io {
         file: dir.display().to_string(),
         message: e.to_string(),
-    })?;
+    })
+}
+
+/// Write diagnosis.json, diagnosis.md and residuals.svg into `dir` (created).
+pub fn write_diagnosis(dir: &Path, d: &Diagnosis) -> Result<(), ReportError> {
+    create_dir(dir)?;
     // JSON has no NaN/∞: serde_json writes them as null, which is what a reader expects.
     write(&dir.join("diagnosis.json"), &(serde_json::to_string_pretty(d)? + "\n"))?;
     write(&dir.join("diagnosis.md"), &markdown(d))?;
@@ -230,10 +234,7 @@ fn sizes_cell(sizes: &std::collections::BTreeMap<String, f64>) -> String {
 
 /// Write plan.json and plan.md into `dir` (created).
 pub fn write_plan(dir: &Path, plan: &Plan) -> Result<(), ReportError> {
-    std::fs::create_dir_all(dir).map_err(|e| ReportError::Io {
-        file: dir.display().to_string(),
-        message: e.to_string(),
-    })?;
+    create_dir(dir)?;
     write(&dir.join("plan.json"), &(serde_json::to_string_pretty(plan)? + "\n"))?;
     write(&dir.join("plan.md"), &plan_markdown(plan))
 }
