@@ -26,6 +26,10 @@
 //!    check, else "none". Equivalent: other passing candidates within `EQUIVALENT_AIC` of
 //!    it; for each, where their fitted predictions differ most relative to the noise
 //!    (the measurement that would separate them).
+//! 5. What the recording could not have seen: per candidate parameter, the distance δ*
+//!    from its null at which the gate above would name it with 80 % probability,
+//!    δ* = s √(μ*/|(I − P_b) j|²) (`detectability`); `plan` gives the same before any
+//!    recording.
 
 pub mod candidates;
 pub mod detectability;
