@@ -19,6 +19,7 @@
 //! diameter) has δ* far beyond any realistic size, and the report says so instead of
 //! implying that "none" means "absent".
 
+use super::discretisation::explained;
 use super::stats::noncentral_chi2_sf;
 use nalgebra::{DMatrix, DVector};
 
@@ -71,12 +72,11 @@ pub fn unabsorbed(j: &DMatrix<f64>, k_base: usize, col: usize) -> f64 {
     if k_base == 0 {
         return c.norm_squared();
     }
-    let b = j.columns(0, k_base).into_owned();
-    let btc = b.transpose() * &c;
-    match (b.transpose() * &b).cholesky() {
-        Some(ch) => (c.norm_squared() - btc.dot(&ch.solve(&btc))).max(0.0),
-        None => 0.0,
+    let base = j.columns(0, k_base).into_owned();
+    if (base.transpose() * &base).cholesky().is_none() {
+        return 0.0;
     }
+    (c.norm_squared() - explained(&base, &c)).max(0.0)
 }
 
 /// δ* for the candidate parameter in column `col` (its own unit): the gate has q
@@ -84,11 +84,11 @@ pub fn unabsorbed(j: &DMatrix<f64>, k_base: usize, col: usize) -> f64 {
 /// residual variance `s2`. Infinite when the baseline absorbs the column entirely.
 pub fn detectable_size(j: &DMatrix<f64>, k_base: usize, col: usize, q: usize, lambda: f64, level: f64, s2: f64) -> f64 {
     let g = unabsorbed(j, k_base, col);
-    let c = critical_lr(q, lambda, level);
-    let mu = noncentrality_for_power(q, c, DETECTION_POWER);
     if g <= 0.0 || !g.is_finite() {
         return f64::INFINITY;
     }
+    let c = critical_lr(q, lambda, level);
+    let mu = noncentrality_for_power(q, c, DETECTION_POWER);
     (s2.max(0.0) * mu / g).sqrt()
 }
 

@@ -143,16 +143,19 @@ pub fn largest(lambdas: &[f64]) -> f64 {
 /// |P_full b|² − |P_base b|²: the χ² decrease that fitting the bias b alone would give
 /// when the columns after the first `k_base` are added (linearised at the refit).
 pub fn projected_gain(j: &DMatrix<f64>, k_base: usize, b: &DVector<f64>) -> f64 {
-    let explained = |cols: DMatrix<f64>| -> f64 {
-        let jtb = cols.transpose() * b;
-        (cols.transpose() * &cols)
-            .cholesky()
-            .map_or(0.0, |c| jtb.dot(&c.solve(&jtb)))
-    };
     if j.nrows() != b.len() {
         return 0.0;
     }
-    (explained(j.clone()) - explained(j.columns(0, k_base).into_owned())).max(0.0)
+    (explained(&j.clone(), b) - explained(&j.columns(0, k_base).into_owned(), b)).max(0.0)
+}
+
+/// |P b|², P the projection on the columns of `cols` (0 when their normal matrix is
+/// singular).
+pub fn explained(cols: &DMatrix<f64>, b: &DVector<f64>) -> f64 {
+    let jtb = cols.transpose() * b;
+    (cols.transpose() * cols)
+        .cholesky()
+        .map_or(0.0, |c| jtb.dot(&c.solve(&jtb)))
 }
 
 /// The controls at the baseline optimum θ, solved in parallel. Ok(None): no control

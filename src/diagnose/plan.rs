@@ -12,7 +12,7 @@
 //! A diagnosis reports the same δ* at its own refit; this one answers "which mesh, which
 //! noise, which signals do I need to see a 10 % support?" without a recording.
 
-use super::candidates::{self, Candidate};
+use super::candidates::{self, Candidate, CandidateParam};
 use super::discretisation::{discretisation_bias, Bias, ControlReport};
 use super::fit::{FitError, FitProblem};
 use super::{baseline_params, candidate_free, chosen_candidates, DiagnoseError};
@@ -155,7 +155,7 @@ pub fn plan(problem: &Problem, options: &PlanOptions) -> Result<Plan, PlanError>
     };
     let threshold = options.alpha / chosen.len().max(1) as f64;
     let k_base = baseline.params.len();
-    let columns: Vec<(Result<nalgebra::DMatrix<f64>, FitError>, usize)> = chosen
+    let columns: Vec<(Vec<CandidateParam>, Result<Jacobian, FitError>, usize)> = chosen
         .par_iter()
         .map(|candidate| {
             let cparams = candidate.params(problem);
@@ -176,15 +176,16 @@ pub fn plan(problem: &Problem, options: &PlanOptions) -> Result<Plan, PlanError>
                 forward_solves: 0,
                 warm: None,
             };
-            (fp.residuals_at(&theta).map(|(_, j)| j), fp.forward_solves)
+            let jacobian = fp.residuals_at(&theta).map(|(_, j)| j);
+            (cparams, jacobian, fp.forward_solves)
         })
         .collect();
     let mut effects = Vec::new();
-    for (candidate, (result, solves)) in chosen.iter().zip(columns) {
+    for (candidate, (cparams, result, solves)) in chosen.iter().zip(columns) {
         forward_solves += solves;
         effects.push(visibility(
             *candidate,
-            problem,
+            &cparams,
             result,
             k_base,
             threshold,
@@ -207,16 +208,18 @@ pub fn plan(problem: &Problem, options: &PlanOptions) -> Result<Plan, PlanError>
     })
 }
 
+/// A candidate refit's weighted Jacobian at the null (rows as the residuals).
+type Jacobian = nalgebra::DMatrix<f64>;
+
 /// δ* of every parameter of one candidate from its Jacobian at the null (s² = 1).
 fn visibility(
     candidate: &dyn Candidate,
-    problem: &Problem,
-    jacobian: Result<nalgebra::DMatrix<f64>, FitError>,
+    cparams: &[CandidateParam],
+    jacobian: Result<Jacobian, FitError>,
     k_base: usize,
     threshold: f64,
     bias: Option<&Bias>,
 ) -> Visibility {
-    let cparams = candidate.params(problem);
     let mut v = Visibility {
         effect: candidate.id().into(),
         story: candidate.story().into(),
