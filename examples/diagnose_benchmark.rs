@@ -49,13 +49,9 @@
 
 use sizing::diagnose::report::write_diagnosis;
 use sizing::diagnose::{candidates, diagnose, DiagnoseOptions, Diagnosis};
-use sizing::inverse::compare::ModelCurve;
-use sizing::inverse::curve_sensitivities;
-use sizing::inverse::synthetic::{synthetic_observed, synthetic_views};
+use sizing::inverse::synthetic::{nominal_model_curve, synthetic_observed, synthetic_views, NominalCurveError};
 use sizing::inverse::Recording;
 use sizing::problem::Problem;
-use sizing::solve::ImplicitSettings;
-use sizing::{solve_implicit, Model};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -181,19 +177,20 @@ fn record(sets: &[String], seed: u64) -> Result<Recording, String> {
         all.push(format!("inflation.increments={increments}"));
         let (text, name) = problem_text();
         let p = Problem::from_toml(text, name, &all).map_err(|e| e.to_string())?;
-        let model = Model::from_problem(&p).map_err(|e| e.to_string())?;
-        let curve = solve_implicit(&model, &ImplicitSettings::from_problem(&p), &mut |_| {});
-        if let Some(f) = &curve.failure {
-            last = f.to_string();
-            continue;
-        }
-        let sens = curve_sensitivities(&p, &model, &curve, &[]).map_err(|e| e.to_string())?;
+        let model_curve = match nominal_model_curve(&p) {
+            Ok(c) => c,
+            Err(NominalCurveError::Solve(f)) => {
+                last = f.to_string();
+                continue;
+            }
+            Err(e) => return Err(e.to_string()),
+        };
         let record = if views_mode() {
             synthetic_views
         } else {
             synthetic_observed
         };
-        let mut rec = record(&ModelCurve::new(&curve, &sens), 60, 1.0, 0.2, seed, &p.observation);
+        let mut rec = record(&model_curve, 60, 1.0, 0.2, seed, &p.observation);
         rec.source = String::new();
         return Ok(rec);
     }

@@ -13,12 +13,10 @@
 use sizing::diagnose::fit::{FitProblem, FreeParam};
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{ModelCurve, Noise};
-use sizing::inverse::curve_sensitivities;
-use sizing::inverse::synthetic::{synthetic_observed, synthetic_views};
+use sizing::inverse::synthetic::{nominal_model_curve, synthetic_observed, synthetic_views};
 use sizing::inverse::{Recording, Sample};
 use sizing::problem::{ObservationSpec, Problem};
-use sizing::solve::ImplicitSettings;
-use sizing::{solve_implicit, Model};
+use sizing::Model;
 
 fn coarse(extra: &[String]) -> Problem {
     let mut sets: Vec<String> = vec!["balloon.n_around=16".into(), "balloon.element_length=6".into()];
@@ -39,11 +37,7 @@ fn rejected(set: &str) -> String {
 }
 
 fn model_curve(problem: &Problem) -> ModelCurve {
-    let model = Model::from_problem(problem).unwrap();
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    assert!(curve.failure.is_none(), "{:?}", curve.failure);
-    let sens = curve_sensitivities(problem, &model, &curve, &[]).unwrap();
-    ModelCurve::new(&curve, &sens)
+    nominal_model_curve(problem).expect("the nominal curve")
 }
 
 #[test]

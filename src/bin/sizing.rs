@@ -7,12 +7,12 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use sizing::diagnose::plan::{plan, PlanOptions};
-use sizing::diagnose::report::{write_diagnosis, write_plan};
+use sizing::diagnose::report::{sizes_cell, write_diagnosis, write_plan};
 use sizing::diagnose::{diagnose, DiagnoseOptions};
 use sizing::inverse::compare::{compare, ModelCurve, Noise};
 use sizing::inverse::grid::default_grid_steps;
 use sizing::inverse::identify::{identify_grid_search, identify_with, IdentifyOptions as FitOptions};
-use sizing::inverse::synthetic::{synthetic_observed, synthetic_views};
+use sizing::inverse::synthetic::{nominal_model_curve, synthetic_observed, synthetic_views};
 use sizing::inverse::{curve_sensitivities, Recording};
 use sizing::mesh::balloon::profile_volume;
 use sizing::report::pressure_diameter::pressure_diameter_svg;
@@ -34,6 +34,32 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// The diagnosis gate's arguments, the same for `diagnose` and for `plan`.
+#[derive(clap::Args, Debug)]
+struct GateArgs {
+    /// Only this candidate effect (repeatable; default: every one that applies).
+    #[arg(long = "candidate", value_name = "EFFECT")]
+    candidates: Vec<String>,
+    /// Family-wise false-alarm level of the diagnosis.
+    #[arg(long, default_value_t = sizing::diagnose::DEFAULT_ALPHA)]
+    alpha: f64,
+    /// Leave out the mesh allowance, the two finer control meshes that estimate the fit
+    /// mesh's discretisation error (only right when the recording was simulated on this
+    /// very mesh).
+    #[arg(long)]
+    no_mesh_control: bool,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+}
+
+impl GateArgs {
+    /// The candidates named on the command line, or None for every one that applies.
+    fn candidates(&self) -> Option<Vec<String>> {
+        (!self.candidates.is_empty()).then(|| self.candidates.clone())
+    }
 }
 
 #[derive(Subcommand)]
@@ -129,24 +155,14 @@ enum Command {
         /// Free inflation.v0_ml in the baseline as a nuisance parameter.
         #[arg(long)]
         v0_nuisance: bool,
-        /// Only this candidate effect (repeatable; default: every one that applies).
-        #[arg(long = "candidate", value_name = "EFFECT")]
-        candidates: Vec<String>,
         /// Pressure noise σ in mmHg (default: estimated from the recording).
         #[arg(long)]
         noise_p: Option<f64>,
         /// Diameter noise σ in mm (default: estimated from the recording).
         #[arg(long)]
         noise_d: Option<f64>,
-        /// Family-wise false-alarm level.
-        #[arg(long, default_value_t = sizing::diagnose::DEFAULT_ALPHA)]
-        alpha: f64,
-        /// Skip the two finer control meshes that estimate the fit mesh's discretisation
-        /// error (only right when the recording was simulated on this very mesh).
-        #[arg(long)]
-        no_mesh_control: bool,
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        #[command(flatten)]
+        gate: GateArgs,
     },
     /// Before recording: the smallest size of each candidate effect that a diagnosis of
     /// such a recording would name with 80 % probability (plan.json, plan.md).
@@ -166,17 +182,8 @@ enum Command {
         /// Both views (AP and LAT) will be recorded.
         #[arg(long)]
         views: bool,
-        /// Only this candidate effect (repeatable; default: every one that applies).
-        #[arg(long = "candidate", value_name = "EFFECT")]
-        candidates: Vec<String>,
-        /// Family-wise false-alarm level of the diagnosis.
-        #[arg(long, default_value_t = sizing::diagnose::DEFAULT_ALPHA)]
-        alpha: f64,
-        /// Leave out the mesh allowance (two control solves).
-        #[arg(long)]
-        no_mesh_control: bool,
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        #[command(flatten)]
+        gate: GateArgs,
     },
     /// Write a synthetic recording of a problem's simulated curve with Gaussian noise.
     Synth {
@@ -273,22 +280,19 @@ fn main() -> ExitCode {
             recording,
             set,
             v0_nuisance,
-            candidates,
             noise_p,
             noise_d,
-            alpha,
-            no_mesh_control,
-            out,
+            gate,
         } => load(&problem, &set).and_then(|p| {
             let rec = Recording::load(&recording)?;
             let options = DiagnoseOptions {
                 v0_nuisance,
                 noise: noise_override(&rec, noise_p, noise_d),
-                alpha,
-                candidates: (!candidates.is_empty()).then_some(candidates),
-                discretisation_control: !no_mesh_control,
+                alpha: gate.alpha,
+                candidates: gate.candidates(),
+                discretisation_control: !gate.no_mesh_control,
             };
-            diagnose_cmd(&p, &rec, &options, &out)
+            diagnose_cmd(&p, &rec, &options, &gate.out)
         }),
         Command::Plan {
             problem,
@@ -297,15 +301,14 @@ fn main() -> ExitCode {
             noise_p,
             noise_d,
             views,
-            candidates,
-            alpha,
-            no_mesh_control,
-            out,
+            gate,
         } => load(&problem, &set).and_then(|p| {
+            let alpha = gate.alpha;
             anyhow::ensure!(
                 alpha > 0.0 && alpha < 1.0,
                 "--alpha {alpha}: expected a level in (0, 1)"
             );
+            let out = &gate.out;
             let options = PlanOptions {
                 samples,
                 noise: Noise {
@@ -314,14 +317,14 @@ fn main() -> ExitCode {
                 },
                 views,
                 alpha,
-                candidates: (!candidates.is_empty()).then_some(candidates),
-                discretisation_control: !no_mesh_control,
+                candidates: gate.candidates(),
+                discretisation_control: !gate.no_mesh_control,
             };
             let result = plan(&p, &options)?;
-            write_plan(&out, &result)?;
+            write_plan(out, &result)?;
             for e in &result.effects {
-                let sizes: Vec<String> = e.detectable_size.iter().map(|(k, v)| format!("{k} ±{v:.3e}")).collect();
-                eprintln!("{:<18} {}", e.effect, e.error.clone().unwrap_or(sizes.join("; ")));
+                let sizes = e.error.clone().unwrap_or_else(|| sizes_cell(&e.detectable_size));
+                eprintln!("{:<18} {sizes}", e.effect);
             }
             eprintln!(
                 "{} forward solves, {:.1} s; written to {}",
@@ -828,21 +831,9 @@ fn sweep_point(problem: &Problem, rec: Option<&Recording>) -> String {
 
 fn synth(problem: &Problem, samples: usize, noise: (f64, f64), seed: u64, views: bool, out: &Path) -> Result<ExitCode> {
     anyhow::ensure!(samples >= 2, "--samples must be at least 2");
-    let model = Model::from_problem(problem).context("building the model")?;
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    if let Some(f) = &curve.failure {
-        anyhow::bail!("the forward solve did not reach the end: {f}");
-    }
-    let sens = curve_sensitivities(problem, &model, &curve, &[])?;
+    let model_curve = nominal_model_curve(problem)?;
     let record = if views { synthetic_views } else { synthetic_observed };
-    let rec = record(
-        &ModelCurve::new(&curve, &sens),
-        samples,
-        noise.0,
-        noise.1,
-        seed,
-        &problem.observation,
-    );
+    let rec = record(&model_curve, samples, noise.0, noise.1, seed, &problem.observation);
     std::fs::write(out, rec.to_csv()).with_context(|| format!("writing {}", out.display()))?;
     eprintln!("{} samples written to {}", samples, out.display());
     Ok(ExitCode::SUCCESS)

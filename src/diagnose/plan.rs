@@ -16,13 +16,10 @@ use super::candidates::{self, Candidate, CandidateParam};
 use super::discretisation::{discretisation_bias, Bias, ControlReport};
 use super::fit::{FitError, FitProblem};
 use super::{baseline_params, candidate_free, chosen_candidates, DiagnoseError};
-use crate::inverse::compare::{ModelCurve, Noise};
-use crate::inverse::curve_sensitivities;
-use crate::inverse::synthetic::{synthetic_observed, synthetic_views};
+use crate::inverse::compare::Noise;
+use crate::inverse::synthetic::{nominal_model_curve, synthetic_observed, synthetic_views};
 use crate::inverse::Recording;
 use crate::problem::Problem;
-use crate::solve::ImplicitSettings;
-use crate::{solve_implicit, Model};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -96,14 +93,7 @@ pub enum PlanError {
 
 /// The recording a noiseless instrument would make of the problem as written.
 pub fn noiseless_recording(problem: &Problem, samples: usize, views: bool) -> Result<Recording, PlanError> {
-    let nominal = |e: &dyn std::fmt::Display| PlanError::Nominal(e.to_string());
-    let model = Model::from_problem(problem).map_err(|e| nominal(&e))?;
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    if let Some(f) = &curve.failure {
-        return Err(nominal(f));
-    }
-    let sens = curve_sensitivities(problem, &model, &curve, &[]).map_err(|e| nominal(&e))?;
-    let mc = ModelCurve::new(&curve, &sens);
+    let mc = nominal_model_curve(problem).map_err(|e| PlanError::Nominal(e.to_string()))?;
     let record = if views { synthetic_views } else { synthetic_observed };
     let mut rec = record(&mc, samples, 0.0, 0.0, 0, &problem.observation);
     rec.source = "noiseless nominal recording".into();

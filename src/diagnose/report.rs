@@ -214,7 +214,8 @@ pub fn residual_svg(d: &Diagnosis) -> String {
 
 /// Detectable sizes as a table cell, `path ±size` each ("absorbed" when the baseline
 /// takes the whole effect, "–" for none).
-fn sizes_cell(sizes: &std::collections::BTreeMap<String, f64>) -> String {
+/// Detectable sizes as one line: `path ±δ*` each, or that the baseline absorbs it.
+pub fn sizes_cell(sizes: &std::collections::BTreeMap<String, f64>) -> String {
     let parts: Vec<String> = sizes
         .iter()
         .map(|(k, v)| {

@@ -6,16 +6,46 @@
 //! Through a measurement chain (`observation`: transducer offset p0, line compliance C)
 //! the samples are evenly spaced in the *recorded* volume, from the first solved volume
 //! to V_end + C p(V_end), each read at the balloon volume that the chain maps to it.
+//!
+//! `nominal_model_curve` is the one place a problem as written becomes such a curve
+//! (model, implicit solve, sensitivities with respect to nothing): the CLI's `synth`, the
+//! planner's noiseless recording, the diagnosis benchmark and the tests all start there.
 
 use super::compare::ModelCurve;
 use super::observation::observe;
 use super::recording::{Recording, Sample};
-use crate::problem::ObservationSpec;
+use super::sensitivity::{curve_sensitivities, SensitivityError};
+use crate::model::{Model, ModelError};
+use crate::problem::{ObservationSpec, Problem};
+use crate::solve::{solve_implicit, Failure, ImplicitSettings};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
 /// The study's pump flow, ml/s.
 pub const PUMP_FLOW_ML_PER_S: f64 = 60.0 / 3600.0;
+
+/// Why a problem as written gave no model curve.
+#[derive(Debug, thiserror::Error)]
+pub enum NominalCurveError {
+    #[error("building the model: {0}")]
+    Model(#[from] ModelError),
+    #[error("the forward solve did not reach the end: {0}")]
+    Solve(Failure),
+    #[error("the curve's slopes: {0}")]
+    Sensitivities(#[from] SensitivityError),
+}
+
+/// The problem's own curve, solved implicitly and with its volume slopes, ready for
+/// `synthetic_observed` or `synthetic_views`.
+pub fn nominal_model_curve(problem: &Problem) -> Result<ModelCurve, NominalCurveError> {
+    let model = Model::from_problem(problem)?;
+    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
+    if let Some(failure) = curve.failure.clone() {
+        return Err(NominalCurveError::Solve(failure));
+    }
+    let sens = curve_sensitivities(problem, &model, &curve, &[])?;
+    Ok(ModelCurve::new(&curve, &sens))
+}
 
 /// `n` samples from the first to the last volume of `model`, noise σ_p (mmHg), σ_d (mm).
 pub fn synthetic_recording(model: &ModelCurve, n: usize, sigma_p: f64, sigma_d: f64, seed: u64) -> Recording {
