@@ -29,7 +29,9 @@
 //! outside the pattern are dropped from that iteration's tangent and counted, and the
 //! solver rebuilds the pattern from the current positions before the next increment.
 
-use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_derivatives};
+use crate::contact::smooth::{
+    nodal_normals, smooth_closest_within, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
+};
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
 use crate::solve::linear::LowerPattern;
@@ -46,11 +48,27 @@ enum Derivatives {
 #[derive(Debug, Clone)]
 struct Closed {
     face: usize,
+    /// How the gap and its derivatives were found (for the solver's trace).
+    route: GapRoute,
     gap: f64,
     force: f64,
     grad: [f64; 15],
     hess: [[f64; 15]; 15],
 }
+
+/// How a closed slave's gap was found: on the smoothed patch, on the flat nearest face
+/// because the smoothed projection failed, or on the smoothed patch with the flat face's
+/// derivatives because those of the patch failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GapRoute {
+    Smooth,
+    Faceted,
+    FlatDerivatives,
+}
+
+/// One slave at the last assembly, for comparing two assemblies in the solver's trace:
+/// its patch, gap route and force (N) when closed.
+pub type SlaveContact = Option<(usize, GapRoute, f64)>;
 
 /// Contact totals at one state, for output and for the multiplier loop.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -85,6 +103,9 @@ pub struct ContactTerm {
     /// Factor on every penalty (1 while solving; large for sensitivities, see
     /// `hold_active_set`).
     penalty_scale: f64,
+    /// Closed slaves keep their patch up to `smooth::FROZEN_OVERSHOOT` past its edge
+    /// instead of `STICKY_OVERSHOOT` (`set_frozen`).
+    frozen: bool,
 }
 
 /// For each slave, the lumen nodes its gap may depend on during the next increment at
@@ -138,6 +159,7 @@ impl ContactTerm {
             pattern_misses: 0,
             normals: Vec::new(),
             penalty_scale: 1.0,
+            frozen: false,
         };
         term.refresh_normals(contact, x);
         term
@@ -189,6 +211,38 @@ impl ContactTerm {
     /// keeps near its edges (`smooth::STICKY_OVERSHOOT`).
     pub fn patches(&self) -> Vec<Option<usize>> {
         self.closed.iter().map(|c| c.as_ref().map(|c| c.face)).collect()
+    }
+
+    /// Freeze the closed slaves' patches (`on`) or release them. Where the lumen's patches
+    /// meet with a kink, the contact force of a slave crossing the sticky margin jumps in
+    /// direction; a descent whose minimum lies across that margin then steps back and
+    /// forth over it without converging (the 60k balloon-in-tube: the residual 6e-6 at
+    /// the state, 1.6e-3 after any step however short, notes/benchmarks.md). Frozen, the
+    /// energy is a smooth function of the positions near the state and the descent ends
+    /// at its minimum, with the slave a little further past its patch's edge.
+    pub fn set_frozen(&mut self, on: bool) {
+        self.frozen = on;
+    }
+
+    pub fn is_frozen(&self) -> bool {
+        self.frozen
+    }
+
+    /// Slaves closed both at the last assembly and in `patches` on another patch.
+    pub fn patch_changes(&self, patches: &[Option<usize>]) -> usize {
+        self.closed
+            .iter()
+            .zip(patches)
+            .filter(|(c, p)| matches!((c, p), (Some(c), Some(p)) if c.face != *p))
+            .count()
+    }
+
+    /// Each slave's patch, gap route and force at the last assembly (None where open).
+    pub fn slave_contacts(&self) -> Vec<SlaveContact> {
+        self.closed
+            .iter()
+            .map(|c| c.as_ref().map(|c| (c.face, c.route, c.force)))
+            .collect()
     }
 
     /// Make `patches` the next assembly's preference. A trial state that the solver
@@ -245,14 +299,17 @@ impl ContactTerm {
                     (near.face, g.grad, g.hess)
                 };
                 // The derivatives are over the slave and the nodes of the face they return.
-                let (face_index, grad, hess) = match derivatives {
-                    Derivatives::Faceted(gh) => (face_index, gh.0, gh.1),
+                let (face_index, route, grad, hess) = match derivatives {
+                    Derivatives::Faceted(gh) => (face_index, GapRoute::Faceted, gh.0, gh.1),
                     Derivatives::Smooth(zeta) => {
                         let face = contact.faces[face_index];
                         let (nodes, normals) = (face.map(|n| x[n]), face.map(|n| self.normals[n]));
                         match smooth_gap_derivatives(contact.edges, x[s], &nodes, &normals, zeta) {
-                            Some((_, grad, hess)) => (face_index, grad, hess),
-                            None => flat(&near),
+                            Some((_, grad, hess)) => (face_index, GapRoute::Smooth, grad, hess),
+                            None => {
+                                let (f, grad, hess) = flat(&near);
+                                (f, GapRoute::FlatDerivatives, grad, hess)
+                            }
                         }
                     }
                 };
@@ -260,6 +317,7 @@ impl ContactTerm {
                     gap,
                     Some(Closed {
                         face: face_index,
+                        route,
                         gap,
                         force,
                         grad,
@@ -310,7 +368,12 @@ impl ContactTerm {
         if self.normals.is_empty() {
             return None;
         }
-        smooth_closest(
+        let margin = if self.frozen {
+            FROZEN_OVERSHOOT
+        } else {
+            STICKY_OVERSHOOT
+        };
+        smooth_closest_within(
             contact.edges,
             xs,
             x,
@@ -320,6 +383,7 @@ impl ContactTerm {
             face,
             start,
             preferred,
+            margin,
         )
     }
 
@@ -421,4 +485,35 @@ impl ContactTerm {
             .map(|c| c.as_ref().map_or(0.0, |c| c.force))
             .collect()
     }
+}
+
+/// What changed between two assemblies' slaves (`ContactTerm::slave_contacts`), for the
+/// solver's trace: slaves that closed, opened, changed patch or gap route, and the
+/// largest change of a force.
+pub fn describe_contact_change(before: &[SlaveContact], after: &[SlaveContact]) -> String {
+    let (mut closed, mut opened, mut patch, mut route) = (0, 0, 0, 0);
+    let (mut largest, mut at) = (0.0f64, usize::MAX);
+    let mut routes = [0usize; 3];
+    for (i, (b, a)) in before.iter().zip(after).enumerate() {
+        let (fb, fa) = (b.map_or(0.0, |c| c.2), a.map_or(0.0, |c| c.2));
+        if (fa - fb).abs() > largest {
+            (largest, at) = ((fa - fb).abs(), i);
+        }
+        match (b, a) {
+            (None, Some(_)) => closed += 1,
+            (Some(_), None) => opened += 1,
+            (Some(b), Some(a)) => {
+                patch += usize::from(b.0 != a.0);
+                route += usize::from(b.1 != a.1);
+            }
+            (None, None) => {}
+        }
+        if let Some(a) = a {
+            routes[a.1 as usize] += 1;
+        }
+    }
+    format!(
+        "closed {closed}, opened {opened}, patch changed {patch}, route changed {route}; largest force change {largest:.3e} N at slave {at}; routes smooth/faceted/flat-derivatives {}/{}/{}",
+        routes[0], routes[1], routes[2]
+    )
 }

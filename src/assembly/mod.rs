@@ -17,7 +17,7 @@ use rayon::prelude::*;
 
 mod contact;
 mod support;
-pub use contact::{contact_candidates, ContactSummary, ContactTerm};
+pub use contact::{contact_candidates, describe_contact_change, ContactSummary, ContactTerm, GapRoute, SlaveContact};
 
 const SKIP: usize = usize::MAX;
 

@@ -418,6 +418,42 @@ pub fn smooth_closest(
     start: [f64; 2],
     preferred: Option<usize>,
 ) -> Option<(usize, f64, [f64; 2])> {
+    smooth_closest_within(
+        edges,
+        xs,
+        x,
+        faces,
+        neighbours,
+        normals,
+        face,
+        start,
+        preferred,
+        STICKY_OVERSHOOT,
+    )
+}
+
+/// A slave whose patches are frozen (`ContactTerm::set_frozen`) keeps its preferred patch
+/// while its projection lies at most this far past the edge: half a face, where the
+/// patch's polynomial continued past its edge is still within O(0.5² × kink) of the
+/// neighbour (25 times the sticky margin's error, still far below the penetration
+/// tolerance on the meshes measured, notes/decisions.md "Frozen contact patches").
+pub const FROZEN_OVERSHOOT: f64 = 0.5;
+
+/// `smooth_closest` with the preferred patch kept while the projection lies within
+/// `margin` past its edge (`STICKY_OVERSHOOT`, or `FROZEN_OVERSHOOT` when frozen).
+#[allow(clippy::too_many_arguments)]
+pub fn smooth_closest_within(
+    edges: Edges,
+    xs: Vec3,
+    x: &[Vec3],
+    faces: &[[usize; 4]],
+    neighbours: &[[Option<usize>; 4]],
+    normals: &[Vec3],
+    face: usize,
+    start: [f64; 2],
+    preferred: Option<usize>,
+    margin: f64,
+) -> Option<(usize, f64, [f64; 2])> {
     if let Some(f) = preferred {
         let nodes = faces[f].map(|n| x[n]);
         // The nearest flat face's projection is already known; another face needs its own.
@@ -429,7 +465,7 @@ pub fn smooth_closest(
                 .unwrap_or([0.0, 0.0])
         };
         if let Some((gap, z)) = smooth_gap(edges, xs, &nodes, &faces[f].map(|n| normals[n]), guess) {
-            if overshoot(z).0 <= STICKY_OVERSHOOT {
+            if overshoot(z).0 <= margin {
                 return Some((f, gap, z));
             }
         }
@@ -821,6 +857,49 @@ mod tests {
                 assert!(o <= STICKY_OVERSHOOT);
             } else {
                 assert_eq!(kept.0, 4, "past {past}: beyond the margin the walk decides");
+            }
+        }
+    }
+
+    /// Source: `smooth_closest_within`, the frozen patches of a descent. Goal: a frozen
+    /// slave keeps its patch past the sticky margin, up to `FROZEN_OVERSHOOT`, with the
+    /// gap of that patch continued past its edge, and walks beyond it. Set-up: the
+    /// elliptic ring of the test above, the point past the vertex at k = 4 by 0.3 and 0.8
+    /// of a face, preferred face 3. Expected: kept at 0.3 (overshoot ≤ 0.5) with the gap
+    /// within 1e-4 mm of face 4's own (the continued patch's error, O(0.3² × kink):
+    /// measured 4.2e-5 mm on this coarse 16-face ring), handed to face 4 at 0.8.
+    #[test]
+    fn a_frozen_slave_keeps_its_patch_to_half_a_face_past_the_edge() {
+        let (x, faces, normals) = elliptic_ring(11.63, 10.98, 16, 0.0, 3.0);
+        let neighbours = face_neighbours(&faces);
+        let t = |k: f64| std::f64::consts::TAU * k / 16.0;
+        for past in [0.3, 0.8] {
+            let a = t(4.0 + 0.5 * past);
+            let xs = [11.13 * a.cos(), 10.48 * a.sin(), 1.1];
+            let closest = |margin| {
+                smooth_closest_within(
+                    Edges::Hermite,
+                    xs,
+                    &x,
+                    &faces,
+                    &neighbours,
+                    &normals,
+                    4,
+                    [0.0, 0.0],
+                    Some(3),
+                    margin,
+                )
+                .unwrap()
+            };
+            let (sticky, frozen) = (closest(STICKY_OVERSHOOT), closest(FROZEN_OVERSHOOT));
+            assert_eq!(sticky.0, 4, "past {past}: beyond the sticky margin the walk decides");
+            if past < 0.5 {
+                assert_eq!(frozen.0, 3, "past {past}: frozen on the preferred face");
+                let o = overshoot(frozen.2).0;
+                assert!(o > STICKY_OVERSHOOT && o <= FROZEN_OVERSHOOT, "{o}");
+                assert!((frozen.1 - sticky.1).abs() < 1e-4, "{} {}", frozen.1, sticky.1);
+            } else {
+                assert_eq!(frozen.0, 4, "past {past}: beyond half a face the walk decides");
             }
         }
     }

@@ -151,7 +151,8 @@ pub struct Hypothesis {
     /// α/m: the Bonferroni level the p-value must beat.
     pub p_threshold: f64,
     pub significant: bool,
-    /// Every candidate parameter's 95 % interval excludes its null value.
+    /// Every candidate parameter's 95 % interval excludes its null value (one parameter:
+    /// its profile-likelihood interval, LR > χ²₁(0.95); several: each Wald interval).
     pub away_from_null: bool,
     /// Every candidate parameter is on the side of its null where the effect exists
     /// (`Candidate::physical`; a negative line compliance is not).
@@ -481,10 +482,7 @@ fn judge(
         .iter()
         .filter_map(|p| cparams.iter().find(|c| c.path == p.path).map(|c| (p, c)))
         .collect();
-    let away = own.iter().all(|(p, c)| {
-        // A value stuck at its box has no trustworthy interval.
-        !p.at_bound && (c.null.is_nan() || p.lower95 > c.null || p.upper95 < c.null)
-    });
+    let away = away_from_null(&own, lr);
     let physical = own.iter().all(|(p, c)| candidate.physical(c, p.value));
     let k_base = baseline.params.len();
     let detectable_size = fit
@@ -522,6 +520,25 @@ fn judge(
         detectable_size,
         fit: Some(summary),
         error: None,
+    }
+}
+
+/// Whether every candidate parameter lies away from its null beyond its 95 % interval.
+/// A value stuck at its box has no trustworthy interval. Several parameters: each one's
+/// linearised (Wald) interval must exclude its null. One parameter: the
+/// profile-likelihood interval, which excludes the null exactly when the likelihood
+/// ratio against the baseline (the profile at the null) exceeds χ²₁(0.95) = 3.84;
+/// the Wald interval is its linearisation at the refit, and where the response bends
+/// between the null and the refit the two part (the balloon-in-tube's pre-stretch
+/// λ = 1.3: LR 30.2, p 1e-5, Wald interval 0.90 … 1.79; notes/decisions.md, "Away from
+/// the null by the likelihood").
+fn away_from_null(own: &[(&fit::FittedValue, &candidates::CandidateParam)], lr: f64) -> bool {
+    let wald = |p: &fit::FittedValue, c: &candidates::CandidateParam| {
+        c.null.is_nan() || p.lower95 > c.null || p.upper95 < c.null
+    };
+    match own {
+        [(p, c)] => !p.at_bound && (c.null.is_nan() || stats::chi2_sf(lr, 1) < 0.05 || wald(p, c)),
+        _ => own.iter().all(|(p, c)| !p.at_bound && wald(p, c)),
     }
 }
 
@@ -595,4 +612,53 @@ fn separate(effects: [&String; 2], a: &Fit, b: &Fit, noise: Noise, rec: &Recordi
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn value(lower95: f64, upper95: f64, at_bound: bool) -> fit::FittedValue {
+        fit::FittedValue {
+            path: "site.prestretch".into(),
+            value: 0.5 * (lower95 + upper95),
+            lower95,
+            upper95,
+            at_bound,
+        }
+    }
+
+    fn param(null: f64) -> candidates::CandidateParam {
+        candidates::CandidateParam {
+            path: "site.prestretch".into(),
+            start: null,
+            null,
+            lower: 0.5,
+            upper: 2.0,
+        }
+    }
+
+    /// Source: the profile-likelihood interval of one parameter. Goal: one parameter is
+    /// away from its null when its LR against the baseline exceeds χ²₁(0.95) = 3.841,
+    /// whatever its linearised interval says; several parameters need each Wald interval
+    /// to exclude its null; a value at its box never is. Set-up: the pre-stretch numbers
+    /// of the balloon-in-tube rec_07 (interval 0.90 … 1.79 around 1.35, LR 30.2), LR 3.80
+    /// and 3.88 on either side of the quantile. Expected: exactly those verdicts.
+    #[test]
+    fn one_parameter_is_away_from_its_null_by_the_likelihood_ratio() {
+        let (wide, c) = (value(0.8988, 1.7933, false), param(1.0));
+        assert!(away_from_null(&[(&wide, &c)], 30.2));
+        assert!(away_from_null(&[(&wide, &c)], 3.88));
+        assert!(!away_from_null(&[(&wide, &c)], 3.80));
+        let stuck = value(0.8988, 1.7933, true);
+        assert!(!away_from_null(&[(&stuck, &c)], 30.2));
+        let narrow = value(1.05, 1.2, false);
+        assert!(
+            away_from_null(&[(&narrow, &c)], 0.0),
+            "a Wald interval off the null stays away"
+        );
+        // Two parameters: Wald per parameter, the LR does not speak for each.
+        assert!(!away_from_null(&[(&wide, &c), (&narrow, &c)], 30.2));
+        assert!(away_from_null(&[(&narrow, &c), (&narrow, &c)], 0.0));
+    }
 }

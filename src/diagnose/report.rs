@@ -71,7 +71,7 @@ pub fn markdown(d: &Diagnosis) -> String {
     let _ = writeln!(s, "Mismatch of the baseline: {}.\n", b.mismatch.summary);
     let _ = writeln!(
         s,
-        "Candidates tried: {}; a candidate passes when its likelihood-ratio p-value is below α/m = {:.4} (family-wise α = {}), its parameter's 95 % interval excludes the null value, and the value is on the side where the effect can exist (no negative line compliance).\n",
+        "Candidates tried: {}; a candidate passes when its likelihood-ratio p-value is below α/m = {:.4} (family-wise α = {}), its parameters' 95 % intervals exclude their null values (for one parameter, the profile-likelihood interval), and the value is on the side where the effect can exist (no negative line compliance).\n",
         d.candidates_tried,
         d.alpha_family / d.candidates_tried.max(1) as f64,
         d.alpha_family

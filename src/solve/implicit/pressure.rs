@@ -10,6 +10,7 @@ use super::{
     dot, within_stall_band, ImplicitSettings, IncrementError, Newton, State, MAX_SHIFT, NORMAL_TOL, REUSE_TOL_MAX,
     REUSE_TOL_MIN,
 };
+use crate::assembly::{describe_contact_change, SlaveContact};
 
 impl Newton<'_> {
     /// Equilibrium at a fixed pressure: min Π(x) − p V(x) by Newton with the shifted K̃
@@ -38,6 +39,7 @@ impl Newton<'_> {
         self.assembler.set_relax_modes(true);
         let result = self.descend_at_pressure_relaxed(state, settings);
         self.assembler.set_relax_modes(false);
+        self.freeze_patches(false);
         self.modes_stale = result.is_err();
         result
     }
@@ -95,6 +97,7 @@ impl Newton<'_> {
                 pressure: p,
             };
             let patches = self.contact_patches();
+            let before = self.traced_contacts(settings);
             let next = self.assemble_from(&trial, &patches);
             let e1 = self.assembled.energy - p * self.assembled.volume;
             if settings.trace {
@@ -102,6 +105,7 @@ impl Newton<'_> {
                     "seat {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e} (scale {scale:.3e}), energy {energy:.9e} -> {e1:.9e}",
                     next[0]
                 );
+                self.trace_trial(before.as_deref(), p, e1 > energy);
             }
             // Near the minimum the energy change falls to its rounding level (1e-16 of the
             // stored energies): there a step that lowers the residual is taken instead.
@@ -139,6 +143,10 @@ impl Newton<'_> {
                 continue;
             }
             rejected += 1;
+            // A refused trial that moved a closed slave to another patch may have crossed
+            // a kink of the lumen: the rest of this descent keeps the patches
+            // (`ContactTerm::set_frozen`; decisions.md, "Frozen contact patches").
+            self.freeze_if_switched(&patches, settings.trace);
             // At the rounding floor of the energy no step lowers it: accept a residual in
             // the stall band.
             if rejected > 1 && within_stall_band(r, scale, settings.newton_tol) {
@@ -162,6 +170,59 @@ impl Newton<'_> {
             energy = self.assembled.energy - p * self.assembled.volume;
         }
         Err(IncrementError::NoConvergence)
+    }
+
+    /// Freeze (or release) the closed slaves' patches.
+    pub(super) fn freeze_patches(&mut self, on: bool) {
+        if let Some(c) = self.assembler.contact.as_mut() {
+            c.set_frozen(on);
+        }
+    }
+
+    /// Freeze the patches when the last assembly moved a closed slave off its patch in
+    /// `patches` (the state's).
+    fn freeze_if_switched(&mut self, patches: &Option<Vec<Option<usize>>>, trace: bool) {
+        let (Some(p), Some(c)) = (patches, self.assembler.contact.as_mut()) else {
+            return;
+        };
+        let changed = c.patch_changes(p);
+        if changed > 0 && !c.is_frozen() {
+            c.set_frozen(true);
+            if trace {
+                eprintln!("  {changed} slaves changed patch in a refused trial: patches frozen");
+            }
+        }
+    }
+
+    /// The slaves' contacts of the last assembly when tracing (to compare a trial with).
+    fn traced_contacts(&self, settings: &ImplicitSettings) -> Option<Vec<SlaveContact>> {
+        settings
+            .trace
+            .then(|| self.assembler.contact.as_ref().map(|c| c.slave_contacts()))
+            .flatten()
+    }
+
+    /// Trace of a trial that raised the energy: what its contacts changed against the
+    /// state's, and where its residual is largest (node, balloon or wall).
+    fn trace_trial(&self, before: Option<&[SlaveContact]>, pressure: f64, raised: bool) {
+        let (Some(before), Some(c), true) = (before, self.assembler.contact.as_ref(), raised) else {
+            return;
+        };
+        let r = self.negative_force_residual(pressure);
+        let (i, value) = r.iter().enumerate().fold(
+            (0, 0.0f64),
+            |best, (i, v)| if v.abs() > best.1 { (i, v.abs()) } else { best },
+        );
+        let dof = self.model.dofs.equation.iter().position(|e| *e == Some(i)).unwrap_or(0);
+        let node = dof / 3;
+        let part = match &self.model.wall {
+            Some(w) if node >= w.first_node => "wall",
+            _ => "balloon",
+        };
+        eprintln!(
+            "  trial: {}; largest residual {value:.3e} N at {part} node {node}",
+            describe_contact_change(before, &c.slave_contacts())
+        );
     }
 
     /// Decrease of Π − pV that the quadratic model predicts for the step δ = −(K̃ + σW)⁻¹ g:
