@@ -397,6 +397,33 @@ fn sticking_path_sensitivities_match_whole_solves() {
     }
 }
 
+/// The cylinder's slaves put on the circle of `radius` at `turn` (rad) past the lumen
+/// vertex each faces (48 around, wherever the generator starts them), axially shifted a
+/// little so that no slave sits on a ring of lumen nodes.
+fn slaves_past_lumen_vertices(model: &Model, turn: f64, radius: f64) -> Vec<[f64; 3]> {
+    let contact = model.wall_contact.as_ref().unwrap();
+    let lumen_angles: Vec<f64> = contact
+        .faces
+        .iter()
+        .flatten()
+        .map(|&n| model.start[n][1].atan2(model.start[n][0]))
+        .collect();
+    let mut x = model.start.clone();
+    for &s in &contact.slaves {
+        let own = x[s][1].atan2(x[s][0]);
+        let gap = |a: &f64| (a - own + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let vertex = own
+            + lumen_angles
+                .iter()
+                .map(gap)
+                .min_by(|p, q| p.abs().total_cmp(&q.abs()))
+                .unwrap();
+        let angle = vertex + turn;
+        x[s] = [radius * angle.cos(), radius * angle.sin(), x[s][2] * 1.001 + 0.37];
+    }
+    x
+}
+
 /// Source: `ContactTerm::restore_patches` (decisions.md, "A refused trial's contact
 /// patches are not kept"). Goal: a state re-assembled after a trial that moved slaves
 /// across lumen edges has its own energy back when its patches are restored, and another
@@ -410,32 +437,8 @@ fn sticking_path_sensitivities_match_whole_solves() {
 #[test]
 fn a_state_reassembled_on_its_own_patches_keeps_its_energy() {
     let model = Model::from_problem(&cylinder_in_tube(&[])).unwrap();
-    let contact = model.wall_contact.as_ref().unwrap();
     let half_face = std::f64::consts::PI / 48.0;
-    // The lumen's vertex angles (48 around), wherever the generator starts them.
-    let lumen_angles: Vec<f64> = contact
-        .faces
-        .iter()
-        .flatten()
-        .map(|&n| model.start[n][1].atan2(model.start[n][0]))
-        .collect();
-    let placed = |turn: f64| {
-        let mut x = model.start.clone();
-        for &s in &contact.slaves {
-            let own = x[s][1].atan2(x[s][0]);
-            let gap =
-                |a: &f64| (a - own + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-            let vertex = own
-                + lumen_angles
-                    .iter()
-                    .map(gap)
-                    .min_by(|p, q| p.abs().total_cmp(&q.abs()))
-                    .unwrap();
-            let angle = vertex + turn;
-            x[s] = [10.6 * angle.cos(), 10.6 * angle.sin(), x[s][2] * 1.001 + 0.37];
-        }
-        x
-    };
+    let placed = |turn: f64| slaves_past_lumen_vertices(&model, turn, 10.6);
     let (a, b) = (placed(0.04 * half_face), placed(-half_face));
     let mut assembler = Assembler::new(&model);
     if let Some(term) = &mut assembler.contact {
@@ -463,4 +466,41 @@ fn a_state_reassembled_on_its_own_patches_keeps_its_energy() {
     assert_eq!(e_restored, e_a);
     assert_eq!(patches_restored, patches_a);
     assert!((e_stale - e_a).abs() > 1e-12 * e_a.abs(), "{e_stale} vs {e_a}");
+}
+
+/// Source: `ContactTerm::patch_switches_only`, the trigger of the descent's patch freeze
+/// (decisions.md, "Frozen contact patches after a refused patch switch"). Goal: a trial
+/// that only moves closed slaves across lumen edges counts its switches; one that opens
+/// or closes contacts is told apart (None), so a wild trial never freezes the patches.
+/// Set-up: the placements of the test above (radius 10.6 mm, 0.1 mm into the lumen):
+/// state A 4 % of a half-face past the vertex, trial B at the middle of the face before
+/// it; trial C as A but at radius 9.5 mm, 1 mm clear of the lumen. Expected: B against A
+/// Some(the number of slaves whose patch differs, > 20); C against A None; A against
+/// itself Some(0).
+#[test]
+fn a_patch_switch_is_told_from_contacts_opening_or_closing() {
+    let model = Model::from_problem(&cylinder_in_tube(&[])).unwrap();
+    let half_face = std::f64::consts::PI / 48.0;
+    let a = slaves_past_lumen_vertices(&model, 0.04 * half_face, 10.6);
+    let b = slaves_past_lumen_vertices(&model, -half_face, 10.6);
+    let c = slaves_past_lumen_vertices(&model, 0.04 * half_face, 9.5);
+    let mut assembler = Assembler::new(&model);
+    let mut out = assembler.new_output();
+    let mut patches_after = |x: &Vec<[f64; 3]>, assembler: &mut Assembler| {
+        assembler.assemble(&model, x, 0.0, &mut out).unwrap();
+        assembler.contact.as_ref().unwrap().patches()
+    };
+    let patches_a = patches_after(&a, &mut assembler);
+    let closed = patches_a.iter().flatten().count();
+    assert!(closed > 20, "only {closed} slaves closed in A");
+    let term = |assembler: &Assembler| assembler.contact.as_ref().unwrap().patch_switches_only(&patches_a);
+    assert_eq!(term(&assembler), Some(0), "A against itself");
+    let patches_b = patches_after(&b, &mut assembler);
+    let moved = patches_a.iter().zip(&patches_b).filter(|(p, q)| p != q).count();
+    assert!(moved > 20, "trial B moved only {moved} slaves");
+    assert_eq!(patches_b.iter().flatten().count(), closed, "B closes what A closes");
+    assert_eq!(term(&assembler), Some(moved));
+    let patches_c = patches_after(&c, &mut assembler);
+    assert!(patches_c.iter().flatten().count() < closed, "C opens contacts");
+    assert_eq!(term(&assembler), None, "a trial that opens contacts is no patch switch");
 }

@@ -30,7 +30,7 @@
 //! solver rebuilds the pattern from the current positions before the next increment.
 
 use crate::contact::smooth::{
-    nodal_normals, smooth_closest_within, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
+    nodal_normals, smooth_closest, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
 };
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
@@ -228,13 +228,19 @@ impl ContactTerm {
         self.frozen
     }
 
-    /// Slaves closed both at the last assembly and in `patches` on another patch.
-    pub fn patch_changes(&self, patches: &[Option<usize>]) -> usize {
-        self.closed
-            .iter()
-            .zip(patches)
-            .filter(|(c, p)| matches!((c, p), (Some(c), Some(p)) if c.face != *p))
-            .count()
+    /// Slaves on another patch at the last assembly than in `patches`, when no slave
+    /// opened or closed between the two (None when one did: a step that opens or closes
+    /// contacts is no kink of the patches).
+    pub fn patch_switches_only(&self, patches: &[Option<usize>]) -> Option<usize> {
+        let mut switched = 0;
+        for (c, p) in self.closed.iter().zip(patches) {
+            match (c, p) {
+                (Some(c), Some(p)) => switched += usize::from(c.face != *p),
+                (None, None) => {}
+                _ => return None,
+            }
+        }
+        Some(switched)
     }
 
     /// Each slave's patch, gap route and force at the last assembly (None where open).
@@ -373,7 +379,7 @@ impl ContactTerm {
         } else {
             STICKY_OVERSHOOT
         };
-        smooth_closest_within(
+        smooth_closest(
             contact.edges,
             xs,
             x,

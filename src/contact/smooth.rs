@@ -398,40 +398,6 @@ const WALK_ZETA_LIMIT: f64 = 3.0;
 /// penetration tolerance.
 pub const STICKY_OVERSHOOT: f64 = 0.1;
 
-/// Closest point of `xs` on the smoothed lumen: the projection onto the patch of `face`
-/// (the nearest flat face, started at its flat projection `start`), walking to the face
-/// across the edge that the projection lies past until it lies on its own patch. The flat
-/// faces' nearest and the smoothed surface's closest patch differ near edges; taking the
-/// first face's polynomial past its edge would make the gap jump where the nearest flat
-/// face changes. A `preferred` patch (the last closed contact's) is kept while the
-/// projection lies within `STICKY_OVERSHOOT` past it. Returns (face, gap, ζ*); where no
-/// visited patch holds the point (a corner or the border), the one it lies least far past.
-#[allow(clippy::too_many_arguments)]
-pub fn smooth_closest(
-    edges: Edges,
-    xs: Vec3,
-    x: &[Vec3],
-    faces: &[[usize; 4]],
-    neighbours: &[[Option<usize>; 4]],
-    normals: &[Vec3],
-    face: usize,
-    start: [f64; 2],
-    preferred: Option<usize>,
-) -> Option<(usize, f64, [f64; 2])> {
-    smooth_closest_within(
-        edges,
-        xs,
-        x,
-        faces,
-        neighbours,
-        normals,
-        face,
-        start,
-        preferred,
-        STICKY_OVERSHOOT,
-    )
-}
-
 /// A slave whose patches are frozen (`ContactTerm::set_frozen`) keeps its preferred patch
 /// while its projection lies at most this far past the edge: half a face, where the
 /// patch's polynomial continued past its edge is still within O(0.5² × kink) of the
@@ -439,10 +405,17 @@ pub fn smooth_closest(
 /// tolerance on the meshes measured, notes/decisions.md "Frozen contact patches").
 pub const FROZEN_OVERSHOOT: f64 = 0.5;
 
-/// `smooth_closest` with the preferred patch kept while the projection lies within
-/// `margin` past its edge (`STICKY_OVERSHOOT`, or `FROZEN_OVERSHOOT` when frozen).
+/// Closest point of `xs` on the smoothed lumen: the projection onto the patch of `face`
+/// (the nearest flat face, started at its flat projection `start`), walking to the face
+/// across the edge that the projection lies past until it lies on its own patch. The flat
+/// faces' nearest and the smoothed surface's closest patch differ near edges; taking the
+/// first face's polynomial past its edge would make the gap jump where the nearest flat
+/// face changes. A `preferred` patch (the last closed contact's) is kept while the
+/// projection lies within `margin` past its edge (`STICKY_OVERSHOOT`, or
+/// `FROZEN_OVERSHOOT` when the patches are frozen). Returns (face, gap, ζ*); where no
+/// visited patch holds the point (a corner or the border), the one it lies least far past.
 #[allow(clippy::too_many_arguments)]
-pub fn smooth_closest_within(
+pub fn smooth_closest(
     edges: Edges,
     xs: Vec3,
     x: &[Vec3],
@@ -797,6 +770,57 @@ mod tests {
         }
     }
 
+    /// The 16-face elliptic ring of the walking tests, with its faces' neighbours.
+    struct Ring {
+        x: Vec<Vec3>,
+        faces: Vec<[usize; 4]>,
+        normals: Vec<Vec3>,
+        neighbours: Vec<[Option<usize>; 4]>,
+    }
+
+    impl Ring {
+        fn new() -> Self {
+            let (x, faces, normals) = elliptic_ring(11.63, 10.98, 16, 0.0, 3.0);
+            let neighbours = face_neighbours(&faces);
+            Ring {
+                x,
+                faces,
+                normals,
+                neighbours,
+            }
+        }
+
+        /// A point 0.5 mm inside the ring at the angle `past` of a face beyond the vertex
+        /// at k = 4 (between faces 3 and 4).
+        fn point_past_vertex(past: f64) -> Vec3 {
+            let a = std::f64::consts::TAU * (4.0 + 0.5 * past) / 16.0;
+            [11.13 * a.cos(), 10.48 * a.sin(), 1.1]
+        }
+
+        fn closest(
+            &self,
+            xs: Vec3,
+            face: usize,
+            start: [f64; 2],
+            preferred: Option<usize>,
+            margin: f64,
+        ) -> (usize, f64, [f64; 2]) {
+            smooth_closest(
+                Edges::Hermite,
+                xs,
+                &self.x,
+                &self.faces,
+                &self.neighbours,
+                &self.normals,
+                face,
+                start,
+                preferred,
+                margin,
+            )
+            .unwrap()
+        }
+    }
+
     /// Source: `smooth_closest`. Goal: a point whose nearest flat face is not the patch that
     /// holds its closest point on the smoothed surface is handed to the neighbour (the
     /// first face's polynomial past its edge gives a different gap), and a last closed face
@@ -806,51 +830,25 @@ mod tests {
     /// preferred face within 0.1; the gap equals that face's own gap.
     #[test]
     fn closest_patch_is_found_by_walking_across_edges() {
-        let (x, faces, normals) = elliptic_ring(11.63, 10.98, 16, 0.0, 3.0);
-        let neighbours = face_neighbours(&faces);
-        assert_eq!(neighbours[3][1], Some(4));
-        assert_eq!(neighbours[4][3], Some(3));
-        assert_eq!(neighbours[3][0], None, "the ring's border");
-        let t = |k: f64| std::f64::consts::TAU * k / 16.0;
+        let ring = Ring::new();
+        assert_eq!(ring.neighbours[3][1], Some(4));
+        assert_eq!(ring.neighbours[4][3], Some(3));
+        assert_eq!(ring.neighbours[3][0], None, "the ring's border");
         for past in [0.02, 0.05, 0.3] {
-            // Angle a little beyond the vertex at k = 4, inside by 0.5 mm.
-            let a = t(4.0 + 0.5 * past);
-            let xs = [11.13 * a.cos(), 10.48 * a.sin(), 1.1];
-            let (face, gap, z) = smooth_closest(
-                Edges::Hermite,
-                xs,
-                &x,
-                &faces,
-                &neighbours,
-                &normals,
-                3,
-                [0.9, 0.0],
-                None,
-            )
-            .unwrap();
+            let xs = Ring::point_past_vertex(past);
+            let (face, gap, z) = ring.closest(xs, 3, [0.9, 0.0], None, STICKY_OVERSHOOT);
             assert_eq!(face, 4, "past {past}: ζ {z:?}");
             assert!(z[0].abs() <= 1.0 + 1e-6, "{z:?}");
             let own = smooth_gap(
                 Edges::Hermite,
                 xs,
-                &faces[4].map(|n| x[n]),
-                &faces[4].map(|n| normals[n]),
+                &ring.faces[4].map(|n| ring.x[n]),
+                &ring.faces[4].map(|n| ring.normals[n]),
                 [0.0, 0.0],
             )
             .unwrap();
             assert!((own.0 - gap).abs() < 1e-12);
-            let kept = smooth_closest(
-                Edges::Hermite,
-                xs,
-                &x,
-                &faces,
-                &neighbours,
-                &normals,
-                4,
-                [0.0, 0.0],
-                Some(3),
-            )
-            .unwrap();
+            let kept = ring.closest(xs, 4, [0.0, 0.0], Some(3), STICKY_OVERSHOOT);
             let o = overshoot(kept.2).0;
             if past < 0.15 {
                 assert_eq!(kept.0, 3, "past {past}: the preferred face within the margin");
@@ -861,7 +859,7 @@ mod tests {
         }
     }
 
-    /// Source: `smooth_closest_within`, the frozen patches of a descent. Goal: a frozen
+    /// Source: `smooth_closest`, the frozen patches of a descent. Goal: a frozen
     /// slave keeps its patch past the sticky margin, up to `FROZEN_OVERSHOOT`, with the
     /// gap of that patch continued past its edge, and walks beyond it. Set-up: the
     /// elliptic ring of the test above, the point past the vertex at k = 4 by 0.3 and 0.8
@@ -870,27 +868,10 @@ mod tests {
     /// measured 4.2e-5 mm on this coarse 16-face ring), handed to face 4 at 0.8.
     #[test]
     fn a_frozen_slave_keeps_its_patch_to_half_a_face_past_the_edge() {
-        let (x, faces, normals) = elliptic_ring(11.63, 10.98, 16, 0.0, 3.0);
-        let neighbours = face_neighbours(&faces);
-        let t = |k: f64| std::f64::consts::TAU * k / 16.0;
+        let ring = Ring::new();
         for past in [0.3, 0.8] {
-            let a = t(4.0 + 0.5 * past);
-            let xs = [11.13 * a.cos(), 10.48 * a.sin(), 1.1];
-            let closest = |margin| {
-                smooth_closest_within(
-                    Edges::Hermite,
-                    xs,
-                    &x,
-                    &faces,
-                    &neighbours,
-                    &normals,
-                    4,
-                    [0.0, 0.0],
-                    Some(3),
-                    margin,
-                )
-                .unwrap()
-            };
+            let xs = Ring::point_past_vertex(past);
+            let closest = |margin| ring.closest(xs, 4, [0.0, 0.0], Some(3), margin);
             let (sticky, frozen) = (closest(STICKY_OVERSHOOT), closest(FROZEN_OVERSHOOT));
             assert_eq!(sticky.0, 4, "past {past}: beyond the sticky margin the walk decides");
             if past < 0.5 {

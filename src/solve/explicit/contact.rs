@@ -28,7 +28,7 @@
 use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
-use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient};
+use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient, STICKY_OVERSHOOT};
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
 use rayon::prelude::*;
@@ -85,6 +85,7 @@ impl<'m> PenaltyContact<'m> {
                         near.face,
                         near.projection.xi,
                         None,
+                        STICKY_OVERSHOOT,
                     );
                     if let Some((face, _, zeta)) = closest {
                         let nodes = c.faces[face].map(|n| x[n]);

@@ -12,6 +12,12 @@ use super::{
 };
 use crate::assembly::{describe_contact_change, SlaveContact};
 
+/// Relative residual below which a descent's state counts as near its equilibrium for the
+/// patch freeze: the 60k balloon-in-tube's cycling state sat at 6.3e-4, the wild trials of
+/// coarse test 4 and of the test-3 control meshes that a freeze sent astray (a seating
+/// that then failed) at 0.1–1 (decisions.md, "Frozen contact patches").
+const FREEZE_RESIDUAL: f64 = 1e-2;
+
 impl Newton<'_> {
     /// Equilibrium at a fixed pressure: min Π(x) − p V(x) by Newton with the shifted K̃
     /// and an Armijo line search on that energy (a true merit under pressure control, so
@@ -143,10 +149,14 @@ impl Newton<'_> {
                 continue;
             }
             rejected += 1;
-            // A refused trial that moved a closed slave to another patch may have crossed
-            // a kink of the lumen: the rest of this descent keeps the patches
-            // (`ContactTerm::set_frozen`; decisions.md, "Frozen contact patches").
-            self.freeze_if_switched(&patches, settings.trace);
+            // A refused trial near equilibrium that only moved closed slaves to other
+            // patches may have crossed a kink of the lumen: the rest of this descent
+            // keeps the patches (`ContactTerm::set_frozen`; decisions.md, "Frozen
+            // contact patches"). Far from it, or where contacts opened or closed, the
+            // step was a wild one and the descent must stay free to move the fold.
+            if r <= FREEZE_RESIDUAL * scale {
+                self.freeze_if_switched(&patches, settings.trace);
+            }
             // At the rounding floor of the energy no step lowers it: accept a residual in
             // the stall band.
             if rejected > 1 && within_stall_band(r, scale, settings.newton_tol) {
@@ -180,12 +190,14 @@ impl Newton<'_> {
     }
 
     /// Freeze the patches when the last assembly moved a closed slave off its patch in
-    /// `patches` (the state's).
+    /// `patches` (the state's) and opened or closed none.
     fn freeze_if_switched(&mut self, patches: &Option<Vec<Option<usize>>>, trace: bool) {
         let (Some(p), Some(c)) = (patches, self.assembler.contact.as_mut()) else {
             return;
         };
-        let changed = c.patch_changes(p);
+        let Some(changed) = c.patch_switches_only(p) else {
+            return;
+        };
         if changed > 0 && !c.is_frozen() {
             c.set_frozen(true);
             if trace {
