@@ -468,3 +468,82 @@ fn explicit_run_refuses_sticking() {
         "{stderr}"
     );
 }
+
+/// Pressures and diameters of a run's curve.csv, by row.
+fn curve_rows(dir: &std::path::Path) -> Vec<(f64, f64, f64)> {
+    let csv = std::fs::read_to_string(dir.join("curve.csv")).unwrap();
+    csv.lines()
+        .skip(1)
+        .map(|line| {
+            let v: Vec<f64> = line.split(',').take(3).map(|x| x.parse().unwrap()).collect();
+            (v[0], v[1], v[2])
+        })
+        .collect()
+}
+
+/// Source: `sizing run --resume` (solve::implicit::resume). Goal: a run stopped half way
+/// and resumed from its states.json ends on the cold run's curve, in fewer Newton
+/// iterations. Set-up: the coarse free inflation, run to 76.65 ml in 3 increments (the
+/// first half of the file's 6 increments of 2.3 ml), then the whole file resumed from it,
+/// and the whole file cold. Expected: the same volumes; pressures and diameters within
+/// 1e-6 relative and 1e-6 mm (both runs stop at force residuals of 1e-9 of the internal
+/// force and volume errors of 1e-11, so they differ by about that fraction, amplified by
+/// the slack start's conditioning; three orders of margin, far below any noise); bad
+/// states (another mesh) exit 1 naming the mesh.
+#[test]
+fn a_resumed_run_ends_on_the_cold_curve() {
+    let dirs = [(); 3].map(|_| tempfile::tempdir().unwrap());
+    let [half, resumed, cold] = dirs.each_ref().map(|d| d.path());
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let o = sizing()
+            .arg("run")
+            .arg(problem())
+            .args(COARSE)
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
+    };
+    let (code, err) = run(
+        half,
+        &["--set", "inflation.v_end_ml=76.65", "--set", "inflation.increments=3"],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    assert!(half.join("states.json").exists());
+    let (code, err) = run(resumed, &["--resume", half.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("resuming from"), "{err}");
+    let (code, err) = run(cold, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    let (r, c) = (curve_rows(resumed), curve_rows(cold));
+    assert_eq!(r.len(), c.len());
+    for (a, b) in r.iter().zip(&c) {
+        assert!((a.0 - b.0).abs() < 1e-9, "volumes {} and {}", a.0, b.0);
+        assert!(
+            (a.1 - b.1).abs() <= 1e-6 * b.1.abs().max(1.0),
+            "pressures {} and {}",
+            a.1,
+            b.1
+        );
+        assert!((a.2 - b.2).abs() <= 1e-6, "diameters {} and {}", a.2, b.2);
+    }
+    let iterations = |dir: &std::path::Path| {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        s["newton_iterations"].as_u64().unwrap()
+    };
+    assert!(
+        iterations(resumed) < iterations(cold),
+        "{} against {}",
+        iterations(resumed),
+        iterations(cold)
+    );
+    let (code, err) = run(
+        tempfile::tempdir().unwrap().path(),
+        &["--set", "balloon.n_around=20", "--resume", half.to_str().unwrap()],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("nodes"), "{err}");
+}

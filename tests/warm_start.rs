@@ -14,7 +14,10 @@
 
 mod common;
 use sizing::problem::Problem;
-use sizing::solve::{grid_index, solve_implicit_warm, Curve, ImplicitSettings, WarmStart};
+use sizing::solve::{
+    grid_index, solve_implicit_warm, Curve, ImplicitSettings, ResumeError, SavedPoint, SavedStates, WarmStart,
+    STATES_FILE,
+};
 use sizing::Model;
 
 /// The contact tests' cylinder in the 21 mm tube at wall modulus `e` MPa.
@@ -130,4 +133,99 @@ fn warm_start_is_not_used_with_sticking_or_on_another_grid() {
     let sticking_model = Model::from_problem(&sticking).unwrap();
     assert!(sticking_model.sticks());
     assert!(!start.usable_for(&sticking_model, n));
+}
+
+/// Source: `WarmStart::resume` (solve::implicit::resume). Goal: a run of the cylinder in
+/// the tube (wall contact, multipliers λ̂ saved per slave) stopped half way and resumed from
+/// its saved states, written to JSON and read back, gives the cold curve. Set-up: 2 of
+/// the 4 increments cold, saved, read, resumed on all 4. Expected: the file round trip is
+/// exact (serde_json writes f64 to round-trip); the resumed curve within the tolerances
+/// of the warm-start test above (the same argument: both stop at the penetration and
+/// force tolerances) of the cold one, in fewer Newton iterations.
+#[test]
+fn a_run_resumed_from_its_saved_states_gives_the_cold_curve() {
+    let whole = cylinder_in_tube(0.55);
+    let (v0, step) = (whole.inflation.v0_ml, whole.inflation.grid_step_ml());
+    let mut half = whole.clone();
+    half.inflation.increments = 2;
+    half.inflation.v_end_ml = v0 + 2.0 * step;
+    let first = common::solve(&half).1;
+    let saved = SavedStates::from_curve(&first, v0, step);
+    assert!(
+        saved.points.iter().all(|p| p.multipliers.is_some()),
+        "contact multipliers saved"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    saved.write(&dir.path().join(STATES_FILE)).unwrap();
+    let read = SavedStates::read(dir.path()).unwrap();
+    assert_eq!(read, saved);
+    let model = Model::from_problem(&whole).unwrap();
+    let warm = WarmStart::resume(&read, &model, v0, step).unwrap();
+    assert_eq!(warm.grid_points(), 2);
+    let resumed = solve_implicit_warm(&model, &ImplicitSettings::from_problem(&whole), &warm, &mut |_| {});
+    assert!(resumed.failure.is_none(), "{:?}", resumed.failure);
+    assert_eq!(resumed.stats.warm_failures, 0);
+    let cold = common::solve(&whole).1;
+    let (dp, dd) = differences_on_grid(&whole, &cold, &resumed);
+    let p_end = cold.points.last().unwrap().pressure_mmhg;
+    assert!(
+        dp <= 1e-5 * p_end && dd <= 1e-5,
+        "Δp {dp} mmHg (end {p_end}), Δd {dd} mm"
+    );
+    eprintln!(
+        "resumed {} Newton iterations, cold {}",
+        resumed.stats.newton_iterations, cold.stats.newton_iterations
+    );
+    assert!(resumed.stats.newton_iterations < cold.stats.newton_iterations);
+}
+
+/// Goal: saved states that do not fit the problem are refused, each with what was
+/// expected (`ResumeError`). Set-up: the cylinder in the tube's start state saved as if
+/// it were a run's, then changed: another mesh (a tube of 40 around), another grid (5
+/// increments to the same end), a NaN position, the model with sticking, and a file
+/// that is no states file.
+#[test]
+fn saved_states_that_do_not_fit_the_problem_are_refused() {
+    let problem = cylinder_in_tube(0.55);
+    let (v0, step) = (problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+    let model = Model::from_problem(&problem).unwrap();
+    let slaves = model.wall_contact.as_ref().unwrap().slaves.len();
+    let saved = SavedStates {
+        nodes: model.start.len(),
+        v0_ml: v0,
+        grid_step_ml: step,
+        points: vec![SavedPoint {
+            volume_ml: v0,
+            pressure_mmhg: 0.0,
+            positions: model.start.clone(),
+            multipliers: Some(vec![0.0; slaves]),
+        }],
+    };
+    assert!(WarmStart::resume(&saved, &model, v0, step).is_ok());
+    let other_mesh = Model::from_problem(&common::cylinder_in_tube(&["site.tube.n_around=40"])).unwrap();
+    let e = WarmStart::resume(&saved, &other_mesh, v0, step).unwrap_err();
+    assert!(matches!(e, ResumeError::Mesh { .. }), "{e}");
+    let e = WarmStart::resume(&saved, &model, v0, step * 4.0 / 5.0).unwrap_err();
+    assert!(
+        matches!(e, ResumeError::Grid { .. }) && e.to_string().contains("increments"),
+        "{e}"
+    );
+    let mut nan = saved.clone();
+    nan.points[0].positions[3][1] = f64::NAN;
+    let e = WarmStart::resume(&nan, &model, v0, step).unwrap_err();
+    assert!(matches!(e, ResumeError::NotFinite { point: 0 }), "{e}");
+    let mut multipliers = saved.clone();
+    multipliers.points[0].multipliers = Some(vec![0.0; slaves + 1]);
+    let e = WarmStart::resume(&multipliers, &model, v0, step).unwrap_err();
+    assert!(matches!(e, ResumeError::Multipliers { .. }), "{e}");
+    let sticking = Model::from_problem(&common::cylinder_in_tube(&["site.contact.sticking=0.1"])).unwrap();
+    let e = WarmStart::resume(&saved, &sticking, v0, step).unwrap_err();
+    assert!(matches!(e, ResumeError::Sticking), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join(STATES_FILE), "{\"nodes\": 3}").unwrap();
+    let e = SavedStates::read(dir.path()).unwrap_err();
+    assert!(
+        matches!(e, ResumeError::Parse { .. }) && e.to_string().contains("states.json"),
+        "{e}"
+    );
 }

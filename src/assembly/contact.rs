@@ -518,8 +518,13 @@ pub fn describe_contact_change(before: &[SlaveContact], after: &[SlaveContact]) 
             routes[a.1 as usize] += 1;
         }
     }
+    let largest = if at == usize::MAX {
+        "no force changed".to_string()
+    } else {
+        format!("largest force change {largest:.3e} N at slave {at}")
+    };
     format!(
-        "closed {closed}, opened {opened}, patch changed {patch}, route changed {route}; largest force change {largest:.3e} N at slave {at}; routes smooth/faceted/flat-derivatives {}/{}/{}",
+        "closed {closed}, opened {opened}, patch changed {patch}, route changed {route}; {largest}; routes smooth/faceted/flat-derivatives {}/{}/{}",
         routes[0], routes[1], routes[2]
     )
 }

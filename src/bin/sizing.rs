@@ -19,7 +19,9 @@ use sizing::report::pressure_diameter::pressure_diameter_svg;
 use sizing::report::run::{
     write_curve_csv, write_energies_csv, write_summary, write_vtk_series, ExplicitSummary, RunSummary,
 };
-use sizing::solve::{run_explicit, ExplicitRun, ExplicitSettings};
+use sizing::solve::{
+    run_explicit, solve_implicit_warm, ExplicitRun, ExplicitSettings, SavedStates, WarmStart, STATES_FILE,
+};
 use sizing::{solve_implicit, Curve, ImplicitSettings, Model, Problem};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -76,6 +78,11 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Resume from the states an earlier implicit run of this problem saved
+        /// (its --out directory, or its states.json): the saved points are re-converged
+        /// from their own states and the run goes on past the last.
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
     },
     /// List every parameter path of a problem with its unit and value.
     Params {
@@ -224,7 +231,8 @@ fn main() -> ExitCode {
             set,
             solver,
             out,
-        } => load(&problem, &set).and_then(|p| run(&p, &solver, &out)),
+            resume,
+        } => load(&problem, &set).and_then(|p| run(&p, &solver, &out, resume.as_deref())),
         Command::Params { problem, set } => load(&problem, &set).map(|p| {
             print_params(&p);
             ExitCode::SUCCESS
@@ -336,7 +344,7 @@ fn main() -> ExitCode {
         }),
         Command::Demo { out } => Problem::from_toml(DEMO_PROBLEM, "problems/ptsx405_free.toml (bundled)", &[])
             .map_err(anyhow::Error::from)
-            .and_then(|p| run(&p, "implicit", &out)),
+            .and_then(|p| run(&p, "implicit", &out, None)),
     };
     match result {
         Ok(code) => code,
@@ -372,11 +380,16 @@ fn progress_bar() -> ProgressBar {
     bar
 }
 
-fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
+fn run(problem: &Problem, solver: &str, out: &Path, resume: Option<&Path>) -> Result<ExitCode> {
     if solver != "implicit" && solver != "explicit" {
         anyhow::bail!("--solver {solver}: expected `implicit` or `explicit`");
     }
+    anyhow::ensure!(
+        resume.is_none() || solver == "implicit",
+        "--resume: only an implicit run saves and resumes states"
+    );
     let model = Model::from_problem(problem).context("building the model")?;
+    let warm = resume.map(|dir| resumed_states(problem, &model, dir)).transpose()?;
     eprintln!(
         "{}: {} membrane elements, {} unknowns; reference volume {:.3} ml (profile {:.3} ml, recorded V0 {:.2} ml)",
         if problem.title.is_empty() {
@@ -417,7 +430,11 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
             trace: std::env::var_os("SIZING_TRACE").is_some(),
             ..ImplicitSettings::from_problem(problem)
         };
-        (solve_implicit(&model, &settings, &mut progress), None)
+        let curve = match &warm {
+            Some(warm) => solve_implicit_warm(&model, &settings, warm, &mut progress),
+            None => solve_implicit(&model, &settings, &mut progress),
+        };
+        (curve, None)
     };
     bar.finish_and_clear();
     write_outputs(problem, &model, &curve, explicit.as_ref(), out)?;
@@ -452,6 +469,19 @@ fn run(problem: &Problem, solver: &str, out: &Path) -> Result<ExitCode> {
     })
 }
 
+/// The warm start that resumes `problem` from the states saved in `dir`.
+fn resumed_states(problem: &Problem, model: &Model, dir: &Path) -> Result<WarmStart> {
+    let saved = SavedStates::read(dir).context("--resume")?;
+    let (v0, step) = (problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+    let warm = WarmStart::resume(&saved, model, v0, step).with_context(|| format!("--resume {}", dir.display()))?;
+    eprintln!(
+        "resuming from {}: the seated state and {} grid points",
+        dir.display(),
+        warm.grid_points()
+    );
+    Ok(warm)
+}
+
 fn write_outputs(
     problem: &Problem,
     model: &Model,
@@ -471,6 +501,13 @@ fn write_outputs(
         write_energies_csv(&out.join("energies.csv"), &run.history)?;
     }
     write_vtk_series(out, model, curve, problem.output.vtk_every)?;
+    if explicit.is_none() {
+        let (v0, step) = (problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+        let states = out.join(STATES_FILE);
+        SavedStates::from_curve(curve, v0, step)
+            .write(&states)
+            .with_context(|| format!("writing {}", states.display()))?;
+    }
     Ok(())
 }
 

@@ -27,8 +27,10 @@
 
 mod driver;
 mod pressure;
+mod resume;
 mod sticking;
 pub use driver::{solve_implicit, solve_implicit_warm, WarmStart};
+pub use resume::{ResumeError, SavedPoint, SavedStates, STATES_FILE};
 pub use sticking::StickSpring;
 
 use super::linear::{LowerPattern, NotPositiveDefinite, SparseCholesky};

@@ -9,7 +9,10 @@ pub mod minres;
 pub mod ordering;
 
 pub use explicit::{run_explicit, solve_explicit, ExplicitRun, ExplicitSettings};
-pub use implicit::{solve_implicit, solve_implicit_warm, ImplicitSettings, StickSpring, WarmStart};
+pub use implicit::{
+    solve_implicit, solve_implicit_warm, ImplicitSettings, ResumeError, SavedPoint, SavedStates, StickSpring,
+    WarmStart, STATES_FILE,
+};
 
 use crate::model::Model;
 use serde::Serialize;
@@ -143,6 +146,10 @@ pub struct Curve {
     /// Balloon-wall contact force of each slave (N, order of `WallContact::slaves`) at
     /// each point; empty without wall contact.
     pub contact_forces: Vec<Vec<f64>>,
+    /// The augmented Lagrangian's multiplier estimates λ̂ (N per slave) each point was
+    /// solved with (implicit only; empty otherwise): with them, and only with them, the
+    /// point's positions are an equilibrium again (`SavedStates`, a resumed run).
+    pub contact_multipliers: Vec<Vec<f64>>,
     /// With `site.contact.sticking`: every state that anchored springs, in order; empty
     /// without sticking.
     pub sticking_path: Vec<PathStep>,
@@ -198,16 +205,20 @@ impl Curve {
             .filter(|&k| k == last || grid_index(self.points[k].volume_ml, v0_ml, step_ml).is_some())
             .collect();
         let pick = |v: &[Vec<[f64; 3]>]| keep.iter().map(|&k| v[k].clone()).collect();
+        let per_point = |v: &Vec<Vec<f64>>| {
+            if v.len() == self.points.len() {
+                keep.iter().map(|&k| v[k].clone()).collect()
+            } else {
+                v.clone()
+            }
+        };
         Curve {
             points: keep.iter().map(|&k| self.points[k]).collect(),
             states: pick(&self.states),
             failure: self.failure.clone(),
             stats: self.stats,
-            contact_forces: if self.contact_forces.len() == self.points.len() {
-                keep.iter().map(|&k| self.contact_forces[k].clone()).collect()
-            } else {
-                self.contact_forces.clone()
-            },
+            contact_forces: per_point(&self.contact_forces),
+            contact_multipliers: per_point(&self.contact_multipliers),
             // The whole path stays (the left-out points anchored springs too); its point
             // indices follow the kept points.
             sticking_path: self
@@ -247,6 +258,7 @@ mod tests {
             failure: None,
             stats: SolveStats::default(),
             contact_forces: volumes.iter().map(|&v| vec![v]).collect(),
+            contact_multipliers: Vec::new(),
             // A seated start (point 0), a doubling between it and point 1, then each point.
             sticking_path: [Some(0), None, Some(1), Some(2), Some(3), Some(4), Some(5)]
                 .into_iter()

@@ -410,6 +410,7 @@ impl<'m> Explicit<'m> {
             failure: None,
             stats: SolveStats::default(),
             contact_forces: Vec::new(),
+            contact_multipliers: Vec::new(),
             sticking_path: Vec::new(),
         };
         if let Some((_, forces)) = self.contact() {

@@ -15,7 +15,8 @@
 //! through which equilibrium it lands in; a warm start lands in the one next to the warm
 //! curve's, which for nearby parameters is where the cold path goes too (measured in
 //! `tests/warm_start.rs`). Where a warm point fails, the solve goes on cold from the last
-//! converged state.
+//! converged state. A run resumed from its own saved states (`resume`) is the same warm
+//! solve at the same parameters, its grid ending where the saved run stopped.
 
 use super::{state_from_positions, ImplicitSettings, IncrementError, Newton, State};
 use crate::model::Model;
@@ -27,19 +28,22 @@ use std::time::Instant;
 /// Converged states of a curve of the same mesh at nearby parameters, by grid index.
 #[derive(Debug, Clone)]
 pub struct WarmStart {
-    seated: WarmPoint,
+    pub(super) seated: WarmPoint,
     /// The grid points k ≥ 1 (cut-back points and an off-grid last point are left out).
-    grid: Vec<WarmPoint>,
+    pub(super) grid: Vec<WarmPoint>,
+    /// The states of an earlier run of the same problem that stopped before its end
+    /// (`WarmStart::resume`): the grid may end before the problem's last point.
+    pub(super) partial: bool,
 }
 
 #[derive(Debug, Clone)]
-struct WarmPoint {
-    index: usize,
-    positions: Vec<[f64; 3]>,
-    pressure_mpa: f64,
+pub(super) struct WarmPoint {
+    pub(super) index: usize,
+    pub(super) positions: Vec<[f64; 3]>,
+    pub(super) pressure_mpa: f64,
     /// Contact force per slave: the multipliers λ̂ that the augmented Lagrangian's last
     /// update left (λ̂ ← max(0, λ̂ − kg) is the force at the converged gaps).
-    forces: Option<Vec<f64>>,
+    pub(super) forces: Option<Vec<f64>>,
 }
 
 impl WarmStart {
@@ -64,7 +68,11 @@ impl WarmStart {
         if grid.is_empty() {
             return None;
         }
-        Some(WarmStart { seated: at(0, 0), grid })
+        Some(WarmStart {
+            seated: at(0, 0),
+            grid,
+            partial: false,
+        })
     }
 
     /// Whether the solver starts from these states for `model` on `increments` steps: not
@@ -76,12 +84,19 @@ impl WarmStart {
     }
 
     /// Whether the states are of `model`'s mesh and their grid of `increments` steps (the
-    /// grid index is what matches a warm state to a target volume).
+    /// grid index is what matches a warm state to a target volume; a resumed run's grid
+    /// step was checked against the problem's when it was read, and its grid may end
+    /// early).
     fn fits(&self, model: &Model, increments: usize) -> bool {
         let nodes = model.start.len();
+        let last = self.grid.last().map(|p| p.index);
         self.seated.positions.len() == nodes
             && self.grid.iter().all(|p| p.positions.len() == nodes)
-            && self.grid.last().map(|p| p.index) == Some(increments)
+            && if self.partial {
+                last.is_none_or(|k| k <= increments)
+            } else {
+                last == Some(increments)
+            }
     }
 }
 
@@ -156,6 +171,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
             failure: None,
             stats: SolveStats::default(),
             contact_forces: newton.contact_forces().into_iter().collect(),
+            contact_multipliers: newton.contact_multipliers().into_iter().collect(),
             sticking_path: seated_step.into_iter().collect(),
         },
         v_first,
@@ -229,6 +245,7 @@ fn seating_failed(mut newton: Newton, start: Instant, error: IncrementError, set
         failure: Some(failure),
         stats: newton.stats,
         contact_forces: Vec::new(),
+        contact_multipliers: Vec::new(),
         sticking_path: Vec::new(),
     }
 }
@@ -290,6 +307,7 @@ impl Driver<'_, '_> {
         self.curve.points.push(p);
         self.curve.states.push(x);
         self.curve.contact_forces.extend(self.newton.contact_forces());
+        self.curve.contact_multipliers.extend(self.newton.contact_multipliers());
         progress(delivered / self.delivered_end);
         reached
     }
