@@ -547,3 +547,49 @@ fn a_resumed_run_ends_on_the_cold_curve() {
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("nodes"), "{err}");
 }
+
+/// Goal: states saved by a longer run resume a shorter one on the same grid (the saved
+/// points past its end are not used). Set-up: the coarse free inflation's 6 increments
+/// saved, then resumed to 76.65 ml (3 increments of the same 2.3 ml). Expected: the
+/// resumed run says it uses the saved points and ends at 76.65 ml on the saved curve's
+/// point there (re-converged from itself: the same pressure to 1e-9 relative) without a
+/// Newton iteration (each saved point is already an equilibrium of this problem within
+/// the tolerances; a cold run to 76.65 ml takes 19).
+#[test]
+fn states_of_a_longer_run_resume_a_shorter_one() {
+    let (whole, short) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let o = sizing()
+            .arg("run")
+            .arg(problem())
+            .args(COARSE)
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    run(whole.path(), &[]);
+    let err = run(
+        short.path(),
+        &[
+            "--set",
+            "inflation.v_end_ml=76.65",
+            "--set",
+            "inflation.increments=3",
+            "--resume",
+            whole.path().to_str().unwrap(),
+        ],
+    );
+    assert!(err.contains("6 grid points"), "{err}");
+    let (w, s) = (curve_rows(whole.path()), curve_rows(short.path()));
+    let end = s.last().unwrap();
+    assert!((end.0 - 76.65).abs() < 1e-9, "{end:?}");
+    let saved = w.iter().find(|r| (r.0 - end.0).abs() < 1e-9).unwrap();
+    assert!((saved.1 - end.1).abs() <= 1e-9 * saved.1, "{saved:?} against {end:?}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(short.path().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["newton_iterations"], 0, "{summary}");
+}

@@ -84,19 +84,14 @@ impl WarmStart {
     }
 
     /// Whether the states are of `model`'s mesh and their grid of `increments` steps (the
-    /// grid index is what matches a warm state to a target volume; a resumed run's grid
-    /// step was checked against the problem's when it was read, and its grid may end
-    /// early).
+    /// grid index is what matches a warm state to a target volume). A resumed run's grid
+    /// step was checked against the problem's when it was read; its saved points may end
+    /// before the problem's end or lie beyond it (`warm_grid_points` stops at the end).
     fn fits(&self, model: &Model, increments: usize) -> bool {
         let nodes = model.start.len();
-        let last = self.grid.last().map(|p| p.index);
         self.seated.positions.len() == nodes
             && self.grid.iter().all(|p| p.positions.len() == nodes)
-            && if self.partial {
-                last.is_none_or(|k| k <= increments)
-            } else {
-                last == Some(increments)
-            }
+            && (self.partial || self.grid.last().map(|p| p.index) == Some(increments))
     }
 }
 
