@@ -8,11 +8,11 @@
 //! the secant predictor, as if the run had never stopped. The problem is frictionless
 //! and quasi-static, so a state re-converged from its own equilibrium is that
 //! equilibrium (to the Newton tolerances), and a saved point costs a Newton iteration or
-//! two instead of the path to it (on the 60k balloon-in-tube, the ~36 min of seating
-//! and unfolding). With `site.contact.sticking` the curve depends on the path, which a
+//! two instead of the path to it (on the 60k balloon-in-tube, ~25 min of seating; the
+//! unfolding too, once a grid point is saved, since the warm stages skip it then). With `site.contact.sticking` the curve depends on the path, which a
 //! restart changes: refused. The grid (V0 and the volume step) must be the saved run's,
 //! since a saved point is matched to a target volume by its grid index; the end volume
-//! may lie further on.
+//! may lie before or beyond the saved run's.
 
 use super::driver::{WarmPoint, WarmStart};
 use crate::model::Model;
@@ -134,7 +134,8 @@ impl SavedStates {
         })
     }
 
-    /// Every point's positions, pressure and forces fit `model` (`slaves` contact slaves).
+    /// Every point's positions, pressure and multipliers fit `model` (`slaves` contact
+    /// slaves).
     fn check(&self, model: &Model, slaves: usize) -> Result<(), ResumeError> {
         if self.points.is_empty() {
             return Err(ResumeError::Empty);
