@@ -469,6 +469,21 @@ fn explicit_run_refuses_sticking() {
     );
 }
 
+/// `sizing run` of the coarse free inflation with `extra` arguments into `out`: the exit
+/// code and stderr.
+fn run_coarse(out: &std::path::Path, extra: &[&str]) -> (Option<i32>, String) {
+    let o = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(COARSE)
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
+}
+
 /// Pressures and diameters of a run's curve.csv, by row.
 fn curve_rows(dir: &std::path::Path) -> Vec<(f64, f64, f64)> {
     let csv = std::fs::read_to_string(dir.join("curve.csv")).unwrap();
@@ -494,18 +509,7 @@ fn curve_rows(dir: &std::path::Path) -> Vec<(f64, f64, f64)> {
 fn a_resumed_run_ends_on_the_cold_curve() {
     let dirs = [(); 3].map(|_| tempfile::tempdir().unwrap());
     let [half, resumed, cold] = dirs.each_ref().map(|d| d.path());
-    let run = |out: &std::path::Path, extra: &[&str]| {
-        let o = sizing()
-            .arg("run")
-            .arg(problem())
-            .args(COARSE)
-            .args(extra)
-            .arg("--out")
-            .arg(out)
-            .output()
-            .unwrap();
-        (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
-    };
+    let run = run_coarse;
     let (code, err) = run(
         half,
         &["--set", "inflation.v_end_ml=76.65", "--set", "inflation.increments=3"],
@@ -559,17 +563,9 @@ fn a_resumed_run_ends_on_the_cold_curve() {
 fn states_of_a_longer_run_resume_a_shorter_one() {
     let (whole, short) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let run = |out: &std::path::Path, extra: &[&str]| {
-        let o = sizing()
-            .arg("run")
-            .arg(problem())
-            .args(COARSE)
-            .args(extra)
-            .arg("--out")
-            .arg(out)
-            .output()
-            .unwrap();
-        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stderr).to_string()
+        let (code, err) = run_coarse(out, extra);
+        assert_eq!(code, Some(0), "{err}");
+        err
     };
     run(whole.path(), &[]);
     let err = run(
