@@ -41,9 +41,19 @@ pub(super) struct WarmPoint {
     pub(super) index: usize,
     pub(super) positions: Vec<[f64; 3]>,
     pub(super) pressure_mpa: f64,
-    /// Contact force per slave: the multipliers λ̂ that the augmented Lagrangian's last
-    /// update left (λ̂ ← max(0, λ̂ − kg) is the force at the converged gaps).
-    pub(super) forces: Option<Vec<f64>>,
+    /// The multipliers λ̂ per slave to start from: a resumed run's own (`resume`), with
+    /// which the state is an equilibrium again; for a curve at nearby parameters its
+    /// contact forces max(0, λ̂ − kg), a guess close to the λ̂ that the new solve ends at.
+    pub(super) multipliers: Option<Vec<f64>>,
+}
+
+/// The warm points among `points` (volume, point with index 0) that lie on the grid
+/// `v0_ml + k·step_ml` with k ≥ 1, each with its k.
+pub(super) fn grid_points(points: impl Iterator<Item = (f64, WarmPoint)>, v0_ml: f64, step_ml: f64) -> Vec<WarmPoint> {
+    points
+        .filter_map(|(volume, p)| grid_index(volume, v0_ml, step_ml).map(|index| WarmPoint { index, ..p }))
+        .filter(|p| p.index >= 1)
+        .collect()
 }
 
 impl WarmStart {
@@ -54,22 +64,22 @@ impl WarmStart {
             return None;
         }
         let has_forces = curve.contact_forces.len() == curve.points.len();
-        let at = |k: usize, index: usize| WarmPoint {
-            index,
+        let at = |k: usize| WarmPoint {
+            index: 0,
             positions: curve.states[k].clone(),
             pressure_mpa: mmhg_to_mpa(curve.points[k].pressure_mmhg),
-            forces: has_forces.then(|| curve.contact_forces[k].clone()),
+            multipliers: has_forces.then(|| curve.contact_forces[k].clone()),
         };
-        let grid: Vec<WarmPoint> = (1..curve.points.len())
-            .filter_map(|k| grid_index(curve.points[k].volume_ml, v0_ml, step_ml).map(|i| (k, i)))
-            .filter(|&(_, i)| i >= 1)
-            .map(|(k, i)| at(k, i))
-            .collect();
+        let grid = grid_points(
+            (1..curve.points.len()).map(|k| (curve.points[k].volume_ml, at(k))),
+            v0_ml,
+            step_ml,
+        );
         if grid.is_empty() {
             return None;
         }
         Some(WarmStart {
-            seated: at(0, 0),
+            seated: at(0),
             grid,
             partial: false,
         })
@@ -133,7 +143,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
         if let Some(w) = warm {
             let unseated = newton.contact_multipliers();
             state = state_from_positions(model, &w.seated.positions, p_seat);
-            set_forces(&mut newton, &w.seated);
+            set_multipliers(&mut newton, &w.seated);
             seated = newton.solve_at_pressure(&mut state, settings);
             // The seated state sits in the fold's nearly flat valley; from another point
             // of it the descent can stall on a kink of the relaxed energy (measured: a
@@ -209,10 +219,10 @@ impl Resume {
     }
 }
 
-fn set_forces(newton: &mut Newton, point: &WarmPoint) {
+fn set_multipliers(newton: &mut Newton, point: &WarmPoint) {
     let expected = newton.assembler.contact.as_ref().map(|c| c.multipliers.len());
-    if point.forces.as_ref().map(|f| f.len()) == expected {
-        newton.set_contact_multipliers(point.forces.clone());
+    if point.multipliers.as_ref().map(|f| f.len()) == expected {
+        newton.set_contact_multipliers(point.multipliers.clone());
     }
 }
 
@@ -344,7 +354,7 @@ impl Driver<'_, '_> {
             }
             let saved = (state.clone(), self.newton.contact_multipliers());
             *state = state_from_positions(model, &point.positions, point.pressure_mpa);
-            set_forces(&mut self.newton, point);
+            set_multipliers(&mut self.newton, point);
             // The wall's relaxed modes were last updated at another state.
             self.newton.modes_stale = true;
             self.newton.refresh_contact_pattern(state);

@@ -8,15 +8,16 @@
 //! the secant predictor, as if the run had never stopped. The problem is frictionless
 //! and quasi-static, so a state re-converged from its own equilibrium is that
 //! equilibrium (to the Newton tolerances), and a saved point costs a Newton iteration or
-//! two instead of the path to it (on the 60k balloon-in-tube, ~25 min of seating; the
-//! unfolding too, once a grid point is saved, since the warm stages skip it then). With `site.contact.sticking` the curve depends on the path, which a
-//! restart changes: refused. The grid (V0 and the volume step) must be the saved run's,
+//! two instead of the path to it (on the 60k balloon-in-tube, the seating's 128 descent
+//! trials; the unfolding's too once a grid point is saved, since the warm stages skip it
+//! then). With `site.contact.sticking` the curve depends on the path, which a restart
+//! changes: refused. The grid (V0 and the volume step) must be the saved run's,
 //! since a saved point is matched to a target volume by its grid index; the end volume
 //! may lie before or beyond the saved run's.
 
-use super::driver::{WarmPoint, WarmStart};
+use super::driver::{grid_points, WarmPoint, WarmStart};
 use crate::model::Model;
-use crate::solve::{grid_index, Curve};
+use crate::solve::Curve;
 use crate::units::mmhg_to_mpa;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -76,7 +77,7 @@ pub enum ResumeError {
     NotFinite { point: usize },
     #[error("the saved point {point} has {found} contact multipliers, this problem has {slaves} slaves")]
     Multipliers { point: usize, found: usize, slaves: usize },
-    #[error("the saved states are on the grid V0 = {saved_v0} ml + k × {saved_step} ml, this problem's is V0 = {v0} ml + k × {step} ml: keep inflation.v0_ml and the step (v_end_ml − v0_ml)/increments of the saved run (a later v_end_ml with more increments of the same step is fine)")]
+    #[error("the saved states are on the grid V0 = {saved_v0} ml + k × {saved_step} ml, this problem's is V0 = {v0} ml + k × {step} ml: keep inflation.v0_ml and the step (v_end_ml − v0_ml)/increments of the saved run (another v_end_ml with the increments of the same step is fine)")]
     Grid {
         saved_v0: f64,
         saved_step: f64,
@@ -191,20 +192,15 @@ impl WarmStart {
                 step: step_ml,
             });
         }
-        let at = |p: &SavedPoint, index: usize| WarmPoint {
-            index,
+        let at = |p: &SavedPoint| WarmPoint {
+            index: 0,
             positions: p.positions.clone(),
             pressure_mpa: mmhg_to_mpa(p.pressure_mmhg),
-            forces: p.multipliers.clone(),
+            multipliers: p.multipliers.clone(),
         };
-        let grid = saved.points[1..]
-            .iter()
-            .filter_map(|p| grid_index(p.volume_ml, v0_ml, step_ml).map(|i| (p, i)))
-            .filter(|&(_, i)| i >= 1)
-            .map(|(p, i)| at(p, i))
-            .collect();
+        let grid = grid_points(saved.points[1..].iter().map(|p| (p.volume_ml, at(p))), v0_ml, step_ml);
         Ok(WarmStart {
-            seated: at(&saved.points[0], 0),
+            seated: at(&saved.points[0]),
             grid,
             partial: true,
         })
