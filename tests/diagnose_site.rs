@@ -80,6 +80,19 @@ fn summary(d: &sizing::diagnose::Diagnosis) -> Vec<(String, f64, bool)> {
         .collect()
 }
 
+/// Whether the 95 % interval of `path` in the verdict's hypothesis covers `truth`.
+fn covers(h: &sizing::diagnose::Hypothesis, path: &str, truth: f64) -> bool {
+    let [lo, hi] = h.intervals95[path];
+    lo <= truth && truth <= hi
+}
+
+/// Source: issue 7. Goal: a planted stiff band is named, and nothing on clean data.
+/// Set-up: the tube above, a band twice as stiff (a = 1), 10 mm wide, at the section.
+/// Expected: stiff_band, with the planted a and centre inside their 95 % intervals. Not a
+/// tolerance on a itself: with its centre free, a band's amplitude and centre trade off
+/// along a ridge of χ² (a = 1.59 at |z_c| = 4.0 mm fits this recording as well as the
+/// truth: χ² 116.7 against 119.1 with the centre held at the section), which the
+/// intervals carry.
 #[test]
 fn the_pipeline_names_a_planted_stiff_band_and_nothing_on_clean_data() {
     let problem = tube(&[]);
@@ -95,12 +108,57 @@ fn the_pipeline_names_a_planted_stiff_band_and_nothing_on_clean_data() {
     );
     assert_eq!(d.verdict, "stiff_band", "{:?}", summary(&d));
     let h = &d.hypotheses[0];
-    let a = h.params["site.band.factor"];
-    assert!((a - 1.0).abs() < 0.2, "fitted factor {a}");
+    eprintln!("band: {:?} {:?}", h.params, h.intervals95);
+    assert!(covers(h, "site.band.factor", 1.0), "{:?}", h.intervals95);
+    assert!(covers(h, "site.band.z_mm", 0.0), "{:?}", h.intervals95);
     let clean = recording(&[], 32);
     let d = diagnose(&problem, &clean, &options()).unwrap();
     eprintln!("clean: verdict {}: {:?}", d.verdict, summary(&d));
     assert_eq!(d.verdict, "none", "{:?}", summary(&d));
+}
+
+/// Source: issue 7 ("which place"). Goal: a band off the measured section is named, its
+/// centre fitted, and the planted band is inside the intervals (a band at the section,
+/// its amplitude alone fitted, gave a = 0.41 for this recording: a confident wrong
+/// amplitude). Set-up: the tube above, a = 1, 10 mm wide, centred 6 mm from the section
+/// (the section 1 mm inside its edge). Expected: stiff_band, |z_c| off its bound, a and
+/// z_c covering 1 and 6 mm; the report's runner-up line as `assert_runner_up_line`.
+#[test]
+fn a_band_off_the_section_is_named_with_its_centre() {
+    let problem = tube(&[]);
+    let rec = recording(&["site.band.factor=1".into(), "site.band.z_mm=6".into()], 33);
+    let d = diagnose(&problem, &rec, &options()).unwrap();
+    eprintln!(
+        "band at 6 mm: verdict {} equivalent {:?}: {:?}",
+        d.verdict,
+        d.equivalent,
+        summary(&d)
+    );
+    assert_eq!(d.verdict, "stiff_band", "{:?}", summary(&d));
+    let h = &d.hypotheses[0];
+    eprintln!("band at 6 mm: {:?} {:?}", h.params, h.intervals95);
+    assert!(
+        h.params["site.band.z_mm"] > 0.0,
+        "centre at the section: {:?}",
+        h.params
+    );
+    assert!(covers(h, "site.band.factor", 1.0), "{:?}", h.intervals95);
+    assert!(covers(h, "site.band.z_mm", 6.0), "{:?}", h.intervals95);
+    assert_runner_up_line(&d);
+}
+
+/// The report's runner-up line names exactly the other passing candidates that are not
+/// equivalent and lie within `RUNNER_UP_AIC` of the verdict (no line when there are none).
+fn assert_runner_up_line(d: &sizing::diagnose::Diagnosis) {
+    let report = sizing::diagnose::report::markdown(d);
+    let line = report.lines().find(|l| l.starts_with("Also passing")).unwrap_or("");
+    let verdict = &d.hypotheses[0];
+    for other in d.hypotheses.iter().skip(1) {
+        let named = line.contains(&format!("{} (", other.effect));
+        let close = other.delta_aic - verdict.delta_aic < sizing::diagnose::report::RUNNER_UP_AIC;
+        let expected = other.passes && close && !d.equivalent.contains(&other.effect);
+        assert_eq!(named, expected, "{}: {line}", other.effect);
+    }
 }
 
 #[test]
@@ -120,6 +178,8 @@ fn a_planted_support_is_named_or_kept_equivalent_with_a_separating_measurement()
     );
     let named = d.verdict == "support" || d.equivalent.iter().any(|e| e == "support");
     assert!(named, "{:?}", summary(&d));
+    // Stiffening passes 4.3 units behind here: the runner-up line is not empty.
+    assert_runner_up_line(&d);
     if d.verdict == "support" {
         let k = d.hypotheses[0].params["site.support.k"];
         assert!((k / 0.003 - 1.0).abs() < 0.3, "fitted k = {k}");

@@ -149,14 +149,30 @@ pub fn projected_gain(j: &DMatrix<f64>, k_base: usize, b: &DVector<f64>) -> f64 
     (explained(&j.clone(), b) - explained(&j.columns(0, k_base).into_owned(), b)).max(0.0)
 }
 
-/// |P b|², P the projection on the columns of `cols` (0 when their normal matrix is
-/// singular).
+/// |P b|², P the projection on the span of the columns of `cols`: Σ (u_i·b)² over the
+/// left singular vectors whose singular value is above `RANK_TOL` of the largest. A zero
+/// column (a band centre held at the symmetric section, `judge`) spans nothing and adds
+/// nothing; a Cholesky factor of the normal matrix would fail there and explain nothing
+/// of the other columns either.
 pub fn explained(cols: &DMatrix<f64>, b: &DVector<f64>) -> f64 {
-    let jtb = cols.transpose() * b;
-    (cols.transpose() * cols)
-        .cholesky()
-        .map_or(0.0, |c| jtb.dot(&c.solve(&jtb)))
+    if cols.ncols() == 0 || cols.nrows() == 0 {
+        return 0.0;
+    }
+    let svd = cols.clone().svd(true, false);
+    let Some(u) = svd.u else { return 0.0 };
+    let largest = svd.singular_values.max();
+    svd.singular_values
+        .iter()
+        .enumerate()
+        .filter(|(_, &sv)| sv > RANK_TOL * largest)
+        .map(|(i, _)| u.column(i).dot(b).powi(2))
+        .sum()
 }
+
+/// Relative singular value below which a direction counts as absent: far below any ratio
+/// of column scales a fit has (ln E against a line compliance in ml/mmHg: ~1e-5), far
+/// above the round-off of an SVD (1e-16).
+const RANK_TOL: f64 = 1e-8;
 
 /// The controls at the baseline optimum θ, solved in parallel. Ok(None): no control
 /// mesh for this problem; an error only when neither control solves.
@@ -307,5 +323,12 @@ mod tests {
         assert!((projected_gain(&jacobian(), 1, &b) - 4.0).abs() < 1e-12);
         // A Jacobian of the wrong height explains nothing (no panic).
         assert_eq!(projected_gain(&DMatrix::zeros(3, 2), 1, &b), 0.0);
+        // A zero third column (a band centre held at the section) adds nothing and takes
+        // nothing from the candidate column beside it: still 4 (a Cholesky factor of the
+        // singular normal matrix explained 0).
+        let mut with_zero = jacobian().insert_column(2, 0.0);
+        assert!((projected_gain(&with_zero, 1, &b) - 4.0).abs() < 1e-12);
+        with_zero.column_mut(1).fill(0.0);
+        assert!(projected_gain(&with_zero, 1, &b).abs() < 1e-12);
     }
 }

@@ -10,7 +10,8 @@
 //! (JᵀJ + μ diag JᵀJ) δ = −Jᵀr, φ' = clamp(φ + δ) into the bounds, accepted when χ²
 //! falls (μ/3), else μ×10; one forward solve per trial. It stops when the predicted
 //! decrease of χ² is below `CHI2_TOL` (AIC differences of 0.01 mean nothing).
-//! Covariance C = s² (JᵀJ)⁻¹ with s² = χ²/(n − k); 95 % intervals φ ± 1.96 √C_jj.
+//! Covariance C = s² (JᵀJ)⁻¹ with s² = χ²/(n − k) over the parameters off their bounds;
+//! 95 % intervals φ ± 1.96 √C_jj; a parameter at a bound has none (NaN, null in JSON).
 
 use crate::inverse::compare::{ModelCurve, Noise};
 use crate::inverse::observation::{
@@ -451,19 +452,26 @@ impl FitProblem<'_> {
         let k = self.free.len();
         let chi2: f64 = best.residuals.iter().map(|r| r * r).sum();
         let s2 = chi2 / n.saturating_sub(k).max(1) as f64;
-        let cov = (j.transpose() * &j)
-            .try_inverse()
-            .map(|c| c * s2)
-            .unwrap_or_else(|| DMatrix::from_element(k, k, f64::INFINITY));
+        let at_bound: Vec<bool> = self
+            .free
+            .iter()
+            .zip(&best.theta)
+            .map(|(p, &t)| {
+                let phi = p.to_phi(t);
+                (phi - p.to_phi(p.lower)).abs() < 1e-9 || (phi - p.to_phi(p.upper)).abs() < 1e-9
+            })
+            .collect();
+        let cov = covariance_off_bounds(&j, &at_bound, s2);
         let params = self
             .free
             .iter()
             .enumerate()
             .map(|(i, p)| {
                 let phi = p.to_phi(best.theta[i]);
-                let half = 1.96 * cov[(i, i)].max(0.0).sqrt();
-                let half = if half.is_finite() { half } else { f64::INFINITY };
-                let at_bound = (phi - p.to_phi(p.lower)).abs() < 1e-9 || (phi - p.to_phi(p.upper)).abs() < 1e-9;
+                // NaN (held at its bound) stays NaN: f64::max would turn it into 0.
+                let c = cov[(i, i)];
+                let half = if c.is_nan() { c } else { 1.96 * c.max(0.0).sqrt() };
+                let at_bound = at_bound[i];
                 FittedValue {
                     path: p.path.clone(),
                     value: best.theta[i],
@@ -485,5 +493,45 @@ impl FitProblem<'_> {
             iterations,
             jacobian: best.jacobian,
         }
+    }
+}
+
+/// C = s² (JᵀJ)⁻¹ over the parameters off their bounds, those at a bound held fixed (NaN
+/// rows and columns): the quadratic model behind a Wald interval does not hold across
+/// an active bound, and a parameter stopped where its column vanishes (a band centre at
+/// the symmetric section, ∂/∂z_c = 0) would make JᵀJ singular and every interval
+/// infinite. Singular over the free ones too: infinite.
+fn covariance_off_bounds(j: &DMatrix<f64>, at_bound: &[bool], s2: f64) -> DMatrix<f64> {
+    let k = at_bound.len();
+    let free: Vec<usize> = (0..k).filter(|&i| !at_bound[i]).collect();
+    let jf = j.select_columns(&free);
+    let inverse = (jf.transpose() * &jf).try_inverse();
+    DMatrix::from_fn(k, k, |a, b| {
+        match (free.iter().position(|&i| i == a), free.iter().position(|&i| i == b)) {
+            (Some(fa), Some(fb)) => inverse.as_ref().map_or(f64::INFINITY, |c| s2 * c[(fa, fb)]),
+            _ => f64::NAN,
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::covariance_off_bounds;
+    use nalgebra::DMatrix;
+
+    /// Source: the bounded least-squares optimum. Goal: a parameter held at its bound has
+    /// no interval and leaves the others' covariance that of the fit without it, even
+    /// when its column vanishes (∂/∂z_c = 0 at a band centred on the symmetric section).
+    /// Set-up: J = [a | 0] with a = (1, 2, 2), s² = 2. Expected: C₀₀ = s²/|a|² = 2/9,
+    /// NaN in the held row and column; the same J with nothing held is singular:
+    /// infinite.
+    #[test]
+    fn a_parameter_held_at_its_bound_leaves_the_others_their_covariance() {
+        let j = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 2.0, 0.0, 2.0, 0.0]);
+        let c = covariance_off_bounds(&j, &[false, true], 2.0);
+        assert!((c[(0, 0)] - 2.0 / 9.0).abs() < 1e-15, "{c}");
+        assert!(c[(1, 1)].is_nan() && c[(0, 1)].is_nan() && c[(1, 0)].is_nan());
+        let singular = covariance_off_bounds(&j, &[false, false], 2.0);
+        assert!(singular[(0, 0)].is_infinite(), "{singular}");
     }
 }

@@ -324,24 +324,46 @@ pub fn diagnose(
     let mut hypotheses = Vec::new();
     let mut fits = vec![("baseline".to_string(), baseline.clone())];
     // The refits are independent (each from the baseline's optimum and its last
-    // converged states): run them in parallel, judge them in the library's order.
+    // converged states, some candidates from more than one start): run them in
+    // parallel, judge them in the library's order.
     let warm = base_problem.warm.clone();
-    let refits: Vec<(Vec<candidates::CandidateParam>, Result<Fit, FitError>, usize)> = chosen
+    let jobs: Vec<(usize, Vec<candidates::CandidateParam>)> = chosen
+        .iter()
+        .enumerate()
+        .flat_map(|(i, candidate)| {
+            let own = candidate.params(problem);
+            let others: Vec<Vec<candidates::CandidateParam>> = candidate
+                .other_starts(problem)
+                .into_iter()
+                .map(|starts| {
+                    own.iter()
+                        .zip(starts)
+                        .map(|(c, start)| candidates::CandidateParam { start, ..c.clone() })
+                        .collect()
+                })
+                .collect();
+            std::iter::once(own).chain(others).map(move |c| (i, c))
+        })
+        .collect();
+    let fitted: Vec<(usize, Result<Fit, FitError>, usize)> = jobs
         .par_iter()
-        .map(|candidate| {
-            let cparams = candidate.params(problem);
+        .map(|(i, cparams)| {
             let mut fp = FitProblem {
                 problem,
                 recording,
                 noise,
-                free: candidate_free(&base_free, &baseline, &cparams),
+                free: candidate_free(&base_free, &baseline, cparams),
                 forward_solves: 0,
                 warm: warm.clone(),
             };
             let result = fp.fit();
-            (cparams, result, fp.forward_solves)
+            (*i, result, fp.forward_solves)
         })
         .collect();
+    let refits = best_per_candidate(fitted)
+        .into_iter()
+        .enumerate()
+        .map(|(i, (result, solves))| (chosen[i].params(problem), result, solves));
     for (candidate, (cparams, result, solves)) in chosen.iter().zip(refits) {
         forward_solves += solves;
         let hypothesis = match result {
@@ -437,6 +459,30 @@ pub fn diagnose(
     })
 }
 
+/// Per candidate, the refit with the smallest χ² among its starts (else the first
+/// start's error), and the forward solves of all of them; `fitted` in job order, each
+/// candidate's own start first.
+fn best_per_candidate(fitted: Vec<(usize, Result<Fit, FitError>, usize)>) -> Vec<(Result<Fit, FitError>, usize)> {
+    let mut best: Vec<(Result<Fit, FitError>, usize)> = Vec::new();
+    for (i, result, solves) in fitted {
+        match best.get_mut(i) {
+            None => best.push((result, solves)),
+            Some((kept, total)) => {
+                *total += solves;
+                let better = match (&*kept, &result) {
+                    (Ok(a), Ok(b)) => b.chi2 < a.chi2,
+                    (Err(_), Ok(_)) => true,
+                    _ => false,
+                };
+                if better {
+                    *kept = result;
+                }
+            }
+        }
+    }
+    best
+}
+
 /// The candidates a diagnosis (or a plan) tries: those that apply to the problem and the
 /// recorded signals, without `v0` when V0 is a nuisance of the baseline, restricted to
 /// `only` when given (an unknown id there is bad input).
@@ -473,15 +519,17 @@ fn judge(
 ) -> Hypothesis {
     let q = cparams.len();
     let lr = ((baseline.chi2 - fit.chi2) / fit.s2()).max(0.0);
-    let lambdas = bias.map_or_else(Vec::new, |b| b.lambdas(&fit.jacobian, baseline.params.len(), fit.s2()));
-    let lambda = discretisation::largest(&lambdas);
-    let p_value = stats::noncentral_chi2_sf(lr, q, lambda);
     // The candidate's own fitted values, each with its parameter's null and box.
     let own: Vec<(&fit::FittedValue, &candidates::CandidateParam)> = fit
         .params
         .iter()
         .filter_map(|p| cparams.iter().find(|c| c.path == p.path).map(|c| (p, c)))
         .collect();
+    let lambdas = bias.map_or_else(Vec::new, |b| {
+        b.lambdas(&held_locations_zeroed(fit, &own), baseline.params.len(), fit.s2())
+    });
+    let lambda = discretisation::largest(&lambdas);
+    let p_value = stats::noncentral_chi2_sf(lr, q, lambda);
     let away = away_from_null(&own, lr);
     let physical = own.iter().all(|(p, c)| candidate.physical(c, p.value));
     let k_base = baseline.params.len();
@@ -523,6 +571,26 @@ fn judge(
     }
 }
 
+/// The refit's Jacobian with the columns of location parameters (no null) held at a
+/// bound set to zero: a band centre stopped at the symmetric section, where
+/// ∂/∂z_c = 0, has a column of difference round-off, which must not take part of the
+/// mesh error's allowance; the fit holds it fixed there (as its covariance does).
+fn held_locations_zeroed(
+    fit: &Fit,
+    own: &[(&fit::FittedValue, &candidates::CandidateParam)],
+) -> nalgebra::DMatrix<f64> {
+    let mut j = fit.jacobian.clone();
+    for (col, p) in fit.params.iter().enumerate() {
+        let held = own
+            .iter()
+            .any(|(q, c)| q.path == p.path && c.null.is_nan() && q.at_bound);
+        if held {
+            j.column_mut(col).fill(0.0);
+        }
+    }
+    j
+}
+
 /// Whether every candidate parameter lies away from its null beyond its 95 % interval.
 /// A value stuck at its box has no trustworthy interval. Several parameters: each one's
 /// linearised (Wald) interval must exclude its null. One parameter: the
@@ -533,12 +601,13 @@ fn judge(
 /// λ = 1.3: LR 30.2, p 1e-5, Wald interval 0.90 … 1.79; notes/decisions.md, "Away from
 /// the null by the likelihood").
 fn away_from_null(own: &[(&fit::FittedValue, &candidates::CandidateParam)], lr: f64) -> bool {
-    let wald = |p: &fit::FittedValue, c: &candidates::CandidateParam| {
-        c.null.is_nan() || p.lower95 > c.null || p.upper95 < c.null
-    };
-    match own {
-        [(p, c)] => !p.at_bound && (c.null.is_nan() || stats::chi2_sf(lr, 1) < 0.05 || wald(p, c)),
-        _ => own.iter().all(|(p, c)| !p.at_bound && wald(p, c)),
+    let wald = |p: &fit::FittedValue, c: &candidates::CandidateParam| p.lower95 > c.null || p.upper95 < c.null;
+    // A location (a band's centre, no null) is not tested: at the null of the others it
+    // means nothing, so the LR against the baseline is the profile likelihood of those.
+    let tested: Vec<_> = own.iter().filter(|(_, c)| !c.null.is_nan()).collect();
+    match tested.as_slice() {
+        [(p, c)] => !p.at_bound && (stats::chi2_sf(lr, 1) < 0.05 || wald(p, c)),
+        _ => tested.iter().all(|(p, c)| !p.at_bound && wald(p, c)),
     }
 }
 
@@ -660,5 +729,22 @@ mod tests {
         // Two parameters: Wald per parameter, the LR does not speak for each.
         assert!(!away_from_null(&[(&wide, &c), (&narrow, &c)], 30.2));
         assert!(away_from_null(&[(&narrow, &c), (&narrow, &c)], 0.0));
+    }
+
+    /// Source: the band candidate (a factor with null 0, a centre with none). Goal: a
+    /// location is not tested against a null, even held at its bound (a band fitted to the
+    /// symmetric section), so the factor alone decides by the LR rule of one parameter.
+    /// Set-up: the factor's wide interval of the test above, the centre at its bound with
+    /// no interval (NaN). Expected: away at LR 30.2, not at 3.80, not with the factor at
+    /// its own bound.
+    #[test]
+    fn a_location_parameter_is_not_tested_against_a_null() {
+        let (wide, c) = (value(0.8988, 1.7933, false), param(1.0));
+        let centre = value(f64::NAN, f64::NAN, true);
+        let location = param(f64::NAN);
+        assert!(away_from_null(&[(&wide, &c), (&centre, &location)], 30.2));
+        assert!(!away_from_null(&[(&wide, &c), (&centre, &location)], 3.80));
+        let stuck = value(0.8988, 1.7933, true);
+        assert!(!away_from_null(&[(&stuck, &c), (&centre, &location)], 30.2));
     }
 }

@@ -55,6 +55,9 @@ pub fn markdown(d: &Diagnosis) -> String {
             format!(" (equally good: {})", d.equivalent.join(", "))
         }
     );
+    if let Some(line) = also_passing(d) {
+        let _ = writeln!(s, "{line}\n");
+    }
     let b = &d.baseline;
     let params: Vec<String> = b.params.iter().map(|(k, v)| format!("{k} = {v:.6}")).collect();
     let _ = writeln!(
@@ -87,7 +90,11 @@ pub fn markdown(d: &Diagnosis) -> String {
             .iter()
             .map(|(k, v)| {
                 let [lo, hi] = h.intervals95[k];
-                format!("{k} = {v:.5} ({lo:.5} … {hi:.5})")
+                if lo.is_nan() || hi.is_nan() {
+                    format!("{k} = {v:.5} (held at its bound)")
+                } else {
+                    format!("{k} = {v:.5} ({lo:.5} … {hi:.5})")
+                }
             })
             .collect();
         let (ep, ed) = h
@@ -131,6 +138,27 @@ pub fn markdown(d: &Diagnosis) -> String {
     );
     s
 }
+
+/// The candidates that pass the gate too, more than `EQUIVALENT_AIC` but less than
+/// `RUNNER_UP_AIC` behind the verdict: less well supported, yet not ruled out by the
+/// recording (a band off the section, fitted as a line compliance, came second by 4.8
+/// units; notes/diagnosis.md).
+fn also_passing(d: &Diagnosis) -> Option<String> {
+    let verdict = d.hypotheses.iter().find(|h| h.effect == d.verdict)?;
+    let others: Vec<String> = d
+        .hypotheses
+        .iter()
+        .filter(|h| h.passes && h.effect != d.verdict && !d.equivalent.contains(&h.effect))
+        .filter(|h| h.delta_aic - verdict.delta_aic < RUNNER_UP_AIC)
+        .map(|h| format!("{} ({:.1} AIC units behind)", h.effect, h.delta_aic - verdict.delta_aic))
+        .collect();
+    (!others.is_empty()).then(|| format!("Also passing the gate, less well supported: {}.", others.join(", ")))
+}
+
+/// Burnham & Anderson's "essentially no support" beyond 10 AIC units: a candidate that far
+/// behind passes the gate only because the residuals are far beyond the noise, and any
+/// extra freedom lowers them.
+pub const RUNNER_UP_AIC: f64 = 10.0;
 
 /// One panel per fitted signal (pressure, then the diameter or its two views): weighted
 /// residuals against volume, baseline in grey and the verdict's refit in blue, with ±2σ

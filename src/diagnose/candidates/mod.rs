@@ -62,6 +62,12 @@ pub trait Candidate: Send + Sync {
     fn applies_to(&self, problem: &Problem) -> bool;
     /// Its parameters, with starts and bounds for this problem.
     fn params(&self, problem: &Problem) -> Vec<CandidateParam>;
+    /// Further starts of the refit, each the starts of `params` in their order, tried
+    /// beside `params`' own; the refit with the smaller χ² is judged. For an objective
+    /// with more than one minimum (a band's centre: at the section or off it).
+    fn other_starts(&self, _problem: &Problem) -> Vec<Vec<f64>> {
+        Vec::new()
+    }
     /// Whether a fitted value is on the side of its null where the effect can exist at
     /// all. The box may reach past the null (so that an interval can straddle it on clean
     /// data), but a fit that lands on the unphysical side names no effect: e.g. a line

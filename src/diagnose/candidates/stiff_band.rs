@@ -1,16 +1,22 @@
 //! `stiff_band`: a stiffer ring of the wall (a calcified or scarred band, a stent's edge),
 //! E(z) = E (1 + a s(z)) with s a smooth plateau of centre z_c and width w
-//! (`site.band.{factor, z_mm, width_mm}`, `site::band`). Fitted: a alone, with z_c and w
-//! at the problem's values (default: 10 mm at the tube's centre, where the diameter is
-//! measured). Not z_c: on a tube symmetric about its measured section, p and d are even
-//! in z_c there (∂/∂z_c = 0, a singular Jacobian: only |z_c| is identified, like the
-//! balloon's thickness gradient), and at a = 0 nothing depends on z_c at all; a band's
-//! width and amplitude trade off in p-V-d data. A band elsewhere is a problem setting.
+//! (`site.band.{factor, z_mm, width_mm}`, `site::band`). Fitted: a and z_c, w at the
+//! problem's value (default 10 mm). The diameter is measured at the tube's centre z = 0,
+//! about which the tube is symmetric, so p and d are even in z_c: only |z_c| is
+//! identified, and z_c is fitted in [0, L/2 − w/2] (the band inside the wall). At
+//! z_c = 0, ∂/∂z_c = 0 (a band at the section is a stationary point), and at a = 0
+//! nothing depends on z_c: the fit starts at |z_c| of the problem, or at w/2 when that
+//! is 0 (where the band's edge lies on the section and ∂d/∂z_c is large), and once more
+//! at z_c = 0 (`other_starts`), the better kept; a band that ends at z_c = 0 is held
+//! there for the intervals (`fit`: a parameter at its bound is not in the covariance). z_c has no null (NaN): at a = 0 no centre means
+//! anything, so the likelihood ratio at a = 0 is that against the baseline. A band's
+//! width and amplitude trade off in p-V-d data: w stays fixed.
 
 use super::{Candidate, CandidateParam, Enters};
 use crate::problem::Problem;
 
 pub const FACTOR_PATH: &str = "site.band.factor";
+pub const CENTRE_PATH: &str = "site.band.z_mm";
 
 pub struct StiffBand;
 
@@ -30,14 +36,37 @@ impl Candidate for StiffBand {
     }
     fn params(&self, problem: &Problem) -> Vec<CandidateParam> {
         let Some(site) = &problem.site else { return Vec::new() };
-        // ∂/∂a ≠ 0 at a = 0: start at the problem's value.
         let b = &site.band;
-        vec![CandidateParam {
+        // ∂/∂a ≠ 0 at a = 0: start at the problem's value.
+        let factor = CandidateParam {
             path: FACTOR_PATH.into(),
             start: b.factor,
             null: 0.0,
             lower: -0.5,
             upper: 5.0,
-        }]
+        };
+        let far = 0.5 * (site.tube.length - b.width_mm);
+        if far <= 0.0 {
+            // A band as long as the tube has no centre to fit.
+            return vec![factor];
+        }
+        let start = if b.z_mm != 0.0 { b.z_mm.abs() } else { 0.5 * b.width_mm };
+        let centre = CandidateParam {
+            path: CENTRE_PATH.into(),
+            start: start.min(far),
+            null: f64::NAN,
+            lower: 0.0,
+            upper: far,
+        };
+        vec![factor, centre]
+    }
+    fn other_starts(&self, problem: &Problem) -> Vec<Vec<f64>> {
+        // At the section: ∂/∂z_c = 0 there, so this refit keeps the centre at 0 and fits
+        // the factor alone. From w/2 the refit can stop on a ridge short of it (the
+        // lumen-filled tube's λ = 1.15 recording: ΔAIC −49.7 from w/2, −53.6 at 0).
+        match self.params(problem).as_slice() {
+            [factor, _centre] => vec![vec![factor.start, 0.0]],
+            _ => Vec::new(),
+        }
     }
 }

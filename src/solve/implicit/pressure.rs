@@ -13,10 +13,25 @@ use super::{
 use crate::assembly::{describe_contact_change, SlaveContact};
 
 /// Relative residual below which a descent's state counts as near its equilibrium for the
-/// patch freeze: the 60k balloon-in-tube's cycling state sat at 6.3e-4, the wild trials of
-/// coarse test 4 and of the test-3 control meshes that a freeze sent astray (a seating
-/// that then failed) at 0.1–1 (decisions.md, "Frozen contact patches").
-const FREEZE_RESIDUAL: f64 = 1e-2;
+/// patch freeze: the 60k balloon-in-tube's cycling states sat at 6.3e-4 (session 21) and
+/// 1.2e-2 (session 22, after a quarter predictor), the wild trials of coarse test 4 and
+/// of the test-3 control meshes that a freeze sent astray (a seating that then failed) at
+/// 0.1–1 (decisions.md, "Frozen contact patches"). 3e-2 lies between; in the traces of
+/// coarse tests 3 and 4 no refused patch-only trial lies between 1e-2 and 5e-2, so they
+/// keep their paths.
+const FREEZE_RESIDUAL: f64 = 3e-2;
+
+/// Trials a descent from a tangent predictor gets before the outer Newton retreats to a
+/// quarter of the predictor, in multiples of `solver.max_newton` (the last retreat and
+/// the seating get `FULL_DESCENT`). On coarse test 3 the longest such descent took 23
+/// trials (from |r|/scale 1, still 0.7 at trial 15); on the 60k balloon-in-tube the
+/// descent from the full predictor crawled 107 trials to 5e-2 and from a quarter of it
+/// reached 3e-2 in 8 (benchmarks.md, "Session 22").
+const PREDICTOR_DESCENT: usize = 3;
+/// Trials of a descent with nothing to retreat to, in multiples of `solver.max_newton`.
+const FULL_DESCENT: usize = 8;
+/// The smallest predictor fraction tried: a quarter each retreat, five retreats.
+const MIN_PREDICTOR_FRACTION: f64 = 1e-3;
 
 impl Newton<'_> {
     /// Equilibrium at a fixed pressure: min Π(x) − p V(x) by Newton with the shifted K̃
@@ -28,22 +43,26 @@ impl Newton<'_> {
         state: &mut State,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
-        self.with_multiplier_updates(state, |newton, state| newton.descend_at_pressure(state, settings))
+        let budget = FULL_DESCENT * settings.max_newton;
+        self.with_multiplier_updates(state, |newton, state| {
+            newton.descend_at_pressure(state, settings, budget)
+        })
     }
 
     /// Levenberg–Marquardt descent on Π − pV: a step that does not lower the energy raises
     /// the shift (×2, ×4, … after successive refusals: shorter steps, turning towards the
     /// area-weighted gradient) instead of backtracking along a direction that the slack
-    /// zones make far too long.
+    /// zones make far too long. At most `max_trials` trials.
     pub(super) fn descend_at_pressure(
         &mut self,
         state: &mut State,
         settings: &ImplicitSettings,
+        max_trials: usize,
     ) -> Result<usize, IncrementError> {
         // The line search compares energies, so the wall's modes are relaxed at every
         // evaluation (Π a function of x alone), not updated once along the path.
         self.assembler.set_relax_modes(true);
-        let result = self.descend_at_pressure_relaxed(state, settings);
+        let result = self.descend_at_pressure_relaxed(state, settings, max_trials);
         self.assembler.set_relax_modes(false);
         self.freeze_patches(false);
         self.modes_stale = result.is_err();
@@ -54,6 +73,7 @@ impl Newton<'_> {
         &mut self,
         state: &mut State,
         settings: &ImplicitSettings,
+        max_trials: usize,
     ) -> Result<usize, IncrementError> {
         let p = state.pressure;
         let mut shift = self.shift_floor.max(1e-4);
@@ -61,7 +81,7 @@ impl Newton<'_> {
         let mut energy = self.assembled.energy - p * self.assembled.volume;
         let mut rejected = 0;
         let mut raise = 2.0;
-        for iteration in 0..(8 * settings.max_newton) {
+        for iteration in 0..max_trials {
             let [r, scale, _] = current;
             if !r.is_finite() {
                 return Err(IncrementError::NonFinite);
@@ -336,7 +356,7 @@ impl Newton<'_> {
         target: f64,
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
-        let mut iterations = self.descend_at_pressure(state, settings)?;
+        let mut iterations = self.descend_at_pressure(state, settings, FULL_DESCENT * settings.max_newton)?;
         for _ in 0..settings.max_newton {
             let volume = self.assembled.volume;
             let error = target - volume;
@@ -354,16 +374,15 @@ impl Newton<'_> {
             let base = state.clone();
             let mut fraction = 1.0;
             loop {
-                *state = State {
-                    u: base.u.iter().zip(&b).map(|(u, d)| u + fraction * dp * d).collect(),
-                    pressure: base.pressure + fraction * dp,
-                };
-                match self.descend_at_pressure(state, settings) {
+                *state = predicted(&base, dp, &b, fraction);
+                let retreat = fraction > MIN_PREDICTOR_FRACTION;
+                let budget = if retreat { PREDICTOR_DESCENT } else { FULL_DESCENT };
+                match self.descend_at_pressure(state, settings, budget * settings.max_newton) {
                     Ok(n) => {
                         iterations += n + 1;
                         break;
                     }
-                    Err(_) if fraction > 1e-3 => fraction *= 0.25,
+                    Err(e) if retreat && e != IncrementError::TimeLimit => fraction *= 0.25,
                     Err(e) => {
                         *state = base;
                         return Err(e);
@@ -385,5 +404,14 @@ impl Newton<'_> {
                 Err(_) => shift = (shift * 100.0).max(1e-6),
             }
         }
+    }
+}
+
+/// The state at a fraction f of the tangent predictor from `base`: u + f δp b,
+/// p + f δp, with b = K̃⁻¹∇V.
+fn predicted(base: &State, dp: f64, b: &[f64], fraction: f64) -> State {
+    State {
+        u: base.u.iter().zip(b).map(|(u, d)| u + fraction * dp * d).collect(),
+        pressure: base.pressure + fraction * dp,
     }
 }
