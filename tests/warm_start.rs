@@ -179,6 +179,41 @@ fn a_run_resumed_from_its_saved_states_gives_the_cold_curve() {
     assert!(resumed.stats.newton_iterations < cold.stats.newton_iterations);
 }
 
+/// Source: `WarmStart::resume` of a seated run. Goal: the seated fold read back is the
+/// equilibrium it was saved as, so that a resume pays nothing for the seating: the warm
+/// seat retakes the lumen's normals and the proximity candidates at the saved positions
+/// (without, they were the start state's: the resumed coarse test 3 began its re-seat at
+/// |r| 2.1e-2 N against a scale of 4.0e-2 and took 35 trials, 29 Newton iterations in
+/// all against 9). Set-up: coarse test 3 to the end of its second grid increment, saved,
+/// resumed on the same problem. Expected: at most one Newton iteration per saved point
+/// (seated state included): each is an equilibrium to the Newton tolerance already, and
+/// the descent's first trial confirms it.
+#[test]
+fn a_resumed_seated_fold_needs_no_new_seating() {
+    let mut problem = coarse_test3(0.55);
+    let (v0, step) = (problem.inflation.v0_ml, problem.inflation.grid_step_ml());
+    problem.inflation.v_end_ml = v0 + 2.0 * step;
+    problem.inflation.increments = 2;
+    let first = common::solve(&problem).1;
+    let saved = SavedStates::from_curve(&first, v0, step);
+    let model = Model::from_problem(&problem).unwrap();
+    let warm = WarmStart::resume(&saved, &model, v0, step).unwrap();
+    let resumed = solve_implicit_warm(&model, &ImplicitSettings::from_problem(&problem), &warm, &mut |_| {});
+    assert!(resumed.failure.is_none(), "{:?}", resumed.failure);
+    eprintln!(
+        "{} saved points; cold {} Newton iterations, resumed {}",
+        saved.points.len(),
+        first.stats.newton_iterations,
+        resumed.stats.newton_iterations
+    );
+    assert!(
+        resumed.stats.newton_iterations <= saved.points.len(),
+        "{} Newton iterations for {} saved points",
+        resumed.stats.newton_iterations,
+        saved.points.len()
+    );
+}
+
 /// Goal: saved states that do not fit the problem are refused, each with what was
 /// expected (`ResumeError`). Set-up: the cylinder in the tube's start state saved as if
 /// it were a run's, then changed: another mesh (a tube of 40 around), another grid (5

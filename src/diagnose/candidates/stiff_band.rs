@@ -8,9 +8,10 @@
 //! nothing depends on z_c: the fit starts at |z_c| of the problem, or at w/2 when that
 //! is 0 (where the band's edge lies on the section and ∂d/∂z_c is large), and once more
 //! at z_c = 0 (`other_starts`), the better kept; a band that ends at z_c = 0 is held
-//! there for the intervals (`fit`: a parameter at its bound is not in the covariance). z_c has no null (NaN): at a = 0 no centre means
-//! anything, so the likelihood ratio at a = 0 is that against the baseline. A band's
-//! width and amplitude trade off in p-V-d data: w stays fixed.
+//! there for the intervals (`fit`: a parameter at its bound is not in the covariance).
+//! z_c has no null (NaN): at a = 0 no centre means anything, so the likelihood ratio at
+//! a = 0 is that against the baseline. A band's width and amplitude trade off in p-V-d
+//! data: w stays fixed.
 
 use super::{Candidate, CandidateParam, Enters};
 use crate::problem::Problem;

@@ -144,6 +144,11 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
             let unseated = newton.contact_multipliers();
             state = state_from_positions(model, &w.seated.positions, p_seat);
             set_multipliers(&mut newton, &w.seated);
+            // The lumen's normals and the proximity candidates were taken at the start
+            // state; at the saved one the seated fold's slaves lie elsewhere (resumed on
+            // the 60k balloon-in-tube without this: |r| 5.2e-3 N against a scale of
+            // 1.7e-2 at the saved equilibrium, 37 trials to re-seat).
+            newton.refresh_contact_pattern(&state);
             seated = newton.solve_at_pressure(&mut state, settings);
             // The seated state sits in the fold's nearly flat valley; from another point
             // of it the descent can stall on a kink of the relaxed energy (measured: a

@@ -21,14 +21,16 @@ use crate::assembly::{describe_contact_change, SlaveContact};
 /// keep their paths.
 const FREEZE_RESIDUAL: f64 = 3e-2;
 
-/// Trials a descent from a tangent predictor gets before the outer Newton retreats to a
-/// quarter of the predictor, in multiples of `solver.max_newton` (the last retreat and
-/// the seating get `FULL_DESCENT`). On coarse test 3 the longest such descent took 23
-/// trials (from |r|/scale 1, still 0.7 at trial 15); on the 60k balloon-in-tube the
-/// descent from the full predictor crawled 107 trials to 5e-2 and from a quarter of it
-/// reached 3e-2 in 8 (benchmarks.md, "Session 22").
+/// Trials a descent from a tangent predictor gets to come near its equilibrium (|r|/scale
+/// ≤ `FREEZE_RESIDUAL`) before the outer Newton retreats to a quarter of the predictor,
+/// in multiples of `solver.max_newton`; once near, the full budget. On coarse test 3 the
+/// longest such descent took 23 trials (from |r|/scale 1, still 0.7 at trial 15, so a
+/// count alone at max_newton would cut descents that converge); on the 60k
+/// balloon-in-tube the descent from the full predictor crawled 107 trials to 5e-2, from a
+/// quarter of it came within 2e-2 in 6 and then went on falling, slowly, across patch
+/// kinks for 40 more (benchmarks.md, "Session 22", "Session 23").
 const PREDICTOR_DESCENT: usize = 3;
-/// Trials of a descent with nothing to retreat to, in multiples of `solver.max_newton`.
+/// Trials of any descent, in multiples of `solver.max_newton`.
 const FULL_DESCENT: usize = 8;
 /// The smallest predictor fraction tried: a quarter each retreat, five retreats.
 const MIN_PREDICTOR_FRACTION: f64 = 1e-3;
@@ -52,17 +54,18 @@ impl Newton<'_> {
     /// Levenberg–Marquardt descent on Π − pV: a step that does not lower the energy raises
     /// the shift (×2, ×4, … after successive refusals: shorter steps, turning towards the
     /// area-weighted gradient) instead of backtracking along a direction that the slack
-    /// zones make far too long. At most `max_trials` trials.
+    /// zones make far too long. At most `FULL_DESCENT × max_newton` trials, and at most
+    /// `far_trials` while the state has not come within `FREEZE_RESIDUAL` of its scale.
     pub(super) fn descend_at_pressure(
         &mut self,
         state: &mut State,
         settings: &ImplicitSettings,
-        max_trials: usize,
+        far_trials: usize,
     ) -> Result<usize, IncrementError> {
         // The line search compares energies, so the wall's modes are relaxed at every
         // evaluation (Π a function of x alone), not updated once along the path.
         self.assembler.set_relax_modes(true);
-        let result = self.descend_at_pressure_relaxed(state, settings, max_trials);
+        let result = self.descend_at_pressure_relaxed(state, settings, far_trials);
         self.assembler.set_relax_modes(false);
         self.freeze_patches(false);
         self.modes_stale = result.is_err();
@@ -73,18 +76,23 @@ impl Newton<'_> {
         &mut self,
         state: &mut State,
         settings: &ImplicitSettings,
-        max_trials: usize,
+        far_trials: usize,
     ) -> Result<usize, IncrementError> {
         let p = state.pressure;
+        let mut came_near = false;
         let mut shift = self.shift_floor.max(1e-4);
         let mut current = self.assemble(state);
         let mut energy = self.assembled.energy - p * self.assembled.volume;
         let mut rejected = 0;
         let mut raise = 2.0;
-        for iteration in 0..max_trials {
+        for iteration in 0..(FULL_DESCENT * settings.max_newton) {
             let [r, scale, _] = current;
             if !r.is_finite() {
                 return Err(IncrementError::NonFinite);
+            }
+            came_near |= r <= FREEZE_RESIDUAL * scale;
+            if iteration >= far_trials && !came_near {
+                return Err(IncrementError::NoConvergence);
             }
             if self.past_deadline() {
                 return Err(IncrementError::TimeLimit);
@@ -376,8 +384,8 @@ impl Newton<'_> {
             loop {
                 *state = predicted(&base, dp, &b, fraction);
                 let retreat = fraction > MIN_PREDICTOR_FRACTION;
-                let budget = if retreat { PREDICTOR_DESCENT } else { FULL_DESCENT };
-                match self.descend_at_pressure(state, settings, budget * settings.max_newton) {
+                let far = if retreat { PREDICTOR_DESCENT } else { FULL_DESCENT };
+                match self.descend_at_pressure(state, settings, far * settings.max_newton) {
                     Ok(n) => {
                         iterations += n + 1;
                         break;
