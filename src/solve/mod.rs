@@ -90,6 +90,10 @@ pub struct SolveStats {
     pub cutbacks: usize,
     /// Increments accepted at a stalled residual within 100× the tolerance.
     pub stalled_increments: usize,
+    /// Descents accepted on a kink of the frozen contact patches, their residual above
+    /// the tolerance but within `KINK_RESIDUAL` of the force scale (implicit, pressure
+    /// route; notes/decisions.md, "Accepted on a patch kink").
+    pub kink_accepted: usize,
     /// Contact multiplier updates (augmented Lagrangian) and matrix pattern rebuilds.
     pub contact_updates: usize,
     pub pattern_rebuilds: usize,

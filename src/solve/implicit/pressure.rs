@@ -21,6 +21,14 @@ use crate::assembly::{describe_contact_change, SlaveContact};
 /// keep their paths.
 const FREEZE_RESIDUAL: f64 = 3e-2;
 
+/// Relative residual at which a descent on frozen patches that no step can lower any more
+/// (the shift at its limit) is accepted: the state is a minimum on a kink between lumen
+/// patches (each slave held to its patch up to half a face past the edge, and some lie
+/// further), whose residual is the kink's force jump, not an unconverged step. Measured on
+/// the 60k balloon-in-tube: stuck at 6.9e-4 (|r| 2.9e-5 N) with every trial moving 4
+/// slaves across an edge. Counted in `SolveStats::kink_accepted`, not silent.
+const KINK_RESIDUAL: f64 = 1e-3;
+
 /// Trials a descent from a tangent predictor gets to come near its equilibrium (|r|/scale
 /// ≤ `FREEZE_RESIDUAL`) before the outer Newton retreats to a quarter of the predictor,
 /// in multiples of `solver.max_newton`; once near, the full budget. On coarse test 3 the
@@ -195,6 +203,14 @@ impl Newton<'_> {
             shift *= raise;
             raise *= 2.0;
             if shift > MAX_SHIFT {
+                if self.on_frozen_kink(r, scale) {
+                    self.stats.kink_accepted += 1;
+                    if settings.trace {
+                        eprintln!("  accepted on a patch kink at |r|/scale {:.1e}", r / scale);
+                    }
+                    self.assemble_from(state, &patches);
+                    return Ok(iteration);
+                }
                 return Err(IncrementError::NoConvergence);
             }
             // The state is re-assembled on its own contact patches: a slave keeps its last
@@ -208,6 +224,13 @@ impl Newton<'_> {
             energy = self.assembled.energy - p * self.assembled.volume;
         }
         Err(IncrementError::NoConvergence)
+    }
+
+    /// Whether a descent whose every trial is refused sits on a kink of the frozen patches
+    /// near equilibrium: frozen, and |r| within `KINK_RESIDUAL` of the scale.
+    fn on_frozen_kink(&self, r: f64, scale: f64) -> bool {
+        let frozen = self.assembler.contact.as_ref().is_some_and(|c| c.is_frozen());
+        frozen && r <= KINK_RESIDUAL * scale
     }
 
     /// Freeze (or release) the closed slaves' patches.
