@@ -80,6 +80,22 @@ fn summary(d: &sizing::diagnose::Diagnosis) -> Vec<(String, f64, bool)> {
         .collect()
 }
 
+/// The diagnosis of a recording with `planted` (seed `seed`), asserted to name the band.
+fn band_named(label: &str, planted: &[String], seed: u64) -> sizing::diagnose::Diagnosis {
+    let rec = recording(planted, seed);
+    let d = diagnose(&tube(&[]), &rec, &options()).unwrap();
+    eprintln!(
+        "{label}: verdict {} equivalent {:?}: {:?}",
+        d.verdict,
+        d.equivalent,
+        summary(&d)
+    );
+    assert_eq!(d.verdict, "stiff_band", "{:?}", summary(&d));
+    let h = &d.hypotheses[0];
+    eprintln!("{label}: {:?} {:?}", h.params, h.intervals95);
+    d
+}
+
 /// Whether the 95 % interval of `path` in the verdict's hypothesis covers `truth`.
 fn covers(h: &sizing::diagnose::Hypothesis, path: &str, truth: f64) -> bool {
     let [lo, hi] = h.intervals95[path];
@@ -98,17 +114,8 @@ fn the_pipeline_names_a_planted_stiff_band_and_nothing_on_clean_data() {
     let problem = tube(&[]);
     // Twice as stiff over 10 mm at the section: the section's diameter lags by ~0.8 mm
     // (4 σ) at 22 ml while the pressure rises by a few mmHg.
-    let rec = recording(&["site.band.factor=1".into()], 31);
-    let d = diagnose(&problem, &rec, &options()).unwrap();
-    eprintln!(
-        "band: verdict {} equivalent {:?}: {:?}",
-        d.verdict,
-        d.equivalent,
-        summary(&d)
-    );
-    assert_eq!(d.verdict, "stiff_band", "{:?}", summary(&d));
+    let d = band_named("band", &["site.band.factor=1".into()], 31);
     let h = &d.hypotheses[0];
-    eprintln!("band: {:?} {:?}", h.params, h.intervals95);
     assert!(covers(h, "site.band.factor", 1.0), "{:?}", h.intervals95);
     assert!(covers(h, "site.band.z_mm", 0.0), "{:?}", h.intervals95);
     let clean = recording(&[], 32);
@@ -125,18 +132,12 @@ fn the_pipeline_names_a_planted_stiff_band_and_nothing_on_clean_data() {
 /// z_c covering 1 and 6 mm; the report's runner-up line as `assert_runner_up_line`.
 #[test]
 fn a_band_off_the_section_is_named_with_its_centre() {
-    let problem = tube(&[]);
-    let rec = recording(&["site.band.factor=1".into(), "site.band.z_mm=6".into()], 33);
-    let d = diagnose(&problem, &rec, &options()).unwrap();
-    eprintln!(
-        "band at 6 mm: verdict {} equivalent {:?}: {:?}",
-        d.verdict,
-        d.equivalent,
-        summary(&d)
+    let d = band_named(
+        "band at 6 mm",
+        &["site.band.factor=1".into(), "site.band.z_mm=6".into()],
+        33,
     );
-    assert_eq!(d.verdict, "stiff_band", "{:?}", summary(&d));
     let h = &d.hypotheses[0];
-    eprintln!("band at 6 mm: {:?} {:?}", h.params, h.intervals95);
     assert!(
         h.params["site.band.z_mm"] > 0.0,
         "centre at the section: {:?}",
