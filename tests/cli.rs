@@ -509,17 +509,16 @@ fn curve_rows(dir: &std::path::Path) -> Vec<(f64, f64, f64)> {
 fn a_resumed_run_ends_on_the_cold_curve() {
     let dirs = [(); 3].map(|_| tempfile::tempdir().unwrap());
     let [half, resumed, cold] = dirs.each_ref().map(|d| d.path());
-    let run = run_coarse;
-    let (code, err) = run(
+    let (code, err) = run_coarse(
         half,
         &["--set", "inflation.v_end_ml=76.65", "--set", "inflation.increments=3"],
     );
     assert_eq!(code, Some(0), "{err}");
     assert!(half.join("states.json").exists());
-    let (code, err) = run(resumed, &["--resume", half.to_str().unwrap()]);
+    let (code, err) = run_coarse(resumed, &["--resume", half.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     assert!(err.contains("resuming from"), "{err}");
-    let (code, err) = run(cold, &[]);
+    let (code, err) = run_coarse(cold, &[]);
     assert_eq!(code, Some(0), "{err}");
     let (r, c) = (curve_rows(resumed), curve_rows(cold));
     assert_eq!(r.len(), c.len());
@@ -533,18 +532,13 @@ fn a_resumed_run_ends_on_the_cold_curve() {
         );
         assert!((a.2 - b.2).abs() <= 1e-6, "diameters {} and {}", a.2, b.2);
     }
-    let iterations = |dir: &std::path::Path| {
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-        s["newton_iterations"].as_u64().unwrap()
-    };
     assert!(
-        iterations(resumed) < iterations(cold),
+        newton_iterations(resumed) < newton_iterations(cold),
         "{} against {}",
-        iterations(resumed),
-        iterations(cold)
+        newton_iterations(resumed),
+        newton_iterations(cold)
     );
-    let (code, err) = run(
+    let (code, err) = run_coarse(
         tempfile::tempdir().unwrap().path(),
         &["--set", "balloon.n_around=20", "--resume", half.to_str().unwrap()],
     );
@@ -585,7 +579,12 @@ fn states_of_a_longer_run_resume_a_shorter_one() {
     assert!((end.0 - 76.65).abs() < 1e-9, "{end:?}");
     let saved = w.iter().find(|r| (r.0 - end.0).abs() < 1e-9).unwrap();
     assert!((saved.1 - end.1).abs() <= 1e-9 * saved.1, "{saved:?} against {end:?}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(short.path().join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["newton_iterations"], 0, "{summary}");
+    assert_eq!(newton_iterations(short.path()), 0);
+}
+
+/// `newton_iterations` of a run's summary.json.
+fn newton_iterations(dir: &std::path::Path) -> u64 {
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    s["newton_iterations"].as_u64().unwrap()
 }

@@ -106,7 +106,7 @@ fn covers(h: &sizing::diagnose::Hypothesis, path: &str, truth: f64) -> bool {
 /// Set-up: the tube above, a band twice as stiff (a = 1), 10 mm wide, at the section.
 /// Expected: stiff_band, with the planted a and centre inside their 95 % intervals. Not a
 /// tolerance on a itself: with its centre free, a band's amplitude and centre trade off
-/// along a ridge of χ² (a = 1.59 at |z_c| = 4.0 mm fits this recording as well as the
+/// along a ridge of χ² (a = 1.60 at |z_c| = 4.1 mm fits this recording as well as the
 /// truth: χ² 116.7 against 119.1 with the centre held at the section), which the
 /// intervals carry.
 #[test]

@@ -64,7 +64,7 @@ impl Candidate for StiffBand {
     fn other_starts(&self, problem: &Problem) -> Vec<Vec<f64>> {
         // At the section: ∂/∂z_c = 0 there, so this refit keeps the centre at 0 and fits
         // the factor alone. From w/2 the refit can stop on a ridge short of it (the
-        // lumen-filled tube's λ = 1.15 recording: ΔAIC −49.7 from w/2, −53.6 at 0).
+        // lumen-filled tube's λ = 1.15 recording: ΔAIC −49.7 from w/2, −51.1 from 0).
         match self.params(problem).as_slice() {
             [factor, _centre] => vec![vec![factor.start, 0.0]],
             _ => Vec::new(),

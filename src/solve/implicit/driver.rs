@@ -142,13 +142,7 @@ fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, p
         let mut seated = Err(IncrementError::NoConvergence);
         if let Some(w) = warm {
             let unseated = newton.contact_multipliers();
-            state = state_from_positions(model, &w.seated.positions, p_seat);
-            set_multipliers(&mut newton, &w.seated);
-            // The lumen's normals and the proximity candidates were taken at the start
-            // state; at the saved one the seated fold's slaves lie elsewhere (resumed on
-            // the 60k balloon-in-tube without this: |r| 5.2e-3 N against a scale of
-            // 1.7e-2 at the saved equilibrium, 37 trials to re-seat).
-            newton.refresh_contact_pattern(&state);
+            state = warm_state(&mut newton, &w.seated, p_seat);
             seated = newton.solve_at_pressure(&mut state, settings);
             // The seated state sits in the fold's nearly flat valley; from another point
             // of it the descent can stall on a kink of the relaxed energy (measured: a
@@ -222,6 +216,18 @@ impl Resume {
     fn at_start(&self) -> bool {
         self.previous.is_none()
     }
+}
+
+/// The state of a warm point at `pressure_mpa`, with its multipliers set and the contact
+/// term's lumen normals and proximity candidates retaken there: they were taken at
+/// another state (for the seated point, the start's, where the fold lies elsewhere;
+/// resumed on the 60k balloon-in-tube without them: |r| 5.2e-3 N against a scale of
+/// 1.7e-2 at the saved equilibrium, 20 + 23 + 6 trials to re-seat).
+fn warm_state(newton: &mut Newton, point: &WarmPoint, pressure_mpa: f64) -> State {
+    let state = state_from_positions(newton.model, &point.positions, pressure_mpa);
+    set_multipliers(newton, point);
+    newton.refresh_contact_pattern(&state);
+    state
 }
 
 fn set_multipliers(newton: &mut Newton, point: &WarmPoint) {
@@ -347,7 +353,6 @@ impl Driver<'_, '_> {
         warm: &WarmStart,
         progress: &mut dyn FnMut(f64),
     ) -> Option<Resume> {
-        let model = self.newton.model;
         let mut resume = Resume::default();
         for point in &warm.grid {
             let target = point.index as f64 * self.full_step;
@@ -358,11 +363,9 @@ impl Driver<'_, '_> {
                 continue;
             }
             let saved = (state.clone(), self.newton.contact_multipliers());
-            *state = state_from_positions(model, &point.positions, point.pressure_mpa);
-            set_multipliers(&mut self.newton, point);
+            *state = warm_state(&mut self.newton, point, point.pressure_mpa);
             // The wall's relaxed modes were last updated at another state.
             self.newton.modes_stale = true;
-            self.newton.refresh_contact_pattern(state);
             let to = self.v_first + target;
             match self
                 .newton

@@ -35,7 +35,7 @@ const KINK_RESIDUAL: f64 = 1e-3;
 /// longest such descent took 23 trials (from |r|/scale 1, still 0.7 at trial 15, so a
 /// count alone at max_newton would cut descents that converge); on the 60k
 /// balloon-in-tube the descent from the full predictor crawled 107 trials to 5e-2, from a
-/// quarter of it came within 2e-2 in 6 and then went on falling, slowly, across patch
+/// quarter of it came within 3e-2 in 9 and then went on falling, slowly, across patch
 /// kinks for 40 more (benchmarks.md, "Session 22", "Session 23").
 const PREDICTOR_DESCENT: usize = 3;
 /// Trials of any descent, in multiples of `solver.max_newton`.
