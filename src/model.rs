@@ -173,6 +173,9 @@ pub struct WallContact {
     pub smooth: bool,
     /// The smoothed lumen's edge curves (`site.contact.surface` "smooth" or "hermite").
     pub edges: crate::contact::smooth::Edges,
+    /// The B-spline patch of each lumen face (`site.contact.surface = "spline"`; empty
+    /// otherwise, and None at a face outside a regular grid, which keeps the Coons patch).
+    pub spline: Vec<Option<crate::contact::spline::SplineStencil>>,
     /// Tangential sticking stiffness of each slave (N/mm; all 0 when frictionless,
     /// `site.contact.sticking`): `solve::implicit` holds the slaves closed at the last
     /// converged state there, tangentially.
@@ -489,9 +492,16 @@ impl Model {
             .collect();
         let mean = slaves.iter().map(|&n| areas[n]).sum::<f64>() / slaves.len().max(1) as f64;
         let sticking = spec.sticking * self.law.ogden.initial_shear_modulus() * self.thickness;
+        let neighbours = crate::contact::smooth::face_neighbours(&faces);
+        let spline = if spec.surface == "spline" {
+            crate::contact::spline::spline_stencils(&faces, &neighbours)
+        } else {
+            Vec::new()
+        };
         WallContact {
             sticking: slaves.iter().map(|&n| sticking * areas[n] / mean).collect(),
-            neighbours: crate::contact::smooth::face_neighbours(&faces),
+            neighbours,
+            spline,
             faces,
             penalty: slaves.iter().map(|&n| spec.penalty * areas[n] / mean).collect(),
             areas: slaves.iter().map(|&n| areas[n]).collect(),

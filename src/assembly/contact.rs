@@ -30,8 +30,10 @@
 //! solver rebuilds the pattern from the current positions before the next increment.
 
 use crate::contact::smooth::{
-    nodal_normals, smooth_closest, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
+    closest_by_walk, nodal_normals, smooth_closest, smooth_gap_derivatives, smooth_gap_within, FROZEN_OVERSHOOT,
+    STICKY_OVERSHOOT,
 };
+use crate::contact::spline::{spline_gap, spline_gap_derivatives};
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
 use crate::solve::linear::LowerPattern;
@@ -41,7 +43,27 @@ use rayon::prelude::*;
 /// the flat face (already computed with the gap).
 enum Derivatives {
     Smooth([f64; 2]),
-    Faceted(Box<([f64; 15], [[f64; 15]; 15])>),
+    Faceted(Box<GapDerivatives>),
+}
+
+/// A gap's gradient and Hessian (row-major) over the slave and the lumen nodes it depends
+/// on, slave first: the face's four (flat or Coons patch) or a B-spline patch's stencil.
+#[derive(Debug, Clone)]
+struct GapDerivatives {
+    nodes: Vec<usize>,
+    grad: Vec<f64>,
+    hess: Vec<f64>,
+}
+
+impl GapDerivatives {
+    /// From the fixed-size derivatives over (x_s, x0..x3) of the flat and Coons patches.
+    fn of_face(slave: usize, face: &[usize; 4], grad: [f64; 15], hess: [[f64; 15]; 15]) -> GapDerivatives {
+        GapDerivatives {
+            nodes: std::iter::once(slave).chain(face.iter().copied()).collect(),
+            grad: grad.to_vec(),
+            hess: hess.iter().flatten().copied().collect(),
+        }
+    }
 }
 
 /// A closed contact of one slave at the last assembly.
@@ -52,8 +74,7 @@ struct Closed {
     route: GapRoute,
     gap: f64,
     force: f64,
-    grad: [f64; 15],
-    hess: [[f64; 15]; 15],
+    derivatives: GapDerivatives,
 }
 
 /// How a closed slave's gap was found: on the smoothed patch, on the flat nearest face
@@ -133,11 +154,20 @@ pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<V
             let Some(near) = grid.nearest(x[s])? else {
                 return Ok(Vec::new());
             };
-            let mut nodes: Vec<usize> = contact.faces[near.face]
-                .iter()
-                .flat_map(|n| &faces_of_node[n])
-                .flat_map(|&f| contact.faces[f])
-                .collect();
+            let ring = contact.faces[near.face].iter().flat_map(|n| &faces_of_node[n]);
+            // A B-spline patch depends on the 4 × 4 nodes around its face, so a slave
+            // that walks onto a face of the ring couples with that face's stencil; left
+            // out, the dropped entries of k∇g∇gᵀ made the tangent indefinite (coarse
+            // test 3 failed to seat, the factorisation refused at every other trial).
+            let mut nodes: Vec<usize> = match contact.spline.is_empty() {
+                true => ring.flat_map(|&f| contact.faces[f]).collect(),
+                false => ring
+                    .flat_map(|&f| match &contact.spline[f] {
+                        Some(stencil) => stencil.nodes.clone(),
+                        None => contact.faces[f].to_vec(),
+                    })
+                    .collect(),
+            };
             nodes.sort_unstable();
             nodes.dedup();
             Ok(nodes)
@@ -172,7 +202,12 @@ impl ContactTerm {
             return 0.0;
         }
         let fresh = nodal_normals(x, &contact.faces);
-        let change = if self.normals.len() == fresh.len() {
+        // A lumen of B-spline patches is a function of the positions alone: the normals
+        // only serve faces without a patch, and a turn of them changes no gap.
+        let unused = !contact.spline.is_empty() && contact.spline.iter().all(Option::is_some);
+        let change = if unused {
+            0.0
+        } else if self.normals.len() == fresh.len() {
             self.normals
                 .iter()
                 .zip(&fresh)
@@ -196,6 +231,46 @@ impl ContactTerm {
                             continue;
                         };
                         entries.push((i.max(j), i.min(j)));
+                    }
+                }
+            }
+        }
+        self.stencil_entries(model, contact, entries);
+    }
+
+    /// With B-spline patches, the entries between the lumen nodes of each patch a slave
+    /// may close on (a face whose stencil lies within the slave's candidates): k∇g∇gᵀ
+    /// couples all 16 nodes of the patch, where the wall's elements couple only the
+    /// nodes of one face (left out, coarse test 3 dropped 449,280 entries per assembly).
+    fn stencil_entries(&self, model: &Model, contact: &WallContact, entries: &mut Vec<(usize, usize)>) {
+        if contact.spline.is_empty() {
+            return;
+        }
+        let mut faces_of_node: std::collections::HashMap<usize, Vec<usize>> = Default::default();
+        for (f, face) in contact.faces.iter().enumerate() {
+            for &n in face {
+                faces_of_node.entry(n).or_default().push(f);
+            }
+        }
+        let mut needed = vec![false; contact.faces.len()];
+        for nodes in &self.candidates {
+            for f in nodes.iter().filter_map(|n| faces_of_node.get(n)).flatten() {
+                if let Some(stencil) = &contact.spline[*f] {
+                    needed[*f] |= stencil.nodes.iter().all(|n| nodes.binary_search(n).is_ok());
+                }
+            }
+        }
+        let dofs = |n: usize| (0..3).filter_map(move |a| model.dofs.equation[3 * n + a]);
+        for stencil in needed
+            .iter()
+            .zip(&contact.spline)
+            .filter(|(n, _)| **n)
+            .filter_map(|(_, s)| s.as_ref())
+        {
+            for &p in &stencil.nodes {
+                for &q in &stencil.nodes {
+                    for i in dofs(p) {
+                        entries.extend(dofs(q).filter(|&j| j <= i).map(|j| (i, j)));
                     }
                 }
             }
@@ -292,7 +367,8 @@ impl ContactTerm {
                         None => {
                             let nodes = contact.faces[near.face].map(|n| x[n]);
                             let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
-                            (near.face, g.gap, Derivatives::Faceted(Box::new((g.grad, g.hess))))
+                            let d = GapDerivatives::of_face(s, &contact.faces[near.face], g.grad, g.hess);
+                            (near.face, g.gap, Derivatives::Faceted(Box::new(d)))
                         }
                     };
                 let force = lambda_hat - k * gap;
@@ -302,22 +378,20 @@ impl ContactTerm {
                 let flat = |near: &crate::contact::Nearest| {
                     let nodes = contact.faces[near.face].map(|n| x[n]);
                     let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
-                    (near.face, g.grad, g.hess)
+                    (
+                        near.face,
+                        GapDerivatives::of_face(s, &contact.faces[near.face], g.grad, g.hess),
+                    )
                 };
-                // The derivatives are over the slave and the nodes of the face they return.
-                let (face_index, route, grad, hess) = match derivatives {
-                    Derivatives::Faceted(gh) => (face_index, GapRoute::Faceted, gh.0, gh.1),
-                    Derivatives::Smooth(zeta) => {
-                        let face = contact.faces[face_index];
-                        let (nodes, normals) = (face.map(|n| x[n]), face.map(|n| self.normals[n]));
-                        match smooth_gap_derivatives(contact.edges, x[s], &nodes, &normals, zeta) {
-                            Some((_, grad, hess)) => (face_index, GapRoute::Smooth, grad, hess),
-                            None => {
-                                let (f, grad, hess) = flat(&near);
-                                (f, GapRoute::FlatDerivatives, grad, hess)
-                            }
+                let (face_index, route, derivatives) = match derivatives {
+                    Derivatives::Faceted(d) => (face_index, GapRoute::Faceted, *d),
+                    Derivatives::Smooth(zeta) => match self.patch_derivatives(contact, x, s, face_index, zeta) {
+                        Some(d) => (face_index, GapRoute::Smooth, d),
+                        None => {
+                            let (f, d) = flat(&near);
+                            (f, GapRoute::FlatDerivatives, d)
                         }
-                    }
+                    },
                 };
                 Ok((
                     gap,
@@ -326,8 +400,7 @@ impl ContactTerm {
                         route,
                         gap,
                         force,
-                        grad,
-                        hess,
+                        derivatives,
                     }),
                 ))
             })
@@ -341,16 +414,7 @@ impl ContactTerm {
                 None => *energy -= lambda_hat * lambda_hat / (2.0 * k),
                 Some(c) => {
                     *energy += -lambda_hat * c.gap + 0.5 * k * c.gap * c.gap;
-                    self.scatter(
-                        model,
-                        contact.slaves[i],
-                        &contact.faces[c.face],
-                        k,
-                        c,
-                        pattern,
-                        grad,
-                        matrix,
-                    );
+                    self.scatter(model, k, c, pattern, grad, matrix);
                 }
             }
             self.closed[i] = closed;
@@ -379,13 +443,34 @@ impl ContactTerm {
         } else {
             STICKY_OVERSHOOT
         };
-        smooth_closest(
-            contact.edges,
+        if contact.spline.is_empty() {
+            return smooth_closest(
+                contact.edges,
+                xs,
+                x,
+                &contact.faces,
+                &contact.neighbours,
+                &self.normals,
+                face,
+                start,
+                preferred,
+                margin,
+            );
+        }
+        let project = |f: usize, guess: [f64; 2], limit: f64| match &contact.spline[f] {
+            Some(stencil) => spline_gap(stencil, x, xs, guess, limit),
+            None => {
+                let corners = contact.faces[f];
+                let (nodes, normals) = (corners.map(|n| x[n]), corners.map(|n| self.normals[n]));
+                smooth_gap_within(contact.edges, xs, &nodes, &normals, guess, limit)
+            }
+        };
+        closest_by_walk(
+            project,
             xs,
             x,
             &contact.faces,
             &contact.neighbours,
-            &self.normals,
             face,
             start,
             preferred,
@@ -393,29 +478,51 @@ impl ContactTerm {
         )
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The gap derivatives on the smoothed lumen at ζ*: the face's B-spline patch where
+    /// it has one, else its Coons patch; None where the projection's matrix is not
+    /// positive definite.
+    fn patch_derivatives(
+        &self,
+        contact: &WallContact,
+        x: &[[f64; 3]],
+        slave: usize,
+        face: usize,
+        zeta: [f64; 2],
+    ) -> Option<GapDerivatives> {
+        if let Some(Some(stencil)) = contact.spline.get(face) {
+            let (_, grad, hess) = spline_gap_derivatives(stencil, x, x[slave], zeta, true)?;
+            let nodes = std::iter::once(slave).chain(stencil.nodes.iter().copied()).collect();
+            return Some(GapDerivatives { nodes, grad, hess });
+        }
+        let corners = contact.faces[face];
+        let (nodes, normals) = (corners.map(|n| x[n]), corners.map(|n| self.normals[n]));
+        let (_, grad, hess) = smooth_gap_derivatives(contact.edges, x[slave], &nodes, &normals, zeta)?;
+        Some(GapDerivatives::of_face(slave, &corners, grad, hess))
+    }
+
     fn scatter(
         &mut self,
         model: &Model,
-        slave: usize,
-        face: &[usize; 4],
         k: f64,
         c: &Closed,
         pattern: &LowerPattern,
         grad: &mut [f64],
         matrix: &mut [f64],
     ) {
-        let nodes = [slave, face[0], face[1], face[2], face[3]];
-        let dofs: [Option<usize>; 15] = std::array::from_fn(|j| model.dofs.equation[3 * nodes[j / 3] + j % 3]);
-        for p in 0..15 {
+        let d = &c.derivatives;
+        let dim = d.grad.len();
+        let dofs: Vec<Option<usize>> = (0..dim)
+            .map(|j| model.dofs.equation[3 * d.nodes[j / 3] + j % 3])
+            .collect();
+        for p in 0..dim {
             let Some(i) = dofs[p] else { continue };
-            grad[i] -= c.force * c.grad[p];
-            for q in 0..15 {
+            grad[i] -= c.force * d.grad[p];
+            for q in 0..dim {
                 let Some(j) = dofs[q] else { continue };
                 if i < j {
                     continue;
                 }
-                let value = k * c.grad[p] * c.grad[q] - c.force * c.hess[p][q];
+                let value = k * d.grad[p] * d.grad[q] - c.force * d.hess[p * dim + q];
                 match pattern.position(i, j) {
                     Some(pos) => matrix[pos] += value,
                     None => self.pattern_misses += 1,
@@ -477,7 +584,7 @@ impl ContactTerm {
             .iter()
             .map(|c| {
                 let c = c.as_ref()?;
-                let g = [c.grad[0], c.grad[1], c.grad[2]];
+                let g = [c.derivatives.grad[0], c.derivatives.grad[1], c.derivatives.grad[2]];
                 let length = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
                 (length > 0.0).then(|| g.map(|v| v / length))
             })

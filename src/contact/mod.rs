@@ -22,6 +22,7 @@ pub mod projection;
 pub mod qp;
 pub mod search;
 pub mod smooth;
+pub mod spline;
 use crate::vec3;
 
 #[cfg(test)]

@@ -321,11 +321,11 @@ pub fn smooth_gap(
     normals: &[Vec3; 4],
     start: [f64; 2],
 ) -> Option<(f64, [f64; 2])> {
-    projection_within(edges, xs, x, normals, start, ZETA_LIMIT)
+    smooth_gap_within(edges, xs, x, normals, start, ZETA_LIMIT)
 }
 
 /// `smooth_gap` with the projection rejected beyond `limit` in ζ.
-fn projection_within(
+pub fn smooth_gap_within(
     edges: Edges,
     xs: Vec3,
     x: &[Vec3; 4],
@@ -427,17 +427,43 @@ pub fn smooth_closest(
     preferred: Option<usize>,
     margin: f64,
 ) -> Option<(usize, f64, [f64; 2])> {
+    let project = |f: usize, guess: [f64; 2], limit: f64| {
+        smooth_gap_within(
+            edges,
+            xs,
+            &faces[f].map(|n| x[n]),
+            &faces[f].map(|n| normals[n]),
+            guess,
+            limit,
+        )
+    };
+    closest_by_walk(project, xs, x, faces, neighbours, face, start, preferred, margin)
+}
+
+/// The walk of `smooth_closest` for any patch family: `project(face, guess, limit)` gives
+/// the gap and closest point on that face's patch from a guess, None when the projection
+/// leaves |ζ| ≤ limit or fails (the Coons patches here, `contact::spline`'s B-spline).
+#[allow(clippy::too_many_arguments)]
+pub fn closest_by_walk(
+    project: impl Fn(usize, [f64; 2], f64) -> Option<(f64, [f64; 2])>,
+    xs: Vec3,
+    x: &[Vec3],
+    faces: &[[usize; 4]],
+    neighbours: &[[Option<usize>; 4]],
+    face: usize,
+    start: [f64; 2],
+    preferred: Option<usize>,
+    margin: f64,
+) -> Option<(usize, f64, [f64; 2])> {
+    let flat_guess = |f: usize| {
+        super::project(xs, &super::Patch::new(&faces[f].map(|n| x[n])))
+            .map(|p| p.xi)
+            .unwrap_or([0.0, 0.0])
+    };
     if let Some(f) = preferred {
-        let nodes = faces[f].map(|n| x[n]);
         // The nearest flat face's projection is already known; another face needs its own.
-        let guess = if f == face {
-            start
-        } else {
-            super::project(xs, &super::Patch::new(&nodes))
-                .map(|p| p.xi)
-                .unwrap_or([0.0, 0.0])
-        };
-        if let Some((gap, z)) = smooth_gap(edges, xs, &nodes, &faces[f].map(|n| normals[n]), guess) {
+        let guess = if f == face { start } else { flat_guess(f) };
+        if let Some((gap, z)) = project(f, guess, ZETA_LIMIT) {
             if overshoot(z).0 <= margin {
                 return Some((f, gap, z));
             }
@@ -448,15 +474,7 @@ pub fn smooth_closest(
     let mut visited = [usize::MAX; MAX_WALK];
     for step in 0..MAX_WALK {
         visited[step] = current;
-        let nodes = faces[current].map(|n| x[n]);
-        let Some((gap, z)) = projection_within(
-            edges,
-            xs,
-            &nodes,
-            &faces[current].map(|n| normals[n]),
-            guess,
-            WALK_ZETA_LIMIT,
-        ) else {
+        let Some((gap, z)) = project(current, guess, WALK_ZETA_LIMIT) else {
             break;
         };
         let (past, edge) = overshoot(z);
@@ -471,8 +489,7 @@ pub fn smooth_closest(
             break;
         }
         // The flat projection onto the next face starts its patch's Newton.
-        let patch = super::Patch::new(&faces[next].map(|n| x[n]));
-        guess = super::project(xs, &patch).map(|p| p.xi).unwrap_or([0.0, 0.0]);
+        guess = flat_guess(next);
         current = next;
     }
     best.filter(|b| b.3[0].abs().max(b.3[1].abs()) <= ZETA_LIMIT)

@@ -411,7 +411,11 @@ impl Problem {
                 "a positive distance in mm",
                 c.penetration_tol.to_string(),
             )?;
-            choice(&c.surface, "site.contact.surface", &["smooth", "hermite", "faceted"])?;
+            choice(
+                &c.surface,
+                "site.contact.surface",
+                &["smooth", "hermite", "spline", "faceted"],
+            )?;
             check(
                 c.sticking.is_finite() && (0.0..=MAX_STICKING).contains(&c.sticking),
                 "site.contact.sticking",

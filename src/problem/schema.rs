@@ -314,7 +314,9 @@ pub struct WallContactSpec {
     /// normals with parabolic edges, `contact::smooth`), "hermite" (the same with cubic
     /// Hermite edges whose patches share the tangent plane at the vertices: better for a
     /// taut balloon in a non-circular lumen, slower for a folded one, notes/decisions.md)
-    /// or "faceted" (the flat faces).
+    /// "spline" (the bicubic B-spline of the lumen's structured grid of nodes: tangent
+    /// plane and curvature continuous across the faces, the lumen θ²R/6 smaller at N
+    /// nodes around, θ = 2π/N; `contact::spline`) or "faceted" (the flat faces).
     pub surface: String,
     /// Tangential sticking per increment (0: off, frictionless): each balloon node in
     /// contact at the last converged state is held there tangentially by a spring of

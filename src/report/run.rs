@@ -27,6 +27,8 @@ pub struct RunSummary {
     pub stalled_increments: usize,
     /// Descents accepted on a kink of the frozen contact patches (`SolveStats`).
     pub kink_accepted: usize,
+    /// Descents from a pressure-route predictor retried from a quarter of it (`SolveStats`).
+    pub predictor_retreats: usize,
     pub wall_s: f64,
     pub assembly_s: f64,
     pub factor_s: f64,
@@ -135,6 +137,7 @@ impl RunSummary {
             cutbacks,
             stalled_increments,
             kink_accepted,
+            predictor_retreats,
             wall_s,
             assembly_s,
             factor_s,
@@ -154,6 +157,7 @@ impl RunSummary {
             cutbacks,
             stalled_increments,
             kink_accepted,
+            predictor_retreats,
             wall_s,
             assembly_s,
             factor_s,

@@ -94,6 +94,9 @@ pub struct SolveStats {
     /// the tolerance but within `KINK_RESIDUAL` of the force scale (implicit, pressure
     /// route; notes/decisions.md, "Accepted on a patch kink").
     pub kink_accepted: usize,
+    /// Descents from a tangent predictor that failed and were retried from a quarter of
+    /// it (implicit, pressure route).
+    pub predictor_retreats: usize,
     /// Contact multiplier updates (augmented Lagrangian) and matrix pattern rebuilds.
     pub contact_updates: usize,
     pub pattern_rebuilds: usize,

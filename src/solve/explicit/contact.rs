@@ -28,17 +28,22 @@
 use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
-use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient, STICKY_OVERSHOOT};
+use crate::contact::smooth::{
+    closest_by_walk, nodal_normals, smooth_closest, smooth_gap_gradient, smooth_gap_within, STICKY_OVERSHOOT,
+};
+use crate::contact::spline::{spline_gap, spline_gap_derivatives};
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
 use rayon::prelude::*;
 
-/// One slave against its nearest face: the gap and its gradient over (x_s, x_0..x_3).
-#[derive(Debug, Clone, Copy)]
+/// One slave against its nearest face: the gap and its gradient over the slave and the
+/// lumen nodes it depends on (`nodes`, slave first: the face's four, or a B-spline
+/// patch's stencil).
+#[derive(Debug, Clone)]
 struct SlaveGap {
-    face: usize,
+    nodes: Vec<usize>,
     gap: f64,
-    grad: [f64; 15],
+    grad: Vec<f64>,
 }
 
 /// Penalty contact of one balloon-in-site model.
@@ -74,7 +79,11 @@ impl<'m> PenaltyContact<'m> {
             .par_iter()
             .map(|&s| {
                 let near = grid.nearest(x[s]).ok()??;
-                if c.smooth {
+                if !c.spline.is_empty() {
+                    if let Some(g) = spline_slave_gap(c, x, s, &normals, near.face, near.projection.xi) {
+                        return Some(g);
+                    }
+                } else if c.smooth {
                     let closest = smooth_closest(
                         c.edges,
                         x[s],
@@ -91,19 +100,91 @@ impl<'m> PenaltyContact<'m> {
                         let nodes = c.faces[face].map(|n| x[n]);
                         let n = c.faces[face].map(|a| normals[a]);
                         if let Some((gap, grad)) = smooth_gap_gradient(c.edges, x[s], &nodes, &n, zeta) {
-                            return Some(SlaveGap { face, gap, grad });
+                            return Some(SlaveGap::of_face(s, &c.faces[face], gap, grad));
                         }
                     }
                 }
                 let nodes = c.faces[near.face].map(|n| x[n]);
-                Some(slave_gap(x[s], &Patch::new(&nodes), &near.projection, near.face))
+                Some(slave_gap(
+                    s,
+                    x,
+                    &c.faces[near.face],
+                    &Patch::new(&nodes),
+                    &near.projection,
+                ))
             })
             .collect()
     }
 }
 
+impl SlaveGap {
+    fn of_face(slave: usize, face: &[usize; 4], gap: f64, grad: [f64; 15]) -> SlaveGap {
+        SlaveGap {
+            nodes: std::iter::once(slave).chain(face.iter().copied()).collect(),
+            gap,
+            grad: grad.to_vec(),
+        }
+    }
+}
+
+/// The gap on the B-spline lumen (the implicit solver's, `contact::spline`), walking from
+/// the nearest flat face; faces without a patch take their Coons patch. None where the
+/// projection fails (the flat face is used then).
+fn spline_slave_gap(
+    c: &WallContact,
+    x: &[[f64; 3]],
+    slave: usize,
+    normals: &[[f64; 3]],
+    face: usize,
+    start: [f64; 2],
+) -> Option<SlaveGap> {
+    let xs = x[slave];
+    let project = |f: usize, guess: [f64; 2], limit: f64| match &c.spline[f] {
+        Some(stencil) => spline_gap(stencil, x, xs, guess, limit),
+        None => smooth_gap_within(
+            c.edges,
+            xs,
+            &c.faces[f].map(|n| x[n]),
+            &c.faces[f].map(|n| normals[n]),
+            guess,
+            limit,
+        ),
+    };
+    let (f, _, zeta) = closest_by_walk(
+        project,
+        xs,
+        x,
+        &c.faces,
+        &c.neighbours,
+        face,
+        start,
+        None,
+        STICKY_OVERSHOOT,
+    )?;
+    match &c.spline[f] {
+        Some(stencil) => {
+            let (gap, grad, _) = spline_gap_derivatives(stencil, x, xs, zeta, false)?;
+            let nodes = std::iter::once(slave).chain(stencil.nodes.iter().copied()).collect();
+            Some(SlaveGap { nodes, gap, grad })
+        }
+        None => {
+            let corners = c.faces[f];
+            let (gap, grad) =
+                smooth_gap_gradient(c.edges, xs, &corners.map(|n| x[n]), &corners.map(|n| normals[n]), zeta)?;
+            Some(SlaveGap::of_face(slave, &corners, gap, grad))
+        }
+    }
+}
+
 /// The gap of `contact::gap` and its gradient direction at a projection already found.
-fn slave_gap(xs: [f64; 3], patch: &Patch, pr: &crate::contact::Projection, face: usize) -> SlaveGap {
+fn slave_gap(
+    slave: usize,
+    x: &[[f64; 3]],
+    face: &[usize; 4],
+    patch: &Patch,
+    pr: &crate::contact::Projection,
+) -> SlaveGap {
+    let xs = x[slave];
     let r = std::array::from_fn(|i| pr.point[i] - xs[i]);
     let (n, _) = patch.normal(pr.xi[0], pr.xi[1]);
     let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
@@ -119,11 +200,12 @@ fn slave_gap(xs: [f64; 3], patch: &Patch, pr: &crate::contact::Projection, face:
     };
     let weights = shape(pr.xi[0], pr.xi[1]);
     let coef = [-1.0, weights[0], weights[1], weights[2], weights[3]];
-    SlaveGap {
+    SlaveGap::of_face(
+        slave,
         face,
         gap,
-        grad: std::array::from_fn(|p| coef[p / 3] * direction[p % 3]),
-    }
+        std::array::from_fn(|p| coef[p / 3] * direction[p % 3]),
+    )
 }
 
 impl NodalForce for PenaltyContact<'_> {
@@ -134,15 +216,15 @@ impl NodalForce for PenaltyContact<'_> {
         self.summary = ContactSummary::default();
         for (i, g) in gaps.iter().enumerate() {
             self.forces[i] = 0.0;
-            let Some(g) = g.filter(|g| g.gap < 0.0) else { continue };
+            let Some(g) = g.as_ref().filter(|g| g.gap < 0.0) else {
+                continue;
+            };
             let k = c.penalty[i];
             let lambda = -k * g.gap;
             energy += 0.5 * k * g.gap * g.gap;
             // f = −∂E/∂x = λ ∇g (on a faceted lumen −λν on the slave, +λ N_a ν on the face).
-            let face = c.faces[g.face];
-            let nodes = [c.slaves[i], face[0], face[1], face[2], face[3]];
-            for p in 0..15 {
-                force[nodes[p / 3]][p % 3] += lambda * g.grad[p];
+            for (p, d) in g.grad.iter().enumerate() {
+                force[g.nodes[p / 3]][p % 3] += lambda * d;
             }
             self.forces[i] = lambda;
             self.summary.force_n += lambda;
@@ -158,13 +240,11 @@ impl NodalForce for PenaltyContact<'_> {
         let mut rows = vec![[0.0f64; 3]; x.len()];
         for (i, g) in self.gaps(x).iter().enumerate() {
             let Some(g) = g else { continue };
-            let face = c.faces[g.face];
-            let nodes = [c.slaves[i], face[0], face[1], face[2], face[3]];
-            // |v_p| = |∂g/∂u_p| / √m over the 15 dofs (0 where held).
-            let v = |a: usize, d: usize| g.grad[3 * a + d].abs() * inverse_mass[nodes[a]][d].sqrt();
-            let sum: f64 = (0..15).map(|p| v(p / 3, p % 3)).sum();
-            for p in 0..15 {
-                rows[nodes[p / 3]][p % 3] += c.penalty[i] * v(p / 3, p % 3) * sum;
+            // |v_p| = |∂g/∂u_p| / √m over the gap's dofs (0 where held).
+            let v = |p: usize| g.grad[p].abs() * inverse_mass[g.nodes[p / 3]][p % 3].sqrt();
+            let sum: f64 = (0..g.grad.len()).map(v).sum();
+            for p in 0..g.grad.len() {
+                rows[g.nodes[p / 3]][p % 3] += c.penalty[i] * v(p) * sum;
             }
         }
         rows.iter().flatten().fold(0.0, |m, &r| m.max(r))
@@ -189,7 +269,9 @@ mod tests {
         let patch = Patch::new(&nodes);
         for xs in [[0.7, 1.1, -0.05], [2.3, 1.0, 0.2], [2.4, 2.5, -0.3], [1.0, 1.0, 0.3]] {
             let pr = project(xs, &patch).unwrap();
-            let mine = slave_gap(xs, &patch, &pr, 0);
+            // The slave as node 4 after the face's 0..3.
+            let x = [nodes[0], nodes[1], nodes[2], nodes[3], xs];
+            let mine = slave_gap(4, &x, &[0, 1, 2, 3], &patch, &pr);
             let reference = gap_derivatives(xs, &nodes).unwrap();
             assert!((mine.gap - reference.gap).abs() < 1e-12, "{xs:?}");
             for p in 0..15 {

@@ -42,6 +42,12 @@ const PREDICTOR_DESCENT: usize = 3;
 const FULL_DESCENT: usize = 8;
 /// The smallest predictor fraction tried: a quarter each retreat, five retreats.
 const MIN_PREDICTOR_FRACTION: f64 = 1e-3;
+/// Outer iterations of the pressure route, in multiples of `solver.max_newton`, of which
+/// at most `max_newton` with the whole predictor: a step damped to f closes the volume
+/// error by f, so after a retreat to 1/64 the fraction needs six doublings to come back
+/// to whole steps (the 60k balloon-in-tube, session 23: every outer iteration retreated
+/// to a quarter or below, and fifteen such steps leave 0.75^15 ≈ 1.3 % of the error).
+const DAMPED_OUTER: usize = 3;
 
 impl Newton<'_> {
     /// Equilibrium at a fixed pressure: min Π(x) − p V(x) by Newton with the shifted K̃
@@ -143,9 +149,11 @@ impl Newton<'_> {
             let next = self.assemble_from(&trial, &patches);
             let e1 = self.assembled.energy - p * self.assembled.volume;
             if settings.trace {
+                let misses = self.assembler.contact.as_ref().map_or(0, |c| c.pattern_misses);
                 eprintln!(
-                    "seat {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e} (scale {scale:.3e}), energy {energy:.9e} -> {e1:.9e}",
-                    next[0]
+                    "seat {iteration}: shift {shift:.1e}, |r| {r:.3e} -> {:.3e} (scale {scale:.3e}), energy {energy:.9e} -> {e1:.9e}{}",
+                    next[0],
+                    if misses > 0 { format!(", {misses} tangent entries outside the pattern") } else { String::new() }
                 );
                 self.trace_trial(before.as_deref(), p, e1 > energy);
             }
@@ -378,9 +386,12 @@ impl Newton<'_> {
     }
 
     /// Volume control as an outer Newton on the pressure around a robust inner solve:
-    /// x*(p) = argmin Π − pV (`descend_at_pressure`), and p ← p + (V̄ − V)/(dV/dp) with
+    /// x*(p) = argmin Π − pV (`descend_at_pressure`), and p ← p + f (V̄ − V)/(dV/dp) with
     /// dV/dp = ∇VᵀK̃⁻¹∇V from the factor at x*(p), which also gives the tangent predictor
-    /// δx = δp K̃⁻¹∇V. Valid on a rising pressure-volume curve (dV/dp > 0).
+    /// δx = f δp K̃⁻¹∇V. Valid on a rising pressure-volume curve (dV/dp > 0). The fraction
+    /// f is a trust region on the predictor: a quarter after each descent that failed from
+    /// it, twice the last accepted one at the next outer iteration, so a hard stretch is
+    /// crossed in damped steps and full Newton steps come back after it.
     fn solve_increment_by_pressure(
         &mut self,
         state: &mut State,
@@ -388,11 +399,16 @@ impl Newton<'_> {
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
         let mut iterations = self.descend_at_pressure(state, settings, FULL_DESCENT * settings.max_newton)?;
-        for _ in 0..settings.max_newton {
+        let mut fraction = 1.0;
+        let mut full_steps = 0;
+        for _ in 0..DAMPED_OUTER * settings.max_newton {
             let volume = self.assembled.volume;
             let error = target - volume;
             if error.abs() <= settings.volume_tol * target.abs() {
                 return Ok(iterations);
+            }
+            if full_steps >= settings.max_newton {
+                break;
             }
             self.factor_floor()?;
             let mut b = self.assembled.grad_volume.clone();
@@ -403,7 +419,6 @@ impl Newton<'_> {
             }
             let dp = error / dv_dp;
             let base = state.clone();
-            let mut fraction = 1.0;
             loop {
                 *state = predicted(&base, dp, &b, fraction);
                 let retreat = fraction > MIN_PREDICTOR_FRACTION;
@@ -413,13 +428,20 @@ impl Newton<'_> {
                         iterations += n + 1;
                         break;
                     }
-                    Err(e) if retreat && e != IncrementError::TimeLimit => fraction *= 0.25,
+                    Err(e) if retreat && e != IncrementError::TimeLimit => {
+                        fraction *= 0.25;
+                        self.stats.predictor_retreats += 1;
+                    }
                     Err(e) => {
                         *state = base;
                         return Err(e);
                     }
                 }
             }
+            if fraction >= 1.0 {
+                full_steps += 1;
+            }
+            fraction = (2.0 * fraction).min(1.0);
         }
         Err(IncrementError::NoConvergence)
     }
