@@ -173,8 +173,9 @@ pub struct WallContact {
     pub smooth: bool,
     /// The smoothed lumen's edge curves (`site.contact.surface` "smooth" or "hermite").
     pub edges: crate::contact::smooth::Edges,
-    /// The B-spline patch of each lumen face (`site.contact.surface = "spline"`; empty
-    /// otherwise, and None at a face outside a regular grid, which keeps the Coons patch).
+    /// The spline patch of each lumen face (`site.contact.surface = "spline"` or
+    /// `"catmull_rom"`; empty otherwise, and None at a face outside a regular grid, which
+    /// keeps the Coons patch).
     pub spline: Vec<Option<crate::contact::spline::SplineStencil>>,
     /// Tangential sticking stiffness of each slave (N/mm; all 0 when frictionless,
     /// `site.contact.sticking`): `solve::implicit` holds the slaves closed at the last
@@ -493,10 +494,11 @@ impl Model {
         let mean = slaves.iter().map(|&n| areas[n]).sum::<f64>() / slaves.len().max(1) as f64;
         let sticking = spec.sticking * self.law.ogden.initial_shear_modulus() * self.thickness;
         let neighbours = crate::contact::smooth::face_neighbours(&faces);
-        let spline = if spec.surface == "spline" {
-            crate::contact::spline::spline_stencils(&faces, &neighbours)
-        } else {
-            Vec::new()
+        use crate::contact::spline::{spline_stencils, SplineKind};
+        let spline = match spec.surface.as_str() {
+            "spline" => spline_stencils(&faces, &neighbours, SplineKind::BSpline),
+            "catmull_rom" => spline_stencils(&faces, &neighbours, SplineKind::CatmullRom),
+            _ => Vec::new(),
         };
         WallContact {
             sticking: slaves.iter().map(|&n| sticking * areas[n] / mean).collect(),

@@ -93,14 +93,15 @@ fn pressure_does_not_depend_on_penalty_or_regularisation() {
 /// 10.6 mm (0.1 mm into the lumen's vertices), multipliers λ̂ = 0.02 N. Expected: the
 /// directional derivative to 1e-6 relative (central differences at h = 1e-6 mm have
 /// O(h²) truncation ~1e-12 and rounding ~1e-16/h ~ 1e-10 of the forces), on the smoothed
-/// on the faceted lumen, and on the B-spline lumen (whose patches couple 16 lumen nodes,
-/// which the pattern must hold: no entry dropped).
+/// on the faceted lumen, and on the B-spline and Catmull–Rom lumens (whose patches couple
+/// 16 lumen nodes, which the pattern must hold: no entry dropped).
 #[test]
 fn contact_tangent_matches_finite_differences() {
     for surface in [
         "site.contact.surface=smooth",
         "site.contact.surface=faceted",
         "site.contact.surface=spline",
+        "site.contact.surface=catmull_rom",
     ] {
         check_contact_tangent(surface);
     }
@@ -510,29 +511,35 @@ fn a_patch_switch_is_told_from_contacts_opening_or_closing() {
     assert_eq!(term(&assembler), None, "a trial that opens contacts is no patch switch");
 }
 
-/// Source: issue 4 and the B-spline lumen (`contact::spline`), whose surface is a function
+/// Source: issue 4 and the spline lumens (`contact::spline`), whose surfaces are functions
 /// of the wall's positions alone (no nodal normals held in the tangent and retaken by the
 /// solves). Goal: the end-point sensitivities to E and to the pre-stretch through contact
-/// on that lumen, against central differences of converged solves, separate the held
+/// on those lumens, against central differences of converged solves, separate the held
 /// normals from the rest of the pre-stretch's shortfall (see the test above). Expected:
-/// 5e-5 of the sensitivity scale (as above). Measured: E 4.2e-6, pre-stretch 1.0e-5 (on
-/// the smoothed lumen 1.4e-4 and 1.0e-3): so the held normals were the pre-stretch's
-/// shortfall. The bound is 5× the larger measured error and fails at either of the
+/// 5e-5 of the sensitivity scale (as above). Measured, B-spline: E 4.2e-6, pre-stretch
+/// 1.0e-5; Catmull–Rom: 3.6e-6 and 7.4e-6 (on the smoothed lumen 1.4e-4 and 1.0e-3): so
+/// the held normals were the pre-stretch's shortfall. The bound is 5× the larger measured error and fails at either of the
 /// smoothed lumen's; truncation at these steps is O(h²) ~ 1e-7, the solves' residual
 /// (newton_tol 1e-9) and penetration (1e-10 mm) below that.
 #[test]
-fn sensitivities_on_the_spline_lumen_match_finite_differences() {
+fn sensitivities_on_the_spline_lumens_match_finite_differences() {
+    for surface in ["site.contact.surface=spline", "site.contact.surface=catmull_rom"] {
+        check_sensitivities_without_normals(surface);
+    }
+}
+
+fn check_sensitivities_without_normals(surface: &str) {
     const TIGHT: &str = "site.contact.penetration_tol=1e-10";
-    const SPLINE: &str = "site.contact.surface=spline";
-    let base = cylinder_in_tube(&[TIGHT, SPLINE]);
+    let base = cylinder_in_tube(&[TIGHT, surface]);
     let (model, curve) = common::solve(&base);
     let end = |curve: &sizing::Curve| {
         let p = curve.points.last().unwrap();
         (p.pressure_mmhg, p.diameter_mm)
     };
     let (p0, d0) = end(&curve);
-    let at =
-        |path: &str, value: f64| end(&common::solve(&cylinder_in_tube(&[TIGHT, SPLINE, &format!("{path}={value}")])).1);
+    let at = |path: &str, value: f64| {
+        end(&common::solve(&cylinder_in_tube(&[TIGHT, surface, &format!("{path}={value}")])).1)
+    };
     let cases = [("site.wall.E", 0.55, 5.5e-4), ("site.prestretch", 1.0, 1e-4)];
     let paths: Vec<String> = cases.iter().map(|c| c.0.to_string()).collect();
     let s = sizing::inverse::sensitivity::curve_sensitivities(&base, &model, &curve, &paths).unwrap();
@@ -544,14 +551,15 @@ fn sensitivities_on_the_spline_lumen_match_finite_differences() {
         let (an_p, an_d) = (s.params[k].pressure_mmhg[last], s.params[k].diameter_mm[last]);
         let scale = (an_p / p0).abs().max((an_d / d0).abs());
         let (error_p, error_d) = (((an_p - fd_p) / p0).abs() / scale, ((an_d - fd_d) / d0).abs() / scale);
+        eprintln!("{surface}, {path}: errors {error_p:e} (p), {error_d:e} (d) of the scale");
         assert!(scale > 0.0, "{path}: no effect at all");
         assert!(
             error_p < 5e-5,
-            "dp/d{path} {an_p} vs FD {fd_p}: {error_p:e} of the scale"
+            "{surface}: dp/d{path} {an_p} vs FD {fd_p}: {error_p:e} of the scale"
         );
         assert!(
             error_d < 5e-5,
-            "dd/d{path} {an_d} vs FD {fd_d}: {error_d:e} of the scale"
+            "{surface}: dd/d{path} {an_d} vs FD {fd_d}: {error_d:e} of the scale"
         );
     }
 }

@@ -1,7 +1,8 @@
-//! The lumen as a bicubic B-spline surface over its structured quad grid
-//! (`site.contact.surface = "spline"`): a master surface whose tangent plane and curvature
-//! are continuous across the faces' edges, so that the contact energy has no kink where a
-//! slave passes from one face to the next.
+//! The lumen as a bicubic spline surface over its structured quad grid: a master surface
+//! whose tangent plane is continuous across the faces' edges, so that the contact force
+//! does not jump in direction where a slave passes from one face to the next.
+//! `site.contact.surface = "catmull_rom"` (through the nodes, C¹) or `"spline"` (the
+//! uniform B-spline, C², inside its nodes).
 //!
 //! **Why.** The smoothed Coons patches (`contact::smooth`) share their edge curves but meet
 //! along those edges at a small kink wherever the lumen bends or tapers; near equilibrium a
@@ -9,26 +10,30 @@
 //! edges, where the contact force jumps in direction (notes/benchmarks.md, "Session 23").
 //!
 //! **Surface.** Face f has corners x0..x3 at ζ = (ξ, η) ∈ {−1, 1}² (the `patch` order). Its
-//! patch is the uniform cubic B-spline of the 4 × 4 lumen nodes around it, P_ab with
+//! patch is the tensor-product cubic of the 4 × 4 lumen nodes around it, P_ab with
 //! a, b ∈ {−1, 0, 1, 2} (a along ξ: P_00 = x0, P_10 = x1, P_11 = x2, P_01 = x3):
 //!
 //! ```text
 //!   y(ζ) = Σ_ab B_a(s) B_b(t) P_ab,   s = (ξ + 1)/2,  t = (η + 1)/2,
-//!   B_−1 = (1 − s)³/6,  B_0 = (3s³ − 6s² + 4)/6,  B_1 = (−3s³ + 3s² + 3s + 1)/6,  B_2 = s³/6.
+//!   B-spline:     B_−1 = (1 − s)³/6,  B_0 = (3s³ − 6s² + 4)/6,  B_1 = (−3s³ + 3s² + 3s + 1)/6,  B_2 = s³/6
+//!   Catmull–Rom:  B_−1 = (−s³ + 2s² − s)/2,  B_0 = (3s³ − 5s² + 2)/2,  B_1 = (−3s³ + 4s² + s)/2,  B_2 = (s³ − s²)/2
 //! ```
 //!
-//! Neighbouring patches share their control points, so the surface is C² across edges. The
-//! nodes around a face are found through the face neighbours; where the lumen ends (the
-//! tube's held ends) a missing row is the linear extrapolation P_a,−1 = 2 P_a0 − P_a1, with
-//! which the surface passes through the border row's spline (y = P_a0 at the border knot).
-//! A face whose neighbourhood is not a regular grid (a vertex not shared by four faces)
-//! has no spline patch and keeps the Coons patch.
+//! Neighbouring patches share their nodes, so the B-spline surface is C² across edges and
+//! the Catmull–Rom surface C¹ (it passes through the nodes with the tangents
+//! (P_1 − P_−1)/2; its curvature jumps across edges, which moves the tangent matrix's
+//! −λ∇²g part, not the contact force). The nodes around a face are found through the
+//! face neighbours; where the lumen ends (the tube's held ends) a missing row is the
+//! linear extrapolation P_a,−1 = 2 P_a0 − P_a1. A face whose neighbourhood is not a
+//! regular grid (a vertex not shared by four faces) has no spline patch and keeps the
+//! Coons patch.
 //!
-//! **Approximation.** The B-spline does not interpolate its nodes: on a circle of radius R
-//! with N nodes around (angle θ = 2π/N) it lies at radius R (2 + cos θ)/3 ≈ R (1 − θ²/6) at
-//! the knots (and between them within O(θ⁴) of that), the lumen made smaller by R θ²/6:
-//! 9 µm for the 28 mm tube at 100 around, 46 µm at 44 around. The faceted lumen's chords
-//! lie up to R θ²/8 inside (at mid-face); both errors fall as h².
+//! **Approximation.** On a circle of radius R with N nodes around (θ = 2π/N) the
+//! B-spline lies at R (2 + cos θ)/3 ≈ R (1 − θ²/6) at the knots, the lumen smaller by
+//! R θ²/6 (9 µm for the 28 mm tube at 100 around, 90 µm at 32 around); the Catmull–Rom
+//! curve passes through the nodes and lies at R (9 cos(θ/2) − cos(3θ/2))/8 ≈
+//! R (1 − 3θ⁴/128) mid-face (0.5 µm at 32 around). The faceted lumen's chords lie up to
+//! R θ²/8 inside.
 //!
 //! **Gap.** y is linear in the nodes with scalar weights, y = Σ_k w_k(ζ) x_k; with the slave
 //! as a node of weight −1, r = y − x_s = Σ_k w_k x_k. The closest point solves r·y_α = 0
@@ -54,11 +59,21 @@ const MAX_PROJECTION_STEPS: usize = 30;
 /// (a node, or an extrapolation 2 P − P' past the lumen's border).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplineStencil {
+    pub kind: SplineKind,
     /// The distinct lumen nodes the patch depends on (16 inside, 12 at a border row).
     pub nodes: Vec<usize>,
     /// Control point P_ab, a, b = −1..2 (stored at a + 1, b + 1), as (index into `nodes`,
     /// coefficient) pairs.
     control: [[Vec<(usize, f64)>; 4]; 4],
+}
+
+/// The tensor-product cubic over the 4 × 4 nodes (module doc, "Surface").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SplineKind {
+    /// Uniform B-spline: C² across edges, the lumen R θ²/6 inside its nodes.
+    BSpline,
+    /// Catmull–Rom: through the nodes (central-difference tangents), C¹ across edges.
+    CatmullRom,
 }
 
 /// Local corner offsets (a, b) of a face's nodes x0..x3.
@@ -70,8 +85,14 @@ const EDGE_OUTWARD: [([usize; 2], (i32, i32)); 4] =
     [([0, 1], (0, -1)), ([1, 2], (1, 0)), ([3, 2], (0, 1)), ([0, 3], (-1, 0))];
 
 /// The B-spline patch of every face (None where the neighbourhood is not a regular grid).
-pub fn spline_stencils(faces: &[[usize; 4]], neighbours: &[[Option<usize>; 4]]) -> Vec<Option<SplineStencil>> {
-    (0..faces.len()).map(|f| stencil_of(faces, neighbours, f)).collect()
+pub fn spline_stencils(
+    faces: &[[usize; 4]],
+    neighbours: &[[Option<usize>; 4]],
+    kind: SplineKind,
+) -> Vec<Option<SplineStencil>> {
+    (0..faces.len())
+        .map(|f| stencil_of(faces, neighbours, f, kind))
+        .collect()
 }
 
 /// The nodes of face g that lie across its edge (p, q) from p and from q: (p', q') with
@@ -116,7 +137,12 @@ fn place(grid: &mut Grid, o: (i32, i32), n: usize) -> bool {
     *grid.entry(o).or_insert(n) == n
 }
 
-fn stencil_of(faces: &[[usize; 4]], neighbours: &[[Option<usize>; 4]], f: usize) -> Option<SplineStencil> {
+fn stencil_of(
+    faces: &[[usize; 4]],
+    neighbours: &[[Option<usize>; 4]],
+    f: usize,
+    kind: SplineKind,
+) -> Option<SplineStencil> {
     let mut grid = Grid::new();
     for (c, &o) in CORNER_OFFSETS.iter().enumerate() {
         grid.insert(o, faces[f][c]);
@@ -152,11 +178,11 @@ fn stencil_of(faces: &[[usize; 4]], neighbours: &[[Option<usize>; 4]], f: usize)
             }
         }
     }
-    stencil_from_grid(&grid)
+    stencil_from_grid(&grid, kind)
 }
 
 /// Control points from the grid of found nodes, rows missing past the border extrapolated.
-fn stencil_from_grid(grid: &Grid) -> Option<SplineStencil> {
+fn stencil_from_grid(grid: &Grid, kind: SplineKind) -> Option<SplineStencil> {
     let mut nodes: Vec<usize> = grid.values().copied().collect();
     nodes.sort_unstable();
     nodes.dedup();
@@ -203,27 +229,45 @@ fn stencil_from_grid(grid: &Grid) -> Option<SplineStencil> {
         .iter()
         .flatten()
         .all(|c| !c.is_empty())
-        .then_some(SplineStencil { nodes, control })
+        .then_some(SplineStencil { kind, nodes, control })
 }
 
-/// B-spline basis B_−1..B_2 at s and its first and second derivatives in s.
-fn basis(s: f64) -> [[f64; 4]; 3] {
+/// Basis B_−1..B_2 at s and its first and second derivatives in s.
+fn basis(kind: SplineKind, s: f64) -> [[f64; 4]; 3] {
     let (s2, s3, m) = (s * s, s * s * s, 1.0 - s);
-    [
-        [
-            m * m * m / 6.0,
-            (3.0 * s3 - 6.0 * s2 + 4.0) / 6.0,
-            (-3.0 * s3 + 3.0 * s2 + 3.0 * s + 1.0) / 6.0,
-            s3 / 6.0,
+    match kind {
+        SplineKind::BSpline => [
+            [
+                m * m * m / 6.0,
+                (3.0 * s3 - 6.0 * s2 + 4.0) / 6.0,
+                (-3.0 * s3 + 3.0 * s2 + 3.0 * s + 1.0) / 6.0,
+                s3 / 6.0,
+            ],
+            [-0.5 * m * m, 1.5 * s2 - 2.0 * s, -1.5 * s2 + s + 0.5, 0.5 * s2],
+            [m, 3.0 * s - 2.0, 1.0 - 3.0 * s, s],
         ],
-        [-0.5 * m * m, 1.5 * s2 - 2.0 * s, -1.5 * s2 + s + 0.5, 0.5 * s2],
-        [m, 3.0 * s - 2.0, 1.0 - 3.0 * s, s],
-    ]
+        SplineKind::CatmullRom => [
+            [
+                0.5 * (-s3 + 2.0 * s2 - s),
+                0.5 * (3.0 * s3 - 5.0 * s2 + 2.0),
+                0.5 * (-3.0 * s3 + 4.0 * s2 + s),
+                0.5 * (s3 - s2),
+            ],
+            [
+                0.5 * (-3.0 * s2 + 4.0 * s - 1.0),
+                0.5 * (9.0 * s2 - 10.0 * s),
+                0.5 * (-9.0 * s2 + 8.0 * s + 1.0),
+                0.5 * (3.0 * s2 - 2.0 * s),
+            ],
+            [2.0 - 3.0 * s, 9.0 * s - 5.0, 4.0 - 9.0 * s, 3.0 * s - 1.0],
+        ],
+    }
 }
 
 /// Weights of the stencil's nodes at ζ: per node (w, w_ξ, w_η, w_ξξ, w_ξη, w_ηη).
 pub fn node_weights(stencil: &SplineStencil, zeta: [f64; 2]) -> Vec<[f64; 6]> {
-    let (bs, bt) = (basis(0.5 * (zeta[0] + 1.0)), basis(0.5 * (zeta[1] + 1.0)));
+    let kind = stencil.kind;
+    let (bs, bt) = (basis(kind, 0.5 * (zeta[0] + 1.0)), basis(kind, 0.5 * (zeta[1] + 1.0)));
     let mut w = vec![[0.0; 6]; stencil.nodes.len()];
     for a in 0..4 {
         for b in 0..4 {

@@ -414,7 +414,7 @@ impl Problem {
             choice(
                 &c.surface,
                 "site.contact.surface",
-                &["smooth", "hermite", "spline", "faceted"],
+                &["smooth", "hermite", "catmull_rom", "spline", "faceted"],
             )?;
             check(
                 c.sticking.is_finite() && (0.0..=MAX_STICKING).contains(&c.sticking),

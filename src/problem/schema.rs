@@ -314,9 +314,11 @@ pub struct WallContactSpec {
     /// normals with parabolic edges, `contact::smooth`), "hermite" (the same with cubic
     /// Hermite edges whose patches share the tangent plane at the vertices: better for a
     /// taut balloon in a non-circular lumen, slower for a folded one, notes/decisions.md)
-    /// "spline" (the bicubic B-spline of the lumen's structured grid of nodes: tangent
-    /// plane and curvature continuous across the faces, the lumen θ²R/6 smaller at N
-    /// nodes around, θ = 2π/N; `contact::spline`) or "faceted" (the flat faces).
+    /// "catmull_rom" (the bicubic Catmull–Rom surface through the lumen's structured grid
+    /// of nodes: tangent plane continuous across the faces, no normals held;
+    /// `contact::spline`), "spline" (the bicubic B-spline of that grid: curvature
+    /// continuous too, but the lumen R θ²/6 smaller at N nodes around, θ = 2π/N) or
+    /// "faceted" (the flat faces).
     pub surface: String,
     /// Tangential sticking per increment (0: off, frictionless): each balloon node in
     /// contact at the last converged state is held there tangentially by a spring of

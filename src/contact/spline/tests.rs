@@ -43,7 +43,7 @@ fn control_point(stencil: &SplineStencil, x: &[Vec3], a: usize, b: usize) -> Vec
 fn stencils_of_a_tube_lumen_are_its_rings_extrapolated_past_the_ends() {
     let (around, rows, dz) = (12, 5, 1.5);
     let (x, faces) = ring_grid(around, rows, dz, |_, _| 10.0);
-    let stencils = spline_stencils(&faces, &face_neighbours(&faces));
+    let stencils = spline_stencils(&faces, &face_neighbours(&faces), SplineKind::BSpline);
     for (f, stencil) in stencils.iter().enumerate() {
         let stencil = stencil.as_ref().expect("a regular grid has a patch at every face");
         let (i, j) = (f % around, f / around);
@@ -66,31 +66,47 @@ fn stencils_of_a_tube_lumen_are_its_rings_extrapolated_past_the_ends() {
     }
 }
 
-/// Source: the uniform cubic B-spline of a regular N-gon of radius R (closed form).
-/// Goal: the gap is measured to the spline, not the nodes. Set-up: 16 nodes around, a
-/// slave at radius 0.9 R on the ray through a knot and through a mid-face. Expected: by
-/// symmetry the closest point lies on the same ray, at R (2 + cos θ)/3 at the knot and
-/// R (23 cos(θ/2) + cos(3θ/2))/24 at mid-face (B = 1/48, 23/48, 23/48, 1/48 at s = ½);
-/// the projection converges to 1e-13 in ζ, so 1e-12 mm.
+/// Source: the uniform cubic B-spline and the Catmull–Rom curve of a regular N-gon of
+/// radius R (closed forms). Goal: the gap is measured to the spline. Set-up: 16 nodes
+/// around, a slave at radius 0.9 R on the ray through a knot and through a mid-face.
+/// Expected: by symmetry the closest point lies on the same ray; B-spline at R (2 + cos θ)/3
+/// at the knot and R (23 cos(θ/2) + cos(3θ/2))/24 mid-face (B = 1/48, 23/48, 23/48, 1/48
+/// at s = ½), Catmull–Rom at R at the knot and R (9 cos(θ/2) − cos(3θ/2))/8 mid-face
+/// (B = −1/16, 9/16, 9/16, −1/16); the projection converges to 1e-13 in ζ, so 1e-12 mm.
 #[test]
 fn the_spline_of_a_ring_lies_at_its_closed_form_radius() {
     let (around, radius) = (16, 14.0);
     let (x, faces) = ring_grid(around, 6, 2.0, |_, _| radius);
-    let stencils = spline_stencils(&faces, &face_neighbours(&faces));
     let theta = std::f64::consts::TAU / around as f64;
-    let face = 2 * around + 3;
-    let stencil = stencils[face].as_ref().unwrap();
-    let knot = radius * (2.0 + theta.cos()) / 3.0;
-    let mid = radius * (23.0 * (0.5 * theta).cos() + (1.5 * theta).cos()) / 24.0;
-    for (angle, expected, start) in [(3.0 * theta, knot, [-0.9, 0.0]), (3.5 * theta, mid, [0.1, 0.1])] {
-        let r = 0.9 * radius;
-        let xs = [r * angle.cos(), r * angle.sin(), 5.0];
-        let (gap, zeta) = spline_gap(stencil, &x, xs, start, 1.5).expect("the projection converges");
-        assert!((gap - (expected - r)).abs() < 1e-12, "gap {gap} vs {}", expected - r);
-        assert!(zeta[1].abs() < 1e-12, "midway along: {zeta:?}");
+    let (c1, c3) = ((0.5 * theta).cos(), (1.5 * theta).cos());
+    let cases = [
+        (
+            SplineKind::BSpline,
+            radius * (2.0 + theta.cos()) / 3.0,
+            radius * (23.0 * c1 + c3) / 24.0,
+        ),
+        (SplineKind::CatmullRom, radius, radius * (9.0 * c1 - c3) / 8.0),
+    ];
+    for (kind, knot, mid) in cases {
+        let stencils = spline_stencils(&faces, &face_neighbours(&faces), kind);
+        let stencil = stencils[2 * around + 3].as_ref().unwrap();
+        for (angle, expected, start) in [(3.0 * theta, knot, [-0.9, 0.0]), (3.5 * theta, mid, [0.1, 0.1])] {
+            let r = 0.9 * radius;
+            let xs = [r * angle.cos(), r * angle.sin(), 5.0];
+            let (gap, zeta) = spline_gap(stencil, &x, xs, start, 1.5).expect("the projection converges");
+            assert!(
+                (gap - (expected - r)).abs() < 1e-12,
+                "{kind:?}: gap {gap} vs {}",
+                expected - r
+            );
+            assert!(zeta[1].abs() < 1e-12, "midway along: {zeta:?}");
+        }
     }
-    // The knot radius is the one the module doc gives: R θ²/6 inside to leading order.
+    // The radii are the ones the module doc gives to leading order: the B-spline R θ²/6
+    // inside at the knots, the Catmull–Rom 3Rθ⁴/128 inside mid-face.
+    let (knot, mid) = (cases[0].1, cases[1].2);
     assert!(((radius - knot) - radius * theta * theta / 6.0).abs() < radius * theta.powi(4) / 50.0);
+    assert!(((radius - mid) - 3.0 * radius * theta.powi(4) / 128.0).abs() < radius * theta.powi(6) / 100.0);
 }
 
 /// A lumen that is neither circular nor straight: elliptic, tapering, nodes shifted.
@@ -105,40 +121,56 @@ fn wavy_grid() -> (Vec<Vec3>, Vec<[usize; 4]>) {
     (x, faces)
 }
 
-/// Source: the B-spline's continuity (module doc). Goal: no kink between patches. Set-up:
+/// Source: the splines' continuity (module doc). Goal: no kink between patches. Set-up:
 /// the wavy lumen (10 around, 5 faces along); along the edge ξ = 1 of face (i, j) and
 /// ξ = −1 of face (i + 1, j), and η = 1 of (i, j) and η = −1 of (i, j + 1) (the same
-/// orientation), points at five places. Expected: the point, both tangents and the second
-/// derivatives agree (C²), to rounding of sums of 16 terms of size 10 (1e-12).
+/// orientation), points at five places. Expected: the point and both tangents agree (C¹)
+/// on both kinds, and the second derivatives too on the B-spline (C²), to rounding of sums
+/// of 16 terms of size 10 (1e-12); the Catmull–Rom's second derivative across the edge
+/// differs (by more than 1e-3: it is C¹ only, and the test tells the two apart).
 #[test]
-fn neighbouring_patches_agree_to_the_second_derivative_along_their_edge() {
+fn neighbouring_patches_agree_along_their_edge() {
     let (x, faces) = wavy_grid();
-    let stencils = spline_stencils(&faces, &face_neighbours(&faces));
-    // (face, its neighbour, along ξ = 1 | η = 1): interior, across the seam of the ring,
-    // on the border row, and along the tube.
-    for (f, g, along_xi) in [
-        (23, 24, true),
-        (29, 20, true),
-        (1, 2, true),
-        (3, 13, false),
-        (32, 42, false),
-    ] {
-        let (sf, sg) = (stencils[f].as_ref().unwrap(), stencils[g].as_ref().unwrap());
-        for t in [-1.0, -0.5, 0.0, 0.3, 1.0] {
-            let (on_f, on_g) = if along_xi {
-                ([1.0, t], [-1.0, t])
-            } else {
-                ([t, 1.0], [t, -1.0])
-            };
-            let (a, b) = (local_frame(sf, &x, on_f), local_frame(sg, &x, on_g));
-            for (order, (u, v)) in a.iter().zip(&b).enumerate() {
-                for d in 0..3 {
+    for kind in [SplineKind::BSpline, SplineKind::CatmullRom] {
+        let stencils = spline_stencils(&faces, &face_neighbours(&faces), kind);
+        let mut largest_jump = 0.0f64;
+        // (face, its neighbour, along ξ = 1 | η = 1): interior, across the seam of the
+        // ring, on the border row, and along the tube.
+        for (f, g, along_xi) in [
+            (23, 24, true),
+            (29, 20, true),
+            (1, 2, true),
+            (3, 13, false),
+            (32, 42, false),
+        ] {
+            let (sf, sg) = (stencils[f].as_ref().unwrap(), stencils[g].as_ref().unwrap());
+            // The second derivative across the edge (y_ξξ or y_ηη in `local_frame`).
+            let across = if along_xi { 3 } else { 5 };
+            for t in [-1.0, -0.5, 0.0, 0.3, 1.0] {
+                let (on_f, on_g) = if along_xi {
+                    ([1.0, t], [-1.0, t])
+                } else {
+                    ([t, 1.0], [t, -1.0])
+                };
+                let (a, b) = (local_frame(sf, &x, on_f), local_frame(sg, &x, on_g));
+                for (order, (u, v)) in a.iter().zip(&b).enumerate() {
+                    let jump = (0..3).map(|d| (u[d] - v[d]).abs()).fold(0.0, f64::max);
+                    if order == across && kind == SplineKind::CatmullRom {
+                        largest_jump = largest_jump.max(jump);
+                        continue;
+                    }
                     assert!(
-                        (u[d] - v[d]).abs() < 1e-12,
-                        "faces {f}/{g} at {t}, derivative {order}: {u:?} vs {v:?}"
+                        jump < 1e-12,
+                        "{kind:?}, faces {f}/{g} at {t}, derivative {order}: {u:?} vs {v:?}"
                     );
                 }
             }
+        }
+        if kind == SplineKind::CatmullRom {
+            assert!(
+                largest_jump > 1e-3,
+                "the Catmull–Rom surface is C¹ only: jump {largest_jump:e}"
+            );
         }
     }
 }
@@ -151,8 +183,14 @@ fn neighbouring_patches_agree_to_the_second_derivative_along_their_edge() {
 /// (on terms of order 1), so 1e-7 absolute.
 #[test]
 fn gap_derivatives_match_finite_differences() {
+    for kind in [SplineKind::BSpline, SplineKind::CatmullRom] {
+        gap_derivatives_match_finite_differences_for(kind);
+    }
+}
+
+fn gap_derivatives_match_finite_differences_for(kind: SplineKind) {
     let (x, faces) = wavy_grid();
-    let stencils = spline_stencils(&faces, &face_neighbours(&faces));
+    let stencils = spline_stencils(&faces, &face_neighbours(&faces), kind);
     let face = 23;
     let stencil = stencils[face].as_ref().unwrap();
     let centre = local_frame(stencil, &x, [0.2, -0.3])[0];
@@ -175,12 +213,12 @@ fn gap_derivatives_match_finite_differences() {
     for i in 0..dim {
         let (plus, minus) = (moved(i, h), moved(i, -h));
         let fd = (plus.0 - minus.0) / (2.0 * h);
-        assert!((grad[i] - fd).abs() < 1e-7, "∂g/∂u_{i}: {} vs {fd}", grad[i]);
+        assert!((grad[i] - fd).abs() < 1e-7, "{kind:?} ∂g/∂u_{i}: {} vs {fd}", grad[i]);
         for j in 0..dim {
             let fd = (plus.1[j] - minus.1[j]) / (2.0 * h);
             assert!(
                 (hess[i * dim + j] - fd).abs() < 1e-7,
-                "∂²g/∂u_{i}∂u_{j}: {} vs {fd}",
+                "{kind:?} ∂²g/∂u_{i}∂u_{j}: {} vs {fd}",
                 hess[i * dim + j]
             );
         }
@@ -200,7 +238,7 @@ fn a_lumen_with_irregular_vertices_has_no_spline_patch() {
         [2, 3, 7, 6],
         [3, 0, 4, 7],
     ];
-    assert!(spline_stencils(&faces, &face_neighbours(&faces))
+    assert!(spline_stencils(&faces, &face_neighbours(&faces), SplineKind::BSpline)
         .iter()
         .all(Option::is_none));
 }

@@ -320,6 +320,15 @@ impl Driver<'_, '_> {
         self.newton.stats.increments += 1;
         let (p, x) = self.point(state, iterations);
         let reached = self.settings.p_stop_mmhg > 0.0 && p.pressure_mmhg >= self.settings.p_stop_mmhg;
+        if self.settings.trace {
+            eprintln!(
+                "point {}: {:.4} ml at {:.4} mmHg, {iterations} Newton iterations, {:.1} s",
+                self.curve.points.len(),
+                p.volume_ml,
+                p.pressure_mmhg,
+                self.start.elapsed().as_secs_f64()
+            );
+        }
         self.curve.points.push(p);
         self.curve.states.push(x);
         self.curve.contact_forces.extend(self.newton.contact_forces());
