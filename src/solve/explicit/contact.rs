@@ -279,4 +279,62 @@ mod tests {
             }
         }
     }
+
+    /// The explicit gap on a spline lumen is the implicit one's, and the contact forces are
+    /// internal. Set-up: a Catmull–Rom ring lumen of radius 10 mm (12 around, 5 rings 2 mm
+    /// apart), one slave pushed 0.05 mm past the circle between two knots, penalty 10 N/mm.
+    /// Expected: energy ½ k g² and the slave's force k|g| along −∂g/∂x_s from
+    /// `spline_gap_derivatives` (same kernel: to rounding, 1e-12), and the forces on the
+    /// slave and the 16 lumen nodes summing to zero (the weights sum to one: 1e-12).
+    #[test]
+    fn spline_lumen_forces_are_the_implicit_gap_and_balance() {
+        use crate::contact::smooth::{face_neighbours, Edges};
+        use crate::contact::spline::{spline_stencils, SplineKind};
+        let (around, rings) = (12, 5);
+        let mut x: Vec<[f64; 3]> = (0..rings * around)
+            .map(|n| {
+                let t = std::f64::consts::TAU * (n % around) as f64 / around as f64;
+                [10.0 * t.cos(), 10.0 * t.sin(), 2.0 * (n / around) as f64]
+            })
+            .collect();
+        let node = |i: usize, j: usize| j * around + i % around;
+        let faces: Vec<[usize; 4]> = (0..rings - 1)
+            .flat_map(|j| (0..around).map(move |i| [node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)]))
+            .collect();
+        let t = std::f64::consts::TAU * 2.3 / around as f64;
+        x.push([10.05 * t.cos(), 10.05 * t.sin(), 4.3]);
+        let slave = x.len() - 1;
+        let neighbours = face_neighbours(&faces);
+        let contact = WallContact {
+            spline: spline_stencils(&faces, &neighbours, SplineKind::CatmullRom),
+            neighbours,
+            faces,
+            slaves: vec![slave],
+            penalty: vec![10.0],
+            areas: vec![1.0],
+            search_radius: 3.0,
+            penetration_tol: 1e-3,
+            max_updates: 1,
+            smooth: true,
+            edges: Edges::Quadratic,
+            sticking: vec![0.0],
+        };
+        let mut term = PenaltyContact::new(&contact);
+        let mut force = vec![[0.0; 3]; x.len()];
+        let energy = term.add_force(&x, &mut force);
+        let g = term.gaps(&x)[0].clone().expect("the slave meets the lumen");
+        // 0.05 mm past the circle, which the curve lies within 3Rθ⁴/128 = 0.018 mm inside.
+        assert!(g.gap < -0.05 && g.gap > -0.068, "gap {}", g.gap);
+        assert_eq!(g.nodes.len(), 17, "the slave and a patch's 16 nodes");
+        assert!((energy - 0.5 * 10.0 * g.gap * g.gap).abs() < 1e-12 * energy);
+        for d in 0..3 {
+            assert!(
+                (force[slave][d] + 10.0 * g.gap * g.grad[d]).abs() < 1e-12,
+                "{:?}",
+                force[slave]
+            );
+            let total: f64 = force.iter().map(|f| f[d]).sum();
+            assert!(total.abs() < 1e-12, "net contact force {total:e} in direction {d}");
+        }
+    }
 }
