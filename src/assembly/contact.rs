@@ -23,6 +23,10 @@
 //! edges, `smooth::STICKY_OVERSHOOT`); the normals are taken from the positions when the term is made and at
 //! `refresh_normals` (each increment) and held fixed in between, so Ψ stays a potential.
 //!
+//! With `WallContact::spline` (`"catmull_rom"` or `"spline"`) the gap is measured to the
+//! face's bicubic patch over the 4 × 4 lumen nodes around it (`contact::spline`): no
+//! normals, and the derivatives run over the slave and those 16 nodes.
+//!
 //! The matrix pattern couples each slave with the lumen nodes near it when the pattern is
 //! built (within twice the search radius). A slave that meets a face outside its
 //! candidates during an increment still gets its exact residual; the coupling entries
@@ -30,10 +34,9 @@
 //! solver rebuilds the pattern from the current positions before the next increment.
 
 use crate::contact::smooth::{
-    closest_by_walk, nodal_normals, smooth_closest, smooth_gap_derivatives, smooth_gap_within, FROZEN_OVERSHOOT,
-    STICKY_OVERSHOOT,
+    faces_by_node, nodal_normals, smooth_closest, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
 };
-use crate::contact::spline::{spline_gap, spline_gap_derivatives};
+use crate::contact::spline::{spline_closest, spline_gap_derivatives};
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
 use crate::solve::linear::LowerPattern;
@@ -47,7 +50,7 @@ enum Derivatives {
 }
 
 /// A gap's gradient and Hessian (row-major) over the slave and the lumen nodes it depends
-/// on, slave first: the face's four (flat or Coons patch) or a B-spline patch's stencil.
+/// on, slave first: the face's four (flat or Coons patch) or a spline patch's stencil.
 #[derive(Debug, Clone)]
 struct GapDerivatives {
     nodes: Vec<usize>,
@@ -141,12 +144,7 @@ pub struct ContactTerm {
 /// (`pattern_misses`) until the next increment rebuilds the pattern.
 pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<Vec<usize>>, ContactError> {
     let grid = FaceGrid::new(x, &contact.faces, 2.0 * contact.search_radius)?;
-    let mut faces_of_node: std::collections::HashMap<usize, Vec<usize>> = Default::default();
-    for (f, face) in contact.faces.iter().enumerate() {
-        for &n in face {
-            faces_of_node.entry(n).or_default().push(f);
-        }
-    }
+    let faces_of_node = faces_by_node(&contact.faces);
     contact
         .slaves
         .par_iter()
@@ -155,7 +153,7 @@ pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<V
                 return Ok(Vec::new());
             };
             let ring = contact.faces[near.face].iter().flat_map(|n| &faces_of_node[n]);
-            // A B-spline patch depends on the 4 × 4 nodes around its face, so a slave
+            // A spline patch depends on the 4 × 4 nodes around its face, so a slave
             // that walks onto a face of the ring couples with that face's stencil; left
             // out, the dropped entries of k∇g∇gᵀ made the tangent indefinite (coarse
             // test 3 failed to seat, the factorisation refused at every other trial).
@@ -202,7 +200,7 @@ impl ContactTerm {
             return 0.0;
         }
         let fresh = nodal_normals(x, &contact.faces);
-        // A lumen of B-spline patches is a function of the positions alone: the normals
+        // A lumen of spline patches is a function of the positions alone: the normals
         // only serve faces without a patch, and a turn of them changes no gap.
         let unused = !contact.spline.is_empty() && contact.spline.iter().all(Option::is_some);
         let change = if unused {
@@ -238,7 +236,7 @@ impl ContactTerm {
         self.stencil_entries(model, contact, entries);
     }
 
-    /// With B-spline patches, the entries between the lumen nodes of each patch a slave
+    /// With spline patches, the entries between the lumen nodes of each patch a slave
     /// may close on (a face whose stencil lies within the slave's candidates): k∇g∇gᵀ
     /// couples all 16 nodes of the patch, where the wall's elements couple only the
     /// nodes of one face (left out, coarse test 3 dropped 449,280 entries per assembly).
@@ -246,12 +244,7 @@ impl ContactTerm {
         if contact.spline.is_empty() {
             return;
         }
-        let mut faces_of_node: std::collections::HashMap<usize, Vec<usize>> = Default::default();
-        for (f, face) in contact.faces.iter().enumerate() {
-            for &n in face {
-                faces_of_node.entry(n).or_default().push(f);
-            }
-        }
+        let faces_of_node = faces_by_node(&contact.faces);
         let mut needed = vec![false; contact.faces.len()];
         for nodes in &self.candidates {
             for f in nodes.iter().filter_map(|n| faces_of_node.get(n)).flatten() {
@@ -457,20 +450,14 @@ impl ContactTerm {
                 margin,
             );
         }
-        let project = |f: usize, guess: [f64; 2], limit: f64| match &contact.spline[f] {
-            Some(stencil) => spline_gap(stencil, x, xs, guess, limit),
-            None => {
-                let corners = contact.faces[f];
-                let (nodes, normals) = (corners.map(|n| x[n]), corners.map(|n| self.normals[n]));
-                smooth_gap_within(contact.edges, xs, &nodes, &normals, guess, limit)
-            }
-        };
-        closest_by_walk(
-            project,
+        spline_closest(
+            &contact.spline,
+            contact.edges,
             xs,
             x,
             &contact.faces,
             &contact.neighbours,
+            &self.normals,
             face,
             start,
             preferred,

@@ -12,7 +12,8 @@
 //! Submodules: `patch` (bilinear geometry), `projection` (closest point), `gap`
 //! (node-to-surface gap and derivatives), `cylinder` (rigid tube, closed form),
 //! `search` (uniform-grid broad phase), `qp` (the step QP with Clarabel), `condense`
-//! (the QP reduced to the contact zone).
+//! (the QP reduced to the contact zone), `smooth` (the lumen smoothed through its nodal
+//! normals), `spline` (the lumen as a bicubic spline over its node grid).
 
 pub mod condense;
 pub mod cylinder;

@@ -371,6 +371,17 @@ pub fn face_neighbours(faces: &[[usize; 4]]) -> Vec<[Option<usize>; 4]> {
         .collect()
 }
 
+/// The faces that hold each node.
+pub fn faces_by_node(faces: &[[usize; 4]]) -> std::collections::HashMap<usize, Vec<usize>> {
+    let mut by_node: std::collections::HashMap<usize, Vec<usize>> = Default::default();
+    for (f, face) in faces.iter().enumerate() {
+        for &n in face {
+            by_node.entry(n).or_default().push(f);
+        }
+    }
+    by_node
+}
+
 /// How far ζ lies past the patch [−1, 1]² and across which local edge.
 fn overshoot(z: [f64; 2]) -> (f64, usize) {
     [(-1.0 - z[1], 0), (z[0] - 1.0, 1), (z[1] - 1.0, 2), (-1.0 - z[0], 3)]

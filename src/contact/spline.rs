@@ -346,6 +346,34 @@ pub fn spline_gap(
     None
 }
 
+/// Closest point on a lumen of spline patches (`smooth::closest_by_walk` over them), from
+/// the nearest flat face and its projection `start`; a face without a patch takes its
+/// Coons patch with `edges` and the nodal `normals`. Returns (face, gap, ζ*).
+#[allow(clippy::too_many_arguments)]
+pub fn spline_closest(
+    stencils: &[Option<SplineStencil>],
+    edges: super::smooth::Edges,
+    xs: Vec3,
+    x: &[Vec3],
+    faces: &[[usize; 4]],
+    neighbours: &[[Option<usize>; 4]],
+    normals: &[Vec3],
+    face: usize,
+    start: [f64; 2],
+    preferred: Option<usize>,
+    margin: f64,
+) -> Option<(usize, f64, [f64; 2])> {
+    let project = |f: usize, guess: [f64; 2], limit: f64| match &stencils[f] {
+        Some(stencil) => spline_gap(stencil, x, xs, guess, limit),
+        None => {
+            let corners = faces[f];
+            let (nodes, n) = (corners.map(|c| x[c]), corners.map(|c| normals[c]));
+            super::smooth::smooth_gap_within(edges, xs, &nodes, &n, guess, limit)
+        }
+    };
+    super::smooth::closest_by_walk(project, xs, x, faces, neighbours, face, start, preferred, margin)
+}
+
 /// Gap derivatives at a converged projection ζ*, over (x_s, the stencil's nodes),
 /// node-major: the gradient (3 + 3K) and, when `hessian`, the Hessian row-major; None
 /// where P = a + g b is not positive definite.

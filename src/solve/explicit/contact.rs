@@ -3,7 +3,8 @@
 //! Slave i (a free balloon node) meets its nearest lumen face (`contact::FaceGrid`, the
 //! implicit solver's search) at the closest point y(ζ*) (`contact::project`). On a
 //! smoothed lumen (`WallContact::smooth`, the default) the gap is the implicit solver's,
-//! `contact::smooth`, with the nodal normals retaken at every evaluation; on a faceted
+//! `contact::smooth`, with the nodal normals retaken at every evaluation, and on a spline
+//! lumen `contact::spline`'s (gradient over the slave and the patch's nodes); on a faceted
 //! one it is the node-to-surface gap of `contact::gap`: g = r·n on the face,
 //! g = sign(r·n)|r| on an edge or corner, r = y(ζ*) − x_s, n the face normal into the
 //! wall, with gradient [−ν, N_a ν] over (x_s, x_0..x_3), ν = n (face) or r/g (edge,
@@ -28,10 +29,8 @@
 use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
-use crate::contact::smooth::{
-    closest_by_walk, nodal_normals, smooth_closest, smooth_gap_gradient, smooth_gap_within, STICKY_OVERSHOOT,
-};
-use crate::contact::spline::{spline_gap, spline_gap_derivatives};
+use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient, STICKY_OVERSHOOT};
+use crate::contact::spline::{spline_closest, spline_gap_derivatives};
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
 use rayon::prelude::*;
@@ -139,23 +138,14 @@ fn spline_slave_gap(
     start: [f64; 2],
 ) -> Option<SlaveGap> {
     let xs = x[slave];
-    let project = |f: usize, guess: [f64; 2], limit: f64| match &c.spline[f] {
-        Some(stencil) => spline_gap(stencil, x, xs, guess, limit),
-        None => smooth_gap_within(
-            c.edges,
-            xs,
-            &c.faces[f].map(|n| x[n]),
-            &c.faces[f].map(|n| normals[n]),
-            guess,
-            limit,
-        ),
-    };
-    let (f, _, zeta) = closest_by_walk(
-        project,
+    let (f, _, zeta) = spline_closest(
+        &c.spline,
+        c.edges,
         xs,
         x,
         &c.faces,
         &c.neighbours,
+        normals,
         face,
         start,
         None,
