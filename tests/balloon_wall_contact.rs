@@ -517,8 +517,9 @@ fn a_patch_switch_is_told_from_contacts_opening_or_closing() {
 /// on those lumens, against central differences of converged solves, separate the held
 /// normals from the rest of the pre-stretch's shortfall (see the test above). Expected:
 /// 5e-5 of the sensitivity scale (as above). Measured, B-spline: E 4.2e-6, pre-stretch
-/// 1.0e-5; Catmull–Rom: 3.6e-6 and 7.4e-6 (on the smoothed lumen 1.4e-4 and 1.0e-3): so
-/// the held normals were the pre-stretch's shortfall. The bound is 5× the larger measured error and fails at either of the
+/// 1.0e-5; Catmull–Rom: 3.6e-6 and 7.4e-6 (on the smoothed lumen 1.4e-4 and 1.0e-3): the
+/// pre-stretch's shortfall goes with the held normals (the surfaces differ in shape too).
+/// The bound is 5× the larger measured error and fails at either of the
 /// smoothed lumen's; truncation at these steps is O(h²) ~ 1e-7, the solves' residual
 /// (newton_tol 1e-9) and penetration (1e-10 mm) below that.
 #[test]

@@ -34,9 +34,9 @@
 //! solver rebuilds the pattern from the current positions before the next increment.
 
 use crate::contact::smooth::{
-    faces_by_node, nodal_normals, smooth_closest, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
+    faces_by_node, nodal_normals, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
 };
-use crate::contact::spline::{spline_closest, spline_gap_derivatives};
+use crate::contact::spline::{closest_on_lumen, spline_gap_derivatives};
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
 use crate::solve::linear::LowerPattern;
@@ -436,21 +436,7 @@ impl ContactTerm {
         } else {
             STICKY_OVERSHOOT
         };
-        if contact.spline.is_empty() {
-            return smooth_closest(
-                contact.edges,
-                xs,
-                x,
-                &contact.faces,
-                &contact.neighbours,
-                &self.normals,
-                face,
-                start,
-                preferred,
-                margin,
-            );
-        }
-        spline_closest(
+        closest_on_lumen(
             &contact.spline,
             contact.edges,
             xs,
@@ -465,7 +451,7 @@ impl ContactTerm {
         )
     }
 
-    /// The gap derivatives on the smoothed lumen at ζ*: the face's B-spline patch where
+    /// The gap derivatives on the smoothed lumen at ζ*: the face's spline patch where
     /// it has one, else its Coons patch; None where the projection's matrix is not
     /// positive definite.
     fn patch_derivatives(

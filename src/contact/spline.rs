@@ -84,7 +84,7 @@ const CORNER_OFFSETS: [(i32, i32); 4] = [(0, 0), (1, 0), (1, 1), (0, 1)];
 const EDGE_OUTWARD: [([usize; 2], (i32, i32)); 4] =
     [([0, 1], (0, -1)), ([1, 2], (1, 0)), ([3, 2], (0, 1)), ([0, 3], (-1, 0))];
 
-/// The B-spline patch of every face (None where the neighbourhood is not a regular grid).
+/// The spline patch of every face (None where the neighbourhood is not a regular grid).
 pub fn spline_stencils(
     faces: &[[usize; 4]],
     neighbours: &[[Option<usize>; 4]],
@@ -346,11 +346,12 @@ pub fn spline_gap(
     None
 }
 
-/// Closest point on a lumen of spline patches (`smooth::closest_by_walk` over them), from
-/// the nearest flat face and its projection `start`; a face without a patch takes its
-/// Coons patch with `edges` and the nodal `normals`. Returns (face, gap, ζ*).
+/// Closest point on the smoothed lumen (`smooth::closest_by_walk`), from the nearest flat
+/// face and its projection `start`: on a face's spline patch where `stencils` has one,
+/// else on its Coons patch with `edges` and the nodal `normals` (every face when
+/// `stencils` is empty, as `smooth::smooth_closest`). Returns (face, gap, ζ*).
 #[allow(clippy::too_many_arguments)]
-pub fn spline_closest(
+pub fn closest_on_lumen(
     stencils: &[Option<SplineStencil>],
     edges: super::smooth::Edges,
     xs: Vec3,
@@ -363,7 +364,7 @@ pub fn spline_closest(
     preferred: Option<usize>,
     margin: f64,
 ) -> Option<(usize, f64, [f64; 2])> {
-    let project = |f: usize, guess: [f64; 2], limit: f64| match &stencils[f] {
+    let project = |f: usize, guess: [f64; 2], limit: f64| match stencils.get(f).and_then(Option::as_ref) {
         Some(stencil) => spline_gap(stencil, x, xs, guess, limit),
         None => {
             let corners = faces[f];

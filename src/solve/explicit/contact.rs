@@ -30,7 +30,7 @@ use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
 use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient, STICKY_OVERSHOOT};
-use crate::contact::spline::{spline_closest, spline_gap_derivatives};
+use crate::contact::spline::{closest_on_lumen, spline_gap_derivatives};
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
 use rayon::prelude::*;
@@ -138,7 +138,7 @@ fn spline_slave_gap(
     start: [f64; 2],
 ) -> Option<SlaveGap> {
     let xs = x[slave];
-    let (f, _, zeta) = spline_closest(
+    let (f, _, zeta) = closest_on_lumen(
         &c.spline,
         c.edges,
         xs,
