@@ -438,17 +438,20 @@ pub fn smooth_closest(
     preferred: Option<usize>,
     margin: f64,
 ) -> Option<(usize, f64, [f64; 2])> {
-    let project = |f: usize, guess: [f64; 2], limit: f64| {
-        smooth_gap_within(
-            edges,
-            xs,
-            &faces[f].map(|n| x[n]),
-            &faces[f].map(|n| normals[n]),
-            guess,
-            limit,
-        )
-    };
-    closest_by_walk(project, xs, x, faces, neighbours, face, start, preferred, margin)
+    // The walk over Coons patches alone: a lumen without spline patches.
+    super::spline::closest_on_lumen(
+        &[],
+        edges,
+        xs,
+        x,
+        faces,
+        neighbours,
+        normals,
+        face,
+        start,
+        preferred,
+        margin,
+    )
 }
 
 /// The walk of `smooth_closest` for any patch family: `project(face, guess, limit)` gives
