@@ -313,7 +313,7 @@ pub struct WallContactSpec {
     /// Lumen surface the gaps are measured to: "smooth" (bulged through the wall's nodal
     /// normals with parabolic edges, `contact::smooth`), "hermite" (the same with cubic
     /// Hermite edges whose patches share the tangent plane at the vertices: better for a
-    /// taut balloon in a non-circular lumen, slower for a folded one, notes/decisions.md)
+    /// taut balloon in a non-circular lumen, slower for a folded one, notes/decisions.md),
     /// "catmull_rom" (the bicubic Catmull–Rom surface through the lumen's structured grid
     /// of nodes: tangent plane continuous across the faces, no normals held;
     /// `contact::spline`), "spline" (the bicubic B-spline of that grid: curvature
