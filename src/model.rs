@@ -184,6 +184,11 @@ pub struct WallContact {
 }
 
 impl WallContact {
+    /// Whether every lumen face has a spline patch: the gaps then need no nodal normals.
+    pub fn spline_everywhere(&self) -> bool {
+        !self.spline.is_empty() && self.spline.iter().all(Option::is_some)
+    }
+
     /// Whether the implicit solver holds closed slaves tangentially (`site.contact.sticking`).
     pub fn sticks(&self) -> bool {
         self.sticking.iter().any(|&k| k > 0.0)

@@ -34,9 +34,9 @@
 //! solver rebuilds the pattern from the current positions before the next increment.
 
 use crate::contact::smooth::{
-    faces_by_node, nodal_normals, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
+    faces_by_node, nodal_normals, smooth_closest, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
 };
-use crate::contact::spline::{closest_on_lumen, spline_gap_derivatives};
+use crate::contact::spline::spline_gap_derivatives;
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
 use crate::solve::linear::LowerPattern;
@@ -46,7 +46,7 @@ use rayon::prelude::*;
 /// the flat face (already computed with the gap).
 enum Derivatives {
     Smooth([f64; 2]),
-    Faceted(Box<GapDerivatives>),
+    Faceted(Box<crate::contact::NodeGap>),
 }
 
 /// A gap's gradient and Hessian (row-major) over the slave and the lumen nodes it depends
@@ -202,8 +202,7 @@ impl ContactTerm {
         let fresh = nodal_normals(x, &contact.faces);
         // A lumen of spline patches is a function of the positions alone: the normals
         // only serve faces without a patch, and a turn of them changes no gap.
-        let unused = !contact.spline.is_empty() && contact.spline.iter().all(Option::is_some);
-        let change = if unused {
+        let change = if contact.spline_everywhere() {
             0.0
         } else if self.normals.len() == fresh.len() {
             self.normals
@@ -360,8 +359,7 @@ impl ContactTerm {
                         None => {
                             let nodes = contact.faces[near.face].map(|n| x[n]);
                             let g = gap_derivatives_at(x[s], &Patch::new(&nodes), near.projection);
-                            let d = GapDerivatives::of_face(s, &contact.faces[near.face], g.grad, g.hess);
-                            (near.face, g.gap, Derivatives::Faceted(Box::new(d)))
+                            (near.face, g.gap, Derivatives::Faceted(Box::new(g)))
                         }
                     };
                 let force = lambda_hat - k * gap;
@@ -377,7 +375,10 @@ impl ContactTerm {
                     )
                 };
                 let (face_index, route, derivatives) = match derivatives {
-                    Derivatives::Faceted(d) => (face_index, GapRoute::Faceted, *d),
+                    Derivatives::Faceted(g) => {
+                        let d = GapDerivatives::of_face(s, &contact.faces[face_index], g.grad, g.hess);
+                        (face_index, GapRoute::Faceted, d)
+                    }
                     Derivatives::Smooth(zeta) => match self.patch_derivatives(contact, x, s, face_index, zeta) {
                         Some(d) => (face_index, GapRoute::Smooth, d),
                         None => {
@@ -436,7 +437,7 @@ impl ContactTerm {
         } else {
             STICKY_OVERSHOOT
         };
-        closest_on_lumen(
+        smooth_closest(
             &contact.spline,
             contact.edges,
             xs,

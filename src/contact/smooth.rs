@@ -423,10 +423,13 @@ pub const FROZEN_OVERSHOOT: f64 = 0.5;
 /// first face's polynomial past its edge would make the gap jump where the nearest flat
 /// face changes. A `preferred` patch (the last closed contact's) is kept while the
 /// projection lies within `margin` past its edge (`STICKY_OVERSHOOT`, or
-/// `FROZEN_OVERSHOOT` when the patches are frozen). Returns (face, gap, ζ*); where no
-/// visited patch holds the point (a corner or the border), the one it lies least far past.
+/// `FROZEN_OVERSHOOT` when the patches are frozen). A face's patch is its spline patch
+/// where `stencils` has one (`contact::spline`; none when it is empty), else its Coons
+/// patch with `edges` and the nodal `normals`. Returns (face, gap, ζ*); where no visited
+/// patch holds the point (a corner or the border), the one it lies least far past.
 #[allow(clippy::too_many_arguments)]
 pub fn smooth_closest(
+    stencils: &[Option<super::spline::SplineStencil>],
     edges: Edges,
     xs: Vec3,
     x: &[Vec3],
@@ -438,27 +441,22 @@ pub fn smooth_closest(
     preferred: Option<usize>,
     margin: f64,
 ) -> Option<(usize, f64, [f64; 2])> {
-    // The walk over Coons patches alone: a lumen without spline patches.
-    super::spline::closest_on_lumen(
-        &[],
-        edges,
-        xs,
-        x,
-        faces,
-        neighbours,
-        normals,
-        face,
-        start,
-        preferred,
-        margin,
-    )
+    let project = |f: usize, guess: [f64; 2], limit: f64| match stencils.get(f).and_then(Option::as_ref) {
+        Some(stencil) => super::spline::spline_gap(stencil, x, xs, guess, limit),
+        None => {
+            let corners = faces[f];
+            let (nodes, n) = (corners.map(|c| x[c]), corners.map(|c| normals[c]));
+            smooth_gap_within(edges, xs, &nodes, &n, guess, limit)
+        }
+    };
+    closest_by_walk(project, xs, x, faces, neighbours, face, start, preferred, margin)
 }
 
-/// The walk of `smooth_closest` for any patch family: `project(face, guess, limit)` gives
-/// the gap and closest point on that face's patch from a guess, None when the projection
-/// leaves |ζ| ≤ limit or fails (the Coons patches here, `contact::spline`'s B-spline).
+/// The walk of `smooth_closest`: `project(face, guess, limit)` gives the gap and closest
+/// point on that face's patch from a guess, None when the projection leaves |ζ| ≤ limit
+/// or fails.
 #[allow(clippy::too_many_arguments)]
-pub fn closest_by_walk(
+fn closest_by_walk(
     project: impl Fn(usize, [f64; 2], f64) -> Option<(f64, [f64; 2])>,
     xs: Vec3,
     x: &[Vec3],
@@ -837,6 +835,7 @@ mod tests {
             margin: f64,
         ) -> (usize, f64, [f64; 2]) {
             smooth_closest(
+                &[],
                 Edges::Hermite,
                 xs,
                 &self.x,

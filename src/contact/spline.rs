@@ -292,7 +292,11 @@ pub fn node_weights(stencil: &SplineStencil, zeta: [f64; 2]) -> Vec<[f64; 6]> {
 
 /// Point and derivatives y, y_ξ, y_η, y_ξξ, y_ξη, y_ηη of the patch at ζ.
 fn local_frame(stencil: &SplineStencil, x: &[Vec3], zeta: [f64; 2]) -> [Vec3; 6] {
-    let w = node_weights(stencil, zeta);
+    frame_of(stencil, x, &node_weights(stencil, zeta))
+}
+
+/// `local_frame` from the node weights `w` of `node_weights`.
+fn frame_of(stencil: &SplineStencil, x: &[Vec3], w: &[[f64; 6]]) -> [Vec3; 6] {
     let mut frame = [[0.0; 3]; 6];
     for (wk, &n) in w.iter().zip(&stencil.nodes) {
         for (order, f) in frame.iter_mut().enumerate() {
@@ -346,35 +350,6 @@ pub fn spline_gap(
     None
 }
 
-/// Closest point on the smoothed lumen (`smooth::closest_by_walk`), from the nearest flat
-/// face and its projection `start`: on a face's spline patch where `stencils` has one,
-/// else on its Coons patch with `edges` and the nodal `normals` (every face when
-/// `stencils` is empty, as `smooth::smooth_closest`). Returns (face, gap, ζ*).
-#[allow(clippy::too_many_arguments)]
-pub fn closest_on_lumen(
-    stencils: &[Option<SplineStencil>],
-    edges: super::smooth::Edges,
-    xs: Vec3,
-    x: &[Vec3],
-    faces: &[[usize; 4]],
-    neighbours: &[[Option<usize>; 4]],
-    normals: &[Vec3],
-    face: usize,
-    start: [f64; 2],
-    preferred: Option<usize>,
-    margin: f64,
-) -> Option<(usize, f64, [f64; 2])> {
-    let project = |f: usize, guess: [f64; 2], limit: f64| match stencils.get(f).and_then(Option::as_ref) {
-        Some(stencil) => spline_gap(stencil, x, xs, guess, limit),
-        None => {
-            let corners = faces[f];
-            let (nodes, n) = (corners.map(|c| x[c]), corners.map(|c| normals[c]));
-            super::smooth::smooth_gap_within(edges, xs, &nodes, &n, guess, limit)
-        }
-    };
-    super::smooth::closest_by_walk(project, xs, x, faces, neighbours, face, start, preferred, margin)
-}
-
 /// Gap derivatives at a converged projection ζ*, over (x_s, the stencil's nodes),
 /// node-major: the gradient (3 + 3K) and, when `hessian`, the Hessian row-major; None
 /// where P = a + g b is not positive definite.
@@ -386,7 +361,7 @@ pub fn spline_gap_derivatives(
     hessian: bool,
 ) -> Option<(f64, Vec<f64>, Vec<f64>)> {
     let w = node_weights(stencil, zeta);
-    let [y, yx, ye, yxx, yxe, yee] = local_frame(stencil, x, zeta);
+    let [y, yx, ye, yxx, yxe, yee] = frame_of(stencil, x, &w);
     let v = |a: Vec3| Vector3::from(a);
     let tangents = Matrix3x2::from_columns(&[v(yx), v(ye)]);
     let t = v(yx).cross(&v(ye));

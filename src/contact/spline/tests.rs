@@ -103,7 +103,8 @@ fn the_spline_of_a_ring_lies_at_its_closed_form_radius() {
         }
     }
     // The radii are the ones the module doc gives to leading order: the B-spline R θ²/6
-    // inside at the knots, the Catmull–Rom 3Rθ⁴/128 inside mid-face.
+    // inside at the knots (next term −R θ⁴/72, so within R θ⁴/50), the Catmull–Rom
+    // 3Rθ⁴/128 inside mid-face (next term R θ⁶/512, so within R θ⁶/100).
     let (knot, mid) = (cases[0].1, cases[1].2);
     assert!(((radius - knot) - radius * theta * theta / 6.0).abs() < radius * theta.powi(4) / 50.0);
     assert!(((radius - mid) - 3.0 * radius * theta.powi(4) / 128.0).abs() < radius * theta.powi(6) / 100.0);
@@ -127,7 +128,8 @@ fn wavy_grid() -> (Vec<Vec3>, Vec<[usize; 4]>) {
 /// orientation), points at five places. Expected: the point and both tangents agree (C¹)
 /// on both kinds, and the second derivatives too on the B-spline (C²), to rounding of sums
 /// of 16 terms of size 10 (1e-12); the Catmull–Rom's second derivative across the edge
-/// differs (by more than 1e-3: it is C¹ only, and the test tells the two apart).
+/// differs (C¹ only): measured 1.48 mm at most here, and the bound 1e-3 lies far from
+/// both that and the rounding, so the test tells the two kinds apart.
 #[test]
 fn neighbouring_patches_agree_along_their_edge() {
     let (x, faces) = wavy_grid();

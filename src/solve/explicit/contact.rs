@@ -30,7 +30,7 @@ use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
 use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient, STICKY_OVERSHOOT};
-use crate::contact::spline::{closest_on_lumen, spline_gap_derivatives};
+use crate::contact::spline::spline_gap_derivatives;
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
 use rayon::prelude::*;
@@ -69,7 +69,9 @@ impl<'m> PenaltyContact<'m> {
         let Ok(grid) = FaceGrid::new(x, &c.faces, c.search_radius) else {
             return vec![None; c.slaves.len()];
         };
-        let normals = if c.smooth {
+        // Every evaluation: the normals of a Coons patch move with the wall (a lumen of
+        // spline patches alone needs none).
+        let normals = if c.smooth && !c.spline_everywhere() {
             nodal_normals(x, &c.faces)
         } else {
             Vec::new()
@@ -78,29 +80,9 @@ impl<'m> PenaltyContact<'m> {
             .par_iter()
             .map(|&s| {
                 let near = grid.nearest(x[s]).ok()??;
-                if !c.spline.is_empty() {
-                    if let Some(g) = spline_slave_gap(c, x, s, &normals, near.face, near.projection.xi) {
+                if c.smooth {
+                    if let Some(g) = smoothed_slave_gap(c, x, s, &normals, near.face, near.projection.xi) {
                         return Some(g);
-                    }
-                } else if c.smooth {
-                    let closest = smooth_closest(
-                        c.edges,
-                        x[s],
-                        x,
-                        &c.faces,
-                        &c.neighbours,
-                        &normals,
-                        near.face,
-                        near.projection.xi,
-                        None,
-                        STICKY_OVERSHOOT,
-                    );
-                    if let Some((face, _, zeta)) = closest {
-                        let nodes = c.faces[face].map(|n| x[n]);
-                        let n = c.faces[face].map(|a| normals[a]);
-                        if let Some((gap, grad)) = smooth_gap_gradient(c.edges, x[s], &nodes, &n, zeta) {
-                            return Some(SlaveGap::of_face(s, &c.faces[face], gap, grad));
-                        }
                     }
                 }
                 let nodes = c.faces[near.face].map(|n| x[n]);
@@ -126,10 +108,10 @@ impl SlaveGap {
     }
 }
 
-/// The gap on the B-spline lumen (the implicit solver's, `contact::spline`), walking from
-/// the nearest flat face; faces without a patch take their Coons patch. None where the
+/// The gap on the smoothed lumen (the implicit solver's: a face's spline patch where it
+/// has one, else its Coons patch), walking from the nearest flat face. None where the
 /// projection fails (the flat face is used then).
-fn spline_slave_gap(
+fn smoothed_slave_gap(
     c: &WallContact,
     x: &[[f64; 3]],
     slave: usize,
@@ -138,7 +120,7 @@ fn spline_slave_gap(
     start: [f64; 2],
 ) -> Option<SlaveGap> {
     let xs = x[slave];
-    let (f, _, zeta) = closest_on_lumen(
+    let (f, _, zeta) = smooth_closest(
         &c.spline,
         c.edges,
         xs,
@@ -151,7 +133,7 @@ fn spline_slave_gap(
         None,
         STICKY_OVERSHOOT,
     )?;
-    match &c.spline[f] {
+    match c.spline.get(f).and_then(Option::as_ref) {
         Some(stencil) => {
             let (gap, grad, _) = spline_gap_derivatives(stencil, x, xs, zeta, false)?;
             let nodes = std::iter::once(slave).chain(stencil.nodes.iter().copied()).collect();
