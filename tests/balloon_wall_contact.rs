@@ -4,8 +4,8 @@
 //! ends held axially only, H = 0.05 mm, PTS-X405 law) inside a hex8 tube of 21 mm inner
 //! diameter, 1.2 mm wall, 70 mm long, 48 around so that every balloon node faces a lumen
 //! vertex (radial contact by symmetry), E = 0.55 MPa (the study's material). Gaps are
-//! measured to the smoothed lumen (`site.contact.surface = "smooth"`, the default) unless
-//! a test says otherwise.
+//! measured to the Catmull–Rom lumen (`site.contact.surface = "catmull_rom"`, the
+//! default since session 25) unless a test says otherwise.
 
 mod common;
 use sizing::assembly::Assembler;
@@ -182,18 +182,21 @@ fn check_contact_tangent(surface: &str) {
 /// here: a leftover gap δg moves p by (dp/dV) A δg ≈ 0.2 mmHg/mm³ × 3770 mm² × δg, which
 /// at the default 1e-6 mm could be up to 7 % of the difference (a bound: the actual
 /// penetrations were far below the tolerance, and the finite difference did not change). No contact is weakly active
-/// (all 312 nodes press on the wall).
+/// (all 312 nodes press on the wall). On the smoothed lumen, the one with held normals
+/// (the default Catmull–Rom lumen is checked to 5e-5 below).
 #[test]
 fn wall_modulus_sensitivity_in_contact_matches_finite_differences() {
     const TIGHT: &str = "site.contact.penetration_tol=1e-10";
+    const SMOOTH: &str = "site.contact.surface=smooth";
     let e = 0.55;
     let h = 1e-3 * e;
     let end = |value: f64| {
-        let (_, curve) = common::solve(&cylinder_in_tube(&[&format!("site.wall.E={value}"), TIGHT]));
+        let set = format!("site.wall.E={value}");
+        let (_, curve) = common::solve(&cylinder_in_tube(&[&set, TIGHT, SMOOTH]));
         let p = curve.points.last().unwrap();
         (p.pressure_mmhg, p.diameter_mm)
     };
-    let problem = cylinder_in_tube(&[TIGHT]);
+    let problem = cylinder_in_tube(&[TIGHT, SMOOTH]);
     let (model, curve) = common::solve(&problem);
     let s = sizing::inverse::sensitivity::curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()])
         .unwrap();
@@ -212,18 +215,14 @@ fn wall_modulus_sensitivity_in_contact_matches_finite_differences() {
 /// against differences of converged solves: `site.support.k` and `site.wall.stiffening`
 /// at their null (0, the lower end of their range: second-order forward differences),
 /// `site.band.factor` at 0 and `site.prestretch` at 1 (central). Set-up: the shared
-/// cylinder in the tube with the penetration tolerance of the E check above.
-/// Expected: 5e-4 of the end point's sensitivity scale, the E check's bound and
-/// argument (the smoothed lumen's normals held in the tangent and retaken by the solves
-/// is the largest term, ~1.4e-4 there); truncation O(h²) of the steps below is ~1e-6.
+/// cylinder in the tube with the penetration tolerance of the E check above, on the
+/// default (Catmull–Rom) lumen, which holds no normals. Expected: 5e-5 of the end point's
+/// sensitivity scale, the bound of the spline-lumen check below: measured (session 25)
+/// at most 1.3e-5 (∂d/∂k), the others 3e-7 to 9e-6; truncation O(h²) of the steps below
+/// is ~1e-6 and the solves' residuals below that. On the smoothed lumen (session 24) the
+/// held normals cost 1.4e-4 and the pre-stretch 1.0e-3, which this bound fails.
 /// The scale is the larger of |∂p/∂θ| relative to p and |∂d/∂θ| relative to d, so that
 /// a signal the path barely moves (the band's diameter) is not held to its own size.
-/// Pre-stretch is held to 2e-3: measured, its exact ∂p/∂λ is 1.0e-3 low and ∂d/∂λ 2.3e-4
-/// low against differences that agree with each other to 2e-6 at h = 1e-4 and 3e-4 (so
-/// the difference is converged). On the lumen-filled tube, without contact, the same path
-/// agrees to 1e-5 (tests/site_sensitivities.rs), so the shortfall comes with contact;
-/// the held normals are the one known inexactness there, but this was not separated: the
-/// faceted lumen, which has no normals, does not converge on this case.
 #[test]
 fn site_candidate_sensitivities_in_contact_match_finite_differences() {
     const TIGHT: &str = "site.contact.penetration_tol=1e-10";
@@ -238,10 +237,10 @@ fn site_candidate_sensitivities_in_contact_match_finite_differences() {
     // (path, value at the base, step, forward): steps ~1e-3 of the scale over which p bends
     // in each path (k against the wall's E h/R² ≈ 0.006 MPa/mm; β, a and λ − 1 against 1).
     let cases = [
-        ("site.support.k", 0.0, 1e-5, true, 5e-4),
-        ("site.wall.stiffening", 0.0, 1e-3, true, 5e-4),
-        ("site.band.factor", 0.0, 1e-3, false, 5e-4),
-        ("site.prestretch", 1.0, 1e-4, false, 2e-3),
+        ("site.support.k", 0.0, 1e-5, true, 5e-5),
+        ("site.wall.stiffening", 0.0, 1e-3, true, 5e-5),
+        ("site.band.factor", 0.0, 1e-3, false, 5e-5),
+        ("site.prestretch", 1.0, 1e-4, false, 5e-5),
     ];
     let paths: Vec<String> = cases.iter().map(|c| c.0.to_string()).collect();
     let s = sizing::inverse::sensitivity::curve_sensitivities(&base, &model, &curve, &paths).unwrap();
@@ -434,7 +433,7 @@ fn slaves_past_lumen_vertices(model: &Model, turn: f64, radius: f64) -> Vec<[f64
 /// patches are not kept"). Goal: a state re-assembled after a trial that moved slaves
 /// across lumen edges has its own energy back when its patches are restored, and another
 /// one when they are not (what made the 60k descent cycle). Set-up: the cylinder in the
-/// tube, every slave pressed 0.1 mm into the smoothed lumen with λ̂ = 0.02 N; state A puts
+/// tube, every slave pressed 0.1 mm into the (default) lumen with λ̂ = 0.02 N; state A puts
 /// it 4 % of a half-face past the lumen vertex it faces (ζ ≈ −0.96 on the face after the
 /// vertex), trial B at the middle of the face before it. Expected: A after B with A's
 /// patches restored equals A bit for bit (the same positions, patches and multipliers);

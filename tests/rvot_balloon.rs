@@ -132,16 +132,18 @@ fn bad_placements_give_errors_naming_the_parameter() {
 /// this case stalled past 21.76 ml (0.003 ml steps of 100–250 Newton iterations, ends held
 /// axially, notes/rvot.md). Expected: every
 /// contact force ≥ 0; contact at the end; pressure strictly rising; at most 100 Newton
-/// iterations in all (43–47 measured; a stall takes thousands); the valve-level AP and LAT
+/// iterations in all (39–76 measured; a stall takes thousands); the valve-level AP and LAT
 /// growing; min ≤ AP, LAT ≤ max; the section's AP and LAT equal to the x and y extents of
 /// the cylinder's ring at z = 0 (its nodes lie on the AP and LAT axes) within 1e-3: the
 /// ring leaves the plane only by the bend's small asymmetry, and the section interpolates
 /// along nearly axial edges.
 #[test]
 fn cylinder_pressed_on_the_valve_level_is_physical() {
-    // Both smoothed lumens (site.contact.surface): 47 and 43 Newton iterations measured.
-    for surface in ["site.contact.surface=smooth", "site.contact.surface=hermite"] {
-        cylinder_in_phantom(surface);
+    // The default lumen and both smoothed ones (site.contact.surface): 39, 76 and 43
+    // Newton iterations measured (session 25; 47 and 43 on the smoothed in session 5).
+    let surfaces = ["catmull_rom", "smooth", "hermite"];
+    for surface in surfaces.map(|s| format!("site.contact.surface={s}")) {
+        cylinder_in_phantom(&surface);
     }
 }
 
@@ -179,16 +181,16 @@ fn cylinder_problem(surface: &str, extra: &[&str]) -> Problem {
 /// point, through contact with the elliptic valve section, equal central differences of
 /// whole solves at E(1 ± 1e-2), and the two views differ (so the check can tell them
 /// apart, which the round balloon cannot). A step of 1e-2: d moves by only ~3e-5 mm, and
-/// the differences at 1e-3 and 1e-2 agree to 1e-4 (at 3e-2 the LAT one jumps by 3 %: the
-/// contact set changes). Expected: measured, the exact AP derivative is 4.3e-3 above the
-/// difference, the LAT one 1.0e-3 below, the mean 7.5e-4 (the round tube's ∂p/∂E: 1.4e-4,
-/// tests/balloon_wall_contact.rs). The held normals of the smoothed lumen are the one
-/// known inexactness and move more on this elliptic, bent lumen; that was not separated.
-/// The bound, 1e-2, passes that and fails a swapped view (a factor of 2 here) or a
-/// missing term.
+/// the differences at 1e-3 and 1e-2 agree to 1e-4 on the smoothed lumen (at 3e-2 the LAT
+/// one jumps by 3 %: the contact set changes). On the default Catmull–Rom lumen, which
+/// holds no normals: measured (session 25), the exact AP derivative 3.0e-6 from the
+/// difference, the LAT one 7e-7 (on the smoothed lumen, session 15: 4.3e-3 and 1.0e-3,
+/// its held normals, which move more on this elliptic, bent lumen than on the round
+/// tube). The bound, 3e-5 (10× the larger), fails the smoothed lumen's error, a swapped
+/// view (a factor of 2 here) or a missing term.
 #[test]
 fn per_view_diameter_sensitivities_in_the_phantom_match_finite_differences() {
-    let surface = "site.contact.surface=smooth";
+    let surface = "site.contact.surface=catmull_rom";
     let tight = "site.contact.penetration_tol=1e-10";
     let problem = cylinder_problem(surface, &[tight]);
     let (model, curve) = common::solve(&problem);
@@ -207,7 +209,7 @@ fn per_view_diameter_sensitivities_in_the_phantom_match_finite_differences() {
     let exact = [s.params[0].diameter_ap_mm[last], s.params[0].diameter_lat_mm[last]];
     println!("d(AP, LAT)/dE exact {exact:?}, FD {fd:?}");
     for (x, f) in exact.iter().zip(&fd) {
-        assert!((x / f - 1.0).abs() < 1e-2, "exact {x} vs FD {f}");
+        assert!((x / f - 1.0).abs() < 3e-5, "exact {x} vs FD {f}");
     }
     assert!(
         (exact[0] / exact[1] - 1.0).abs() > 1e-2,
@@ -361,24 +363,47 @@ fn folded_balloon_seats_in_the_phantom_at_a_modulus_where_it_failed() {
 
 /// Source: study test 4 (the folded PTS-X405 in the RVOT phantom, 31.00 → 50.44 ml) and
 /// notes/rvot.md, "Session 14". Goal: with `site.contact.sticking` the implicit solver
-/// gets through the folded balloon in the phantom (frictionless it crawls from the first
-/// increment on), and its curve meets the explicit solver's (frictionless, damped) at
-/// equal enclosed volume. Set-up: the coarse mesh; implicit with sticking 0.1 and the
-/// file's solver settings; explicit with the settings of notes/rvot.md (10 MPa fill,
-/// 5 µs target step, wall damping 500 /s) and no sticking. The explicit curve starts at
-/// the fold, the implicit one at the state seated at 1 mmHg, so the comparison is at the
-/// explicit end's enclosed volume. Expected: the implicit run converges; its pressure
-/// there is within 5 % of the explicit one. Why 5 %: measured, sticking 0.05 / 0.1 / 0.3
-/// gave 63.5 / 65.4 / 66.0 mmHg against the explicit 63.29 (the frictionless curve is
-/// not pinned down by the fold's flat valley, so the factor moves it by a few per cent),
-/// and the explicit damping put test 3 1.3 % above the implicit curve. ~5 min implicit
-/// and ~7 min explicit on this machine:
-/// `cargo test --release --test rvot_balloon -- --ignored study_test_4`.
+/// gets through the folded balloon in the phantom (on the smoothed lumen, frictionless,
+/// it stalls in the last increment), and its curve meets the explicit solver's
+/// (frictionless, damped) at equal enclosed volume. Set-up: the coarse mesh; implicit with
+/// sticking 0.1 and the file's solver settings; explicit with the settings of
+/// notes/rvot.md (10 MPa fill, 5 µs target step, wall damping 500 /s) and no sticking.
+/// The explicit curve starts at the fold, the implicit one at the state seated at 1 mmHg,
+/// so the comparison is at the explicit end's enclosed volume. Expected: the implicit run
+/// converges; its pressure there is within 5 % of the explicit one. Why 5 %: measured
+/// (session 14, smoothed lumen), sticking 0.05 / 0.1 / 0.3 gave 63.5 / 65.4 / 66.0 mmHg
+/// against the explicit 63.29 (the frictionless curve is not pinned down by the fold's
+/// flat valley, so the factor moves it by a few per cent), and the explicit damping put
+/// test 3 1.3 % above the implicit curve. ~5 min implicit and ~7 min explicit on this
+/// machine: `cargo test --release --test rvot_balloon -- --ignored study_test_4`.
 #[test]
 #[ignore]
 fn study_test_4_converges_implicitly_with_sticking_and_meets_the_explicit_curve() {
+    implicit_meets_explicit_in_test_4(&["site.contact.sticking=0.1"], 0.05);
+}
+
+/// Source: study test 4 as the study ran it (frictionless contact) and notes/rvot.md,
+/// "Session 25". Goal: on the default (Catmull–Rom) lumen the implicit solver gets
+/// through the folded balloon in the phantom frictionless, and its curve meets the
+/// explicit solver's, now the same model on both sides. Set-up: as the sticking test
+/// above, without the sticking. Expected: the implicit run converges (633 Newton
+/// iterations measured, 184 s; on the smoothed lumen it stalls at 48.01 ml); at the
+/// explicit end's enclosed volume the two pressures agree within 3 %: the explicit
+/// damping's bias on test 3 was 1.3 % above the implicit curve, and the fold's flat
+/// valley lets the two paths seat the fold differently by about as much again.
+#[test]
+#[ignore]
+fn study_test_4_converges_implicitly_frictionless_and_meets_the_explicit_curve() {
+    implicit_meets_explicit_in_test_4(&[], 0.03);
+}
+
+/// Test 4 on the coarse mesh, implicit with `implicit_sets` against explicit (frictionless),
+/// compared at the explicit end's enclosed volume within `tol` relative.
+fn implicit_meets_explicit_in_test_4(implicit_sets: &[&str], tol: f64) {
     use sizing::solve::{run_explicit, ExplicitSettings, ImplicitSettings};
-    let implicit = coarse(&["site.contact.sticking=0.1", "output.vtk_every=0"]);
+    let mut sets = implicit_sets.to_vec();
+    sets.push("output.vtk_every=0");
+    let implicit = coarse(&sets);
     let model = Model::from_problem(&implicit).unwrap();
     let curve = sizing::solve_implicit(&model, &ImplicitSettings::from_problem(&implicit), &mut |_| {});
     assert!(curve.failure.is_none(), "{:?}", curve.failure);
@@ -407,8 +432,9 @@ fn study_test_4_converges_implicitly_with_sticking_and_meets_the_explicit_curve(
         .expect("volume inside the implicit curve");
     let ((v0, p0), (v1, p1)) = (imp[k], imp[k + 1]);
     let p_implicit = p0 + (p1 - p0) * (v_end - v0) / (v1 - v0);
+    println!("at {v_end:.2} ml enclosed: implicit {p_implicit:.3} mmHg, explicit {p_explicit:.3} mmHg");
     assert!(
-        (p_implicit / p_explicit - 1.0).abs() < 0.05,
+        (p_implicit / p_explicit - 1.0).abs() < tol,
         "at {v_end:.2} ml enclosed: implicit {p_implicit:.2} mmHg, explicit {p_explicit:.2} mmHg"
     );
 }

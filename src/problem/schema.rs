@@ -310,13 +310,14 @@ pub struct WallContactSpec {
     pub penetration_tol: f64,
     /// Most multiplier updates per increment.
     pub max_updates: usize,
-    /// Lumen surface the gaps are measured to: "smooth" (bulged through the wall's nodal
-    /// normals with parabolic edges, `contact::smooth`), "hermite" (the same with cubic
-    /// Hermite edges whose patches share the tangent plane at the vertices: better for a
-    /// taut balloon in a non-circular lumen, slower for a folded one, notes/decisions.md),
-    /// "catmull_rom" (the bicubic Catmull–Rom surface through the lumen's structured grid
-    /// of nodes: tangent plane continuous across the faces, no normals held;
-    /// `contact::spline`), "spline" (the bicubic B-spline of that grid: curvature
+    /// Lumen surface the gaps are measured to: "catmull_rom" (the default: the bicubic
+    /// Catmull–Rom surface through the lumen's structured grid of nodes, tangent plane
+    /// continuous across the faces, no normals held; `contact::spline`; a face whose
+    /// vertices are not each shared by four faces keeps the "smooth" patch), "smooth"
+    /// (bulged through the wall's nodal normals with parabolic edges, `contact::smooth`;
+    /// the default before session 25), "hermite" (the same with cubic Hermite edges whose
+    /// patches share the tangent plane at the vertices, notes/decisions.md), "spline"
+    /// (the bicubic B-spline of that grid: curvature
     /// continuous too, but the lumen R θ²/6 smaller at N nodes around, θ = 2π/N) or
     /// "faceted" (the flat faces).
     pub surface: String,
@@ -336,7 +337,7 @@ impl Default for WallContactSpec {
             search_radius: 3.0,
             penetration_tol: 1e-3,
             max_updates: 20,
-            surface: "smooth".to_string(),
+            surface: "catmull_rom".to_string(),
             sticking: 0.0,
         }
     }

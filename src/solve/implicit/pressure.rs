@@ -399,15 +399,14 @@ impl Newton<'_> {
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
         let mut iterations = self.descend_at_pressure(state, settings, FULL_DESCENT * settings.max_newton)?;
-        let mut fraction = 1.0;
-        let mut full_steps = 0;
+        let mut trust = PredictorTrust::default();
         for _ in 0..DAMPED_OUTER * settings.max_newton {
             let volume = self.assembled.volume;
             let error = target - volume;
             if error.abs() <= settings.volume_tol * target.abs() {
                 return Ok(iterations);
             }
-            if full_steps >= settings.max_newton {
+            if trust.full_steps >= settings.max_newton {
                 break;
             }
             self.factor_floor()?;
@@ -420,8 +419,8 @@ impl Newton<'_> {
             let dp = error / dv_dp;
             let base = state.clone();
             loop {
-                *state = predicted(&base, dp, &b, fraction);
-                let retreat = fraction > MIN_PREDICTOR_FRACTION;
+                *state = predicted(&base, dp, &b, trust.fraction);
+                let retreat = trust.can_retreat();
                 let far = if retreat { PREDICTOR_DESCENT } else { FULL_DESCENT };
                 match self.descend_at_pressure(state, settings, far * settings.max_newton) {
                     Ok(n) => {
@@ -429,7 +428,7 @@ impl Newton<'_> {
                         break;
                     }
                     Err(e) if retreat && e != IncrementError::TimeLimit => {
-                        fraction *= 0.25;
+                        trust.retreat();
                         self.stats.predictor_retreats += 1;
                     }
                     Err(e) => {
@@ -438,10 +437,7 @@ impl Newton<'_> {
                     }
                 }
             }
-            if fraction >= 1.0 {
-                full_steps += 1;
-            }
-            fraction = (2.0 * fraction).min(1.0);
+            trust.accept();
         }
         Err(IncrementError::NoConvergence)
     }
@@ -460,11 +456,87 @@ impl Newton<'_> {
     }
 }
 
+/// The trust region on the tangent predictor across the pressure route's outer
+/// iterations: the fraction f of the predictor the next descent starts from.
+#[derive(Debug, Clone, PartialEq)]
+struct PredictorTrust {
+    fraction: f64,
+    /// Outer iterations accepted from the whole predictor.
+    full_steps: usize,
+}
+
+impl Default for PredictorTrust {
+    fn default() -> Self {
+        PredictorTrust {
+            fraction: 1.0,
+            full_steps: 0,
+        }
+    }
+}
+
+impl PredictorTrust {
+    /// Whether a failed descent may still be retried from a smaller fraction.
+    fn can_retreat(&self) -> bool {
+        self.fraction > MIN_PREDICTOR_FRACTION
+    }
+
+    /// After a descent that failed from the current fraction: a quarter of it.
+    fn retreat(&mut self) {
+        self.fraction *= 0.25;
+    }
+
+    /// After a descent that converged: counted if whole, and the next outer iteration
+    /// starts from twice the fraction (at most the whole predictor).
+    fn accept(&mut self) {
+        if self.fraction >= 1.0 {
+            self.full_steps += 1;
+        }
+        self.fraction = (2.0 * self.fraction).min(1.0);
+    }
+}
+
 /// The state at a fraction f of the tangent predictor from `base`: u + f δp b,
 /// p + f δp, with b = K̃⁻¹∇V.
 fn predicted(base: &State, dp: f64, b: &[f64], fraction: f64) -> State {
     State {
         u: base.u.iter().zip(b).map(|(u, d)| u + fraction * dp * d).collect(),
         pressure: base.pressure + fraction * dp,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Source: the trust region of `solve_increment_by_pressure`. Goal: failed descents
+    /// shrink the fraction by quarters down to `MIN_PREDICTOR_FRACTION` (five retreats
+    /// from the whole predictor: 4⁻⁵ ≈ 9.8e-4 < 1e-3 < 4⁻⁴), accepted ones double it back
+    /// to 1 and only then count as whole steps, so `max_newton` counts Newton steps that
+    /// were taken whole. Expected: exact powers of two and four (no rounding in ×0.25, ×2).
+    #[test]
+    fn the_predictor_fraction_retreats_by_quarters_and_doubles_back() {
+        let mut trust = PredictorTrust::default();
+        let mut retreats = 0;
+        while trust.can_retreat() {
+            trust.retreat();
+            retreats += 1;
+        }
+        assert_eq!(retreats, 5);
+        assert_eq!(trust.fraction, 0.25f64.powi(5));
+        for doublings in 1..=10 {
+            trust.accept();
+            assert_eq!(trust.fraction, (2f64.powi(doublings) * 0.25f64.powi(5)).min(1.0));
+            // The step that brought the fraction to 1 was itself damped.
+            assert_eq!(trust.full_steps, 0);
+        }
+        trust.accept();
+        assert_eq!((trust.fraction, trust.full_steps), (1.0, 1));
+        trust.retreat();
+        trust.accept();
+        assert_eq!(
+            (trust.fraction, trust.full_steps),
+            (0.5, 1),
+            "a damped step is not whole"
+        );
     }
 }
