@@ -184,6 +184,19 @@ pub struct WallContact {
 }
 
 impl WallContact {
+    /// The lumen at the wall's positions `x`, with the Coons patches' nodal `normals`
+    /// (unused where every face has a spline patch).
+    pub fn lumen<'a>(&'a self, normals: &'a [[f64; 3]], x: &'a [[f64; 3]]) -> crate::contact::smooth::Lumen<'a> {
+        crate::contact::smooth::Lumen {
+            faces: &self.faces,
+            neighbours: &self.neighbours,
+            stencils: &self.spline,
+            edges: self.edges,
+            normals,
+            x,
+        }
+    }
+
     /// Whether every lumen face has a spline patch: the gaps then need no nodal normals.
     pub fn spline_everywhere(&self) -> bool {
         !self.spline.is_empty() && self.spline.iter().all(Option::is_some)

@@ -34,7 +34,7 @@
 //! solver rebuilds the pattern from the current positions before the next increment.
 
 use crate::contact::smooth::{
-    faces_by_node, nodal_normals, smooth_closest, smooth_gap_derivatives, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
+    faces_by_node, nodal_normals, smooth_gap_derivatives, Walk, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
 };
 use crate::contact::spline::spline_gap_derivatives;
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
@@ -416,7 +416,7 @@ impl ContactTerm {
         Ok(())
     }
 
-    /// Face, gap and closest point on the smoothed lumen (`smooth::smooth_closest`),
+    /// Face, gap and closest point on the smoothed lumen (`smooth::Lumen::closest`),
     /// started from the nearest flat face and its projection `start`, keeping the
     /// `preferred` face (the slave's closed face at the last assembly) near its edges;
     /// None when faceted or when that projection fails.
@@ -437,19 +437,13 @@ impl ContactTerm {
         } else {
             STICKY_OVERSHOOT
         };
-        smooth_closest(
-            &contact.spline,
-            contact.edges,
-            xs,
-            x,
-            &contact.faces,
-            &contact.neighbours,
-            &self.normals,
+        let walk = Walk {
             face,
             start,
             preferred,
             margin,
-        )
+        };
+        contact.lumen(&self.normals, x).closest(xs, walk)
     }
 
     /// The gap derivatives on the smoothed lumen at ζ*: the face's spline patch where

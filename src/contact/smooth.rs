@@ -55,12 +55,12 @@
 //! which reduces to each edge curve on its edge. With Hermite edges, along an edge between
 //! vertices the two patches' tangent planes agree exactly on a prism (both interpolate the
 //! same corner tangents) and to first order in the bend or taper otherwise; with either
-//! kind `smooth_closest` keeps a contact on its patch across such a small kink.
+//! kind `Lumen::closest` keeps a contact on its patch across such a small kink.
 //!
 //! **Gap.** The closest point ζ* solves r·y_α = 0 (r = y(ζ*) − x_s) by Newton from the
 //! bilinear projection, unclamped (the polynomial extends smoothly past the edges);
 //! g = r·n with the unit normal n = y_ξ × y_η/|·| into the wall. The patch is the one that
-//! holds ζ*: `smooth_closest` starts on the nearest flat face and walks across the edge
+//! holds ζ*: `Lumen::closest` starts on the nearest flat face and walks across the edge
 //! the projection lies past (near an edge the nearest flat face and the closest smoothed
 //! patch differ, and the first face's polynomial past its edge gives another gap).
 //!
@@ -416,96 +416,104 @@ pub const STICKY_OVERSHOOT: f64 = 0.1;
 /// tolerance on the meshes measured, notes/decisions.md "Frozen contact patches").
 pub const FROZEN_OVERSHOOT: f64 = 0.5;
 
-/// Closest point of `xs` on the smoothed lumen: the projection onto the patch of `face`
-/// (the nearest flat face, started at its flat projection `start`), walking to the face
-/// across the edge that the projection lies past until it lies on its own patch. The flat
-/// faces' nearest and the smoothed surface's closest patch differ near edges; taking the
-/// first face's polynomial past its edge would make the gap jump where the nearest flat
-/// face changes. A `preferred` patch (the last closed contact's) is kept while the
-/// projection lies within `margin` past its edge (`STICKY_OVERSHOOT`, or
-/// `FROZEN_OVERSHOOT` when the patches are frozen). A face's patch is its spline patch
-/// where `stencils` has one (`contact::spline`; none when it is empty), else its Coons
-/// patch with `edges` and the nodal `normals`. Returns (face, gap, ζ*); where no visited
-/// patch holds the point (a corner or the border), the one it lies least far past.
-#[allow(clippy::too_many_arguments)]
-pub fn smooth_closest(
-    stencils: &[Option<super::spline::SplineStencil>],
-    edges: Edges,
-    xs: Vec3,
-    x: &[Vec3],
-    faces: &[[usize; 4]],
-    neighbours: &[[Option<usize>; 4]],
-    normals: &[Vec3],
-    face: usize,
-    start: [f64; 2],
-    preferred: Option<usize>,
-    margin: f64,
-) -> Option<(usize, f64, [f64; 2])> {
-    let project = |f: usize, guess: [f64; 2], limit: f64| match stencils.get(f).and_then(Option::as_ref) {
-        Some(stencil) => super::spline::spline_gap(stencil, x, xs, guess, limit),
-        None => {
-            let corners = faces[f];
-            let (nodes, n) = (corners.map(|c| x[c]), corners.map(|c| normals[c]));
-            smooth_gap_within(edges, xs, &nodes, &n, guess, limit)
-        }
-    };
-    closest_by_walk(project, xs, x, faces, neighbours, face, start, preferred, margin)
+/// The lumen a slave is projected onto, at the wall's positions `x`: its faces and their
+/// neighbours, each face's spline stencil (`contact::spline`; an empty slice: none) and,
+/// for the faces without one, the Coons patches' `edges` and nodal `normals`.
+#[derive(Debug, Clone, Copy)]
+pub struct Lumen<'a> {
+    pub faces: &'a [[usize; 4]],
+    pub neighbours: &'a [[Option<usize>; 4]],
+    pub stencils: &'a [Option<super::spline::SplineStencil>],
+    pub edges: Edges,
+    pub normals: &'a [Vec3],
+    pub x: &'a [Vec3],
 }
 
-/// The walk of `smooth_closest`: `project(face, guess, limit)` gives the gap and closest
-/// point on that face's patch from a guess, None when the projection leaves |ζ| ≤ limit
-/// or fails.
-#[allow(clippy::too_many_arguments)]
-fn closest_by_walk(
-    project: impl Fn(usize, [f64; 2], f64) -> Option<(f64, [f64; 2])>,
-    xs: Vec3,
-    x: &[Vec3],
-    faces: &[[usize; 4]],
-    neighbours: &[[Option<usize>; 4]],
-    face: usize,
-    start: [f64; 2],
-    preferred: Option<usize>,
-    margin: f64,
-) -> Option<(usize, f64, [f64; 2])> {
-    let flat_guess = |f: usize| {
-        super::project(xs, &super::Patch::new(&faces[f].map(|n| x[n])))
-            .map(|p| p.xi)
-            .unwrap_or([0.0, 0.0])
-    };
-    if let Some(f) = preferred {
-        // The nearest flat face's projection is already known; another face needs its own.
-        let guess = if f == face { start } else { flat_guess(f) };
-        if let Some((gap, z)) = project(f, guess, ZETA_LIMIT) {
-            if overshoot(z).0 <= margin {
-                return Some((f, gap, z));
+/// Where the walk to a closest point starts: the nearest flat `face` and the flat
+/// projection `start` on it, the `preferred` patch (the last closed contact's) and how far
+/// past its edge it is kept (`margin`).
+#[derive(Debug, Clone, Copy)]
+pub struct Walk {
+    pub face: usize,
+    pub start: [f64; 2],
+    pub preferred: Option<usize>,
+    pub margin: f64,
+}
+
+impl Lumen<'_> {
+    /// Closest point of `xs` on the lumen: the projection onto the patch of the walk's
+    /// face, walking to the face across the edge that the projection lies past until it
+    /// lies on its own patch. The flat faces' nearest and the smooth surface's closest
+    /// patch differ near edges; taking the first face's polynomial past its edge would make
+    /// the gap jump where the nearest flat face changes. A preferred patch is kept while
+    /// the projection lies within the margin past its edge (`STICKY_OVERSHOOT`, or
+    /// `FROZEN_OVERSHOOT` when the patches are frozen). A face's patch is its spline patch
+    /// where it has a stencil, else its Coons patch. Returns (face, gap, ζ*); where no
+    /// visited patch holds the point (a corner or the border), the one it lies least far
+    /// past.
+    pub fn closest(&self, xs: Vec3, walk: Walk) -> Option<(usize, f64, [f64; 2])> {
+        let project = |f: usize, guess: [f64; 2], limit: f64| match self.stencils.get(f).and_then(Option::as_ref) {
+            Some(stencil) => super::spline::spline_gap(stencil, self.x, xs, guess, limit),
+            None => {
+                let corners = self.faces[f];
+                let (nodes, n) = (corners.map(|c| self.x[c]), corners.map(|c| self.normals[c]));
+                smooth_gap_within(self.edges, xs, &nodes, &n, guess, limit)
+            }
+        };
+        self.closest_by_walk(project, xs, walk)
+    }
+
+    /// The walk of `closest`: `project(face, guess, limit)` gives the gap and closest
+    /// point on that face's patch from a guess, None when the projection leaves
+    /// |ζ| ≤ limit or fails.
+    fn closest_by_walk(
+        &self,
+        project: impl Fn(usize, [f64; 2], f64) -> Option<(f64, [f64; 2])>,
+        xs: Vec3,
+        walk: Walk,
+    ) -> Option<(usize, f64, [f64; 2])> {
+        let flat_guess = |f: usize| {
+            super::project(xs, &super::Patch::new(&self.faces[f].map(|n| self.x[n])))
+                .map(|p| p.xi)
+                .unwrap_or([0.0, 0.0])
+        };
+        if let Some(f) = walk.preferred {
+            // The nearest flat face's projection is already known; another face needs its own.
+            let guess = if f == walk.face { walk.start } else { flat_guess(f) };
+            if let Some((gap, z)) = project(f, guess, ZETA_LIMIT) {
+                if overshoot(z).0 <= walk.margin {
+                    return Some((f, gap, z));
+                }
             }
         }
+        let mut best: Option<(f64, usize, f64, [f64; 2])> = None;
+        let (mut current, mut guess) = (walk.face, walk.start);
+        let mut visited = [usize::MAX; MAX_WALK];
+        for step in 0..MAX_WALK {
+            visited[step] = current;
+            let Some((gap, z)) = project(current, guess, WALK_ZETA_LIMIT) else {
+                break;
+            };
+            let (past, edge) = overshoot(z);
+            if best.is_none_or(|b| past < b.0) {
+                best = Some((past, current, gap, z));
+            }
+            if past <= EDGE_OVERSHOOT {
+                break;
+            }
+            let Some(next) = self.neighbours[current][edge] else {
+                break;
+            };
+            if visited.contains(&next) {
+                break;
+            }
+            // The flat projection onto the next face starts its patch's Newton.
+            guess = flat_guess(next);
+            current = next;
+        }
+        best.filter(|b| b.3[0].abs().max(b.3[1].abs()) <= ZETA_LIMIT)
+            .map(|(_, f, g, z)| (f, g, z))
     }
-    let mut best: Option<(f64, usize, f64, [f64; 2])> = None;
-    let (mut current, mut guess) = (face, start);
-    let mut visited = [usize::MAX; MAX_WALK];
-    for step in 0..MAX_WALK {
-        visited[step] = current;
-        let Some((gap, z)) = project(current, guess, WALK_ZETA_LIMIT) else {
-            break;
-        };
-        let (past, edge) = overshoot(z);
-        if best.is_none_or(|b| past < b.0) {
-            best = Some((past, current, gap, z));
-        }
-        if past <= EDGE_OVERSHOOT {
-            break;
-        }
-        let Some(next) = neighbours[current][edge] else { break };
-        if visited.contains(&next) {
-            break;
-        }
-        // The flat projection onto the next face starts its patch's Newton.
-        guess = flat_guess(next);
-        current = next;
-    }
-    best.filter(|b| b.3[0].abs().max(b.3[1].abs()) <= ZETA_LIMIT)
-        .map(|(_, f, g, z)| (f, g, z))
 }
 
 /// The linear maps u ↦ y and its ζ-derivatives of one patch (normals fixed): index 0 the
@@ -834,24 +842,25 @@ mod tests {
             preferred: Option<usize>,
             margin: f64,
         ) -> (usize, f64, [f64; 2]) {
-            smooth_closest(
-                &[],
-                Edges::Hermite,
-                xs,
-                &self.x,
-                &self.faces,
-                &self.neighbours,
-                &self.normals,
+            let lumen = Lumen {
+                faces: &self.faces,
+                neighbours: &self.neighbours,
+                stencils: &[],
+                edges: Edges::Hermite,
+                normals: &self.normals,
+                x: &self.x,
+            };
+            let walk = Walk {
                 face,
                 start,
                 preferred,
                 margin,
-            )
-            .unwrap()
+            };
+            lumen.closest(xs, walk).unwrap()
         }
     }
 
-    /// Source: `smooth_closest`. Goal: a point whose nearest flat face is not the patch that
+    /// Source: `Lumen::closest`. Goal: a point whose nearest flat face is not the patch that
     /// holds its closest point on the smoothed surface is handed to the neighbour (the
     /// first face's polynomial past its edge gives a different gap), and a last closed face
     /// is kept only within `STICKY_OVERSHOOT`. Set-up: the elliptic ring, a point inside near
@@ -889,7 +898,7 @@ mod tests {
         }
     }
 
-    /// Source: `smooth_closest`, the frozen patches of a descent. Goal: a frozen
+    /// Source: `Lumen::closest`, the frozen patches of a descent. Goal: a frozen
     /// slave keeps its patch past the sticky margin, up to `FROZEN_OVERSHOOT`, with the
     /// gap of that patch continued past its edge, and walks beyond it. Set-up: the
     /// elliptic ring of the test above, the point past the vertex at k = 4 by 0.3 and 0.8

@@ -29,7 +29,7 @@
 use super::forces::NodalForce;
 use crate::assembly::ContactSummary;
 use crate::contact::patch::shape;
-use crate::contact::smooth::{nodal_normals, smooth_closest, smooth_gap_gradient, STICKY_OVERSHOOT};
+use crate::contact::smooth::{nodal_normals, smooth_gap_gradient, Walk, STICKY_OVERSHOOT};
 use crate::contact::spline::spline_gap_derivatives;
 use crate::contact::{FaceGrid, Patch, Region};
 use crate::model::WallContact;
@@ -120,19 +120,13 @@ fn smoothed_slave_gap(
     start: [f64; 2],
 ) -> Option<SlaveGap> {
     let xs = x[slave];
-    let (f, _, zeta) = smooth_closest(
-        &c.spline,
-        c.edges,
-        xs,
-        x,
-        &c.faces,
-        &c.neighbours,
-        normals,
+    let walk = Walk {
         face,
         start,
-        None,
-        STICKY_OVERSHOOT,
-    )?;
+        preferred: None,
+        margin: STICKY_OVERSHOOT,
+    };
+    let (f, _, zeta) = c.lumen(normals, x).closest(xs, walk)?;
     match c.spline.get(f).and_then(Option::as_ref) {
         Some(stencil) => {
             let (gap, grad, _) = spline_gap_derivatives(stencil, x, xs, zeta, false)?;
