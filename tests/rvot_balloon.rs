@@ -374,8 +374,9 @@ fn folded_balloon_seats_in_the_phantom_at_a_modulus_where_it_failed() {
 /// (session 14, smoothed lumen), sticking 0.05 / 0.1 / 0.3 gave 63.5 / 65.4 / 66.0 mmHg
 /// against the explicit 63.29 (the frictionless curve is not pinned down by the fold's
 /// flat valley, so the factor moves it by a few per cent), and the explicit damping put
-/// test 3 1.3 % above the implicit curve. ~5 min implicit and ~7 min explicit on this
-/// machine: `cargo test --release --test rvot_balloon -- --ignored study_test_4`.
+/// test 3 1.3 % above the implicit curve. On the Catmull–Rom lumen (session 25): 65.19
+/// against 63.15 mmHg, +3.2 %. ~5 min implicit and ~7 min explicit on this machine (both
+/// tests: `cargo test --release --test rvot_balloon -- --ignored study_test_4`).
 #[test]
 #[ignore]
 fn study_test_4_converges_implicitly_with_sticking_and_meets_the_explicit_curve() {
@@ -388,9 +389,12 @@ fn study_test_4_converges_implicitly_with_sticking_and_meets_the_explicit_curve(
 /// explicit solver's, now the same model on both sides. Set-up: as the sticking test
 /// above, without the sticking. Expected: the implicit run converges (633 Newton
 /// iterations measured, 184 s; on the smoothed lumen it stalls at 48.01 ml); at the
-/// explicit end's enclosed volume the two pressures agree within 3 %: the explicit
-/// damping's bias on test 3 was 1.3 % above the implicit curve, and the fold's flat
-/// valley lets the two paths seat the fold differently by about as much again.
+/// explicit end's enclosed volume (39.05 ml) the two pressures agree within 3 %:
+/// measured (session 25) implicit 62.02 mmHg against explicit 63.15, −1.8 % (with
+/// sticking 0.1: +3.2 %). The explicit damping's bias on test 3 was 1.3 % above the
+/// implicit curve, and the fold's flat valley lets the two paths (seated at 1 mmHg
+/// against inflated from the fold) settle the fold differently by a little more; 3 %
+/// covers both and fails the sticking curve.
 #[test]
 #[ignore]
 fn study_test_4_converges_implicitly_frictionless_and_meets_the_explicit_curve() {
