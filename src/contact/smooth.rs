@@ -293,15 +293,7 @@ impl<D: DualScalar> SmoothPatch<D> {
         let r = vsub(l.y, xs);
         let f = [vdot(r, l.d[0]), vdot(r, l.d[1])];
         let j = |a: usize, b: usize| vdot(l.d[a], l.d[b]) + vdot(r, l.dd[a][b]);
-        let (j00, j01, j11) = (j(0, 0), j(0, 1), j(1, 1));
-        let det = j00 * j11 - j01 * j01;
-        if j00.re() <= 0.0 || det.re() <= 0.0 {
-            return None;
-        }
-        Some([
-            z[0] - (j11 * f[0] - j01 * f[1]) / det,
-            z[1] - (j00 * f[1] - j01 * f[0]) / det,
-        ])
+        projection_step(z, f, [j(0, 0), j(0, 1), j(1, 1)])
     }
 
     /// g = r·n at ζ.
@@ -310,6 +302,22 @@ impl<D: DualScalar> SmoothPatch<D> {
         let n = vcross(l.d[0], l.d[1]);
         vdot(vsub(l.y, xs), n) / vdot(n, n).sqrt()
     }
+}
+
+/// One Newton step of a closest-point projection, f_α = r·y_α = 0, from ζ: ζ − J⁻¹f with
+/// the symmetric J = (J₀₀, J₀₁, J₁₁), J_αβ = y_α·y_β + r·y_αβ; None where J is not
+/// positive definite (the point is not a local minimum of the distance there). Shared by
+/// the Coons patches (over dual numbers) and the spline patches.
+pub(crate) fn projection_step<D: DualScalar>(z: [D; 2], f: [D; 2], j: [D; 3]) -> Option<[D; 2]> {
+    let [j00, j01, j11] = j;
+    let det = j00 * j11 - j01 * j01;
+    if j00.re() <= 0.0 || det.re() <= 0.0 {
+        return None;
+    }
+    Some([
+        z[0] - (j11 * f[0] - j01 * f[1]) / det,
+        z[1] - (j00 * f[1] - j01 * f[0]) / det,
+    ])
 }
 
 /// Gap of `xs` on the smoothed face and its closest point, from a starting guess (the

@@ -322,19 +322,12 @@ pub fn spline_gap(
         let [y, yx, ye, yxx, yxe, yee] = local_frame(stencil, x, z);
         let r = sub(y, xs);
         let f = [dot(r, yx), dot(r, ye)];
-        let (j00, j01, j11) = (
+        let j = [
             dot(yx, yx) + dot(r, yxx),
             dot(yx, ye) + dot(r, yxe),
             dot(ye, ye) + dot(r, yee),
-        );
-        let det = j00 * j11 - j01 * j01;
-        if j00 <= 0.0 || det <= 0.0 {
-            return None;
-        }
-        let next = [
-            z[0] - (j11 * f[0] - j01 * f[1]) / det,
-            z[1] - (j00 * f[1] - j01 * f[0]) / det,
         ];
+        let next = super::smooth::projection_step(z, f, j)?;
         let moved = (next[0] - z[0]).abs().max((next[1] - z[1]).abs());
         z = next;
         if z[0].abs().max(z[1].abs()) > limit {
