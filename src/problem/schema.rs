@@ -317,9 +317,8 @@ pub struct WallContactSpec {
     /// (bulged through the wall's nodal normals with parabolic edges, `contact::smooth`;
     /// the default before session 25), "hermite" (the same with cubic Hermite edges whose
     /// patches share the tangent plane at the vertices, notes/decisions.md), "spline"
-    /// (the bicubic B-spline of that grid: curvature
-    /// continuous too, but the lumen R θ²/6 smaller at N nodes around, θ = 2π/N) or
-    /// "faceted" (the flat faces).
+    /// (the bicubic B-spline of that grid: curvature continuous too, but the lumen R θ²/6
+    /// smaller at N nodes around, θ = 2π/N) or "faceted" (the flat faces).
     pub surface: String,
     /// Tangential sticking per increment (0: off, frictionless): each balloon node in
     /// contact at the last converged state is held there tangentially by a spring of
