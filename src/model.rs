@@ -197,6 +197,11 @@ impl WallContact {
         }
     }
 
+    /// The spline patch of lumen face `face`, if it has one.
+    pub fn stencil(&self, face: usize) -> Option<&crate::contact::spline::SplineStencil> {
+        self.spline.get(face).and_then(Option::as_ref)
+    }
+
     /// Whether every lumen face has a spline patch: the gaps then need no nodal normals.
     pub fn spline_everywhere(&self) -> bool {
         !self.spline.is_empty() && self.spline.iter().all(Option::is_some)

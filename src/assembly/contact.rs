@@ -157,15 +157,12 @@ pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<V
             // that walks onto a face of the ring couples with that face's stencil; left
             // out, the dropped entries of k∇g∇gᵀ made the tangent indefinite (coarse
             // test 3 failed to seat, the factorisation refused at every other trial).
-            let mut nodes: Vec<usize> = match contact.spline.is_empty() {
-                true => ring.flat_map(|&f| contact.faces[f]).collect(),
-                false => ring
-                    .flat_map(|&f| match &contact.spline[f] {
-                        Some(stencil) => stencil.nodes.clone(),
-                        None => contact.faces[f].to_vec(),
-                    })
-                    .collect(),
-            };
+            let mut nodes: Vec<usize> = ring
+                .flat_map(|&f| match contact.stencil(f) {
+                    Some(stencil) => stencil.nodes.clone(),
+                    None => contact.faces[f].to_vec(),
+                })
+                .collect();
             nodes.sort_unstable();
             nodes.dedup();
             Ok(nodes)
@@ -247,7 +244,7 @@ impl ContactTerm {
         let mut needed = vec![false; contact.faces.len()];
         for nodes in &self.candidates {
             for f in nodes.iter().filter_map(|n| faces_of_node.get(n)).flatten() {
-                if let Some(stencil) = &contact.spline[*f] {
+                if let Some(stencil) = contact.stencil(*f) {
                     needed[*f] |= stencil.nodes.iter().all(|n| nodes.binary_search(n).is_ok());
                 }
             }
@@ -457,7 +454,7 @@ impl ContactTerm {
         face: usize,
         zeta: [f64; 2],
     ) -> Option<GapDerivatives> {
-        if let Some(Some(stencil)) = contact.spline.get(face) {
+        if let Some(stencil) = contact.stencil(face) {
             let (_, grad, hess) = spline_gap_derivatives(stencil, x, x[slave], zeta, true)?;
             let nodes = std::iter::once(slave).chain(stencil.nodes.iter().copied()).collect();
             return Some(GapDerivatives { nodes, grad, hess });

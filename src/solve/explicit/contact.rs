@@ -48,6 +48,8 @@ struct SlaveGap {
 /// Penalty contact of one balloon-in-site model.
 pub struct PenaltyContact<'m> {
     contact: &'m WallContact,
+    /// Whether the gaps need the nodal normals (a smoothed lumen with a Coons patch).
+    coons: bool,
     /// Contact force −k g of each slave at the last evaluation (N, 0 where open).
     forces: Vec<f64>,
     summary: ContactSummary,
@@ -57,6 +59,7 @@ impl<'m> PenaltyContact<'m> {
     pub fn new(contact: &'m WallContact) -> PenaltyContact<'m> {
         PenaltyContact {
             contact,
+            coons: contact.smooth && !contact.spline_everywhere(),
             forces: vec![0.0; contact.slaves.len()],
             summary: ContactSummary::default(),
         }
@@ -71,7 +74,7 @@ impl<'m> PenaltyContact<'m> {
         };
         // Every evaluation: the normals of a Coons patch move with the wall (a lumen of
         // spline patches alone needs none).
-        let normals = if c.smooth && !c.spline_everywhere() {
+        let normals = if self.coons {
             nodal_normals(x, &c.faces)
         } else {
             Vec::new()
@@ -127,7 +130,7 @@ fn smoothed_slave_gap(
         margin: STICKY_OVERSHOOT,
     };
     let (f, _, zeta) = c.lumen(normals, x).closest(xs, walk)?;
-    match c.spline.get(f).and_then(Option::as_ref) {
+    match c.stencil(f) {
         Some(stencil) => {
             let (gap, grad, _) = spline_gap_derivatives(stencil, x, xs, zeta, false)?;
             let nodes = std::iter::once(slave).chain(stencil.nodes.iter().copied()).collect();
