@@ -515,7 +515,7 @@ fn a_patch_switch_is_told_from_contacts_opening_or_closing() {
 /// solves). Goal: the end-point sensitivities to E and to the pre-stretch through contact
 /// on those lumens, against central differences of converged solves, separate the held
 /// normals from the rest of the pre-stretch's shortfall (see the test above). Expected:
-/// 5e-5 of the sensitivity scale (as above). Measured, B-spline: E 4.2e-6, pre-stretch
+/// 5e-5 of the sensitivity scale (defined as in the site-candidate check). Measured, B-spline: E 4.2e-6, pre-stretch
 /// 1.0e-5; Catmull–Rom: 3.6e-6 and 7.4e-6 (on the smoothed lumen 1.4e-4 and 1.0e-3): the
 /// pre-stretch's shortfall goes with the held normals (the surfaces differ in shape too).
 /// The bound is 5× the larger measured error and fails at either of the
