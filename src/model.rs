@@ -158,6 +158,9 @@ pub struct WallContact {
     pub faces: Vec<[usize; 4]>,
     /// The face across each local edge of every face (`contact::smooth::face_neighbours`).
     pub neighbours: Vec<[Option<usize>; 4]>,
+    /// The faces around each lumen node (`contact::smooth::faces_by_node`); the topology
+    /// never changes, so the pattern builds read it rather than rebuild it.
+    pub faces_of_node: std::collections::HashMap<usize, Vec<usize>>,
     /// Slave nodes: free balloon nodes.
     pub slaves: Vec<usize>,
     /// Penalty of each slave (N/mm): the penalty of a node of mean area × area / mean.
@@ -525,6 +528,7 @@ impl Model {
         };
         WallContact {
             sticking: slaves.iter().map(|&n| sticking * areas[n] / mean).collect(),
+            faces_of_node: crate::contact::smooth::faces_by_node(&faces),
             neighbours,
             spline,
             faces,

@@ -521,14 +521,19 @@ fn a_patch_switch_is_told_from_contacts_opening_or_closing() {
 /// The bound is 5× the larger measured error and fails at either of the
 /// smoothed lumen's; truncation at these steps is O(h²) ~ 1e-7, the solves' residual
 /// (newton_tol 1e-9) and penetration (1e-10 mm) below that.
+///
+/// The Catmull–Rom lumen is the default, whose pre-stretch difference
+/// `site_candidate_sensitivities_in_contact_match_finite_differences` already makes with
+/// the same problem and steps: here it checks E only.
 #[test]
 fn sensitivities_on_the_spline_lumens_match_finite_differences() {
-    for surface in ["site.contact.surface=spline", "site.contact.surface=catmull_rom"] {
-        check_sensitivities_without_normals(surface);
-    }
+    let e = ("site.wall.E", 0.55, 5.5e-4);
+    let prestretch = ("site.prestretch", 1.0, 1e-4);
+    check_sensitivities_without_normals("site.contact.surface=spline", &[e, prestretch]);
+    check_sensitivities_without_normals("site.contact.surface=catmull_rom", &[e]);
 }
 
-fn check_sensitivities_without_normals(surface: &str) {
+fn check_sensitivities_without_normals(surface: &str, cases: &[(&str, f64, f64)]) {
     const TIGHT: &str = "site.contact.penetration_tol=1e-10";
     let base = cylinder_in_tube(&[TIGHT, surface]);
     let (model, curve) = common::solve(&base);
@@ -540,7 +545,6 @@ fn check_sensitivities_without_normals(surface: &str) {
     let at = |path: &str, value: f64| {
         end(&common::solve(&cylinder_in_tube(&[TIGHT, surface, &format!("{path}={value}")])).1)
     };
-    let cases = [("site.wall.E", 0.55, 5.5e-4), ("site.prestretch", 1.0, 1e-4)];
     let paths: Vec<String> = cases.iter().map(|c| c.0.to_string()).collect();
     let s = sizing::inverse::sensitivity::curve_sensitivities(&base, &model, &curve, &paths).unwrap();
     let last = curve.points.len() - 1;

@@ -30,12 +30,12 @@
 //! The matrix pattern couples each slave with the lumen nodes near it when the pattern is
 //! built (within twice the search radius). A slave that meets a face outside its
 //! candidates during an increment still gets its exact residual; the coupling entries
-//! outside the pattern are dropped from that iteration's tangent and counted, and the
-//! solver rebuilds the pattern from the current positions before the next increment.
+//! outside the pattern are dropped from that iteration's tangent and counted; the solver
+//! widens the pattern to the closed slaves' patches at the next accepted state
+//! (`ContactTerm::widen_to_closed`) and rebuilds it from the current positions before the
+//! next increment.
 
-use crate::contact::smooth::{
-    faces_by_node, nodal_normals, smooth_gap_derivatives, Walk, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
-};
+use crate::contact::smooth::{nodal_normals, smooth_gap_derivatives, Walk, FROZEN_OVERSHOOT, STICKY_OVERSHOOT};
 use crate::contact::spline::spline_gap_derivatives;
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
@@ -141,10 +141,10 @@ pub struct ContactTerm {
 /// entries for 8,448 unknowns (785 per column, a dense band of ±2 rings); the ring keeps
 /// the coupling to one face around (measured in notes/benchmarks.md). A slave that slides
 /// past it still gets its exact residual; the entries outside are dropped and counted
-/// (`pattern_misses`) until the next increment rebuilds the pattern.
+/// (`pattern_misses`), and the solver widens the pattern at the next accepted state.
 pub fn contact_candidates(contact: &WallContact, x: &[[f64; 3]]) -> Result<Vec<Vec<usize>>, ContactError> {
     let grid = FaceGrid::new(x, &contact.faces, 2.0 * contact.search_radius)?;
-    let faces_of_node = faces_by_node(&contact.faces);
+    let faces_of_node = &contact.faces_of_node;
     contact
         .slaves
         .par_iter()
@@ -240,7 +240,7 @@ impl ContactTerm {
         if contact.spline.is_empty() {
             return;
         }
-        let faces_of_node = faces_by_node(&contact.faces);
+        let faces_of_node = &contact.faces_of_node;
         let mut needed = vec![false; contact.faces.len()];
         for nodes in &self.candidates {
             for f in nodes.iter().filter_map(|n| faces_of_node.get(n)).flatten() {
@@ -264,6 +264,24 @@ impl ContactTerm {
                 }
             }
         }
+    }
+
+    /// Add to each closed slave's candidates the lumen nodes its gap depended on at the
+    /// last assembly; true when some were missing. Within an increment the pattern only
+    /// widens, so that no state's tangent keeps a hole once it has been seen
+    /// (`Newton::widen_pattern_if_missed`); the next increment starts from the ring again.
+    pub fn widen_to_closed(&mut self) -> bool {
+        let mut widened = false;
+        for (candidates, closed) in self.candidates.iter_mut().zip(&self.closed) {
+            let Some(c) = closed else { continue };
+            for &n in &c.derivatives.nodes[1..] {
+                if let Err(at) = candidates.binary_search(&n) {
+                    candidates.insert(at, n);
+                    widened = true;
+                }
+            }
+        }
+        widened
     }
 
     /// Whether the candidates at positions `x` differ from those of the pattern.
@@ -456,7 +474,7 @@ impl ContactTerm {
     ) -> Option<GapDerivatives> {
         if let Some(stencil) = contact.stencil(face) {
             let (_, grad, hess) = spline_gap_derivatives(stencil, x, x[slave], zeta, true)?;
-            let nodes = std::iter::once(slave).chain(stencil.nodes.iter().copied()).collect();
+            let nodes = stencil.gap_nodes(slave);
             return Some(GapDerivatives { nodes, grad, hess });
         }
         let corners = contact.faces[face];

@@ -140,6 +140,19 @@ impl Assembler {
         Assembler::with_contact(model, contact)
     }
 
+    /// This assembler with its contact pattern widened to the closed slaves' patches of
+    /// the last assembly (`ContactTerm::widen_to_closed`), every other state carried over;
+    /// None when nothing was missing.
+    pub fn widened(&self, model: &Model) -> Option<Assembler> {
+        let mut term = self.contact.clone()?;
+        if !term.widen_to_closed() {
+            return None;
+        }
+        let mut assembler = Assembler::with_contact(model, Some(term));
+        assembler.take_state(self);
+        Some(assembler)
+    }
+
     /// Carry the incompatible modes (α, the positions and update data of their last
     /// evaluation) and the contact multipliers over from `old` (same model).
     pub fn take_state(&mut self, old: &Assembler) {
@@ -471,5 +484,63 @@ mod tests {
             .sqrt();
         assert!(diff <= 1e-9 * size, "{diff} of {size}");
         assert!((first.energy - second.energy).abs() <= 1e-9 * first.energy.abs());
+    }
+
+    /// Source: `ContactTerm::widen_to_closed` (the pattern inside an increment only
+    /// widens, to the patches the closed slaves met). Goal: a pattern that lacked every
+    /// contact coupling, once widened, holds the whole contact tangent. Set-up: coarse
+    /// test 3 at its fold, every slave in range closed by a multiplier of 1 N (so that
+    /// k∇g∇gᵀ − λ∇²g is present without moving a node); one assembler with no candidates,
+    /// one with the ring. Expected: the bare pattern drops entries; the widened one drops
+    /// none and its K v equals the ring's for a fixed v to 1e-12 of |K v| (the same
+    /// element values summed in another order: rounding only).
+    #[test]
+    fn a_widened_contact_pattern_holds_the_whole_tangent() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/ptsx405_tube28_coarse.toml");
+        let problem = Problem::load(&path, &[]).unwrap();
+        let model = Model::from_problem(&problem).unwrap();
+        let contact = model.wall_contact.as_ref().expect("test 3 has wall contact");
+        let x = model.start.clone();
+        let closed_by = |mut term: ContactTerm| {
+            term.multipliers.iter_mut().for_each(|l| *l = 1.0);
+            term
+        };
+        let bare = ContactTerm::new(contact, vec![Vec::new(); contact.slaves.len()], &x);
+        let mut assembler = Assembler::with_contact(&model, Some(closed_by(bare)));
+        let mut out = assembler.new_output();
+        assembler.assemble(&model, &x, 0.0, &mut out).unwrap();
+        let misses = |a: &Assembler| a.contact.as_ref().unwrap().pattern_misses;
+        assert!(
+            misses(&assembler) > 0,
+            "a pattern without candidates drops the contact entries"
+        );
+        let mut widened = assembler.widened(&model).expect("the closed patches were missing");
+        let mut wide = widened.new_output();
+        widened.assemble(&model, &x, 0.0, &mut wide).unwrap();
+        assert_eq!(misses(&widened), 0);
+        assert!(widened.widened(&model).is_none(), "nothing left to widen");
+
+        let ring = contact_candidates(contact, &x).unwrap();
+        let mut reference = Assembler::with_contact(&model, Some(closed_by(ContactTerm::new(contact, ring, &x))));
+        let mut full = reference.new_output();
+        reference.assemble(&model, &x, 0.0, &mut full).unwrap();
+        assert_eq!(misses(&reference), 0);
+        let v: Vec<f64> = (0..model.dofs.n_free)
+            .map(|i| ((i * 7919) % 101) as f64 / 101.0 - 0.5)
+            .collect();
+        let product = |a: &Assembler, values: &[f64]| {
+            let mut y = vec![0.0; v.len()];
+            a.pattern().symmetric_mul(values, &v, &mut y);
+            y
+        };
+        let (kv_wide, kv_full) = (product(&widened, &wide.matrix), product(&reference, &full.matrix));
+        let size = kv_full.iter().map(|y| y * y).sum::<f64>().sqrt();
+        let diff = kv_wide
+            .iter()
+            .zip(&kv_full)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(diff <= 1e-12 * size, "|K v| differs by {diff} of {size}");
     }
 }

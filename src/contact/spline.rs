@@ -67,6 +67,14 @@ pub struct SplineStencil {
     control: [[Vec<(usize, f64)>; 4]; 4],
 }
 
+impl SplineStencil {
+    /// The nodes a slave's gap on this patch depends on, in the order of its derivatives:
+    /// the slave, then the patch's lumen nodes.
+    pub fn gap_nodes(&self, slave: usize) -> Vec<usize> {
+        std::iter::once(slave).chain(self.nodes.iter().copied()).collect()
+    }
+}
+
 /// The tensor-product cubic over the 4 × 4 nodes (module doc, "Surface").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SplineKind {

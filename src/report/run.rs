@@ -38,6 +38,9 @@ pub struct RunSummary {
     /// Newton directions by MINRES on an older factor, and attempts that refactored.
     pub reused_directions: usize,
     pub reuse_failures: usize,
+    /// Contact pattern rebuilds, and of those the widenings inside an increment (`SolveStats`).
+    pub pattern_rebuilds: usize,
+    pub pattern_widenings: usize,
     pub failure: Option<crate::solve::Failure>,
     pub title: String,
     pub elements: usize,
@@ -145,6 +148,8 @@ impl RunSummary {
             factor_entries,
             reused_directions,
             reuse_failures,
+            pattern_rebuilds,
+            pattern_widenings,
             ..
         } = curve.stats;
         let end = curve.points.last().copied().expect("a curve has its start point");
@@ -165,6 +170,8 @@ impl RunSummary {
             factor_entries,
             reused_directions,
             reuse_failures,
+            pattern_rebuilds,
+            pattern_widenings,
             failure: curve.failure.clone(),
             title: title.to_string(),
             elements: model.elements.len(),

@@ -437,7 +437,7 @@ impl<'m> Newton<'m> {
         // After a failure the state is reset to the last converged one, far from where the
         // modes were last updated: relax them once rather than extrapolate from there.
         self.assembler.set_relax_modes(self.modes_stale);
-        let mut current = self.assemble(state);
+        let mut current = self.assemble_whole(state);
         self.assembler.set_relax_modes(false);
         let volume_scale = target.abs();
         let falls_back = self.falls_back_by_pressure();
@@ -529,7 +529,7 @@ impl<'m> Newton<'m> {
                             }
                         }
                         *state = trial;
-                        current = next;
+                        current = self.widen_pattern_if_missed(state, &patches).unwrap_or(next);
                         shift = (shift * 0.1).max(self.shift_floor);
                         accepted = true;
                         break;
@@ -603,6 +603,37 @@ impl Newton<'_> {
         let t = Instant::now();
         let mut assembler = Assembler::at_positions(self.model, &x);
         assembler.take_state(&self.assembler);
+        self.install_assembler(assembler, t);
+    }
+
+    /// After a step is accepted whose assembly dropped tangent entries outside the pattern
+    /// (a closed slave on a patch beyond its candidates), widen the pattern to the closed
+    /// patches and re-assemble `state` on its `patches`: the next direction then comes
+    /// from the whole tangent, not one with holes (which can make it indefinite).
+    /// Returns the re-assembly's [|r|, scale, V] (the same values as before: only the
+    /// matrix gains entries), None when nothing was dropped.
+    fn widen_pattern_if_missed(&mut self, state: &State, patches: &Option<Vec<Option<usize>>>) -> Option<[f64; 3]> {
+        let misses = self.assembler.contact.as_ref().map_or(0, |c| c.pattern_misses);
+        if misses == 0 {
+            return None;
+        }
+        let t = Instant::now();
+        let widened = self.assembler.widened(self.model)?;
+        self.install_assembler(widened, t);
+        self.stats.pattern_widenings += 1;
+        Some(self.assemble_from(state, patches))
+    }
+
+    /// `assemble`, then widen the pattern if that dropped entries (`widen_pattern_if_missed`,
+    /// on the patches just met): the start of a Newton loop, or a tangent that must be whole.
+    fn assemble_whole(&mut self, state: &State) -> [f64; 3] {
+        let assembled = self.assemble(state);
+        let patches = self.contact_patches();
+        self.widen_pattern_if_missed(state, &patches).unwrap_or(assembled)
+    }
+
+    /// Make `assembler` (a new pattern) the solver's, with a fresh symbolic factorisation.
+    fn install_assembler(&mut self, assembler: Assembler, t: Instant) {
         let pattern = assembler.pattern().clone();
         self.diag_positions = pattern.diagonal_positions();
         self.cholesky = factorisation(self.model, pattern, self.ordering);
@@ -668,7 +699,7 @@ impl Newton<'_> {
         };
         term.multipliers.copy_from_slice(forces);
         self.refresh_contact_pattern(state);
-        self.assemble(state);
+        self.assemble_whole(state);
         if let (Some(term), Some(c)) = (&mut self.assembler.contact, &self.model.wall_contact) {
             term.hold_active_set(c, forces, ACTIVE_SET_STIFFENING);
         }

@@ -100,6 +100,9 @@ pub struct SolveStats {
     /// Contact multiplier updates (augmented Lagrangian) and matrix pattern rebuilds.
     pub contact_updates: usize,
     pub pattern_rebuilds: usize,
+    /// Of those rebuilds, the ones inside an increment that widened the pattern to a
+    /// closed slave's patch beyond its candidates (implicit).
+    pub pattern_widenings: usize,
     /// Largest number of entries in a Cholesky factor L over the run (implicit).
     pub factor_entries: usize,
     /// Newton directions solved by MINRES on an older factor (`solver.factor_reuse`), the

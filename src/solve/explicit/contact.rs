@@ -133,7 +133,7 @@ fn smoothed_slave_gap(
     match c.stencil(f) {
         Some(stencil) => {
             let (gap, grad, _) = spline_gap_derivatives(stencil, x, xs, zeta, false)?;
-            let nodes = std::iter::once(slave).chain(stencil.nodes.iter().copied()).collect();
+            let nodes = stencil.gap_nodes(slave);
             Some(SlaveGap { nodes, gap, grad })
         }
         None => {
@@ -276,6 +276,7 @@ mod tests {
         let neighbours = face_neighbours(&faces);
         let contact = WallContact {
             spline: spline_stencils(&faces, &neighbours, SplineKind::CatmullRom),
+            faces_of_node: crate::contact::smooth::faces_by_node(&faces),
             neighbours,
             faces,
             slaves: vec![slave],

@@ -95,7 +95,7 @@ impl Newton<'_> {
         let p = state.pressure;
         let mut came_near = false;
         let mut shift = self.shift_floor.max(1e-4);
-        let mut current = self.assemble(state);
+        let mut current = self.assemble_whole(state);
         let mut energy = self.assembled.energy - p * self.assembled.volume;
         let mut rejected = 0;
         let mut raise = 2.0;
@@ -173,7 +173,7 @@ impl Newton<'_> {
                 // 1.06e-10 against a stall band of 2.2e-9, "seating failed").
                 let stagnates = at_rounding && next[0] > 0.9 * r;
                 *state = trial;
-                current = next;
+                current = self.widen_pattern_if_missed(state, &patches).unwrap_or(next);
                 // Nielsen's rule on the gain ratio ρ = actual / predicted decrease: the
                 // shift falls (to a third at most) where the quadratic model held and rises
                 // where it did not, instead of the fixed ×0.3 / ×10, which on the folded
