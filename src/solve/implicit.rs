@@ -69,6 +69,11 @@ const ACTIVE_SET_STIFFENING: f64 = 1e4;
 /// Levenberg shifts beyond this (×μ0H per nodal area) mean the increment is lost.
 const MAX_SHIFT: f64 = 1e3;
 
+/// Converged states re-assembled on the patches of their closest points
+/// (`Newton::settle_patches`) per Newton loop: a bound, so that a slave going back and
+/// forth between two patches ends on the kept one rather than in a loop without end.
+const MAX_SETTLES: usize = 3;
+
 /// MINRES iterations allowed on an old factor before refactoring: each costs a solve pair
 /// and a product with K̃, so a dozen stay well under one factorisation when the factor is
 /// large (at 60,000 hexes a factorisation costs 20–40 solve pairs, notes/benchmarks.md).
@@ -442,6 +447,7 @@ impl<'m> Newton<'m> {
         let volume_scale = target.abs();
         let falls_back = self.falls_back_by_pressure();
         let mut merit_raises = 0;
+        let mut settles = 0;
         for iteration in 0..=settings.max_newton {
             let [r, scale, volume] = current;
             let c = volume - target;
@@ -458,6 +464,13 @@ impl<'m> Newton<'m> {
             }
             let force_ok = r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE);
             if force_ok && c.abs() <= settings.volume_tol * volume_scale {
+                if settles < MAX_SETTLES && iteration < settings.max_newton {
+                    if let Some(settled) = self.settle_patches(state) {
+                        settles += 1;
+                        current = settled;
+                        continue;
+                    }
+                }
                 return Ok(iteration);
             }
             if iteration == settings.max_newton {
@@ -622,6 +635,30 @@ impl Newton<'_> {
         self.install_assembler(widened, t);
         self.stats.pattern_widenings += 1;
         Some(self.assemble_from(state, patches))
+    }
+
+    /// At a converged `state`, re-assemble with no kept patches, so that each closed slave
+    /// takes the patch that holds its closest point rather than the one it kept past an
+    /// edge (`smooth::STICKY_OVERSHOOT`). Returns None when no slave changed patch (the
+    /// state and its assembly stand), else the re-assembly's [|r|, scale, V] for the Newton
+    /// loop to go on from. Why: a kept patch is a convergence aid, and the state it leaves
+    /// depends on the path (seen at ~1e-7 mm, enough to move the differences of whole
+    /// solves that check the sensitivities; notes/benchmarks.md, "Session 26").
+    fn settle_patches(&mut self, state: &State) -> Option<[f64; 3]> {
+        // Where the patches meet with kinks (the smoothed lumen) a slave moved to the
+        // patch of its closest point can jump in force and the descent that follows
+        // cycles (seen: the cylinder in the tube on the smoothed lumen stalled); only a
+        // lumen of spline patches, C¹ across edges, is settled.
+        if !self.model.wall_contact.as_ref().is_some_and(|c| c.spline_everywhere()) {
+            return None;
+        }
+        let kept = self.contact_patches()?;
+        if kept.iter().all(Option::is_none) {
+            return None;
+        }
+        let open = vec![None; kept.len()];
+        let settled = self.assemble_from(state, &Some(open));
+        (self.contact_patches()? != kept).then_some(settled)
     }
 
     /// `assemble`, then widen the pattern if that dropped entries (`widen_pattern_if_missed`,

@@ -7,8 +7,8 @@
 //! λ̂ ← max(0, λ̂ − k g) around either route (`with_multiplier_updates`).
 
 use super::{
-    dot, within_stall_band, ImplicitSettings, IncrementError, Newton, State, MAX_SHIFT, NORMAL_TOL, REUSE_TOL_MAX,
-    REUSE_TOL_MIN,
+    dot, within_stall_band, ImplicitSettings, IncrementError, Newton, State, MAX_SETTLES, MAX_SHIFT, NORMAL_TOL,
+    REUSE_TOL_MAX, REUSE_TOL_MIN,
 };
 use crate::assembly::{describe_contact_change, SlaveContact};
 
@@ -94,6 +94,7 @@ impl Newton<'_> {
     ) -> Result<usize, IncrementError> {
         let p = state.pressure;
         let mut came_near = false;
+        let mut settles = 0;
         let mut shift = self.shift_floor.max(1e-4);
         let mut current = self.assemble_whole(state);
         let mut energy = self.assembled.energy - p * self.assembled.volume;
@@ -112,6 +113,14 @@ impl Newton<'_> {
                 return Err(IncrementError::TimeLimit);
             }
             if r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
+                if settles < MAX_SETTLES {
+                    if let Some(settled) = self.settle_patches(state) {
+                        settles += 1;
+                        current = settled;
+                        energy = self.assembled.energy - p * self.assembled.volume;
+                        continue;
+                    }
+                }
                 return Ok(iteration);
             }
             let minus_residual = self.negative_force_residual(p);
