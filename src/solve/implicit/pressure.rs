@@ -113,7 +113,8 @@ impl Newton<'_> {
                 return Err(IncrementError::TimeLimit);
             }
             if r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
-                if settles < MAX_SETTLES {
+                // A settle at the last trial would leave no trial to re-converge in.
+                if settles < MAX_SETTLES && iteration + 1 < FULL_DESCENT * settings.max_newton {
                     if let Some(settled) = self.settle_patches(state) {
                         settles += 1;
                         current = settled;
