@@ -73,6 +73,9 @@ impl GapDerivatives {
 #[derive(Debug, Clone)]
 struct Closed {
     face: usize,
+    /// Whether the closest point lies past the edge of `face` (a patch kept near its edge,
+    /// `smooth::STICKY_OVERSHOOT`): only then can another patch hold the closest point.
+    past_edge: bool,
     /// How the gap and its derivatives were found (for the solver's trace).
     route: GapRoute,
     gap: f64,
@@ -295,6 +298,12 @@ impl ContactTerm {
         self.closed.iter().map(|c| c.as_ref().map(|c| c.face)).collect()
     }
 
+    /// Whether a closed slave at the last assembly sat on a patch past its edge, kept from
+    /// an earlier assembly (`Newton::settle_patches` has nothing to do otherwise).
+    pub fn kept_past_edge(&self) -> bool {
+        self.closed.iter().flatten().any(|c| c.past_edge)
+    }
+
     /// Freeze the closed slaves' patches (`on`) or release them. Where the lumen's patches
     /// meet with a kink, the contact force of a slave crossing the sticky margin jumps in
     /// direction; a descent whose minimum lies across that margin then steps back and
@@ -389,6 +398,7 @@ impl ContactTerm {
                         GapDerivatives::of_face(s, &contact.faces[near.face], g.grad, g.hess),
                     )
                 };
+                let past_edge = matches!(derivatives, Derivatives::Smooth(z) if z[0].abs().max(z[1].abs()) > 1.0);
                 let (face_index, route, derivatives) = match derivatives {
                     Derivatives::Faceted(g) => {
                         let d = GapDerivatives::of_face(s, &contact.faces[face_index], g.grad, g.hess);
@@ -406,6 +416,7 @@ impl ContactTerm {
                     gap,
                     Some(Closed {
                         face: face_index,
+                        past_edge,
                         route,
                         gap,
                         force,

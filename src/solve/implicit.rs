@@ -623,8 +623,8 @@ impl Newton<'_> {
     /// (a closed slave on a patch beyond its candidates), widen the pattern to the closed
     /// patches and re-assemble `state` on its `patches`: the next direction then comes
     /// from the whole tangent, not one with holes (which can make it indefinite).
-    /// Returns the re-assembly's [|r|, scale, V] (the same values as before: only the
-    /// matrix gains entries), None when nothing was dropped.
+    /// Returns the re-assembly's [|r|, scale, V] (the same state; the values move only by
+    /// the incompatible modes' update at each assembly), None when nothing was dropped.
     fn widen_pattern_if_missed(&mut self, state: &State, patches: &Option<Vec<Option<usize>>>) -> Option<[f64; 3]> {
         let misses = self.assembler.contact.as_ref().map_or(0, |c| c.pattern_misses);
         if misses == 0 {
@@ -652,10 +652,10 @@ impl Newton<'_> {
         if !self.model.wall_contact.as_ref().is_some_and(|c| c.spline_everywhere()) {
             return None;
         }
-        let kept = self.contact_patches()?;
-        if kept.iter().all(Option::is_none) {
+        if !self.assembler.contact.as_ref()?.kept_past_edge() {
             return None;
         }
+        let kept = self.contact_patches()?;
         let open = vec![None; kept.len()];
         let settled = self.assemble_from(state, &Some(open));
         (self.contact_patches()? != kept).then_some(settled)
