@@ -17,7 +17,12 @@
 //! writes (the same library call).
 //!
 //! `SIZING_BENCH_ONLY=balloon_thickness,none` runs only those rows, `SIZING_BENCH_FROM=k`
-//! only the recordings from rec_k on (the others keep their names and seeds).
+//! only the recordings from rec_k on and `SIZING_BENCH_TO=k` only those before rec_k (the
+//! others keep their names and seeds; so one recording can be made on another truth mesh).
+//!
+//! `SIZING_BENCH_SECTION=z` reads the diameter z mm off the default section in the
+//! recordings and in the diagnosis alike (`observation.section_offset_mm`; e.g. 29, half-way
+//! down the free balloon's cone).
 //!
 //! `SIZING_BENCH_SITE=1` benchmarks the site candidates instead, on the lumen-filled tube
 //! of study test 2 (problems/tube_compliance.toml, filled to 99.24 mmHg; the balloon in
@@ -265,6 +270,12 @@ fn main() {
     } else {
         (mesh("SIZING_BENCH_FIT", "24,4.0"), mesh("SIZING_BENCH_TRUTH", "32,3.0"))
     };
+    let (mut fit_mesh, mut truth_mesh) = (fit_mesh, truth_mesh);
+    if let Ok(offset) = std::env::var("SIZING_BENCH_SECTION") {
+        let set = format!("observation.section_offset_mm={offset}");
+        fit_mesh.push(set.clone());
+        truth_mesh.push(set);
+    }
     std::fs::create_dir_all(dir.join("recordings")).expect("bench dir");
     let cases = cases(reps, n_clean);
     // SIZING_BENCH_ONLY=effect,...: run only these rows (the others' seeds and names stay).
@@ -272,6 +283,7 @@ fn main() {
         .map(|v| v.split(',').map(|e| e.trim().to_string()).collect())
         .unwrap_or_default();
     let first: usize = env_or("SIZING_BENCH_FROM", 0);
+    let end: usize = env_or("SIZING_BENCH_TO", usize::MAX);
     let mut labels = String::from("recording,effect,sets,seed\n");
     let mut confusion: BTreeMap<(String, String), usize> = BTreeMap::new();
     let mut rows = Vec::new();
@@ -280,7 +292,7 @@ fn main() {
     let (text, file) = problem_text();
     let problem = Problem::from_toml(text, file, &fit_mesh).expect("fit problem");
     for (k, (effect, sets)) in cases.iter().enumerate() {
-        if (!only.is_empty() && !only.contains(effect)) || k < first {
+        if (!only.is_empty() && !only.contains(effect)) || k < first || k >= end {
             continue;
         }
         let name = format!("rec_{k:02}");

@@ -422,7 +422,29 @@ impl Model {
             let straight = site.mesh_file.is_empty() && site.surface_file.is_empty() && site.rvot.is_none();
             crate::site::apply(&mut model, site, straight)?;
         }
+        model.move_section(problem.observation.section_offset_mm)?;
         Ok(model)
+    }
+
+    /// Move the diameter section by `offset` mm along the axis; the plane must still cut
+    /// the cavity's surface in its reference state (else no diameter could be read).
+    fn move_section(&mut self, offset: f64) -> Result<(), ModelError> {
+        if offset == 0.0 {
+            return Ok(());
+        }
+        let z = self.section_z + offset;
+        let cavity = self.edges.iter().flatten().map(|&n| self.mesh.nodes[n][2]);
+        let (lo, hi) = cavity.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| (lo.min(z), hi.max(z)));
+        if !(z > lo && z < hi) {
+            return Err(ModelError::Unsupported(format!(
+                "observation.section_offset_mm = {offset}: the section z = {z:.3} mm misses the cavity's surface \
+                 (z from {lo:.3} to {hi:.3} mm); expected an offset between {:.3} and {:.3} mm",
+                lo - self.section_z,
+                hi - self.section_z
+            )));
+        }
+        self.section_z = z;
+        Ok(())
     }
 
     fn without_site_terms(problem: &Problem) -> Result<Model, ModelError> {

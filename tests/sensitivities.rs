@@ -97,6 +97,63 @@ fn thickness_and_modulus_sensitivities_match_finite_differences() {
     assert!(sens.params[0].diameter_mm[last].abs() < 1e-6 * curve.points[last].diameter_mm / problem.balloon.thickness);
 }
 
+/// The same check with the diameter read on a cone (`observation.section_offset_mm` =
+/// 29 mm: half-way down the 24.05 → 34.05 mm cone, r ≈ 11 mm), where the cones'
+/// thickening H (R/r)^a acts on the diameter at first order. Parameters: the exponent a
+/// at its null 0 (h = 1e-4 absolute, scales per unit a) and one Ogden modulus; the
+/// tolerance is `assert_close`'s.
+#[test]
+fn sensitivities_of_a_diameter_read_on_the_cone_match_finite_differences() {
+    let on_cone = |extra: &[String]| {
+        let mut sets = vec!["observation.section_offset_mm=29".to_string()];
+        sets.extend_from_slice(extra);
+        coarse(&sets)
+    };
+    let problem = on_cone(&[]);
+    let (model, curve) = solve(&problem);
+    let paths = vec!["balloon.cone_thickening".to_string(), "balloon.ogden.mu[1]".to_string()];
+    let sens = curve_sensitivities(&problem, &model, &curve, &paths).unwrap();
+    let mut checked = 0;
+    for (param, value, h) in [
+        (0, 0.0, 1e-4),
+        (1, problem.balloon.ogden.mu[1], 1e-4 * problem.balloon.ogden.mu[1].abs()),
+    ] {
+        let (_, plus) = solve(&on_cone(&[format!("{}={}", paths[param], value + h)]));
+        let (_, minus) = solve(&on_cone(&[format!("{}={}", paths[param], value - h)]));
+        let per = if value == 0.0 { 1.0 } else { value.abs() };
+        for k in 1..curve.points.len() {
+            if !all_taut(&model, &curve.states[k]) {
+                continue;
+            }
+            checked += 1;
+            let fd_p = (plus.points[k].pressure_mmhg - minus.points[k].pressure_mmhg) / (2.0 * h);
+            let fd_d = (plus.points[k].diameter_mm - minus.points[k].diameter_mm) / (2.0 * h);
+            let s = &sens.params[param];
+            let name = &paths[param];
+            assert_close(
+                &format!("dp/d{name} at point {k}"),
+                s.pressure_mmhg[k],
+                fd_p,
+                curve.points[k].pressure_mmhg / per,
+            );
+            assert_close(
+                &format!("dd/d{name} at point {k}"),
+                s.diameter_mm[k],
+                fd_d,
+                curve.points[k].diameter_mm / per,
+            );
+        }
+    }
+    assert!(checked >= 2, "too few taut points checked: {checked}");
+    // The section lies on the cone (its diameter well below the body's 40 mm), where a
+    // thicker cone stretches less: ∂d/∂a < 0 at first order, the body's is ~0 by symmetry.
+    let last = curve.points.len() - 1;
+    let end = curve.points[last].diameter_mm;
+    assert!(end > 10.0 && end < 35.0, "cone section diameter {end} mm");
+    let dd_da = sens.params[0].diameter_mm[last];
+    assert!(dd_da < -1e-2, "dd/da on the cone {dd_da:e} mm");
+}
+
 #[test]
 fn volume_slope_and_v0_sensitivity_match_finite_differences() {
     let problem = coarse(&[]);
@@ -125,4 +182,7 @@ fn unknown_and_mesh_changing_paths_are_errors() {
     assert!(err.to_string().contains("valid paths"), "{err}");
     let err = curve_sensitivities(&problem, &model, &curve, &["balloon.profile[1][1]".to_string()]).unwrap_err();
     assert!(err.to_string().contains("changes the mesh"), "{err}");
+    let section = ["observation.section_offset_mm".to_string()];
+    let err = curve_sensitivities(&problem, &model, &curve, &section).unwrap_err();
+    assert!(err.to_string().contains("moves the diameter section"), "{err}");
 }

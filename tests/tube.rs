@@ -211,3 +211,59 @@ fn factor_reuse_gives_the_same_curve() {
         );
     }
 }
+
+/// Source: the clamped edge of a long thin cylindrical shell under internal pressure
+/// (Timoshenko & Woinowsky-Krieger, *Theory of plates and shells*, §114): the radial
+/// displacement rises from the held end as
+///   w(x)/w∞ = 1 − e^(−βx) (cos βx + sin βx),   β⁴ = 3 (1 − ν²) / (R² t²),
+/// R the mid-surface radius. Goal: a diameter section moved along the axis
+/// (`observation.section_offset_mm`) reads the tube where it is, on both sides alike.
+/// Set-up: the Lamé tube at 0.1 % more volume, 40 elements along (1.5 mm), sections at
+/// the centre and 4.5 mm from either held end (offsets ±25.5 mm).
+/// Expected: the two off-centre sections equal (the mesh is mirror-symmetric: only the
+/// solver's rounding, ≪ 1e-6 of the change), and their change over the centre's the
+/// closed form's 0.791 within 5 %: which radius the thin-shell β takes is open by
+/// t/R = 0.11 (inner 10 to outer 11.2 mm, β ∝ R^(−1/2): ±6 %), and at βx = 1.57 the
+/// ratio moves by 2 e^(−βx) sin(βx) · βx δβ/β ≈ 0.04 for that, 5 % of 0.79; 1.5 mm
+/// elements resolve the decay length 1/β ≈ 2.9 mm well within it (measured: 0.800).
+#[test]
+fn a_section_near_a_held_end_reads_the_clamped_shell_edge() {
+    let base = tube(&[]);
+    let v0 = Model::from_problem(&base).unwrap().v_ref / 1000.0;
+    let change_at = |offset: f64| {
+        let problem = tube(&[
+            "site.tube.n_along=40",
+            &format!("inflation.v0_ml={v0}"),
+            &format!("inflation.v_end_ml={}", v0 * 1.001),
+            "inflation.increments=1",
+            "inflation.p_stop_mmhg=0",
+            &format!("observation.section_offset_mm={offset}"),
+        ]);
+        let (_, curve) = run(&problem);
+        curve.points.last().unwrap().diameter_mm - curve.points[0].diameter_mm
+    };
+    let (centre, left, right) = (change_at(0.0), change_at(-25.5), change_at(25.5));
+    assert!(
+        (left - right).abs() < 1e-6 * centre.abs(),
+        "mirror sections differ: {left:e} against {right:e} mm (centre {centre:e} mm)"
+    );
+    let (nu, r, t, x) = (0.45f64, 10.6f64, 1.2f64, 4.5f64);
+    let beta = (3.0 * (1.0 - nu * nu) / (r * r * t * t)).powf(0.25);
+    let shell = 1.0 - (-beta * x).exp() * ((beta * x).cos() + (beta * x).sin());
+    let ratio = right / centre;
+    assert!(
+        (ratio / shell - 1.0).abs() < 0.05,
+        "w(4.5 mm)/w∞ = {ratio:.4}, clamped shell {shell:.4}"
+    );
+}
+
+#[test]
+fn a_section_outside_the_cavity_is_refused_with_its_path() {
+    let problem = tube(&["observation.section_offset_mm=40"]);
+    let err = Model::from_problem(&problem).expect_err("a section 40 mm off a 60 mm tube's centre");
+    let text = err.to_string();
+    assert!(
+        text.contains("observation.section_offset_mm") && text.contains("misses"),
+        "{text}"
+    );
+}

@@ -274,6 +274,7 @@ mod tests {
             line_compliance_ml_per_mmhg: c,
             ap_scale_error: ap,
             lat_scale_error: lat,
+            ..ObservationSpec::default()
         };
         let (theta, p0, c, ap, lat) = (1.7, 2.5, 0.0, 0.03, -0.02);
         let v = 80.0;

@@ -159,6 +159,12 @@ impl Problem {
             "a compliance >= 0 in ml/mmHg",
             o.line_compliance_ml_per_mmhg.to_string(),
         )?;
+        check(
+            o.section_offset_mm.is_finite(),
+            "observation.section_offset_mm",
+            "a finite axial offset in mm",
+            o.section_offset_mm.to_string(),
+        )?;
         for (path, value) in [
             ("observation.ap_scale_error", o.ap_scale_error),
             ("observation.lat_scale_error", o.lat_scale_error),

@@ -38,6 +38,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "observation.pressure_offset_mmhg" => "mmHg",
         "observation.line_compliance_ml_per_mmhg" => "ml/mmHg",
         "observation.ap_scale_error" | "observation.lat_scale_error" => "1",
+        "observation.section_offset_mm" => "mm",
         "contact.rigid_cylinder_radius" => "mm",
         "contact.penalty" => "N/mm",
         "site.contact.penalty" => "N/mm",

@@ -48,6 +48,10 @@ pub struct ObservationSpec {
     pub ap_scale_error: f64,
     /// Relative scale error ε_LAT of the LAT view's calibration.
     pub lat_scale_error: f64,
+    /// Axial offset of the diameter section from its default plane (the balloon's
+    /// reference centre, or a phantom's valve ring), mm: where the fluoroscopic diameter
+    /// is read. A fixed choice of the set-up, not a fitted parameter.
+    pub section_offset_mm: f64,
 }
 
 /// How the end rings of the balloon are held.

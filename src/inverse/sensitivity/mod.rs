@@ -91,6 +91,8 @@ pub enum SensitivityError {
     Problem(#[from] ProblemError),
     #[error("parameter `{path}` changes the mesh; sensitivities need the same reference geometry")]
     ChangesMesh { path: String },
+    #[error("parameter `{path}` moves the diameter section; it is a choice of the measurement, not a parameter with a derivative")]
+    MovesSection { path: String },
     #[error("parameter `{path}` is not a number")]
     NotNumeric { path: String },
     #[error("the tangent is not positive definite at curve point {point}")]

@@ -56,6 +56,10 @@ pub(super) fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<P
     if plus.mesh.nodes != base.mesh.nodes || minus.mesh.nodes != base.mesh.nodes {
         return Err(SensitivityError::ChangesMesh { path: path.into() });
     }
+    // The residual does not see the plane, so its difference would report ∂d/∂θ = 0.
+    if plus.section_z != base.section_z || minus.section_z != base.section_z {
+        return Err(SensitivityError::MovesSection { path: path.into() });
+    }
     let (mut ap, mut am) = (Assembler::new(&plus), Assembler::new(&minus));
     // assembled at converged states of the curve, far apart: relaxed modes make each
     // residual the exact reduced gradient at that state
