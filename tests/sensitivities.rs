@@ -8,7 +8,7 @@
 //! d/dV0). Expected: relative agreement 1e-5 where every Gauss point keeps its regime
 //! between θ ± h (the taut part of the curve, above 74 ml).
 
-use sizing::inverse::curve_sensitivities;
+use sizing::inverse::{curve_sensitivities, CurveSensitivities};
 use sizing::material::{MembraneLaw, Regime};
 use sizing::problem::Problem;
 mod common;
@@ -54,6 +54,32 @@ fn assert_close(what: &str, analytic: f64, fd: f64, scale: f64) {
     );
 }
 
+/// Central differences of whole solves of `make(θ ± h)` against the analytic column
+/// `param` at every taut point of `curve`, scales p and d per `per` of θ; the points checked.
+fn check_taut_points(
+    make: &dyn Fn(&[String]) -> Problem,
+    (model, curve, sens): (&Model, &Curve, &CurveSensitivities),
+    (path, param): (&str, usize),
+    (value, h, per): (f64, f64, f64),
+) -> usize {
+    let (_, plus) = solve(&make(&[format!("{path}={}", value + h)]));
+    let (_, minus) = solve(&make(&[format!("{path}={}", value - h)]));
+    let mut checked = 0;
+    for k in 1..curve.points.len() {
+        if !all_taut(model, &curve.states[k]) {
+            continue;
+        }
+        checked += 1;
+        let fd_p = (plus.points[k].pressure_mmhg - minus.points[k].pressure_mmhg) / (2.0 * h);
+        let fd_d = (plus.points[k].diameter_mm - minus.points[k].diameter_mm) / (2.0 * h);
+        let s = &sens.params[param];
+        let (p_scale, d_scale) = (curve.points[k].pressure_mmhg / per, curve.points[k].diameter_mm / per);
+        assert_close(&format!("dp/d{path} at point {k}"), s.pressure_mmhg[k], fd_p, p_scale);
+        assert_close(&format!("dd/d{path} at point {k}"), s.diameter_mm[k], fd_d, d_scale);
+    }
+    checked
+}
+
 #[test]
 fn thickness_and_modulus_sensitivities_match_finite_differences() {
     let problem = coarse(&[]);
@@ -62,32 +88,13 @@ fn thickness_and_modulus_sensitivities_match_finite_differences() {
     let sens = curve_sensitivities(&problem, &model, &curve, &paths).unwrap();
     let mut checked = 0;
     for (param, value) in [(0, problem.balloon.thickness), (1, problem.balloon.ogden.mu[1])] {
-        let h = 1e-4 * value.abs();
-        let (_, plus) = solve(&coarse(&[format!("{}={}", paths[param], value + h)]));
-        let (_, minus) = solve(&coarse(&[format!("{}={}", paths[param], value - h)]));
-        for k in 1..curve.points.len() {
-            if !all_taut(&model, &curve.states[k]) {
-                continue;
-            }
-            checked += 1;
-            let fd_p = (plus.points[k].pressure_mmhg - minus.points[k].pressure_mmhg) / (2.0 * h);
-            let fd_d = (plus.points[k].diameter_mm - minus.points[k].diameter_mm) / (2.0 * h);
-            let s = &sens.params[param];
-            let p_scale = curve.points[k].pressure_mmhg / value.abs();
-            let d_scale = curve.points[k].diameter_mm / value.abs();
-            assert_close(
-                &format!("dp/d{} at point {k}", paths[param]),
-                s.pressure_mmhg[k],
-                fd_p,
-                p_scale,
-            );
-            assert_close(
-                &format!("dd/d{} at point {k}", paths[param]),
-                s.diameter_mm[k],
-                fd_d,
-                d_scale,
-            );
-        }
+        let (h, per) = (1e-4 * value.abs(), value.abs());
+        checked += check_taut_points(
+            &coarse,
+            (&model, &curve, &sens),
+            (&paths[param], param),
+            (value, h, per),
+        );
     }
     assert!(checked >= 2, "too few taut points checked: {checked}");
     // p ∝ H with the shape independent of H: dp/dH = p/H and dd/dH = 0 exactly.
@@ -113,36 +120,15 @@ fn sensitivities_of_a_diameter_read_on_the_cone_match_finite_differences() {
     let (model, curve) = solve(&problem);
     let paths = vec!["balloon.cone_thickening".to_string(), "balloon.ogden.mu[1]".to_string()];
     let sens = curve_sensitivities(&problem, &model, &curve, &paths).unwrap();
+    let mu = problem.balloon.ogden.mu[1];
     let mut checked = 0;
-    for (param, value, h) in [
-        (0, 0.0, 1e-4),
-        (1, problem.balloon.ogden.mu[1], 1e-4 * problem.balloon.ogden.mu[1].abs()),
-    ] {
-        let (_, plus) = solve(&on_cone(&[format!("{}={}", paths[param], value + h)]));
-        let (_, minus) = solve(&on_cone(&[format!("{}={}", paths[param], value - h)]));
-        let per = if value == 0.0 { 1.0 } else { value.abs() };
-        for k in 1..curve.points.len() {
-            if !all_taut(&model, &curve.states[k]) {
-                continue;
-            }
-            checked += 1;
-            let fd_p = (plus.points[k].pressure_mmhg - minus.points[k].pressure_mmhg) / (2.0 * h);
-            let fd_d = (plus.points[k].diameter_mm - minus.points[k].diameter_mm) / (2.0 * h);
-            let s = &sens.params[param];
-            let name = &paths[param];
-            assert_close(
-                &format!("dp/d{name} at point {k}"),
-                s.pressure_mmhg[k],
-                fd_p,
-                curve.points[k].pressure_mmhg / per,
-            );
-            assert_close(
-                &format!("dd/d{name} at point {k}"),
-                s.diameter_mm[k],
-                fd_d,
-                curve.points[k].diameter_mm / per,
-            );
-        }
+    for (param, value, h, per) in [(0, 0.0, 1e-4, 1.0), (1, mu, 1e-4 * mu.abs(), mu.abs())] {
+        checked += check_taut_points(
+            &on_cone,
+            (&model, &curve, &sens),
+            (&paths[param], param),
+            (value, h, per),
+        );
     }
     assert!(checked >= 2, "too few taut points checked: {checked}");
     // The section lies on the cone (its diameter well below the body's 40 mm), where a
