@@ -41,6 +41,8 @@ pub struct RunSummary {
     /// Contact pattern rebuilds, and of those the widenings inside an increment (`SolveStats`).
     pub pattern_rebuilds: usize,
     pub pattern_widenings: usize,
+    /// Converged states settled onto their slaves' closest patches (`SolveStats`).
+    pub patch_settles: usize,
     pub failure: Option<crate::solve::Failure>,
     pub title: String,
     pub elements: usize,
@@ -150,6 +152,7 @@ impl RunSummary {
             reuse_failures,
             pattern_rebuilds,
             pattern_widenings,
+            patch_settles,
             ..
         } = curve.stats;
         let end = curve.points.last().copied().expect("a curve has its start point");
@@ -172,6 +175,7 @@ impl RunSummary {
             reuse_failures,
             pattern_rebuilds,
             pattern_widenings,
+            patch_settles,
             failure: curve.failure.clone(),
             title: title.to_string(),
             elements: model.elements.len(),

@@ -658,7 +658,9 @@ impl Newton<'_> {
         let kept = self.contact_patches()?;
         let open = vec![None; kept.len()];
         let settled = self.assemble_from(state, &Some(open));
-        (self.contact_patches()? != kept).then_some(settled)
+        let moved = self.contact_patches()? != kept;
+        self.stats.patch_settles += usize::from(moved);
+        moved.then_some(settled)
     }
 
     /// `assemble`, then widen the pattern if that dropped entries (`widen_pattern_if_missed`,

@@ -103,6 +103,9 @@ pub struct SolveStats {
     /// Of those rebuilds, the ones inside an increment that widened the pattern to a
     /// closed slave's patch beyond its candidates (implicit).
     pub pattern_widenings: usize,
+    /// Converged states re-assembled on the patches of their slaves' closest points that
+    /// moved a slave to another patch (implicit, spline lumens; `Newton::settle_patches`).
+    pub patch_settles: usize,
     /// Largest number of entries in a Cholesky factor L over the run (implicit).
     pub factor_entries: usize,
     /// Newton directions solved by MINRES on an older factor (`solver.factor_reuse`), the
