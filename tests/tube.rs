@@ -213,7 +213,8 @@ fn factor_reuse_gives_the_same_curve() {
 }
 
 /// Source: the clamped edge of a long thin cylindrical shell under internal pressure
-/// (Timoshenko & Woinowsky-Krieger, *Theory of plates and shells*, §114): the radial
+/// (Timoshenko & Woinowsky-Krieger, *Theory of plates and shells*, the long cylindrical
+/// shell with a built-in edge): the radial
 /// displacement rises from the held end as
 ///   w(x)/w∞ = 1 − e^(−βx) (cos βx + sin βx),   β⁴ = 3 (1 − ν²) / (R² t²),
 /// R the mid-surface radius. Goal: a diameter section moved along the axis
