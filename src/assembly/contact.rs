@@ -35,7 +35,9 @@
 //! (`ContactTerm::widen_to_closed`) and rebuilds it from the current positions before the
 //! next increment.
 
-use crate::contact::smooth::{nodal_normals, smooth_gap_derivatives, Walk, FROZEN_OVERSHOOT, STICKY_OVERSHOOT};
+use crate::contact::smooth::{
+    lies_past_edge, nodal_normals, smooth_gap_derivatives, Walk, FROZEN_OVERSHOOT, STICKY_OVERSHOOT,
+};
 use crate::contact::spline::spline_gap_derivatives;
 use crate::contact::{gap_derivatives_at, ContactError, FaceGrid, Patch};
 use crate::model::{Model, WallContact};
@@ -398,7 +400,7 @@ impl ContactTerm {
                         GapDerivatives::of_face(s, &contact.faces[near.face], g.grad, g.hess),
                     )
                 };
-                let past_edge = matches!(derivatives, Derivatives::Smooth(z) if z[0].abs().max(z[1].abs()) > 1.0);
+                let past_edge = matches!(derivatives, Derivatives::Smooth(z) if lies_past_edge(z));
                 let (face_index, route, derivatives) = match derivatives {
                     Derivatives::Faceted(g) => {
                         let d = GapDerivatives::of_face(s, &contact.faces[face_index], g.grad, g.hess);

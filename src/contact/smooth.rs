@@ -401,6 +401,12 @@ fn overshoot(z: [f64; 2]) -> (f64, usize) {
 /// curve, so the gaps differ by O(overshoot × kink), at the rounding level here.
 const EDGE_OVERSHOOT: f64 = 1e-6;
 
+/// Whether ζ lies past its patch by more than `EDGE_OVERSHOOT`: a point the walk would
+/// carry to a neighbour, held on this patch only by a kept margin.
+pub fn lies_past_edge(z: [f64; 2]) -> bool {
+    overshoot(z).0 > EDGE_OVERSHOOT
+}
+
 /// Faces visited at most while walking to the patch that holds the closest point.
 const MAX_WALK: usize = 4;
 

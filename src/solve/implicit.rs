@@ -464,12 +464,9 @@ impl<'m> Newton<'m> {
             }
             let force_ok = r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE);
             if force_ok && c.abs() <= settings.volume_tol * volume_scale {
-                if settles < MAX_SETTLES && iteration < settings.max_newton {
-                    if let Some(settled) = self.settle_patches(state) {
-                        settles += 1;
-                        current = settled;
-                        continue;
-                    }
+                if let Some(settled) = self.settle_within(state, &mut settles, iteration < settings.max_newton) {
+                    current = settled;
+                    continue;
                 }
                 return Ok(iteration);
             }
@@ -661,6 +658,17 @@ impl Newton<'_> {
         let moved = self.contact_patches()? != kept;
         self.stats.patch_settles += usize::from(moved);
         moved.then_some(settled)
+    }
+
+    /// `settle_patches` while a Newton loop has settles left (`MAX_SETTLES`, counted in
+    /// `settles`) and an iteration to re-converge in (`room`).
+    fn settle_within(&mut self, state: &State, settles: &mut usize, room: bool) -> Option<[f64; 3]> {
+        if *settles >= MAX_SETTLES || !room {
+            return None;
+        }
+        let settled = self.settle_patches(state)?;
+        *settles += 1;
+        Some(settled)
     }
 
     /// `assemble`, then widen the pattern if that dropped entries (`widen_pattern_if_missed`,

@@ -7,8 +7,8 @@
 //! λ̂ ← max(0, λ̂ − k g) around either route (`with_multiplier_updates`).
 
 use super::{
-    dot, within_stall_band, ImplicitSettings, IncrementError, Newton, State, MAX_SETTLES, MAX_SHIFT, NORMAL_TOL,
-    REUSE_TOL_MAX, REUSE_TOL_MIN,
+    dot, within_stall_band, ImplicitSettings, IncrementError, Newton, State, MAX_SHIFT, NORMAL_TOL, REUSE_TOL_MAX,
+    REUSE_TOL_MIN,
 };
 use crate::assembly::{describe_contact_change, SlaveContact};
 
@@ -114,13 +114,11 @@ impl Newton<'_> {
             }
             if r <= settings.newton_tol * scale.max(f64::MIN_POSITIVE) {
                 // A settle at the last trial would leave no trial to re-converge in.
-                if settles < MAX_SETTLES && iteration + 1 < FULL_DESCENT * settings.max_newton {
-                    if let Some(settled) = self.settle_patches(state) {
-                        settles += 1;
-                        current = settled;
-                        energy = self.assembled.energy - p * self.assembled.volume;
-                        continue;
-                    }
+                let room = iteration + 1 < FULL_DESCENT * settings.max_newton;
+                if let Some(settled) = self.settle_within(state, &mut settles, room) {
+                    current = settled;
+                    energy = self.assembled.energy - p * self.assembled.volume;
+                    continue;
                 }
                 return Ok(iteration);
             }
