@@ -22,7 +22,9 @@
 //!
 //! `SIZING_BENCH_SECTION=z` reads the diameter z mm off the default section in the
 //! recordings and in the diagnosis alike (`observation.section_offset_mm`; e.g. 29, half-way
-//! down the free balloon's cone).
+//! down the free balloon's cone). `SIZING_BENCH_SECTIONS=z1,z2` records further sections
+//! z1, z2 mm off the default one as well (`observation.extra_sections_mm`, columns
+//! `diameter_2_mm`, …), in the recordings and in the diagnosis alike.
 //!
 //! `SIZING_BENCH_SITE=1` benchmarks the site candidates instead, on the lumen-filled tube
 //! of study test 2 (problems/tube_compliance.toml, filled to 99.24 mmHg; the balloon in
@@ -273,6 +275,11 @@ fn main() {
     let (mut fit_mesh, mut truth_mesh) = (fit_mesh, truth_mesh);
     if let Ok(offset) = std::env::var("SIZING_BENCH_SECTION") {
         let set = format!("observation.section_offset_mm={offset}");
+        fit_mesh.push(set.clone());
+        truth_mesh.push(set);
+    }
+    if let Ok(offsets) = std::env::var("SIZING_BENCH_SECTIONS") {
+        let set = format!("observation.extra_sections_mm=[{offsets}]");
         fit_mesh.push(set.clone());
         truth_mesh.push(set);
     }

@@ -102,7 +102,7 @@ fn truth_curve(e_true: f64) -> ModelCurve {
 /// The study's start: thin-cylinder Laplace law between the first (unloaded) and the last
 /// (loaded) sample.
 fn laplace_start(rec: &Recording) -> f64 {
-    let (first, last) = (rec.samples[0], *rec.samples.last().unwrap());
+    let (first, last) = (&rec.samples[0], rec.samples.last().unwrap());
     laplace_e0(
         last.pressure_mmhg,
         first.diameter_mm.unwrap(),

@@ -110,6 +110,8 @@ pub struct Model {
     pub v_start: f64,
     /// The spatial plane z = section_z where diameters are measured.
     pub section_z: f64,
+    /// Further planes whose diameters are recorded too (`observation.extra_sections_mm`).
+    pub extra_section_z: Vec<f64>,
     pub edges: Vec<[usize; 2]>,
     /// The site's wall, if any.
     pub wall: Option<Wall>,
@@ -422,29 +424,33 @@ impl Model {
             let straight = site.mesh_file.is_empty() && site.surface_file.is_empty() && site.rvot.is_none();
             crate::site::apply(&mut model, site, straight)?;
         }
-        model.move_section(problem.observation.section_offset_mm)?;
+        let observation = &problem.observation;
+        model.extra_section_z = (observation.extra_sections_mm.iter().enumerate())
+            .map(|(k, &offset)| model.section_plane(offset, &format!("observation.extra_sections_mm[{k}]")))
+            .collect::<Result<_, _>>()?;
+        model.section_z = model.section_plane(observation.section_offset_mm, "observation.section_offset_mm")?;
         Ok(model)
     }
 
-    /// Move the diameter section by `offset` mm along the axis; the plane must still cut
-    /// the cavity's surface in its reference state (else no diameter could be read).
-    fn move_section(&mut self, offset: f64) -> Result<(), ModelError> {
+    /// The plane `offset` mm along the axis from the default section (parameter `path`);
+    /// it must cut the cavity's surface in its reference state, else no diameter could
+    /// be read there.
+    fn section_plane(&self, offset: f64, path: &str) -> Result<f64, ModelError> {
         if offset == 0.0 {
-            return Ok(());
+            return Ok(self.section_z);
         }
         let z = self.section_z + offset;
         let cavity = self.edges.iter().flatten().map(|&n| self.mesh.nodes[n][2]);
         let (lo, hi) = cavity.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| (lo.min(z), hi.max(z)));
         if !(z > lo && z < hi) {
             return Err(ModelError::Unsupported(format!(
-                "observation.section_offset_mm = {offset}: the section z = {z:.3} mm misses the cavity's surface \
+                "{path} = {offset}: the section z = {z:.3} mm misses the cavity's surface \
                  (z from {lo:.3} to {hi:.3} mm); expected an offset between {:.3} and {:.3} mm",
                 lo - self.section_z,
                 hi - self.section_z
             )));
         }
-        self.section_z = z;
-        Ok(())
+        Ok(z)
     }
 
     fn without_site_terms(problem: &Problem) -> Result<Model, ModelError> {
@@ -760,6 +766,7 @@ impl Model {
             v_start: 0.0,
             v0_ml,
             section_z: 0.5 * (z_min + z_max),
+            extra_section_z: Vec::new(),
             edges,
             mesh,
             wall: None,

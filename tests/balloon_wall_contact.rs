@@ -365,7 +365,7 @@ fn sticking_path_sensitivities_match_whole_solves() {
     };
     let end = |problem: &Problem| {
         let (_, curve) = common::solve(problem);
-        let p = *curve.points.last().unwrap();
+        let p = curve.points.last().unwrap().clone();
         (p.pressure_mmhg, p.diameter_mm)
     };
     for (extra, paths) in [

@@ -121,6 +121,7 @@ fn recording_at_solved_volumes(problem: &Problem) -> Recording {
             diameter_mm: Some(mc.diameter_mm[i] - 0.1),
             diameter_ap_mm: None,
             diameter_lat_mm: None,
+            extra_diameters_mm: Vec::new(),
         })
         .collect();
     Recording {
@@ -261,7 +262,7 @@ fn the_pipeline_names_a_miscalibrated_view_and_nothing_on_clean_views() {
     };
     let d = diagnose(&problem, &rec, &options).unwrap();
     assert_eq!(d.verdict, "lat_calibration", "{:#?}", d.hypotheses);
-    let flagged: Vec<&str> = d
+    let flagged: Vec<String> = d
         .baseline
         .mismatch
         .signals
@@ -447,6 +448,56 @@ fn the_pipeline_names_planted_thick_cones() {
         "[{lo}, {hi}]: {:#?}",
         d.hypotheses[0]
     );
+}
+
+/// Source: decisions.md, "A recording with further sections". Goal: a second diameter
+/// read on the cone enters the fit as its own signal and sees the cones' thickening
+/// better than the centre alone. Set-up: the thick-cones recording of the test above
+/// (a = 0.5, seed 21, the fit mesh's own curve) made once with the centre only and once
+/// with a further section 29 mm off it, half-way down the cone; both diagnosed with the
+/// cones and the line compliance as candidates. Expected: both name the cones; the
+/// baseline's mismatch is significant on the cone's own signal (`diameter_2`); and the
+/// cones' 95 % interval is narrower with the cone read. How much narrower is the plan's
+/// ratio of detectable sizes (both are the parameter's standard error times one factor),
+/// 0.52 on the default mesh (notes/diagnosis.md); measured 0.53 here (0.118 against
+/// 0.223): the width goes as one over the root of the information on a, so the cone's
+/// rows carry 2.56 times the centre's. The bound, 0.75 (total information 1.78 times the
+/// centre's), leaves the seed's draw room and fails if the cone's rows carried less than
+/// a third of that.
+#[test]
+fn a_second_section_on_the_cone_is_its_own_signal_and_narrows_the_cones_interval() {
+    let options = DiagnoseOptions {
+        discretisation_control: false,
+        candidates: Some(vec!["balloon_thickness".into(), "line_compliance".into()]),
+        ..DiagnoseOptions::default()
+    };
+    let cones = ["balloon.cone_thickening=0.5".to_string()];
+    let cone_read = "observation.extra_sections_mm=[29]".to_string();
+    let centre = diagnose(&coarse(&[]), &planted(&cones, ObservationSpec::default(), 21), &options).unwrap();
+    let both_sets = [cones[0].clone(), cone_read.clone()];
+    let both_rec = planted(&both_sets, ObservationSpec::default(), 21);
+    assert_eq!(both_rec.extra_sections(), 1);
+    let both = diagnose(&coarse(&[cone_read]), &both_rec, &options).unwrap();
+    for d in [&centre, &both] {
+        assert_eq!(d.verdict, "balloon_thickness", "{:#?}", d.hypotheses);
+    }
+    let flagged: Vec<String> = (both.baseline.mismatch.signals.iter())
+        .filter(|s| s.significant)
+        .map(|s| serde_json::to_value(s.signal).unwrap().as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        flagged.contains(&"diameter_2".to_string()),
+        "{:?}",
+        both.baseline.mismatch
+    );
+    let width = |d: &sizing::diagnose::Diagnosis| {
+        let [lo, hi] = d.hypotheses[0].intervals95["balloon.cone_thickening"];
+        assert!(lo < 0.5 && 0.5 < hi, "[{lo}, {hi}]");
+        hi - lo
+    };
+    let (w_centre, w_both) = (width(&centre), width(&both));
+    eprintln!("cones' 95 % width: centre {w_centre:.4}, centre and cone {w_both:.4}");
+    assert!(w_both < 0.75 * w_centre, "centre {w_centre}, both {w_both}");
 }
 
 #[test]

@@ -46,7 +46,7 @@ fn pressure_scales_linearly_with_thickness() {
 fn curve_observables_follow_the_contract() {
     let problem = coarse(&[]);
     let (_, curve) = run(&problem);
-    let first = curve.points[0];
+    let first = &curve.points[0];
     assert_eq!(first.pressure_mmhg, 0.0);
     assert!((first.volume_ml - problem.inflation.v0_ml).abs() < 1e-12);
     let last = curve.points.last().unwrap();

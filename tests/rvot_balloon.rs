@@ -199,7 +199,7 @@ fn per_view_diameter_sensitivities_in_the_phantom_match_finite_differences() {
     let end = |value: f64| {
         let set = format!("site.wall.E={value}");
         let (_, c) = common::solve(&cylinder_problem(surface, &[tight, &set]));
-        let p = *c.points.last().unwrap();
+        let p = c.points.last().unwrap().clone();
         (p.diameter_ap_mm, p.diameter_lat_mm)
     };
     let s = sizing::inverse::curve_sensitivities(&problem, &model, &curve, &["site.wall.E".to_string()]).unwrap();
@@ -249,7 +249,7 @@ fn cylinder_in_phantom(surface: &str) {
         "{} Newton iterations",
         curve.stats.newton_iterations
     );
-    let (first, last) = (curve.points[0], *curve.points.last().unwrap());
+    let (first, last) = (&curve.points[0], curve.points.last().unwrap());
     assert!(last.contact.force_n > 0.0, "no contact at the end: {last:?}");
     for w in curve.points.windows(2) {
         assert!(w[1].pressure_mmhg > w[0].pressure_mmhg, "{:?}", w);

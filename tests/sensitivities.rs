@@ -140,6 +140,102 @@ fn sensitivities_of_a_diameter_read_on_the_cone_match_finite_differences() {
     assert!(dd_da < -1e-2, "dd/da on the cone {dd_da:e} mm");
 }
 
+/// Source: decisions.md, "A recording with further sections". Goal: a further section
+/// (`observation.extra_sections_mm`) is the main section's reading moved there, with the
+/// same derivatives, and the main section is left alone. Set-up: the coarse free
+/// balloon with a further section on the cone (29 mm) against the same balloon with its
+/// main section moved there, sensitivities to the cones' exponent a and an Ogden
+/// modulus; then both read through a measurement chain with view scale errors.
+/// Expected: equal values, volume slopes and parameter columns up to run-to-run
+/// rounding (the two solves are one problem: a section does not enter the residual),
+/// held to 1e-12 of each quantity's scale; the cone column itself is checked against
+/// whole solves in `sensitivities_of_a_diameter_read_on_the_cone_match_finite_differences`.
+#[test]
+fn a_further_section_reads_what_the_section_moved_there_reads() {
+    use sizing::inverse::compare::ModelCurve;
+    use sizing::inverse::observation::observe;
+    let paths = vec!["balloon.cone_thickening".to_string(), "balloon.ogden.mu[1]".to_string()];
+    let run = |sets: &[&str]| {
+        let problem = coarse(&sets.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+        let (model, curve) = solve(&problem);
+        let sens = curve_sensitivities(&problem, &model, &curve, &paths).unwrap();
+        (problem, curve, sens)
+    };
+    let (_, moved_curve, moved) = run(&["observation.section_offset_mm=29"]);
+    let (both_problem, both_curve, both) = run(&["observation.extra_sections_mm=[29]"]);
+    let (_, main_curve, main) = run(&[]);
+    assert_eq!(both_curve.points.len(), moved_curve.points.len());
+    let close = |what: &str, a: f64, b: f64, scale: f64| {
+        assert!((a - b).abs() <= 1e-12 * scale, "{what}: {a:e} vs {b:e}");
+    };
+    for (k, (b, m)) in both_curve.points.iter().zip(&moved_curve.points).enumerate() {
+        let extra = b.extra_sections[0];
+        close(&format!("AP at point {k}"), extra.ap_mm, m.diameter_ap_mm, 40.0);
+        close(&format!("LAT at point {k}"), extra.lat_mm, m.diameter_lat_mm, 40.0);
+        close(
+            &format!("main at point {k}"),
+            b.diameter_mm,
+            main_curve.points[k].diameter_mm,
+            40.0,
+        );
+        close(
+            &format!("dd/dV at point {k}"),
+            both.dd_extra_dv[0][0][k],
+            moved.dd_ap_dv[k],
+            1.0,
+        );
+        for (j, (bp, mp)) in both.params.iter().zip(&moved.params).enumerate() {
+            let scale = 40.0 * (1.0 + mp.diameter_ap_mm[k].abs());
+            close(
+                &format!("dd_AP/dθ{j} at point {k}"),
+                bp.extra_sections[0][0][k],
+                mp.diameter_ap_mm[k],
+                scale,
+            );
+            close(
+                &format!("dd_LAT/dθ{j} at point {k}"),
+                bp.extra_sections[0][1][k],
+                mp.diameter_lat_mm[k],
+                scale,
+            );
+            close(
+                &format!("main dd/dθ{j} at point {k}"),
+                bp.diameter_mm[k],
+                main.params[j].diameter_mm[k],
+                scale,
+            );
+        }
+    }
+    // Through the chain: the further section's recorded mean is the moved section's.
+    let obs = sizing::problem::ObservationSpec {
+        line_compliance_ml_per_mmhg: 0.004,
+        ap_scale_error: 0.02,
+        lat_scale_error: -0.01,
+        ..both_problem.observation.clone()
+    };
+    let (mc_both, mc_moved) = (
+        ModelCurve::new(&both_curve, &both),
+        ModelCurve::new(&moved_curve, &moved),
+    );
+    for v in [74.3, 79.9, 82.1] {
+        let (b, m) = (observe(&mc_both, v, &obs), observe(&mc_moved, v, &obs));
+        close(
+            &format!("observed at {v} ml"),
+            b.extra_sections[0].diameter_mm,
+            m.diameter_mm,
+            40.0,
+        );
+        for (c, (x, y)) in b.extra_sections[0].dd.iter().zip(&m.dd).enumerate() {
+            close(
+                &format!("observed column {c} at {v} ml"),
+                *x,
+                *y,
+                40.0 * (1.0 + y.abs()),
+            );
+        }
+    }
+}
+
 #[test]
 fn volume_slope_and_v0_sensitivity_match_finite_differences() {
     let problem = coarse(&[]);
@@ -150,7 +246,7 @@ fn volume_slope_and_v0_sensitivity_match_finite_differences() {
     let dv = 1e-3;
     let (_, plus) = solve(&coarse(&[format!("inflation.v_end_ml={}", v_end + dv)]));
     let (_, minus) = solve(&coarse(&[format!("inflation.v_end_ml={}", v_end - dv)]));
-    let end = |c: &Curve| *c.points.last().unwrap();
+    let end = |c: &Curve| c.points.last().unwrap().clone();
     let fd_p = (end(&plus).pressure_mmhg - end(&minus).pressure_mmhg) / (2.0 * dv);
     let fd_d = (end(&plus).diameter_mm - end(&minus).diameter_mm) / (2.0 * dv);
     assert_close("dp/dV", sens.dp_dv[last], fd_p, sens.dp_dv[last].abs());

@@ -15,7 +15,7 @@ pub fn at_volume(curve: &[CurvePoint], volume_ml: f64) -> (f64, f64) {
         .windows(2)
         .position(|w| w[1].volume_ml >= volume_ml)
         .unwrap_or(curve.len() - 2);
-    let (a, b) = (curve[k], curve[k + 1]);
+    let (a, b) = (&curve[k], &curve[k + 1]);
     let t = (volume_ml - a.volume_ml) / (b.volume_ml - a.volume_ml);
     (
         a.pressure_mmhg + t * (b.pressure_mmhg - a.pressure_mmhg),

@@ -846,7 +846,7 @@ fn sweep_point(problem: &Problem, rec: Option<&Recording>) -> String {
         Err(e) => return format!(",,,model_error: {},,", e.to_string().replace(',', ";")),
     };
     let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    let end = *curve.points.last().expect("start point");
+    let end = curve.points.last().expect("start point");
     let (err_p, err_d) = match rec {
         Some(r) => match curve_sensitivities(problem, &model, &curve, &[]) {
             Ok(sens) => {

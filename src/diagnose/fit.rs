@@ -93,13 +93,15 @@ pub struct FittedValue {
 }
 
 /// Model and recording at one sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Prediction {
     pub volume_ml: f64,
     pub pressure_mmhg: f64,
     pub diameter_mm: f64,
     pub diameter_ap_mm: f64,
     pub diameter_lat_mm: f64,
+    /// The further sections' mean diameters.
+    pub extra_sections_mm: Vec<f64>,
 }
 
 impl Prediction {
@@ -110,6 +112,7 @@ impl Prediction {
             Signal::Diameter => self.diameter_mm,
             Signal::DiameterAp => self.diameter_ap_mm,
             Signal::DiameterLat => self.diameter_lat_mm,
+            Signal::Section(k) => self.extra_sections_mm.get(k).copied().unwrap_or(f64::NAN),
         }
     }
 }
@@ -122,6 +125,7 @@ fn observed_signal(o: &Observed, signal: Signal) -> (f64, &[f64]) {
         Signal::Diameter => (o.diameter_mm, &o.dd),
         Signal::DiameterAp => (o.views[0].diameter_mm, &o.views[0].dd),
         Signal::DiameterLat => (o.views[1].diameter_mm, &o.views[1].dd),
+        Signal::Section(k) => (o.extra_sections[k].diameter_mm, &o.extra_sections[k].dd),
     }
 }
 
@@ -132,18 +136,21 @@ pub fn recorded(s: &Sample, signal: Signal) -> Option<f64> {
         Signal::Diameter => s.diameter_mm,
         Signal::DiameterAp => s.diameter_ap_mm,
         Signal::DiameterLat => s.diameter_lat_mm,
+        Signal::Section(k) => s.extra_diameters_mm.get(k).copied().flatten(),
     }
 }
 
 /// The signals a recording is fitted on, in the order of the residual vector: pressure,
 /// then both views when the recording has them (their mean would add nothing), else the
-/// mean diameter.
+/// mean diameter; then each further section it records.
 pub fn signals_of(rec: &Recording) -> Vec<Signal> {
-    if rec.has_views() {
+    let mut signals = if rec.has_views() {
         vec![Signal::Pressure, Signal::DiameterAp, Signal::DiameterLat]
     } else {
         vec![Signal::Pressure, Signal::Diameter]
-    }
+    };
+    signals.extend((0..rec.extra_sections()).map(Signal::Section));
+    signals
 }
 
 /// The result of a fit.
@@ -315,6 +322,7 @@ impl FitProblem<'_> {
                 diameter_mm: o.diameter_mm,
                 diameter_ap_mm: o.views[0].diameter_mm,
                 diameter_lat_mm: o.views[1].diameter_mm,
+                extra_sections_mm: o.extra_sections.iter().map(|v| v.diameter_mm).collect(),
             })
             .collect();
         let mut rows: Vec<(f64, Vec<f64>, Residual)> = Vec::new();

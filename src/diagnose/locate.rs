@@ -36,8 +36,10 @@ pub struct Residual {
     pub sigma: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
+/// A fitted signal; serialised as `pressure`, `diameter`, `diameter_ap`, `diameter_lat`,
+/// and `diameter_2`, `diameter_3`, … for the further sections (the recording's columns
+/// without their unit).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Signal {
     Pressure,
     /// The mean of the two views (a recording without them).
@@ -46,22 +48,53 @@ pub enum Signal {
     DiameterAp,
     /// The LAT view's diameter (extent along y).
     DiameterLat,
+    /// The mean diameter of further section k (0-based; `observation.extra_sections_mm[k]`).
+    Section(usize),
+}
+
+impl Serialize for Signal {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(&self.key())
+    }
 }
 
 impl Signal {
-    pub const ALL: [Signal; 4] = [
+    /// The signals of the main section, in the residual vector's order.
+    pub const MAIN: [Signal; 4] = [
         Signal::Pressure,
         Signal::Diameter,
         Signal::DiameterAp,
         Signal::DiameterLat,
     ];
 
-    pub fn name(self) -> &'static str {
+    /// The distinct signals among `signals`, in the residual vector's order (the main
+    /// section's, then the further sections').
+    pub fn distinct(signals: impl IntoIterator<Item = Signal>) -> Vec<Signal> {
+        let mut out: Vec<Signal> = signals.into_iter().collect();
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// The machine name (`diagnosis.json`).
+    pub fn key(self) -> String {
         match self {
-            Signal::Pressure => "pressure",
-            Signal::Diameter => "diameter",
-            Signal::DiameterAp => "AP diameter",
-            Signal::DiameterLat => "LAT diameter",
+            Signal::Pressure => "pressure".into(),
+            Signal::Diameter => "diameter".into(),
+            Signal::DiameterAp => "diameter_ap".into(),
+            Signal::DiameterLat => "diameter_lat".into(),
+            Signal::Section(k) => crate::inverse::recording::extra_section_column(k),
+        }
+    }
+
+    /// The name a reader sees.
+    pub fn name(self) -> String {
+        match self {
+            Signal::Pressure => "pressure".into(),
+            Signal::Diameter => "diameter".into(),
+            Signal::DiameterAp => "AP diameter".into(),
+            Signal::DiameterLat => "LAT diameter".into(),
+            Signal::Section(k) => format!("diameter at section {}", k + 2),
         }
     }
     pub fn unit(self) -> &'static str {
@@ -70,7 +103,8 @@ impl Signal {
             _ => "mm",
         }
     }
-    /// The noise σ that weights this signal (each view has the diameter's σ).
+    /// The noise σ that weights this signal (each view, and each further section's one
+    /// reading, has the diameter's σ).
     pub fn sigma(self, noise: Noise) -> f64 {
         match self {
             Signal::Pressure => noise.pressure_mmhg,
@@ -231,7 +265,7 @@ fn signal_mismatch(signal: Signal, res: &[&Residual], alpha_each: f64) -> Option
 /// Locate the mismatch of residuals (any order; sorted by volume per signal here).
 pub fn locate(residuals: &[Residual]) -> Mismatch {
     let mut per_signal = Vec::new();
-    for signal in Signal::ALL {
+    for signal in Signal::distinct(residuals.iter().map(|r| r.signal)) {
         let mut res: Vec<&Residual> = residuals.iter().filter(|r| r.signal == signal).collect();
         res.sort_by(|a, b| a.volume_ml.total_cmp(&b.volume_ml));
         per_signal.push((signal, res));

@@ -66,6 +66,8 @@ pub enum DiagnoseError {
     BaselineParam { path: String, message: String },
     #[error("--candidate {0}: unknown effect; known: {1}")]
     UnknownCandidate(String, String),
+    #[error(transparent)]
+    Recording(#[from] crate::inverse::recording::RecordingError),
 }
 
 /// How to run a diagnosis.
@@ -264,6 +266,7 @@ pub fn diagnose(
     recording: &Recording,
     options: &DiagnoseOptions,
 ) -> Result<Diagnosis, DiagnoseError> {
+    recording.check_sections(problem.observation.extra_sections_mm.len())?;
     let clock = Instant::now();
     let noise = options.noise.unwrap_or_else(|| {
         if recording.has_views() {
@@ -633,10 +636,14 @@ fn candidate_free(base_free: &[FreeParam], baseline: &Fit, cparams: &[candidates
 }
 
 /// Per signal, the recorded volume where two fits' predictions differ most, relative to
-/// the noise.
+/// the noise; also at the further sections the problem places and the recording lacks,
+/// whose reading the advice can then ask for.
 fn separate(effects: [&String; 2], a: &Fit, b: &Fit, noise: Noise, rec: &Recording) -> Vec<Separation> {
     let mut out = Vec::new();
-    for signal in signals_of(rec) {
+    let placed = a.predictions.first().map_or(0, |p| p.extra_sections_mm.len());
+    let mut signals = signals_of(rec);
+    signals.extend((rec.extra_sections()..placed).map(Signal::Section));
+    for signal in signals {
         let sigma = signal.sigma(noise);
         let recorded = rec.samples.iter().any(|s| recorded(s, signal).is_some());
         let best = a
@@ -648,8 +655,12 @@ fn separate(effects: [&String; 2], a: &Fit, b: &Fit, noise: Noise, rec: &Recordi
         if let Some((v, d)) = best {
             let z = d.abs() / sigma;
             let advice = if z >= 3.0 && !recorded {
+                let placed_at = match signal {
+                    Signal::Section(k) => format!(", observation.extra_sections_mm[{k}]"),
+                    _ => String::new(),
+                };
                 format!(
-                    "record the {} (they differ by {:.2} {} at {v:.2} ml)",
+                    "record the {}{placed_at} (they differ by {:.2} {} at {v:.2} ml, {z:.1} σ per sample)",
                     signal.name(),
                     d.abs(),
                     signal.unit()
@@ -746,5 +757,80 @@ mod tests {
         assert!(!away_from_null(&[(&wide, &c), (&centre, &location)], 3.80));
         let stuck = value(0.8988, 1.7933, true);
         assert!(!away_from_null(&[(&stuck, &c), (&centre, &location)], 30.2));
+    }
+
+    /// Source: the separation advice. Goal: a further section the problem places but the
+    /// recording lacks is where the advice asks for a reading, when the two fits differ
+    /// there beyond 3 σ per sample. Set-up: two fits with equal pressures and centre
+    /// diameters that differ by 1 mm at section 2 at one volume (σ_d 0.2 mm: 5 σ); a
+    /// recording of pressure and the centre only. Expected: pressure and diameter say they
+    /// cannot separate; section 2 is not recorded, at 5 σ, and its advice names its path.
+    #[test]
+    fn the_advice_asks_for_a_placed_section_the_recording_lacks() {
+        let prediction = |v: f64, d2: f64| fit::Prediction {
+            volume_ml: v,
+            pressure_mmhg: 10.0 * v,
+            diameter_mm: 40.0,
+            diameter_ap_mm: 40.0,
+            diameter_lat_mm: 40.0,
+            extra_sections_mm: vec![d2],
+        };
+        let fit_with = |d2_at_72: f64| Fit {
+            params: Vec::new(),
+            chi2: 0.0,
+            n: 3,
+            residuals: Vec::new(),
+            predictions: vec![
+                prediction(70.0, 25.0),
+                prediction(72.0, d2_at_72),
+                prediction(74.0, 27.0),
+            ],
+            err_p_mmhg: 0.0,
+            err_d_mm: 0.0,
+            forward_solves: 0,
+            iterations: 0,
+            jacobian: nalgebra::DMatrix::zeros(0, 0),
+        };
+        let (a, b) = (fit_with(26.0), fit_with(27.0));
+        let sample = |v: f64| crate::inverse::Sample {
+            time_s: v,
+            volume_ml: v,
+            pressure_mmhg: 10.0 * v,
+            diameter_mm: Some(40.0),
+            diameter_ap_mm: None,
+            diameter_lat_mm: None,
+            extra_diameters_mm: Vec::new(),
+        };
+        let rec = Recording {
+            source: "r.csv".into(),
+            samples: vec![sample(70.0), sample(72.0), sample(74.0)],
+        };
+        let noise = Noise {
+            pressure_mmhg: 1.0,
+            diameter_mm: 0.2,
+        };
+        let (x, y) = ("support".to_string(), "stiffening".to_string());
+        let found = separate([&x, &y], &a, &b, noise, &rec);
+        let signals: Vec<Signal> = found.iter().map(|s| s.signal).collect();
+        assert_eq!(signals, [Signal::Pressure, Signal::Diameter, Signal::Section(0)]);
+        assert!(
+            found[..2]
+                .iter()
+                .all(|s| s.recorded && s.advice.contains("cannot separate")),
+            "{found:#?}"
+        );
+        let section = &found[2];
+        assert!(
+            !section.recorded && (section.difference_sigma - 5.0).abs() < 1e-9,
+            "{section:#?}"
+        );
+        assert_eq!(section.volume_ml, 72.0);
+        assert!(
+            section
+                .advice
+                .contains("record the diameter at section 2, observation.extra_sections_mm[0]"),
+            "{}",
+            section.advice
+        );
     }
 }

@@ -61,6 +61,9 @@ pub struct Visibility {
 pub struct Plan {
     pub samples: usize,
     pub views: bool,
+    /// Where the diameter is read, mm from the default section: the main section's
+    /// offset, then the further sections' (`observation.extra_sections_mm`).
+    pub sections_mm: Vec<f64>,
     pub noise_pressure_mmHg: f64,
     pub noise_diameter_mm: f64,
     pub alpha_family: f64,
@@ -185,6 +188,9 @@ pub fn plan(problem: &Problem, options: &PlanOptions) -> Result<Plan, PlanError>
     Ok(Plan {
         samples: options.samples,
         views: options.views,
+        sections_mm: std::iter::once(problem.observation.section_offset_mm)
+            .chain(problem.observation.extra_sections_mm.iter().copied())
+            .collect(),
         noise_pressure_mmHg: sp,
         noise_diameter_mm: sd,
         alpha_family: options.alpha,

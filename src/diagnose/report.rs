@@ -167,10 +167,7 @@ pub fn residual_svg(d: &Diagnosis) -> String {
     let (w, h, margin) = (720.0, 260.0, 50.0);
     let verdict_fit = d.fits.iter().find(|(k, _)| *k == d.verdict).map(|(_, f)| f);
     let baseline = d.fits.iter().find(|(k, _)| k == "baseline").map(|(_, f)| f);
-    let signals: Vec<Signal> = Signal::ALL
-        .into_iter()
-        .filter(|sig| baseline.is_some_and(|f| f.residuals.iter().any(|r| r.signal == *sig)))
-        .collect();
+    let signals = Signal::distinct(baseline.iter().flat_map(|f| f.residuals.iter().map(|r| r.signal)));
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -268,15 +265,27 @@ pub fn write_plan(dir: &Path, plan: &Plan) -> Result<(), ReportError> {
     write(&dir.join("plan.md"), &plan_markdown(plan))
 }
 
+/// "at the section" or "at z = 0, 29 mm off the default section".
+fn sections_text(sections_mm: &[f64]) -> String {
+    match sections_mm {
+        [0.0] => "at the default section".into(),
+        _ => {
+            let list: Vec<String> = sections_mm.iter().map(|z| format!("{z}")).collect();
+            format!("at {} mm off the default section", list.join(", "))
+        }
+    }
+}
+
 /// The plan as a table a researcher reads before recording.
 pub fn plan_markdown(plan: &Plan) -> String {
     let mut s = String::new();
     let base: Vec<String> = plan.baseline.iter().map(|(k, v)| format!("{k} = {v:.6}")).collect();
     let _ = writeln!(
         s,
-        "# What a recording of this problem could reveal\n\n{} samples{}, noise σ_p {} mmHg, σ_d {} mm{}; baseline {}; a diagnosis at family-wise α = {} over {} candidates (α/m = {:.4}).\n",
+        "# What a recording of this problem could reveal\n\n{} samples{}, diameters read {}, noise σ_p {} mmHg, σ_d {} mm{}; baseline {}; a diagnosis at family-wise α = {} over {} candidates (α/m = {:.4}).\n",
         plan.samples,
         if plan.views { " of both views" } else { "" },
+        sections_text(&plan.sections_mm),
         plan.noise_pressure_mmHg,
         plan.noise_diameter_mm,
         if plan.views { " per view" } else { "" },

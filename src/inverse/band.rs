@@ -112,6 +112,7 @@ mod tests {
             ],
             volume_ml,
             views: None,
+            extra_sections: Vec::new(),
         }
     }
 

@@ -28,6 +28,8 @@ pub struct ModelCurve {
     /// The two fluoroscopic views (AP, LAT) whose mean `diameter_mm` is; None for a
     /// curve made without them (unit tests' closed forms).
     pub views: Option<[ViewCurve; 2]>,
+    /// The further sections' two views (`observation.extra_sections_mm`, in its order).
+    pub extra_sections: Vec<[ViewCurve; 2]>,
 }
 
 /// One view's diameter along the curve: values, slopes dd/dV, and dd/dθ per parameter
@@ -59,6 +61,8 @@ pub struct Interpolated {
     pub dd: Vec<f64>,
     /// (AP, LAT), when the curve has them.
     pub views: Option<[ViewValue; 2]>,
+    /// (AP, LAT) of each further section.
+    pub extra_sections: Vec<[ViewValue; 2]>,
 }
 
 fn hermite(v: f64, v0: f64, v1: f64, (f0, f1): (f64, f64), (s0, s1): (f64, f64)) -> (f64, f64) {
@@ -102,6 +106,17 @@ impl ModelCurve {
                     params: sens.params.iter().map(|s| s.diameter_lat_mm.clone()).collect(),
                 },
             ]),
+            extra_sections: (0..sens.dd_extra_dv.len())
+                .map(|k| {
+                    [0, 1].map(|v| ViewCurve {
+                        diameter_mm: (curve.points.iter())
+                            .map(|p| p.extra_sections.get(k).map_or(f64::NAN, |d| [d.ap_mm, d.lat_mm][v]))
+                            .collect(),
+                        dd_dv: sens.dd_extra_dv[k][v].clone(),
+                        params: sens.params.iter().map(|s| s.extra_sections[k][v].clone()).collect(),
+                    })
+                })
+                .collect(),
         }
     }
 
@@ -172,6 +187,11 @@ impl ModelCurve {
             dp,
             dd,
             views: self.views.as_ref().map(|[ap, lat]| [view(ap), view(lat)]),
+            extra_sections: self
+                .extra_sections
+                .iter()
+                .map(|[ap, lat]| [view(ap), view(lat)])
+                .collect(),
         })
     }
 }
@@ -232,6 +252,9 @@ impl Noise {
 }
 
 /// Compare at equal volumes. Samples outside the model's range are skipped and counted.
+/// A further section's reading is one more diameter residual (weighted by σ_d), after
+/// its sample's mean diameter; sections the model does not place are not compared
+/// (`Recording::check_sections` refuses them first).
 pub fn compare(model: &ModelCurve, rec: &Recording, noise: Noise) -> Comparison {
     let mut res_p = Vec::new();
     let mut res_d = Vec::new();
@@ -254,6 +277,22 @@ pub fn compare(model: &ModelCurve, rec: &Recording, noise: Noise) -> Comparison 
             res_d.push(e / noise.diameter_mm);
             jac_d.push(m.dd.iter().map(|v| v / noise.diameter_mm).collect::<Vec<_>>());
         }
+        for (recorded, section) in s.extra_diameters_mm.iter().zip(&m.extra_sections) {
+            if let Some(d) = recorded {
+                // The mean of the section's views, as `Interpolated::diameter_mm` is.
+                let [ap, lat] = section;
+                let e = 0.5 * (ap.diameter_mm + lat.diameter_mm) - d;
+                sd += e * e;
+                res_d.push(e / noise.diameter_mm);
+                jac_d.push(
+                    ap.dd
+                        .iter()
+                        .zip(&lat.dd)
+                        .map(|(a, b)| 0.5 * (a + b) / noise.diameter_mm)
+                        .collect(),
+                );
+            }
+        }
     }
     let (np, nd) = (res_p.len().max(1) as f64, res_d.len().max(1) as f64);
     res_p.extend(res_d.iter());
@@ -270,6 +309,7 @@ pub fn compare(model: &ModelCurve, rec: &Recording, noise: Noise) -> Comparison 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::inverse::recording::Sample;
 
     #[test]
     fn hermite_reproduces_cubics_exactly() {
@@ -281,6 +321,55 @@ mod tests {
             let (value, slope) = hermite(v, a, b, (f(a), f(b)), (df(a), df(b)));
             assert!((value - f(v)).abs() < 1e-13 && (slope - df(v)).abs() < 1e-12);
         }
+    }
+
+    /// Goal: a further section adds one diameter residual per sample that reads it, with
+    /// the mean of its views as value and Jacobian row. Set-up: a flat curve in one
+    /// parameter whose further section has views 25 ± 1 mm and derivatives 2 and 4 mm per
+    /// unit θ; a recording 0.1 mm above the section at the first sample and without it
+    /// at the second. Expected: residuals p, p, then d and the section's at the first
+    /// sample, (25 − 25.1)/σ_d = −0.5 with the row (2 + 4)/2/σ_d = 15, then d.
+    #[test]
+    fn a_further_section_adds_its_own_residual_rows() {
+        let flat = |v: f64| vec![v; 3];
+        let view = |d: f64, dtheta: f64| ViewCurve {
+            diameter_mm: flat(d),
+            dd_dv: flat(0.0),
+            params: vec![flat(dtheta)],
+        };
+        let model = ModelCurve {
+            volume_ml: vec![70.0, 71.0, 72.0],
+            pressure_mmhg: flat(10.0),
+            diameter_mm: flat(40.0),
+            dp_dv: flat(0.0),
+            dd_dv: flat(0.0),
+            params: vec![("theta".into(), flat(1.0), flat(0.5))],
+            views: None,
+            extra_sections: vec![[view(26.0, 2.0), view(24.0, 4.0)]],
+        };
+        let sample = |v: f64, d2: Option<f64>| Sample {
+            time_s: v,
+            volume_ml: v,
+            pressure_mmhg: 10.0,
+            diameter_mm: Some(40.0),
+            diameter_ap_mm: None,
+            diameter_lat_mm: None,
+            extra_diameters_mm: vec![d2],
+        };
+        let rec = Recording {
+            source: "r.csv".into(),
+            samples: vec![sample(70.5, Some(25.1)), sample(71.5, None)],
+        };
+        let noise = Noise {
+            pressure_mmhg: 1.0,
+            diameter_mm: 0.2,
+        };
+        let c = compare(&model, &rec, noise);
+        assert_eq!(c.residuals.len(), 5);
+        assert!((c.residuals[3] - (-0.1 / 0.2)).abs() < 1e-12, "{:?}", c.residuals);
+        assert!((c.jacobian[3][0] - 3.0 / 0.2).abs() < 1e-12, "{:?}", c.jacobian);
+        assert_eq!([c.residuals[2], c.residuals[4]], [0.0, 0.0]);
+        assert!((c.err_d_mm - (0.01f64 / 3.0).sqrt()).abs() < 1e-12, "{}", c.err_d_mm);
     }
 
     #[test]

@@ -59,6 +59,7 @@ pub fn identify_grid_search(
 ) -> Result<Identification, IdentifyError> {
     let clock = Instant::now();
     check_grid(paths, start, first_steps, precisions)?;
+    recording.check_sections(problem.observation.extra_sections_mm.len())?;
     let mut evaluator = Evaluator::new(problem, recording, paths.to_vec(), options.noise);
     evaluator.stage = "grid";
     let mut solved: Vec<(Vec<f64>, f64)> = Vec::new();

@@ -55,6 +55,8 @@ pub enum IdentifyError {
     NotPositive { path: String, value: f64 },
     #[error("no recorded sample lies within the simulated volume range")]
     NoOverlap,
+    #[error(transparent)]
+    Recording(#[from] super::recording::RecordingError),
     #[error("{0} parameter paths but {1} start values")]
     StartCount(usize, usize),
     #[error("no parameter to fit")]
@@ -414,6 +416,7 @@ pub fn identify_with(
 ) -> Result<Identification, IdentifyError> {
     check_start(paths, start)?;
     check_precision(paths, options.precision.as_deref())?;
+    recording.check_sections(problem.observation.extra_sections_mm.len())?;
     let clock = Instant::now();
     let mut evaluator = Evaluator::new(problem, recording, paths.to_vec(), options.noise);
     let phi = to_phi(paths, start)?;

@@ -15,6 +15,8 @@
 //!   ∂p_rec/∂C = p' ∂V_b/∂C,  ∂d_rec/∂C = d' ∂V_b/∂C,   ∂p_rec/∂p0 = 1, ∂d_rec/∂p0 = 0,
 //!   ∂d_v,rec/∂ε_v = d_v,   ∂d_rec/∂ε_v = d_v/2,   and each view's θ and C derivatives
 //!   are the mean's with d_v, d_v' in place of d, d', times (1 + ε_v).
+//! A further section s is read through the same views: d_s,rec = ((1 + ε_AP) d_s,AP +
+//! (1 + ε_LAT) d_s,LAT)/2, its derivatives the mean of its two views'.
 //! A model curve without views (closed-form test curves) reads d_v = d.
 //! Below the solved range (a recording that starts before the model's V0) the balloon is
 //! slack: the values of the first solved point with zero slopes and zero derivatives,
@@ -44,6 +46,8 @@ pub struct Observed {
     pub dd: Vec<f64>,
     /// The recorded views (AP, LAT), columns as `dd`.
     pub views: [ObservedView; 2],
+    /// Each further section's recorded mean diameter, columns as `dd`.
+    pub extra_sections: Vec<ObservedView>,
 }
 
 /// One view's recorded diameter and its derivatives (columns as `Observed::dd`).
@@ -64,6 +68,8 @@ struct Local {
     dd: Vec<f64>,
     /// (value, slope, derivatives) of each view.
     views: [(f64, f64, Vec<f64>); 2],
+    /// Those of each further section's views.
+    extra: Vec<[(f64, f64, Vec<f64>); 2]>,
 }
 
 fn local(curve: &ModelCurve, v: f64) -> Local {
@@ -86,6 +92,9 @@ fn local(curve: &ModelCurve, v: f64) -> Local {
             dp: vec![0.0; np],
             dd: vec![0.0; np],
             views: [view(0), view(1)],
+            extra: (curve.extra_sections.iter())
+                .map(|views| views.each_ref().map(|w| (w.diameter_mm[0], 0.0, vec![0.0; np])))
+                .collect(),
         };
     }
     let at = curve.at(v.min(last)).expect("inside the solved range");
@@ -96,6 +105,9 @@ fn local(curve: &ModelCurve, v: f64) -> Local {
         Some([ap, lat]) => [ap, lat].map(|w| (w.diameter_mm + w.dd_dv * beyond, w.dd_dv, w.dd)),
         None => [(d, dd_dv, at.dd.clone()), (d, dd_dv, at.dd.clone())],
     };
+    let extra = (at.extra_sections.into_iter())
+        .map(|views| views.map(|w| (w.diameter_mm + w.dd_dv * beyond, w.dd_dv, w.dd)))
+        .collect();
     Local {
         p: at.pressure_mmhg + dp_dv * beyond,
         d,
@@ -104,6 +116,7 @@ fn local(curve: &ModelCurve, v: f64) -> Local {
         dp: at.dp,
         dd: at.dd,
         views,
+        extra,
     }
 }
 
@@ -154,13 +167,20 @@ pub fn observe(curve: &ModelCurve, v_rec: f64, obs: &ObservationSpec) -> Observe
             .map(|(m, (a, b))| m + a + b)
             .collect()
     };
-    let view = |k: usize| {
-        let (d, slope, d_theta) = &l.views[k];
+    let view = |views: &[(f64, f64, Vec<f64>); 2], k: usize| {
+        let (d, slope, d_theta) = &views[k];
         let mut d_eps = [0.0; 2];
         d_eps[k] = *d;
         ObservedView {
             diameter_mm: (1.0 + eps[k]) * d,
             dd: chain(d_theta, *slope, 1.0 + eps[k], d_eps),
+        }
+    };
+    let extra_section = |views: &[(f64, f64, Vec<f64>); 2]| {
+        let (ap, lat) = (view(views, 0), view(views, 1));
+        ObservedView {
+            diameter_mm: 0.5 * (ap.diameter_mm + lat.diameter_mm),
+            dd: ap.dd.iter().zip(&lat.dd).map(|(a, b)| 0.5 * (a + b)).collect(),
         }
     };
     Observed {
@@ -169,7 +189,8 @@ pub fn observe(curve: &ModelCurve, v_rec: f64, obs: &ObservationSpec) -> Observe
         diameter_mm: l.d + 0.5 * (eps[0] * d_ap + eps[1] * d_lat),
         dp,
         dd,
-        views: [view(0), view(1)],
+        views: [view(&l.views, 0), view(&l.views, 1)],
+        extra_sections: l.extra.iter().map(extra_section).collect(),
     }
 }
 
@@ -200,6 +221,7 @@ mod tests {
         };
         ModelCurve {
             views: Some([view(1.0), view(-1.0)]),
+            extra_sections: Vec::new(),
             pressure_mmhg: vs.iter().map(|&v| p(v)).collect(),
             diameter_mm: vs.iter().map(|&v| d(v)).collect(),
             dp_dv: vs.iter().map(|&v| 2.0 * theta * (v - 70.0)).collect(),

@@ -8,6 +8,11 @@
 //! and the mean is empty, the mean is their average, d = (d_AP + d_LAT)/2, the model's
 //! own definition, so that a fit on the mean (identification) sees the sample too.
 //!
+//! Further sections (`observation.extra_sections_mm` of the problem) are the columns
+//! `diameter_2_mm`, `diameter_3_mm`, … in the problem's order, each a mean of the two
+//! views like `diameter_mm`, each empty where it was not read; they must be numbered
+//! without gaps.
+//!
 //! Validation names the file, the line and what was expected: missing columns, values
 //! that are not numbers, NaN, volumes that do not increase (the pump only pushes),
 //! pressures and diameters outside physical ranges. Inside, volumes are ml and
@@ -16,7 +21,7 @@
 use std::path::Path;
 
 /// One recorded sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     pub time_s: f64,
     pub volume_ml: f64,
@@ -24,6 +29,37 @@ pub struct Sample {
     pub diameter_mm: Option<f64>,
     pub diameter_ap_mm: Option<f64>,
     pub diameter_lat_mm: Option<f64>,
+    /// The further sections' mean diameters (`diameter_2_mm`, …), one entry per column.
+    pub extra_diameters_mm: Vec<Option<f64>>,
+}
+
+/// The recording's column stem of further section `k` (0-based): `diameter_{k + 2}`,
+/// the main section being the first.
+pub fn extra_section_column(k: usize) -> String {
+    format!("diameter_{}", k + 2)
+}
+
+/// Further-section columns of a header: how many, numbered from 2 without gaps.
+fn extra_section_columns(headers: &csv::StringRecord, file: &str) -> Result<Vec<usize>, RecordingError> {
+    let numbered = |h: &str| -> Option<usize> { h.strip_prefix("diameter_")?.strip_suffix("_mm")?.parse().ok() };
+    let mut found: Vec<(usize, usize)> = headers
+        .iter()
+        .enumerate()
+        .filter_map(|(col, h)| numbered(h).map(|k| (k, col)))
+        .collect();
+    found.sort();
+    for (i, &(k, _)) in found.iter().enumerate() {
+        if k != i + 2 {
+            return Err(RecordingError::MissingColumn {
+                file: file.into(),
+                column: format!(
+                    "{}_mm (further sections are numbered from 2 without gaps; found diameter_{k}_mm)",
+                    extra_section_column(i)
+                ),
+            });
+        }
+    }
+    Ok(found.into_iter().map(|(_, col)| col).collect())
 }
 
 /// A validated recording, samples in increasing volume.
@@ -55,6 +91,12 @@ pub enum RecordingError {
     },
     #[error("{file}: no samples")]
     Empty { file: String },
+    #[error("{file}: records {recorded} further section(s) (columns diameter_2_mm, …) but the problem places {placed} (observation.extra_sections_mm); expected one offset per column, in the columns' order")]
+    Sections {
+        file: String,
+        recorded: usize,
+        placed: usize,
+    },
 }
 
 /// Physical ranges: a sizing balloon holds 0–500 ml, bursts near 380 mmHg and
@@ -100,6 +142,7 @@ impl Recording {
             required("diameter_mm")?,
         );
         let (ap_col, lat_col) = (column("diameter_ap_mm"), column("diameter_lat_mm"));
+        let extra_cols = extra_section_columns(&headers, file)?;
         let mut samples: Vec<Sample> = Vec::new();
         for (k, record) in reader.records().enumerate() {
             let line = k + 2;
@@ -151,6 +194,9 @@ impl Recording {
                     .map(|c| value(c, "diameter_lat_mm", DIAMETER_RANGE_MM, true))
                     .transpose()?
                     .flatten(),
+                extra_diameters_mm: (extra_cols.iter().enumerate())
+                    .map(|(k, &c)| value(c, &format!("{}_mm", extra_section_column(k)), DIAMETER_RANGE_MM, true))
+                    .collect::<Result<_, _>>()?,
             };
             match (sample.diameter_ap_mm, sample.diameter_lat_mm) {
                 (Some(ap), Some(lat)) => {
@@ -204,19 +250,45 @@ impl Recording {
         with_d.peek().is_some() && with_d.all(|s| s.diameter_ap_mm.is_some() && s.diameter_lat_mm.is_some())
     }
 
+    /// How many further sections the samples carry (columns `diameter_2_mm`, …).
+    pub fn extra_sections(&self) -> usize {
+        self.samples
+            .iter()
+            .map(|s| s.extra_diameters_mm.len())
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Refuse a recording with more further sections than the problem `placed`, whose
+    /// columns could not be read off the model; fewer is fine (those are not fitted).
+    pub fn check_sections(&self, placed: usize) -> Result<(), RecordingError> {
+        let recorded = self.extra_sections();
+        if recorded > placed {
+            return Err(RecordingError::Sections {
+                file: self.source.clone(),
+                recorded,
+                placed,
+            });
+        }
+        Ok(())
+    }
+
     /// Write in the contract's format (used to make synthetic recordings), with the
-    /// views' columns when any sample has them.
+    /// views' columns when any sample has them, then the further sections'.
     pub fn to_csv(&self) -> String {
         let views = self
             .samples
             .iter()
             .any(|s| s.diameter_ap_mm.is_some() || s.diameter_lat_mm.is_some());
+        let extra = self.extra_sections();
         let mut out = String::from("time_s,volume_ml,pressure_mmHg,diameter_mm");
-        out.push_str(if views {
-            ",diameter_ap_mm,diameter_lat_mm\n"
-        } else {
-            "\n"
-        });
+        if views {
+            out.push_str(",diameter_ap_mm,diameter_lat_mm");
+        }
+        for k in 0..extra {
+            out.push_str(&format!(",{}_mm", extra_section_column(k)));
+        }
+        out.push('\n');
         let cell = |d: Option<f64>| d.map_or(String::new(), |d| format!("{d:.6}"));
         for s in &self.samples {
             out.push_str(&format!(
@@ -228,6 +300,9 @@ impl Recording {
             ));
             if views {
                 out.push_str(&format!(",{},{}", cell(s.diameter_ap_mm), cell(s.diameter_lat_mm)));
+            }
+            for k in 0..extra {
+                out.push_str(&format!(",{}", cell(s.extra_diameters_mm.get(k).copied().flatten())));
             }
             out.push('\n');
         }
@@ -278,6 +353,36 @@ mod tests {
         mixed.samples[0].diameter_ap_mm = None;
         mixed.samples[0].diameter_lat_mm = None;
         assert!(!mixed.has_views());
+    }
+
+    /// Further sections: read in their numbers' order whatever the columns' order, kept
+    /// empty where not read, written back the same; a gap in the numbering and more
+    /// sections than the problem places are refused with what was expected.
+    #[test]
+    fn further_sections_round_trip_and_are_checked_against_the_problem() {
+        let text = "time_s,volume_ml,pressure_mmHg,diameter_3_mm,diameter_mm,diameter_2_mm\n\
+                    0,69.75,0,25.0,40.0,22.0\n10,70.5,12.5,,40.2,27.1\n";
+        let rec = Recording::parse(text, "s.csv").unwrap();
+        assert_eq!(rec.extra_sections(), 2);
+        assert_eq!(rec.samples[0].extra_diameters_mm, [Some(22.0), Some(25.0)]);
+        assert_eq!(rec.samples[1].extra_diameters_mm, [Some(27.1), None]);
+        let again = Recording::parse(&rec.to_csv(), "again.csv").unwrap();
+        assert_eq!(again.samples, rec.samples);
+        assert!(rec.check_sections(2).is_ok() && rec.check_sections(3).is_ok());
+        let err = rec.check_sections(1).unwrap_err().to_string();
+        assert!(
+            err.contains("s.csv") && err.contains("records 2") && err.contains("extra_sections_mm"),
+            "{err}"
+        );
+        let gap = text.replace("diameter_2_mm", "diameter_4_mm");
+        let err = Recording::parse(&gap, "g.csv").unwrap_err().to_string();
+        assert!(
+            err.contains("diameter_2_mm") && err.contains("diameter_3_mm") && err.contains("without gaps"),
+            "{err}"
+        );
+        let bad = text.replace("27.1", "-3");
+        let err = Recording::parse(&bad, "b.csv").unwrap_err().to_string();
+        assert!(err.contains("line 3") && err.contains("diameter_2_mm"), "{err}");
     }
 
     #[test]

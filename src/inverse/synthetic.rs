@@ -12,7 +12,7 @@
 //! planner's noiseless recording, the diagnosis benchmark and the tests all start there.
 
 use super::compare::ModelCurve;
-use super::observation::observe;
+use super::observation::{observe, Observed};
 use super::recording::{Recording, Sample};
 use super::sensitivity::{curve_sensitivities, SensitivityError};
 use crate::model::{Model, ModelError};
@@ -86,6 +86,7 @@ pub fn synthetic_views(
                 diameter_mm: Some(0.5 * (ap + lat)),
                 diameter_ap_mm: Some(ap),
                 diameter_lat_mm: Some(lat),
+                extra_diameters_mm: extra_sections(&m, &noise_d, &mut rng),
             }
         })
         .collect();
@@ -112,10 +113,19 @@ pub fn synthetic_observed(
                 diameter_mm: Some(m.diameter_mm + noise_d.sample(&mut rng)),
                 diameter_ap_mm: None,
                 diameter_lat_mm: None,
+                extra_diameters_mm: extra_sections(&m, &noise_d, &mut rng),
             }
         })
         .collect();
     synthetic(samples, seed)
+}
+
+/// The further sections' readings, each with the diameter's noise, drawn after the main
+/// section's (so a recording without further sections keeps its seeded noise).
+fn extra_sections(m: &Observed, noise_d: &Normal<f64>, rng: &mut rand::rngs::StdRng) -> Vec<Option<f64>> {
+    (m.extra_sections.iter())
+        .map(|v| Some(v.diameter_mm + noise_d.sample(rng)))
+        .collect()
 }
 
 /// The recorded times and volumes of n samples, evenly spaced from the curve's first

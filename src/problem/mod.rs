@@ -165,6 +165,14 @@ impl Problem {
             "a finite axial offset in mm",
             o.section_offset_mm.to_string(),
         )?;
+        for (k, offset) in o.extra_sections_mm.iter().enumerate() {
+            check(
+                offset.is_finite(),
+                &format!("observation.extra_sections_mm[{k}]"),
+                "a finite axial offset in mm",
+                offset.to_string(),
+            )?;
+        }
         for (path, value) in [
             ("observation.ap_scale_error", o.ap_scale_error),
             ("observation.lat_scale_error", o.lat_scale_error),

@@ -38,7 +38,7 @@ pub fn unit_of(path: &str) -> &'static str {
         "observation.pressure_offset_mmhg" => "mmHg",
         "observation.line_compliance_ml_per_mmhg" => "ml/mmHg",
         "observation.ap_scale_error" | "observation.lat_scale_error" => "1",
-        "observation.section_offset_mm" => "mm",
+        "observation.section_offset_mm" | "observation.extra_sections_mm" => "mm",
         "contact.rigid_cylinder_radius" => "mm",
         "contact.penalty" => "N/mm",
         "site.contact.penalty" => "N/mm",
@@ -92,6 +92,8 @@ fn collect_leaves(value: &toml::Value, prefix: String, out: &mut Vec<(String, to
                 collect_leaves(child, path, out);
             }
         }
+        // An empty list is a leaf of its own, so that it is listed and can be set whole.
+        toml::Value::Array(items) if items.is_empty() => out.push((prefix, value.clone())),
         toml::Value::Array(items) => {
             for (i, child) in items.iter().enumerate() {
                 collect_leaves(child, format!("{prefix}[{i}]"), out);
@@ -149,7 +151,7 @@ fn parse_path(path: &str) -> Option<Vec<Step<'_>>> {
     Some(steps)
 }
 
-fn leaf_mut<'a>(tree: &'a mut toml::Value, path: &str) -> Option<&'a mut toml::Value> {
+fn node_mut<'a>(tree: &'a mut toml::Value, path: &str) -> Option<&'a mut toml::Value> {
     let mut node = tree;
     for step in parse_path(path)? {
         node = match step {
@@ -157,17 +159,49 @@ fn leaf_mut<'a>(tree: &'a mut toml::Value, path: &str) -> Option<&'a mut toml::V
             Step::Index(i) => node.as_array_mut()?.get_mut(i)?,
         };
     }
-    match node {
-        toml::Value::Table(_) | toml::Value::Array(_) => None,
-        leaf => Some(leaf),
-    }
+    Some(node)
+}
+
+/// A list of numbers written as `[a, b, …]` (TOML), each as a float.
+fn number_list(text: &str) -> Option<toml::Value> {
+    let parsed: toml::Table = format!("v = {text}").parse().ok()?;
+    let items = parsed.get("v")?.as_array()?;
+    let numbers = items.iter().map(|v| match v {
+        toml::Value::Float(x) if x.is_finite() => Some(toml::Value::Float(*x)),
+        toml::Value::Integer(i) => Some(toml::Value::Float(*i as f64)),
+        _ => None,
+    });
+    Some(toml::Value::Array(numbers.collect::<Option<_>>()?))
 }
 
 /// Set the leaf at `path` from text, keeping its type (a float leaf accepts integers).
+/// A path to a list of numbers (`observation.extra_sections_mm`) takes a whole list,
+/// `[a, b, …]`, so that an empty one can be filled.
 pub fn set_param(tree: &mut toml::Value, path: &str, text: &str) -> Result<(), ProblemError> {
     let valid = || leaves(tree).into_iter().map(|(p, _)| p).collect::<Vec<_>>().join(", ");
     let valid_list = valid();
-    let Some(leaf) = leaf_mut(tree, path) else {
+    let node = node_mut(tree, path);
+    let is_list = |items: &[toml::Value]| items.iter().all(|v| v.is_float() || v.is_integer());
+    if let Some(toml::Value::Array(items)) = node {
+        if !is_list(items) {
+            return Err(ProblemError::UnknownPath {
+                path: path.to_string(),
+                valid: valid_list,
+            });
+        }
+        *items = match number_list(text) {
+            Some(toml::Value::Array(list)) => list,
+            _ => {
+                return Err(ProblemError::BadValue {
+                    path: path.to_string(),
+                    value: text.to_string(),
+                    expected: "a list of finite numbers, [a, b, …]".into(),
+                })
+            }
+        };
+        return Ok(());
+    }
+    let Some(leaf) = node.filter(|n| !n.is_table()) else {
         return Err(ProblemError::UnknownPath {
             path: path.to_string(),
             valid: valid_list,
@@ -228,6 +262,29 @@ mod tests {
         assert!(err.contains("finite"), "{err}");
         assert!(set_param(&mut t, "b.c[5]", "1").is_err());
         assert!(set_param(&mut t, "b", "1").is_err(), "a table is not a leaf");
+    }
+
+    /// A list of numbers is set whole (`[a, b]`, integers as floats), an empty one too,
+    /// and listed as a leaf while empty; a list of anything else is refused.
+    #[test]
+    fn a_list_of_numbers_is_set_whole() {
+        let mut t: toml::Value = toml::from_str("[o]\nempty = []\nc = [2.0]\n").unwrap();
+        let paths: Vec<String> = leaves(&t).into_iter().map(|(p, _)| p).collect();
+        assert_eq!(paths, ["o.empty", "o.c[0]"]);
+        set_param(&mut t, "o.empty", "[29, -10.5]").unwrap();
+        assert_eq!(
+            t["o"]["empty"].as_array().unwrap(),
+            &[toml::Value::Float(29.0), toml::Value::Float(-10.5)]
+        );
+        set_param(&mut t, "o.c", "[]").unwrap();
+        assert!(t["o"]["c"].as_array().unwrap().is_empty());
+        for bad in ["29", "[a]", "[1, \"x\"]", "[nan]"] {
+            let err = set_param(&mut t, "o.empty", bad).unwrap_err().to_string();
+            assert!(
+                err.contains("o.empty") && err.contains("list of finite numbers"),
+                "{bad}: {err}"
+            );
+        }
     }
 
     #[test]

@@ -52,6 +52,11 @@ pub struct ObservationSpec {
     /// reference centre, or a phantom's valve ring), mm: where the fluoroscopic diameter
     /// is read. A fixed choice of the set-up, not a fitted parameter.
     pub section_offset_mm: f64,
+    /// Further sections whose mean diameters are recorded too (a second fluoroscopic
+    /// reading, e.g. on a cone), as axial offsets from the same default plane, mm; the
+    /// recording's columns `diameter_2_mm`, `diameter_3_mm`, … in this order. Each is
+    /// read through both views' calibrations, like the main section's mean.
+    pub extra_sections_mm: Vec<f64>,
 }
 
 /// How the end rings of the balloon are held.

@@ -5,6 +5,7 @@
 
 use super::vtk::{write_pvd, write_vtu, CellKind, Field, VtkPiece};
 use super::ReportError;
+use crate::inverse::recording::extra_section_column;
 use crate::material::{MembraneLaw, Regime};
 use crate::model::Model;
 use crate::problem::Problem;
@@ -155,7 +156,7 @@ impl RunSummary {
             patch_settles,
             ..
         } = curve.stats;
-        let end = curve.points.last().copied().expect("a curve has its start point");
+        let end = curve.points.last().cloned().expect("a curve has its start point");
         RunSummary {
             status: curve.status().to_string(),
             solver: solver.to_string(),
@@ -200,16 +201,23 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
     }
 }
 
-/// Write `curve.csv`.
+/// Write `curve.csv`; each further section adds `diameter_K_mm,diameter_K_ap_mm,
+/// diameter_K_lat_mm` (K = 2, 3, …, the recording's column names for its mean).
 pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
     let mut text = String::from(
         "volume_ml,pressure_mmHg,diameter_mm,diameter_ap_mm,diameter_lat_mm,newton_iterations,\
-         contact_force_N,contact_area_mm2,max_penetration_mm,diameter_min_mm,diameter_max_mm\n",
+         contact_force_N,contact_area_mm2,max_penetration_mm,diameter_min_mm,diameter_max_mm",
     );
+    let extra = curve.points.first().map_or(0, |p| p.extra_sections.len());
+    for k in 0..extra {
+        let name = extra_section_column(k);
+        text.push_str(&format!(",{name}_mm,{name}_ap_mm,{name}_lat_mm"));
+    }
+    text.push('\n');
     for p in &curve.points {
         let c = &p.contact;
         text.push_str(&format!(
-            "{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.4},{:.3e},{:.6},{:.6}\n",
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.4},{:.3e},{:.6},{:.6}",
             p.volume_ml,
             p.pressure_mmhg,
             p.diameter_mm,
@@ -222,6 +230,11 @@ pub fn write_curve_csv(path: &Path, curve: &Curve) -> Result<(), ReportError> {
             p.diameter_min_mm,
             p.diameter_max_mm
         ));
+        for section in &p.extra_sections {
+            let (ap, lat) = (section.ap_mm, section.lat_mm);
+            text.push_str(&format!(",{:.6},{ap:.6},{lat:.6}", section.mean_mm()));
+        }
+        text.push('\n');
     }
     std::fs::write(path, text).map_err(io_error(path))
 }

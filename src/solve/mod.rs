@@ -18,7 +18,7 @@ use crate::model::Model;
 use serde::Serialize;
 
 /// One converged point of the inflation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CurvePoint {
     /// Absolute balloon volume, ml (V0 plus what the pump delivered).
     pub volume_ml: f64,
@@ -32,10 +32,27 @@ pub struct CurvePoint {
     /// Smallest and largest distances across the central section (`observe::widths`).
     pub diameter_min_mm: f64,
     pub diameter_max_mm: f64,
+    /// The further sections' diameters (`Model::extra_section_z`, in its order).
+    pub extra_sections: Vec<SectionDiameters>,
     /// Newton iterations that this point took (0 for the start).
     pub newton_iterations: usize,
     /// Balloon-wall contact totals (zero without a site).
     pub contact: crate::assembly::ContactSummary,
+}
+
+/// The two views' diameters of one further section.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SectionDiameters {
+    /// Extent along x (AP view) and along y (LAT view), mm.
+    pub ap_mm: f64,
+    pub lat_mm: f64,
+}
+
+impl SectionDiameters {
+    /// Their mean, the section's `diameter_mm`.
+    pub fn mean_mm(&self) -> f64 {
+        0.5 * (self.ap_mm + self.lat_mm)
+    }
 }
 
 /// Why a solve stopped before the end.
@@ -226,7 +243,7 @@ impl Curve {
             }
         };
         Curve {
-            points: keep.iter().map(|&k| self.points[k]).collect(),
+            points: keep.iter().map(|&k| self.points[k].clone()).collect(),
             states: pick(&self.states),
             failure: self.failure.clone(),
             stats: self.stats,
@@ -260,6 +277,7 @@ mod tests {
             diameter_lat_mm: 0.0,
             diameter_min_mm: 0.0,
             diameter_max_mm: 0.0,
+            extra_sections: Vec::new(),
             newton_iterations: 0,
             contact: Default::default(),
         };

@@ -14,8 +14,8 @@
 //! forward difference (r(θ + h) − r(θ))/h instead: exact for those, on which r is linear.
 //! `inflation.v0_ml` only moves the target: V̄ = V_ref + (V_recorded − V0), so
 //! dV̄/dV0 = −1 ml and ∂r/∂θ = 0. The diameter derivative follows the current extreme
-//! points of the section (`observe::extreme`). At the start point (p = 0, slack) all
-//! sensitivities are reported as zero.
+//! points of each section, the main one and any further ones (`observe::extreme`). At
+//! the start point (p = 0, slack) all sensitivities are reported as zero.
 //!
 //! With balloon–wall contact, the closed contacts of the converged point are held as
 //! equality constraints g = 0 (the converged augmented-Lagrangian state has g ≈ 0 on
@@ -63,6 +63,8 @@ pub struct ParamSensitivity {
     /// ∂d_AP/∂θ and ∂d_LAT/∂θ, the two views whose mean `diameter_mm` is.
     pub diameter_ap_mm: Vec<f64>,
     pub diameter_lat_mm: Vec<f64>,
+    /// Per further section (`Model::extra_section_z`): ∂d_AP/∂θ and ∂d_LAT/∂θ.
+    pub extra_sections: Vec<[Vec<f64>; 2]>,
 }
 
 /// Sensitivities of a curve.
@@ -76,6 +78,8 @@ pub struct CurveSensitivities {
     /// d(d_AP)/dV and d(d_LAT)/dV, mm per ml.
     pub dd_ap_dv: Vec<f64>,
     pub dd_lat_dv: Vec<f64>,
+    /// Per further section: d(d_AP)/dV and d(d_LAT)/dV, mm per ml.
+    pub dd_extra_dv: Vec<[Vec<f64>; 2]>,
     /// Balloon nodes in contact with less than `WEAK_CONTACT` of the largest nodal force,
     /// per point: where these are many, the active set may change within a small
     /// parameter change and the derivative is one-sided.
@@ -151,7 +155,7 @@ pub fn curve_sensitivities(
         .map(|p| perturbed(problem, model, p))
         .collect::<Result<_, _>>()?;
     let states = chain_states(model, curve)?;
-    let mut result = CurveSensitivities::zero(paths, curve.points.len());
+    let mut result = CurveSensitivities::zero(paths, curve.points.len(), model.extra_section_z.len());
     let mut newton = Newton::with_ordering(
         model,
         problem.solver.regularisation,
@@ -162,14 +166,20 @@ pub fn curve_sensitivities(
     for (j, s) in states.iter().enumerate() {
         let normal_changes = normal_changes(&mut newton, model, j.checked_sub(1).map(|i| &states[i]), s, &chains);
         let factor = StateFactor::new(&mut newton, problem, model, s, j)?;
-        let extremes = s
-            .point
-            .and_then(|_| extreme_points(s.x, &model.edges, model.section_z, tol));
-        // (AP, LAT) change for a change of the free positions.
-        let diameter_change = |dx_free: &[f64]| -> (f64, f64) {
-            extremes.as_ref().map_or((f64::NAN, f64::NAN), |points| {
-                diameter_derivatives(points, s.x, &nodal(model, dx_free))
-            })
+        let extremes_at = |z: f64| s.point.and_then(|_| extreme_points(s.x, &model.edges, z, tol));
+        let extremes = extremes_at(model.section_z);
+        let extra_extremes: Vec<_> = model.extra_section_z.iter().map(|&z| extremes_at(z)).collect();
+        // (AP, LAT) change for a change of the free positions, main section then the
+        // further ones.
+        let diameter_change = |dx_free: &[f64]| -> Vec<(f64, f64)> {
+            let dx = nodal(model, dx_free);
+            std::iter::once(&extremes)
+                .chain(&extra_extremes)
+                .map(|e| {
+                    e.as_ref()
+                        .map_or((f64::NAN, f64::NAN), |points| diameter_derivatives(points, s.x, &dx))
+                })
+                .collect()
         };
         if let (Some(k), true) = (s.point, s.volume_controlled) {
             if let Some(forces) = s.forces {
@@ -178,8 +188,12 @@ pub fn curve_sensitivities(
             // Per ml of delivered volume.
             result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / factor.gb);
             let per_ml: Vec<f64> = factor.b.iter().map(|v| v * MM3_PER_ML / factor.gb).collect();
-            let (ap, lat) = diameter_change(&per_ml);
+            let changes = diameter_change(&per_ml);
+            let (ap, lat) = changes[0];
             (result.dd_dv[k], result.dd_ap_dv[k], result.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
+            for (out, &(ap, lat)) in result.dd_extra_dv.iter_mut().zip(&changes[1..]) {
+                (out[0][k], out[1][k]) = (ap, lat);
+            }
         }
         for ((param, chain), (out, dn)) in params
             .iter_mut()
@@ -189,8 +203,12 @@ pub fn curve_sensitivities(
             let dp = chain.step(&mut newton, &factor, param, s, dn)?;
             if let Some(k) = s.point {
                 out.pressure_mmhg[k] = mpa_to_mmhg(dp);
-                let (ap, lat) = diameter_change(&chain.previous);
+                let changes = diameter_change(&chain.previous);
+                let (ap, lat) = changes[0];
                 (out.diameter_mm[k], out.diameter_ap_mm[k], out.diameter_lat_mm[k]) = (0.5 * (ap + lat), ap, lat);
+                for (section, &(ap, lat)) in out.extra_sections.iter_mut().zip(&changes[1..]) {
+                    (section[0][k], section[1][k]) = (ap, lat);
+                }
             }
         }
     }
@@ -308,7 +326,8 @@ fn normal_changes(
 }
 
 impl CurveSensitivities {
-    fn zero(paths: &[String], n_points: usize) -> CurveSensitivities {
+    fn zero(paths: &[String], n_points: usize, n_extra: usize) -> CurveSensitivities {
+        let extra = || vec![[vec![0.0; n_points], vec![0.0; n_points]]; n_extra];
         CurveSensitivities {
             params: paths
                 .iter()
@@ -318,12 +337,14 @@ impl CurveSensitivities {
                     diameter_mm: vec![0.0; n_points],
                     diameter_ap_mm: vec![0.0; n_points],
                     diameter_lat_mm: vec![0.0; n_points],
+                    extra_sections: extra(),
                 })
                 .collect(),
             dp_dv: vec![0.0; n_points],
             dd_dv: vec![0.0; n_points],
             dd_ap_dv: vec![0.0; n_points],
             dd_lat_dv: vec![0.0; n_points],
+            dd_extra_dv: extra(),
             weakly_active: vec![0; n_points],
         }
     }

@@ -57,7 +57,8 @@ pub(super) fn perturbed(problem: &Problem, base: &Model, path: &str) -> Result<P
         return Err(SensitivityError::ChangesMesh { path: path.into() });
     }
     // The residual does not see the plane, so its difference would report ∂d/∂θ = 0.
-    if plus.section_z != base.section_z || minus.section_z != base.section_z {
+    let planes = |m: &Model| (m.section_z, m.extra_section_z.clone());
+    if planes(&plus) != planes(base) || planes(&minus) != planes(base) {
         return Err(SensitivityError::MovesSection { path: path.into() });
     }
     let (mut ap, mut am) = (Assembler::new(&plus), Assembler::new(&minus));

@@ -27,6 +27,7 @@ fn fixture() -> (Vec<PdBandPoint>, Recording) {
         diameter_mm: d,
         diameter_ap_mm: None,
         diameter_lat_mm: None,
+        extra_diameters_mm: Vec::new(),
     };
     let recording = Recording {
         source: "fixture".into(),
