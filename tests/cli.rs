@@ -588,3 +588,89 @@ fn newton_iterations(dir: &std::path::Path) -> u64 {
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     s["newton_iterations"].as_u64().unwrap()
 }
+
+/// Source: decisions.md, "A recording with further sections". Goal: a further section
+/// goes from the problem (`--set PATH=[...]`) through `run` and `synth` to `identify`,
+/// and a mismatch between recording and problem, or a plane off the balloon, is bad
+/// input naming the place. Set-up: the coarse free balloon read 29 mm off the centre
+/// too, a noisy recording at H = 0.042 mm. Expected: curve.csv and the recording carry
+/// `diameter_2_mm`; identify with the section refits H with an interval that covers the
+/// truth (95 %, the recording's own seed); without it, exit 1 naming the column count
+/// and the path; planes [0, 40] mm, exit 1 naming `observation.extra_sections_mm[1]` (the
+/// balloon ends 34.05 mm from its centre).
+#[test]
+fn further_sections_flow_from_run_and_synth_to_identify() {
+    let dir = tempfile::tempdir().unwrap();
+    let cone = ["--set", "observation.extra_sections_mm=[29]"];
+    let out = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(COARSE)
+        .args(cone)
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("run/curve.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .ends_with(",diameter_2_mm,diameter_2_ap_mm,diameter_2_lat_mm"),
+        "{csv}"
+    );
+    let rec = dir.path().join("rec.csv");
+    let out = sizing()
+        .arg("synth")
+        .arg(problem())
+        .args(COARSE)
+        .args(cone)
+        .args(["--set", "balloon.thickness=0.042", "--samples", "40", "--out"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(sizing::inverse::Recording::load(&rec).unwrap().extra_sections(), 1);
+    let identify = |extra: &[&str], out_dir: &str| {
+        sizing()
+            .arg("identify")
+            .arg(problem())
+            .args(COARSE)
+            .args(extra)
+            .args(["--param", "balloon.thickness=0.038", "--recording"])
+            .arg(&rec)
+            .arg("--out")
+            .arg(dir.path().join(out_dir))
+            .output()
+            .unwrap()
+    };
+    let out = identify(&cone, "fit");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("fit/identify.json")).unwrap()).unwrap();
+    let p = &json["parameters"][0];
+    let (lo, hi) = (p["lower95"].as_f64().unwrap(), p["upper95"].as_f64().unwrap());
+    assert!(lo < 0.042 && 0.042 < hi, "{p}");
+    let out = identify(&[], "refused");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("records 1 further section") && err.contains("observation.extra_sections_mm"),
+        "{err}"
+    );
+    let out = sizing()
+        .arg("run")
+        .arg(problem())
+        .args(COARSE)
+        .args(["--set", "observation.extra_sections_mm=[0, 40]", "--out"])
+        .arg(dir.path().join("off"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("observation.extra_sections_mm[1] = 40") && err.contains("misses"),
+        "{err}"
+    );
+}
