@@ -59,14 +59,6 @@ impl Serialize for Signal {
 }
 
 impl Signal {
-    /// The signals of the main section, in the residual vector's order.
-    pub const MAIN: [Signal; 4] = [
-        Signal::Pressure,
-        Signal::Diameter,
-        Signal::DiameterAp,
-        Signal::DiameterLat,
-    ];
-
     /// The distinct signals among `signals`, in the residual vector's order (the main
     /// section's, then the further sections').
     pub fn distinct(signals: impl IntoIterator<Item = Signal>) -> Vec<Signal> {

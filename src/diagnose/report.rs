@@ -265,7 +265,7 @@ pub fn write_plan(dir: &Path, plan: &Plan) -> Result<(), ReportError> {
     write(&dir.join("plan.md"), &plan_markdown(plan))
 }
 
-/// "at the section" or "at z = 0, 29 mm off the default section".
+/// "at the default section", or "at 0, 29 mm off the default section" for several.
 fn sections_text(sections_mm: &[f64]) -> String {
     match sections_mm {
         [0.0] => "at the default section".into(),
