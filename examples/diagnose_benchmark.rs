@@ -273,13 +273,12 @@ fn main() {
         (mesh("SIZING_BENCH_FIT", "24,4.0"), mesh("SIZING_BENCH_TRUTH", "32,3.0"))
     };
     let (mut fit_mesh, mut truth_mesh) = (fit_mesh, truth_mesh);
-    if let Ok(offset) = std::env::var("SIZING_BENCH_SECTION") {
-        let set = format!("observation.section_offset_mm={offset}");
-        fit_mesh.push(set.clone());
-        truth_mesh.push(set);
-    }
-    if let Ok(offsets) = std::env::var("SIZING_BENCH_SECTIONS") {
-        let set = format!("observation.extra_sections_mm=[{offsets}]");
+    // Where the diameters are read: the same in the recordings and the diagnosis.
+    let sections = [
+        std::env::var("SIZING_BENCH_SECTION").map(|z| format!("observation.section_offset_mm={z}")),
+        std::env::var("SIZING_BENCH_SECTIONS").map(|zs| format!("observation.extra_sections_mm=[{zs}]")),
+    ];
+    for set in sections.into_iter().flatten() {
         fit_mesh.push(set.clone());
         truth_mesh.push(set);
     }

@@ -425,6 +425,8 @@ impl Model {
             crate::site::apply(&mut model, site, straight)?;
         }
         let observation = &problem.observation;
+        // The further planes first: their offsets count from the default plane, which
+        // the main section's own offset then replaces.
         model.extra_section_z = (observation.extra_sections_mm.iter().enumerate())
             .map(|(k, &offset)| model.section_plane(offset, &format!("observation.extra_sections_mm[{k}]")))
             .collect::<Result<_, _>>()?;

@@ -220,7 +220,8 @@ fn factor_reuse_gives_the_same_curve() {
 /// R the mid-surface radius. Goal: a diameter section moved along the axis
 /// (`observation.section_offset_mm`) reads the tube where it is, on both sides alike.
 /// Set-up: the Lamé tube at 0.1 % more volume, 40 elements along (1.5 mm), sections at
-/// the centre and 4.5 mm from either held end (offsets ±25.5 mm).
+/// the centre and 4.5 mm from either held end (offsets ±25.5 mm), the right one as the
+/// moved main section, the others as further sections of the same solve.
 /// Expected: the two off-centre sections equal (the mesh is mirror-symmetric: only the
 /// solver's rounding, ≪ 1e-6 of the change), and their change over the centre's the
 /// closed form's 0.791 within 5 %: which radius the thin-shell β takes is open by
@@ -231,19 +232,22 @@ fn factor_reuse_gives_the_same_curve() {
 fn a_section_near_a_held_end_reads_the_clamped_shell_edge() {
     let base = tube(&[]);
     let v0 = Model::from_problem(&base).unwrap().v_ref / 1000.0;
-    let change_at = |offset: f64| {
-        let problem = tube(&[
-            "site.tube.n_along=40",
-            &format!("inflation.v0_ml={v0}"),
-            &format!("inflation.v_end_ml={}", v0 * 1.001),
-            "inflation.increments=1",
-            "inflation.p_stop_mmhg=0",
-            &format!("observation.section_offset_mm={offset}"),
-        ]);
-        let (_, curve) = run(&problem);
-        curve.points.last().unwrap().diameter_mm - curve.points[0].diameter_mm
-    };
-    let (centre, left, right) = (change_at(0.0), change_at(-25.5), change_at(25.5));
+    // One solve read three ways (a section does not enter the solve): the main section
+    // moved to the right end, further sections at the left end and the centre.
+    let problem = tube(&[
+        "site.tube.n_along=40",
+        &format!("inflation.v0_ml={v0}"),
+        &format!("inflation.v_end_ml={}", v0 * 1.001),
+        "inflation.increments=1",
+        "inflation.p_stop_mmhg=0",
+        "observation.section_offset_mm=25.5",
+        "observation.extra_sections_mm=[-25.5, 0]",
+    ]);
+    let (_, curve) = run(&problem);
+    let (first, last) = (&curve.points[0], curve.points.last().unwrap());
+    let right = last.diameter_mm - first.diameter_mm;
+    let extra_change = |k: usize| last.extra_sections[k].mean_mm() - first.extra_sections[k].mean_mm();
+    let (left, centre) = (extra_change(0), extra_change(1));
     assert!(
         (left - right).abs() < 1e-6 * centre.abs(),
         "mirror sections differ: {left:e} against {right:e} mm (centre {centre:e} mm)"

@@ -163,7 +163,7 @@ fn node_mut<'a>(tree: &'a mut toml::Value, path: &str) -> Option<&'a mut toml::V
 }
 
 /// A list of numbers written as `[a, b, …]` (TOML), each as a float.
-fn number_list(text: &str) -> Option<toml::Value> {
+fn number_list(text: &str) -> Option<Vec<toml::Value>> {
     let parsed: toml::Table = format!("v = {text}").parse().ok()?;
     let items = parsed.get("v")?.as_array()?;
     let numbers = items.iter().map(|v| match v {
@@ -171,7 +171,7 @@ fn number_list(text: &str) -> Option<toml::Value> {
         toml::Value::Integer(i) => Some(toml::Value::Float(*i as f64)),
         _ => None,
     });
-    Some(toml::Value::Array(numbers.collect::<Option<_>>()?))
+    numbers.collect()
 }
 
 /// Set the leaf at `path` from text, keeping its type (a float leaf accepts integers).
@@ -189,16 +189,11 @@ pub fn set_param(tree: &mut toml::Value, path: &str, text: &str) -> Result<(), P
                 valid: valid_list,
             });
         }
-        *items = match number_list(text) {
-            Some(toml::Value::Array(list)) => list,
-            _ => {
-                return Err(ProblemError::BadValue {
-                    path: path.to_string(),
-                    value: text.to_string(),
-                    expected: "a list of finite numbers, [a, b, …]".into(),
-                })
-            }
-        };
+        *items = number_list(text).ok_or_else(|| ProblemError::BadValue {
+            path: path.to_string(),
+            value: text.to_string(),
+            expected: "a list of finite numbers, [a, b, …]".into(),
+        })?;
         return Ok(());
     }
     let Some(leaf) = node.filter(|n| !n.is_table()) else {
