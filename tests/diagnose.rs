@@ -398,11 +398,17 @@ fn an_offset_at_twice_its_detectable_size_is_named_and_at_a_quarter_is_not() {
 fn two_control_meshes_agree_on_the_smooth_free_balloon_and_the_gate_takes_the_larger() {
     // A clean recording from a finer mesh (24 around, 4 mm) diagnosed on the coarse one
     // with the discretisation control on. Both controls (r = 1.5 and 4/3) must solve and be
-    // reported; each hypothesis carries both λ and the gate's λ is their maximum. The free
+    // reported; each hypothesis carries their λ and the two jittered meshes' (the
+    // balloon's element length × 0.9 and × 1.1), and the gate's λ is the maximum. The free
     // balloon converges smoothly (order 2.05 in pressure, notes/verification.md), so the
     // two Richardson estimates describe one error: no disagreement note (the module's
     // thresholds are cosine 0.9 and length ratio 1.5; measured here: cosine 0.989, length
-    // ratio 1.009). And the verdict on clean data is none.
+    // ratio 1.009). In that range a jitter moves the meridian's share of the error by
+    // |1 − f²| ≈ 0.2 of it while a control estimates all of it, so a jitter's pressure RMS
+    // stays below half the controls' (bound: 2.4× the argument's 0.21, for the meridian
+    // counts' rounding; measured 0.58 σ against 15.5 σ, 0.04: most of this coarse mesh's
+    // error is around, which a jitter keeps) and no jitter note is written. And the
+    // verdict on clean data is none.
     let problem = coarse(&[]);
     let finer = coarse(&["balloon.n_around=24".into(), "balloon.element_length=4".into()]);
     let rec = synthetic_observed(&model_curve(&finer), 50, 1.0, 0.2, 13, &ObservationSpec::default());
@@ -411,16 +417,45 @@ fn two_control_meshes_agree_on_the_smooth_free_balloon_and_the_gate_takes_the_la
         ..DiagnoseOptions::default()
     };
     let d = diagnose(&problem, &rec, &options).unwrap();
-    let ratios: Vec<f64> = d.discretisation_controls.iter().map(|c| c.ratio).collect();
-    assert_eq!(ratios, vec![1.5, 4.0 / 3.0], "{:?}", d.notes);
+    let meshes: Vec<(&str, f64)> = d.discretisation_controls.iter().map(|c| (c.kind, c.ratio)).collect();
+    assert_eq!(
+        meshes,
+        vec![
+            ("refined", 1.5),
+            ("refined", 4.0 / 3.0),
+            ("jittered", 1.0),
+            ("jittered", 1.0)
+        ],
+        "{:?}",
+        d.notes
+    );
     let [cosine, length] = d.discretisation_agreement.expect("two estimates");
     assert!(
-        !d.notes.iter().any(|n| n.contains("disagree")),
+        !d.notes
+            .iter()
+            .any(|n| n.contains("disagree") || n.contains("element length")),
         "cosine {cosine}, length ratio {length}: {:?}",
         d.notes
     );
+    let rms_p = |kind: &str| {
+        d.discretisation_controls
+            .iter()
+            .filter(|c| c.kind == kind)
+            .map(|c| c.rms_sigma[0])
+            .fold(0.0, f64::max)
+    };
+    eprintln!(
+        "pressure RMS/σ: jittered {:.4}, refined {:.4}",
+        rms_p("jittered"),
+        rms_p("refined")
+    );
+    assert!(
+        rms_p("jittered") < 0.5 * rms_p("refined"),
+        "{:?}",
+        d.discretisation_controls
+    );
     for h in &d.hypotheses {
-        assert_eq!(h.discretisation_lambdas.len(), 2, "{h:#?}");
+        assert_eq!(h.discretisation_lambdas.len(), 4, "{h:#?}");
         let max = h.discretisation_lambdas.iter().copied().fold(0.0, f64::max);
         assert_eq!(h.discretisation_lambda, max, "{h:#?}");
     }

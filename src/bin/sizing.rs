@@ -47,9 +47,9 @@ struct GateArgs {
     /// Family-wise false-alarm level of the diagnosis.
     #[arg(long, default_value_t = sizing::diagnose::DEFAULT_ALPHA)]
     alpha: f64,
-    /// Leave out the mesh allowance, the two finer control meshes that estimate the fit
-    /// mesh's discretisation error (only right when the recording was simulated on this
-    /// very mesh).
+    /// Leave out the mesh allowance, the two finer control meshes (and, with a balloon,
+    /// two jittered ones) that estimate the fit mesh's discretisation error (only right
+    /// when the recording was simulated on this very mesh).
     #[arg(long)]
     no_mesh_control: bool,
     /// Output directory.

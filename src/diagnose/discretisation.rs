@@ -20,11 +20,25 @@
 //! misses a small effect, so the gate takes the larger allowance; the two estimates'
 //! agreement (cosine and length ratio) is reported so that a user sees when the mesh is
 //! not in its asymptotic range.
+//!
+//! Jittered meshes, where a balloon is modelled: the fit's own resolution with the
+//! balloon's meridian element length times f ∈ {0.9, 1.1} (n_around and the site kept),
+//!   e_f = (y_h − y_f) / σ,
+//! unscaled, enter the same maximum. A control cannot see an error that scatters with
+//! where the nodes fall rather than converging: the folded balloon's seated volume on
+//! test 3 scatters by ±0.13 ml over element lengths within 15 % of the fit's, with no
+//! trend (notes/diagnosis.md, "Two controls"), and with two diameter sections the clean
+//! recording was named `v0` again at the controls' λ 1.26. In the asymptotic range
+//! y_h − y_f ≈ (1 − f^p) C h^p, about a fifth of the error for p = 2, so the jitter
+//! leaves the gate to the controls; outside it, e_f samples the scatter. Unscaled, a
+//! difference of two meshes' draws is √2 times one draw's on average: the conservative
+//! side, and what a recording made on another mesh meets.
 
 use super::fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam, Prediction};
 use crate::inverse::compare::Noise;
-use crate::inverse::discretisation::{control_problem, CONTROL_RATIO, FALLBACK_RATIO};
+use crate::inverse::discretisation::{control_problem, ControlError, CONTROL_RATIO, FALLBACK_RATIO};
 use crate::inverse::Recording;
+use crate::problem::Cavity;
 use crate::problem::Problem;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -32,16 +46,57 @@ use serde::Serialize;
 
 /// The control meshes' refinement ratios, in the order they are reported.
 pub const CONTROL_RATIOS: [f64; 2] = [CONTROL_RATIO, FALLBACK_RATIO];
+/// The jittered meshes' factors on the balloon's element length: one finer, one coarser,
+/// both inside the ±15 % over which test 3's seated volume scatters without a trend.
+pub const JITTER_FACTORS: [f64; 2] = [0.9, 1.1];
 /// Two estimates agree when the angle between them is below ~25° and their lengths are
 /// within a factor 1.5: then both describe the same error to within what one more
 /// refinement would tell (a Richardson estimate off by its next-order term).
 const AGREEING_COSINE: f64 = 0.9;
 const AGREEING_LENGTH_RATIO: f64 = 1.5;
 
-/// One control's estimate of the fit mesh's error, weighted like the residuals.
+/// A mesh beside the fit's: refined by a ratio (a Richardson control) or at the fit's
+/// resolution with the balloon's element length times a factor (a jitter).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MeshVariant {
+    Refined(f64),
+    Jittered(f64),
+}
+
+impl MeshVariant {
+    /// The factor on y_h − y_variant that makes it an estimate of the fit mesh's error:
+    /// Richardson's r²/(r² − 1) for a control, 1 for a jitter (module doc).
+    fn scale(self) -> f64 {
+        match self {
+            Self::Refined(r) => r * r / (r * r - 1.0),
+            Self::Jittered(_) => 1.0,
+        }
+    }
+
+    /// The variant's problem, or why there is none.
+    fn problem(self, problem: &Problem) -> Result<Problem, ControlError> {
+        match self {
+            Self::Refined(r) => control_problem(problem, r).map(|(p, _, _)| p),
+            Self::Jittered(f) => {
+                let mut p = problem.clone();
+                p.balloon.element_length *= f;
+                Ok(p)
+            }
+        }
+    }
+
+    fn describe(self) -> String {
+        match self {
+            Self::Refined(r) => format!("the control mesh refined by {r:.3}"),
+            Self::Jittered(f) => format!("the mesh with the balloon's element length times {f:.2}"),
+        }
+    }
+}
+
+/// One mesh's estimate of the fit mesh's error, weighted like the residuals.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlEstimate {
-    pub ratio: f64,
+    pub variant: MeshVariant,
     pub weighted: DVector<f64>,
     /// RMS over σ of the pressure rows and of the diameter rows.
     pub rms_sigma: [f64; 2],
@@ -50,16 +105,22 @@ pub struct ControlEstimate {
 /// What the controls said, for diagnosis.json.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ControlReport {
+    /// Refinement ratio; 1 for a jittered mesh.
     pub ratio: f64,
+    /// "refined" (a Richardson control) or "jittered" (the fit's resolution, the
+    /// balloon's element length times `element_length_factor`).
+    pub kind: &'static str,
+    /// The balloon's element length over the fit's (1/ratio for a control).
+    pub element_length_factor: f64,
     pub rms_sigma: [f64; 2],
 }
 
-/// The fit mesh's estimated discretisation error: one estimate per control that solved,
-/// and the ratio and error of each that did not.
+/// The fit mesh's estimated discretisation error: one estimate per mesh that solved,
+/// and the variant and error of each that did not.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bias {
     pub estimates: Vec<ControlEstimate>,
-    pub failures: Vec<(f64, String)>,
+    pub failures: Vec<(MeshVariant, String)>,
 }
 
 impl Bias {
@@ -86,17 +147,32 @@ impl Bias {
     pub fn reports(&self) -> Vec<ControlReport> {
         self.estimates
             .iter()
-            .map(|e| ControlReport {
-                ratio: e.ratio,
-                rms_sigma: e.rms_sigma,
+            .map(|e| {
+                let (ratio, kind, element_length_factor) = match e.variant {
+                    MeshVariant::Refined(r) => (r, "refined", 1.0 / r),
+                    MeshVariant::Jittered(f) => (1.0, "jittered", f),
+                };
+                ControlReport {
+                    ratio,
+                    kind,
+                    element_length_factor,
+                    rms_sigma: e.rms_sigma,
+                }
             })
             .collect()
     }
 
-    /// cos ∠(e₁, e₂) and |e₂|/|e₁| of the first two estimates (None with fewer, or with a
-    /// zero estimate).
+    fn refined(&self) -> impl Iterator<Item = &ControlEstimate> {
+        self.estimates
+            .iter()
+            .filter(|e| matches!(e.variant, MeshVariant::Refined(_)))
+    }
+
+    /// cos ∠(e₁, e₂) and |e₂|/|e₁| of the first two controls' estimates (None with fewer,
+    /// or with a zero estimate).
     pub fn agreement(&self) -> Option<[f64; 2]> {
-        let [a, b] = [self.estimates.first()?, self.estimates.get(1)?].map(|e| &e.weighted);
+        let mut refined = self.refined();
+        let [a, b] = [refined.next()?, refined.next()?].map(|e| &e.weighted);
         let (na, nb) = (a.norm(), b.norm());
         (na > 0.0 && nb > 0.0).then(|| [a.dot(b) / (na * nb), nb / na])
     }
@@ -112,12 +188,38 @@ impl Bias {
         let mut notes: Vec<String> = self
             .failures
             .iter()
-            .map(|(ratio, e)| {
-                format!("the control mesh refined by {ratio:.3} did not solve ({e}): the gate allows for the other control's estimate alone")
+            .map(|(variant, e)| {
+                format!(
+                    "{} did not solve ({e}): the gate allows for the other meshes' estimates",
+                    variant.describe()
+                )
             })
             .collect();
         notes.extend(self.disagreement_note());
+        notes.extend(self.jitter_note());
         notes
+    }
+
+    /// A sentence for the report when a jittered mesh differs from the fit by more than
+    /// the controls estimate: the fit mesh's answer depends on where its nodes fall.
+    fn jitter_note(&self) -> Option<String> {
+        let norm = |e: &ControlEstimate| e.weighted.norm();
+        let control = self.refined().map(norm).fold(0.0, f64::max);
+        let jitter = self
+            .estimates
+            .iter()
+            .filter(|e| matches!(e.variant, MeshVariant::Jittered(_)))
+            .max_by(|a, b| norm(a).total_cmp(&norm(b)))?;
+        (norm(jitter) > control).then(|| {
+            format!(
+                "{} differs from the fit mesh by RMS {:.2} σ in pressure and {:.2} σ in diameter, more \
+                 than the controls' estimate of its error: the fit mesh's answer depends on where \
+                 its nodes fall, and the gate allows for that difference",
+                jitter.variant.describe(),
+                jitter.rms_sigma[0],
+                jitter.rms_sigma[1]
+            )
+        })
     }
 
     /// A sentence for the report when the two estimates describe different errors.
@@ -174,8 +276,9 @@ pub fn explained(cols: &DMatrix<f64>, b: &DVector<f64>) -> f64 {
 /// above the round-off of an SVD (1e-16).
 const RANK_TOL: f64 = 1e-8;
 
-/// The controls at the baseline optimum θ, solved in parallel. Ok(None): no control
-/// mesh for this problem; an error only when neither control solves.
+/// The controls (and, with a balloon, the jittered meshes) at the baseline optimum θ,
+/// solved in parallel. Ok(None): no control mesh for this problem; an error only when no
+/// mesh solves.
 pub fn discretisation_bias(
     problem: &Problem,
     recording: &Recording,
@@ -184,25 +287,21 @@ pub fn discretisation_bias(
     theta: &[f64],
     baseline: &Fit,
 ) -> Result<Option<Bias>, FitError> {
-    let mut controls = Vec::with_capacity(CONTROL_RATIOS.len());
-    for ratio in CONTROL_RATIOS {
-        let Ok((control, _, _)) = control_problem(problem, ratio) else {
-            return Ok(None);
-        };
-        controls.push((ratio, control));
-    }
-    let solved: Vec<(f64, Result<Vec<Prediction>, FitError>)> = controls
+    let Some(variants) = mesh_variants(problem) else {
+        return Ok(None);
+    };
+    let solved: Vec<(MeshVariant, Result<Vec<Prediction>, FitError>)> = variants
         .par_iter()
-        .map(|(ratio, control)| {
+        .map(|(variant, mesh)| {
             let mut fp = FitProblem {
-                problem: control,
+                problem: mesh,
                 recording,
                 noise,
                 free: free.to_vec(),
                 forward_solves: 0,
                 warm: None,
             };
-            (*ratio, fp.predict(theta))
+            (*variant, fp.predict(theta))
         })
         .collect();
     let mut bias = Bias {
@@ -210,11 +309,13 @@ pub fn discretisation_bias(
         failures: Vec::new(),
     };
     let mut last_error = None;
-    for (ratio, result) in solved {
+    for (variant, result) in solved {
         match result {
-            Ok(fine) => bias.estimates.push(estimate(ratio, recording, noise, baseline, &fine)),
+            Ok(other) => bias
+                .estimates
+                .push(estimate(variant, recording, noise, baseline, &other)),
             Err(e) => {
-                bias.failures.push((ratio, e.to_string()));
+                bias.failures.push((variant, e.to_string()));
                 last_error = Some(e);
             }
         }
@@ -225,14 +326,36 @@ pub fn discretisation_bias(
     }
 }
 
-/// e = (y_h − y_c) r²/(r² − 1)/σ, rows as the fit's residuals: signal by signal, over the
-/// samples that record it.
-fn estimate(ratio: f64, recording: &Recording, noise: Noise, baseline: &Fit, fine: &[Prediction]) -> ControlEstimate {
-    let r2 = ratio * ratio;
-    let scale = r2 / (r2 - 1.0);
+/// The meshes beside the fit's: both controls, then a jitter per factor where a balloon
+/// is modelled (a free balloon, or one inside the site). None when the problem has no
+/// control mesh (an imported site).
+pub fn mesh_variants(problem: &Problem) -> Option<Vec<(MeshVariant, Problem)>> {
+    let has_balloon = problem.site.is_none() || problem.inflation.cavity == Cavity::Balloon;
+    let jitters = JITTER_FACTORS
+        .iter()
+        .filter(|_| has_balloon)
+        .map(|&f| MeshVariant::Jittered(f));
+    CONTROL_RATIOS
+        .iter()
+        .map(|&r| MeshVariant::Refined(r))
+        .chain(jitters)
+        .map(|v| v.problem(problem).ok().map(|p| (v, p)))
+        .collect()
+}
+
+/// e = (y_h − y_v)·scale/σ, rows as the fit's residuals (signal by signal, over the
+/// samples that record it); scale r²/(r² − 1) for a control, 1 for a jitter.
+fn estimate(
+    variant: MeshVariant,
+    recording: &Recording,
+    noise: Noise,
+    baseline: &Fit,
+    other: &[Prediction],
+) -> ControlEstimate {
+    let scale = variant.scale();
     let mut rows = Vec::with_capacity(baseline.n);
     for signal in signals_of(recording) {
-        for ((h, c), s) in baseline.predictions.iter().zip(fine).zip(&recording.samples) {
+        for ((h, c), s) in baseline.predictions.iter().zip(other).zip(&recording.samples) {
             if recorded(s, signal).is_some() {
                 rows.push(scale * (h.value(signal) - c.value(signal)) / signal.sigma(noise));
             }
@@ -241,7 +364,7 @@ fn estimate(ratio: f64, recording: &Recording, noise: Noise, baseline: &Fit, fin
     let n_p = recording.samples.len().min(rows.len());
     let rms = |r: &[f64]| (r.iter().map(|v| v * v).sum::<f64>() / r.len().max(1) as f64).sqrt();
     ControlEstimate {
-        ratio,
+        variant,
         rms_sigma: [rms(&rows[..n_p]), rms(&rows[n_p..])],
         weighted: DVector::from_vec(rows),
     }
@@ -253,7 +376,7 @@ mod tests {
 
     fn estimate_of(ratio: f64, v: &[f64]) -> ControlEstimate {
         ControlEstimate {
-            ratio,
+            variant: MeshVariant::Refined(ratio),
             weighted: DVector::from_row_slice(v),
             rms_sigma: [0.0, 0.0],
         }
@@ -304,7 +427,7 @@ mod tests {
         // the failure named with its ratio.
         let single = Bias {
             estimates: vec![estimate_of(1.5, &e)],
-            failures: vec![(4.0 / 3.0, "no convergence".into())],
+            failures: vec![(MeshVariant::Refined(4.0 / 3.0), "no convergence".into())],
         };
         assert_eq!(single.lambda(&jacobian(), 1, 1.0), l[0]);
         assert_eq!(single.agreement(), None);
@@ -314,6 +437,69 @@ mod tests {
             notes.len() == 1 && notes[0].contains("1.333") && notes[0].contains("no convergence"),
             "{notes:?}"
         );
+    }
+
+    #[test]
+    fn a_jitter_enters_the_gate_unscaled_and_stays_out_of_the_controls_agreement() {
+        // Richardson's factor for r = 1.5 is 2.25/1.25 = 1.8; a jitter's is 1 (module doc).
+        assert!((MeshVariant::Refined(1.5).scale() - 1.8).abs() < 1e-12);
+        assert_eq!(MeshVariant::Jittered(0.9).scale(), 1.0);
+        // Two agreeing controls along the baseline's column (absorbed: λ 0) and a jitter
+        // along the candidate's, listed between them: the gate takes the jitter's λ, the
+        // agreement is the controls' (cosine 1, length 1), and the report says that the
+        // jitter differs by more than the controls estimate.
+        let e = [0.5, 0.5, 0.5, 0.5];
+        let bias = Bias {
+            estimates: vec![
+                estimate_of(1.5, &e),
+                ControlEstimate {
+                    variant: MeshVariant::Jittered(0.9),
+                    weighted: DVector::from_row_slice(&[1.0, -1.0, 1.0, -1.0]),
+                    rms_sigma: [1.0, 1.0],
+                },
+                estimate_of(4.0 / 3.0, &e),
+            ],
+            failures: Vec::new(),
+        };
+        assert!((bias.lambda(&jacobian(), 1, 1.0) - 4.0).abs() < 1e-12);
+        let [cosine, length] = bias.agreement().unwrap();
+        assert!((cosine - 1.0).abs() < 1e-12 && (length - 1.0).abs() < 1e-12);
+        let notes = bias.notes();
+        assert!(
+            notes.len() == 1 && notes[0].contains("element length times 0.90"),
+            "{notes:?}"
+        );
+        let kinds: Vec<_> = bias
+            .reports()
+            .iter()
+            .map(|r| (r.kind, r.element_length_factor))
+            .collect();
+        assert_eq!(kinds[1], ("jittered", 0.9));
+        assert!((kinds[0].1 - 1.0 / 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn jittered_meshes_only_where_a_balloon_is_modelled() {
+        let free = Problem::from_toml("[balloon]\nn_around = 16\nelement_length = 6.0\n", "free.toml", &[]).unwrap();
+        let variants = mesh_variants(&free).unwrap();
+        let kinds: Vec<MeshVariant> = variants.iter().map(|(v, _)| *v).collect();
+        assert_eq!(
+            kinds,
+            vec![
+                MeshVariant::Refined(CONTROL_RATIO),
+                MeshVariant::Refined(FALLBACK_RATIO),
+                MeshVariant::Jittered(0.9),
+                MeshVariant::Jittered(1.1)
+            ]
+        );
+        // A jitter keeps the resolution around and changes the meridian's only.
+        let (_, coarser) = &variants[3];
+        assert_eq!(coarser.balloon.n_around, 16);
+        assert!((coarser.balloon.element_length - 6.6).abs() < 1e-12);
+        // The lumen-filled tube has no balloon in its model: the controls alone.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/tube_compliance.toml");
+        let tube = Problem::load(&path, &[]).unwrap();
+        assert_eq!(mesh_variants(&tube).unwrap().len(), 2);
     }
 
     #[test]
