@@ -122,6 +122,7 @@ fn the_pipeline_names_a_planted_stiff_band_and_nothing_on_clean_data() {
     let d = diagnose(&problem, &clean, &options()).unwrap();
     eprintln!("clean: verdict {}: {:?}", d.verdict, summary(&d));
     assert_eq!(d.verdict, "none", "{:?}", summary(&d));
+    assert_in_short(&d);
 }
 
 /// Source: issue 7 ("which place"). Goal: a band off the measured section is named, its
@@ -146,6 +147,34 @@ fn a_band_off_the_section_is_named_with_its_centre() {
     assert!(covers(h, "site.band.factor", 1.0), "{:?}", h.intervals95);
     assert!(covers(h, "site.band.z_mm", 6.0), "{:?}", h.intervals95);
     assert_runner_up_line(&d);
+    assert_in_short(&d);
+}
+
+/// The report's minute read: the verdict's story in one sentence (or that the baseline
+/// stands), and the wall's E as refitted with the effect beside the baseline's, in the
+/// precision the report prints.
+fn assert_in_short(d: &sizing::diagnose::Diagnosis) {
+    let report = sizing::diagnose::report::markdown(d);
+    let line = |start: &str| report.lines().find(|l| l.starts_with(start)).unwrap_or("").to_string();
+    let sentence = line("**In one sentence:**");
+    let baseline_e = format!("site.wall.E = {:.5}", d.baseline.params["site.wall.E"]);
+    if d.verdict == "none" {
+        assert!(sentence.contains("baseline model stands"), "{report}");
+        assert!(line("**Site parameters:**").contains(&baseline_e), "{report}");
+        return;
+    }
+    let h = d.hypotheses.iter().find(|h| h.effect == d.verdict).unwrap();
+    assert!(sentence.contains(&h.story), "{report}");
+    let refit_e = format!("site.wall.E = {:.5}", h.fit.as_ref().unwrap().params["site.wall.E"]);
+    let corrected = line("**Site parameters, corrected:**");
+    assert!(
+        corrected.contains(&refit_e) && corrected.contains(&baseline_e),
+        "{report}"
+    );
+    assert!(
+        line("**Improvement:**").contains(&format!("ΔAIC {:.1}", h.delta_aic)),
+        "{report}"
+    );
 }
 
 /// The report's runner-up line names exactly the other passing candidates that are not

@@ -554,7 +554,7 @@ fn judge(
     let significant = p_value < threshold;
     Hypothesis {
         effect: candidate.id().into(),
-        story: candidate.story().into(),
+        story: candidate.story_of(&own.iter().map(|(p, _)| (p.path.as_str(), p.value)).collect::<Vec<_>>()),
         params: own.iter().map(|(p, _)| (p.path.clone(), p.value)).collect(),
         intervals95: own
             .iter()

@@ -6,6 +6,7 @@ use super::fit::Fit;
 use super::locate::Signal;
 use super::plan::Plan;
 use super::Diagnosis;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -55,6 +56,9 @@ pub fn markdown(d: &Diagnosis) -> String {
             format!(" (equally good: {})", d.equivalent.join(", "))
         }
     );
+    for line in in_short(d) {
+        let _ = writeln!(s, "{line}\n");
+    }
     if let Some(line) = also_passing(d) {
         let _ = writeln!(s, "{line}\n");
     }
@@ -137,6 +141,48 @@ pub fn markdown(d: &Diagnosis) -> String {
         d.forward_solves, d.wall_s
     );
     s
+}
+
+/// The minute's read: the explanation in one sentence, what modelling it changed in the
+/// fit, and the site parameters it corrects (the baseline's free parameters, refitted
+/// with the effect), each with its 95 % interval.
+fn in_short(d: &Diagnosis) -> Vec<String> {
+    let b = &d.baseline;
+    let Some(h) = d.hypotheses.iter().find(|h| h.effect == d.verdict) else {
+        return vec![
+            "**In one sentence:** no candidate explains the recording beyond its noise and the fit mesh's allowance; the baseline model stands.".into(),
+            format!("**Site parameters:** {}.", with_intervals(&b.params, &b.intervals95)),
+        ];
+    };
+    let own = with_intervals(&h.params, &h.intervals95);
+    let mut lines = vec![format!("**In one sentence:** {} ({own}).", h.story)];
+    if let Some(f) = &h.fit {
+        lines.push(format!(
+            "**Improvement:** Err_p {:.3} → {:.3} mmHg, Err_d {:.3} → {:.3} mm, χ² {:.1} → {:.1} over {} residuals, ΔAIC {:.1}.",
+            b.err_p_mmHg, f.err_p_mmHg, b.err_d_mm, f.err_d_mm, b.chi2, f.chi2, f.n_residuals, h.delta_aic
+        ));
+        let corrected: BTreeMap<String, f64> = f
+            .params
+            .iter()
+            .filter(|(k, _)| b.params.contains_key(*k))
+            .map(|(k, v)| (k.clone(), *v))
+            .collect();
+        lines.push(format!(
+            "**Site parameters, corrected:** {} (baseline: {}).",
+            with_intervals(&corrected, &f.intervals95),
+            with_intervals(&b.params, &b.intervals95)
+        ));
+    }
+    lines
+}
+
+/// "path = v [lo, hi]" joined by "; " (without the interval where it is not known).
+fn with_intervals(values: &BTreeMap<String, f64>, intervals: &BTreeMap<String, [f64; 2]>) -> String {
+    let one = |(k, v): (&String, &f64)| match intervals.get(k) {
+        Some([lo, hi]) if lo.is_finite() && hi.is_finite() => format!("{k} = {v:.5} [{lo:.5}, {hi:.5}]"),
+        _ => format!("{k} = {v:.5}"),
+    };
+    values.iter().map(one).collect::<Vec<_>>().join("; ")
 }
 
 /// The candidates that pass the gate too, more than `EQUIVALENT_AIC` but less than

@@ -57,6 +57,11 @@ pub trait Candidate: Send + Sync {
     fn id(&self) -> &'static str;
     /// One-line physical story.
     fn story(&self) -> &'static str;
+    /// The story of the refit whose own parameters are `fitted` (path, value): the same
+    /// line unless the fitted sign tells another story (a softer band).
+    fn story_of(&self, _fitted: &[(&str, f64)]) -> String {
+        self.story().into()
+    }
     fn enters(&self) -> Enters;
     /// Whether the effect can exist in this problem (a site effect needs a wall).
     fn applies_to(&self, problem: &Problem) -> bool;

@@ -1,4 +1,5 @@
 //! `stiff_band`: a stiffer ring of the wall (a calcified or scarred band, a stent's edge),
+//! or, with a negative factor, a softer one (its story says which),
 //! E(z) = E (1 + a s(z)) with s a smooth plateau of centre z_c and width w
 //! (`site.band.{factor, z_mm, width_mm}`, `site::band`). Fitted: a and z_c, w at the
 //! problem's value (default 10 mm). The diameter is measured at the tube's centre z = 0,
@@ -27,6 +28,15 @@ impl Candidate for StiffBand {
     }
     fn story(&self) -> &'static str {
         "a band of the wall is stiffer than the rest (calcification, scar): the wall bulges less there and the diameter measured in it lags"
+    }
+    fn story_of(&self, fitted: &[(&str, f64)]) -> String {
+        // The factor's box reaches down to −0.5: a refit can land on a softer band.
+        let softer = fitted.iter().any(|&(path, a)| path == FACTOR_PATH && a < 0.0);
+        if softer {
+            "a band of the wall is softer than the rest (a thinner or weakened segment): the wall bulges more there and the diameter measured in it leads".into()
+        } else {
+            self.story().into()
+        }
     }
     fn enters(&self) -> Enters {
         Enters::Model
@@ -69,5 +79,19 @@ impl Candidate for StiffBand {
             [factor, _centre] => vec![vec![factor.start, 0.0]],
             _ => Vec::new(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refit_on_the_negative_side_tells_of_a_softer_band() {
+        let story = |a: f64| StiffBand.story_of(&[(FACTOR_PATH, a), (CENTRE_PATH, 4.0)]);
+        assert!(story(0.3).contains("stiffer"), "{}", story(0.3));
+        assert!(story(-0.09).contains("softer"), "{}", story(-0.09));
+        // The centre's sign says nothing about the band's stiffness.
+        assert_eq!(StiffBand.story_of(&[(CENTRE_PATH, -4.0)]), StiffBand.story());
     }
 }
