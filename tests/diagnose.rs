@@ -399,7 +399,7 @@ fn two_control_meshes_agree_on_the_smooth_free_balloon_and_the_gate_takes_the_la
     // A clean recording from a finer mesh (24 around, 4 mm) diagnosed on the coarse one
     // with the discretisation control on. Both controls (r = 1.5 and 4/3) must solve and be
     // reported; each hypothesis carries their λ and the two jittered meshes' (the
-    // balloon's element length × 0.9 and × 1.1), and the gate's λ is the maximum. The free
+    // balloon's meridian one element finer and coarser per segment), and the gate's λ is the maximum. The free
     // balloon converges smoothly (order 2.05 in pressure, notes/verification.md), so the
     // two Richardson estimates describe one error: no disagreement note (the module's
     // thresholds are cosine 0.9 and length ratio 1.5; measured here: cosine 0.989, length

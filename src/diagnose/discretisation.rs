@@ -22,22 +22,30 @@
 //! not in its asymptotic range.
 //!
 //! Jittered meshes, where a balloon is modelled: the fit's own resolution with the
-//! balloon's meridian element length times f ∈ {0.9, 1.1} (n_around and the site kept),
+//! balloon's meridian element length times a finer and a coarser factor f (n_around and
+//! the site kept),
 //!   e_f = (y_h − y_f) / σ,
 //! unscaled, enter the same maximum. A control cannot see an error that scatters with
 //! where the nodes fall rather than converging: the folded balloon's seated volume on
 //! test 3 scatters by ±0.13 ml over element lengths within 15 % of the fit's, with no
 //! trend (notes/diagnosis.md, "Two controls"), and with two diameter sections the clean
-//! recording was named `v0` again at the controls' λ 1.26. In the asymptotic range
-//! y_h − y_f ≈ (1 − f^p) C h^p, about a fifth of the error for p = 2, so the jitter
-//! leaves the gate to the controls; outside it, e_f samples the scatter. Unscaled, a
-//! difference of two meshes' draws is √2 times one draw's on average: the conservative
-//! side, and what a recording made on another mesh meets.
+//! recording was named `v0` again at the controls' λ 1.26. The factors are the nearest to
+//! 1 at which every segment of the profile gains (loses) an element: with n_i = ⌈L_i/ℓ⌉,
+//!   f_finer < min_i L_i/(n_i ℓ),   f_coarser ≥ max_i L_i/((n_i − 1) ℓ),
+//! so each jitter is a neighbouring mesh of every segment, not a rescaling that leaves a
+//! segment's count as it was (× 1.1 left test 3's cones at 7 elements and moved its curve
+//! by 0.04 σ), clamped to [0.8, 1.25] (a segment of one or two elements would otherwise
+//! make the whole mesh twice as fine or coarse). In the asymptotic range y_h − y_f ≈
+//! (1 − f^p) C h^p is a small part of the error, so the jitter leaves the gate to the
+//! controls; outside it, e_f samples the scatter. Unscaled, a difference of two meshes'
+//! draws is √2 times one draw's on average: the conservative side, and what a recording
+//! made on another mesh meets.
 
 use super::fit::{recorded, signals_of, Fit, FitError, FitProblem, FreeParam, Prediction};
 use crate::inverse::compare::Noise;
 use crate::inverse::discretisation::{control_problem, ControlError, CONTROL_RATIO, FALLBACK_RATIO};
 use crate::inverse::Recording;
+use crate::mesh::balloon::{segment_elements, segment_lengths};
 use crate::problem::Cavity;
 use crate::problem::Problem;
 use nalgebra::{DMatrix, DVector};
@@ -46,9 +54,38 @@ use serde::Serialize;
 
 /// The control meshes' refinement ratios, in the order they are reported.
 pub const CONTROL_RATIOS: [f64; 2] = [CONTROL_RATIO, FALLBACK_RATIO];
-/// The jittered meshes' factors on the balloon's element length: one finer, one coarser,
-/// both inside the ±15 % over which test 3's seated volume scatters without a trend.
-pub const JITTER_FACTORS: [f64; 2] = [0.9, 1.1];
+/// The range the jittered meshes' factors are clamped to (module doc).
+pub const JITTER_RANGE: [f64; 2] = [0.8, 1.25];
+/// Relative margin past a count's edge, so that rounding cannot leave a segment's count
+/// unchanged.
+const JITTER_MARGIN: f64 = 1e-3;
+
+/// The finer and the coarser factor on `element_length` at which every segment of
+/// `profile` gains and loses an element (module doc); the coarser only where every
+/// segment has two elements or more. Clamped to `JITTER_RANGE`.
+pub fn jitter_factors(profile: &[[f64; 2]], element_length: f64) -> Vec<f64> {
+    let lengths = segment_lengths(profile);
+    let counts: Vec<f64> = lengths
+        .iter()
+        .map(|&l| segment_elements(l, element_length) as f64)
+        .collect();
+    let ratio = |l: f64, n: f64| l / (n * element_length);
+    let finer = lengths
+        .iter()
+        .zip(&counts)
+        .map(|(&l, &n)| ratio(l, n))
+        .fold(f64::INFINITY, f64::min);
+    let mut factors = vec![(finer * (1.0 - JITTER_MARGIN)).max(JITTER_RANGE[0])];
+    if counts.iter().all(|&n| n >= 2.0) {
+        let coarser = lengths
+            .iter()
+            .zip(&counts)
+            .map(|(&l, &n)| ratio(l, n - 1.0))
+            .fold(0.0, f64::max);
+        factors.push((coarser * (1.0 + JITTER_MARGIN)).min(JITTER_RANGE[1]));
+    }
+    factors
+}
 /// Two estimates agree when the angle between them is below ~25° and their lengths are
 /// within a factor 1.5: then both describe the same error to within what one more
 /// refinement would tell (a Richardson estimate off by its next-order term).
@@ -331,10 +368,12 @@ pub fn discretisation_bias(
 /// control mesh (an imported site).
 pub fn mesh_variants(problem: &Problem) -> Option<Vec<(MeshVariant, Problem)>> {
     let has_balloon = problem.site.is_none() || problem.inflation.cavity == Cavity::Balloon;
-    let jitters = JITTER_FACTORS
-        .iter()
-        .filter(|_| has_balloon)
-        .map(|&f| MeshVariant::Jittered(f));
+    let factors = if has_balloon {
+        jitter_factors(&problem.balloon.profile, problem.balloon.element_length)
+    } else {
+        Vec::new()
+    };
+    let jitters = factors.into_iter().map(MeshVariant::Jittered);
     CONTROL_RATIOS
         .iter()
         .map(|&r| MeshVariant::Refined(r))
@@ -483,23 +522,65 @@ mod tests {
         let free = Problem::from_toml("[balloon]\nn_around = 16\nelement_length = 6.0\n", "free.toml", &[]).unwrap();
         let variants = mesh_variants(&free).unwrap();
         let kinds: Vec<MeshVariant> = variants.iter().map(|(v, _)| *v).collect();
-        assert_eq!(
-            kinds,
-            vec![
-                MeshVariant::Refined(CONTROL_RATIO),
-                MeshVariant::Refined(FALLBACK_RATIO),
-                MeshVariant::Jittered(0.9),
-                MeshVariant::Jittered(1.1)
-            ]
-        );
+        let factors = jitter_factors(&free.balloon.profile, 6.0);
+        let mut expected = vec![
+            MeshVariant::Refined(CONTROL_RATIO),
+            MeshVariant::Refined(FALLBACK_RATIO),
+        ];
+        expected.extend(factors.iter().map(|&f| MeshVariant::Jittered(f)));
+        assert_eq!(kinds, expected);
         // A jitter keeps the resolution around and changes the meridian's only.
-        let (_, coarser) = &variants[3];
-        assert_eq!(coarser.balloon.n_around, 16);
-        assert!((coarser.balloon.element_length - 6.6).abs() < 1e-12);
+        let (_, jittered) = &variants[2];
+        assert_eq!(jittered.balloon.n_around, 16);
+        assert!((jittered.balloon.element_length - 6.0 * factors[0]).abs() < 1e-12);
         // The lumen-filled tube has no balloon in its model: the controls alone.
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/tube_compliance.toml");
         let tube = Problem::load(&path, &[]).unwrap();
         assert_eq!(mesh_variants(&tube).unwrap().len(), 2);
+    }
+
+    #[test]
+    fn each_jitter_moves_every_segment_by_one_element() {
+        // The study's profile (cones 20.59 mm, body 48.1 mm). Test 3's coarse 3 mm: 7 and 17
+        // elements; the finer jitter 8 and 18 (f 0.942), the coarser 6 and 15 (f 1.145: the
+        // cone's count sets it; 1.1 left the cone at 7). The free file's 1.55 mm: 14 and 32,
+        // then 15 and 33, and 13 and 31 at f 1.023. Every count moves, each by one at the
+        // segment that sets the factor and by at most two elsewhere.
+        let profile = [[-34.05, 2.0], [-24.05, 20.0], [24.05, 20.0], [34.05, 2.0]];
+        for element in [3.0, 1.55, 0.8] {
+            let counts = |f: f64| -> Vec<usize> {
+                segment_lengths(&profile)
+                    .iter()
+                    .map(|&l| segment_elements(l, element * f))
+                    .collect()
+            };
+            let base = counts(1.0);
+            let factors = jitter_factors(&profile, element);
+            assert_eq!(factors.len(), 2, "{element}");
+            let [finer, coarser] = [counts(factors[0]), counts(factors[1])];
+            for i in 0..base.len() {
+                assert!(
+                    finer[i] > base[i] && finer[i] <= base[i] + 2,
+                    "{element}: {finer:?} against {base:?}"
+                );
+                assert!(
+                    coarser[i] < base[i] && coarser[i] + 2 >= base[i],
+                    "{element}: {coarser:?} against {base:?}"
+                );
+            }
+            assert!(factors[0] < 1.0 && factors[1] > 1.0, "{factors:?}");
+        }
+        assert_eq!(
+            segment_lengths(&profile)
+                .iter()
+                .map(|&l| segment_elements(l, 3.0 * jitter_factors(&profile, 3.0)[1]))
+                .collect::<Vec<_>>(),
+            vec![6, 15, 6]
+        );
+        // One element on a segment: no coarser mesh, and the finer clamped to 0.8.
+        let short = [[0.0, 2.0], [1.0, 2.0], [40.0, 20.0]];
+        let factors = jitter_factors(&short, 6.0);
+        assert_eq!(factors, vec![JITTER_RANGE[0]]);
     }
 
     #[test]

@@ -18,7 +18,7 @@
 //!      4/3, and λ the larger of the two (`discretisation`: where the mesh is not in its
 //!      asymptotic range the two estimates differ, and the larger allowance keeps a mesh
 //!      error from being named); where a balloon is modelled, also the larger of two
-//!      jittered meshes' e = y_h − y_f (the balloon's element length × 0.9 and × 1.1,
+//!      jittered meshes' e = y_h − y_f (the balloon's meridian one element finer and coarser per segment,
 //!      the fit's resolution: an error that scatters with where the nodes fall, which
 //!      no control sees). Without it a mesh coarser than the truth's names `v0`
 //!      on clean data (notes/diagnosis.md); a coarser control overestimated the error

@@ -8,14 +8,26 @@
 
 use super::{CapFan, MeshError, SurfaceMesh};
 
+/// Length of each segment of the profile, in its order.
+pub fn segment_lengths(profile: &[[f64; 2]]) -> Vec<f64> {
+    profile
+        .windows(2)
+        .map(|pair| ((pair[1][0] - pair[0][0]).powi(2) + (pair[1][1] - pair[0][1]).powi(2)).sqrt())
+        .collect()
+}
+
+/// Elements on a segment of this length: the fewest no longer than `element_length`.
+pub fn segment_elements(length: f64, element_length: f64) -> usize {
+    (length / element_length).ceil().max(1.0) as usize
+}
+
 /// Stations (z, r) along the meridian after subdividing each segment.
 pub fn meridian_stations(profile: &[[f64; 2]], element_length: f64) -> Vec<[f64; 2]> {
     let mut stations = vec![profile[0]];
-    for pair in profile.windows(2) {
+    for (pair, length) in profile.windows(2).zip(segment_lengths(profile)) {
         let [z0, r0] = pair[0];
         let [z1, r1] = pair[1];
-        let length = ((z1 - z0).powi(2) + (r1 - r0).powi(2)).sqrt();
-        let n = (length / element_length).ceil().max(1.0) as usize;
+        let n = segment_elements(length, element_length);
         for i in 1..=n {
             let t = i as f64 / n as f64;
             stations.push([z0 + t * (z1 - z0), r0 + t * (r1 - r0)]);
