@@ -160,13 +160,13 @@ fn assert_in_short(d: &sizing::diagnose::Diagnosis) {
     let baseline_e = format!("site.wall.E = {:.5}", d.baseline.params["site.wall.E"]);
     if d.verdict == "none" {
         assert!(sentence.contains("baseline model stands"), "{report}");
-        assert!(line("**Site parameters:**").contains(&baseline_e), "{report}");
+        assert!(line("**Parameters:**").contains(&baseline_e), "{report}");
         return;
     }
     let h = d.hypotheses.iter().find(|h| h.effect == d.verdict).unwrap();
     assert!(sentence.contains(&h.story), "{report}");
     let refit_e = format!("site.wall.E = {:.5}", h.fit.as_ref().unwrap().params["site.wall.E"]);
-    let corrected = line("**Site parameters, corrected:**");
+    let corrected = line("**Parameters, corrected:**");
     assert!(
         corrected.contains(&refit_e) && corrected.contains(&baseline_e),
         "{report}"

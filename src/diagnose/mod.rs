@@ -18,9 +18,9 @@
 //!      4/3, and λ the larger of the two (`discretisation`: where the mesh is not in its
 //!      asymptotic range the two estimates differ, and the larger allowance keeps a mesh
 //!      error from being named); where a balloon is modelled, also the larger of two
-//!      jittered meshes' e = y_h − y_f (the balloon's meridian one element finer and coarser per segment,
-//!      the fit's resolution: an error that scatters with where the nodes fall, which
-//!      no control sees). Without it a mesh coarser than the truth's names `v0`
+//!      jittered meshes' e = y_h − y_f (the balloon's meridian one element finer and
+//!      one coarser per segment, at the fit's resolution: an error that scatters with
+//!      where the nodes fall, which no control sees). Without it a mesh coarser than the truth's names `v0`
 //!      on clean data (notes/diagnosis.md); a coarser control overestimated the error
 //!      fourfold (pre-asymptotic coarse meshes), so the controls are finer;
 //!    - the candidate's 95 % interval must exclude its null value;

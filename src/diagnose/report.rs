@@ -144,14 +144,14 @@ pub fn markdown(d: &Diagnosis) -> String {
 }
 
 /// The minute's read: the explanation in one sentence, what modelling it changed in the
-/// fit, and the site parameters it corrects (the baseline's free parameters, refitted
-/// with the effect), each with its 95 % interval.
+/// fit, and the parameters it corrects (the baseline's free parameters, the site's
+/// stiffness among them, refitted with the effect), each with its 95 % interval.
 fn in_short(d: &Diagnosis) -> Vec<String> {
     let b = &d.baseline;
     let Some(h) = d.hypotheses.iter().find(|h| h.effect == d.verdict) else {
         return vec![
             "**In one sentence:** no candidate explains the recording beyond its noise and the fit mesh's allowance; the baseline model stands.".into(),
-            format!("**Site parameters:** {}.", with_intervals(&b.params, &b.intervals95)),
+            format!("**Parameters:** {}.", with_intervals(&b.params, &b.intervals95)),
         ];
     };
     let own = with_intervals(&h.params, &h.intervals95);
@@ -168,7 +168,7 @@ fn in_short(d: &Diagnosis) -> Vec<String> {
             .map(|(k, v)| (k.clone(), *v))
             .collect();
         lines.push(format!(
-            "**Site parameters, corrected:** {} (baseline: {}).",
+            "**Parameters, corrected:** {} (baseline: {}).",
             with_intervals(&corrected, &f.intervals95),
             with_intervals(&b.params, &b.intervals95)
         ));
