@@ -86,6 +86,7 @@ pub fn jitter_factors(profile: &[[f64; 2]], element_length: f64) -> Vec<f64> {
     }
     factors
 }
+
 /// Two estimates agree when the angle between them is below ~25° and their lengths are
 /// within a factor 1.5: then both describe the same error to within what one more
 /// refinement would tell (a Richardson estimate off by its next-order term).
