@@ -404,11 +404,13 @@ fn two_control_meshes_agree_on_the_smooth_free_balloon_and_the_gate_takes_the_la
     // two Richardson estimates describe one error: no disagreement note (the module's
     // thresholds are cosine 0.9 and length ratio 1.5; measured here: cosine 0.989, length
     // ratio 1.009). In that range a jitter moves the meridian's share of the error by
-    // |1 − f²| ≈ 0.2 of it while a control estimates all of it, so a jitter's pressure RMS
-    // stays below half the controls' (bound: 2.4× the argument's 0.21, for the meridian
-    // counts' rounding; measured 0.58 σ against 15.5 σ, 0.04: most of this coarse mesh's
-    // error is around, which a jitter keeps) and no jitter note is written. And the
-    // verdict on clean data is none.
+    // |1 − f²| of it while a control estimates all of it; this 6 mm mesh's jitters are
+    // f = 0.857 and 1.145 (one element more and fewer per segment), |1 − f²| 0.27 and
+    // 0.31, so a jitter's pressure RMS stays below half the controls' (bound: 1.6× the
+    // larger, for the meridian's share being all of the error at most; measured 2.32 σ
+    // against 15.5 σ, 0.15, with × 0.9 / × 1.1 0.04: most of this coarse mesh's error is
+    // around, which a jitter keeps) and no jitter note is written. And the verdict on
+    // clean data is none.
     let problem = coarse(&[]);
     let finer = coarse(&["balloon.n_around=24".into(), "balloon.element_length=4".into()]);
     let rec = synthetic_observed(&model_curve(&finer), 50, 1.0, 0.2, 13, &ObservationSpec::default());

@@ -123,6 +123,10 @@ impl MeshVariant {
         }
     }
 
+    fn is_jitter(self) -> bool {
+        matches!(self, Self::Jittered(_))
+    }
+
     fn describe(self) -> String {
         match self {
             Self::Refined(r) => format!("the control mesh refined by {r:.3}"),
@@ -200,16 +204,15 @@ impl Bias {
             .collect()
     }
 
-    fn refined(&self) -> impl Iterator<Item = &ControlEstimate> {
-        self.estimates
-            .iter()
-            .filter(|e| matches!(e.variant, MeshVariant::Refined(_)))
+    /// The controls' estimates (`jittered` false) or the jitters' (true).
+    fn estimates_of(&self, jittered: bool) -> impl Iterator<Item = &ControlEstimate> {
+        self.estimates.iter().filter(move |e| e.variant.is_jitter() == jittered)
     }
 
     /// cos ∠(e₁, e₂) and |e₂|/|e₁| of the first two controls' estimates (None with fewer,
     /// or with a zero estimate).
     pub fn agreement(&self) -> Option<[f64; 2]> {
-        let mut refined = self.refined();
+        let mut refined = self.estimates_of(false);
         let [a, b] = [refined.next()?, refined.next()?].map(|e| &e.weighted);
         let (na, nb) = (a.norm(), b.norm());
         (na > 0.0 && nb > 0.0).then(|| [a.dot(b) / (na * nb), nb / na])
@@ -242,12 +245,8 @@ impl Bias {
     /// the controls estimate: the fit mesh's answer depends on where its nodes fall.
     fn jitter_note(&self) -> Option<String> {
         let norm = |e: &ControlEstimate| e.weighted.norm();
-        let control = self.refined().map(norm).fold(0.0, f64::max);
-        let jitter = self
-            .estimates
-            .iter()
-            .filter(|e| matches!(e.variant, MeshVariant::Jittered(_)))
-            .max_by(|a, b| norm(a).total_cmp(&norm(b)))?;
+        let control = self.estimates_of(false).map(norm).fold(0.0, f64::max);
+        let jitter = self.estimates_of(true).max_by(|a, b| norm(a).total_cmp(&norm(b)))?;
         (norm(jitter) > control).then(|| {
             format!(
                 "{} differs from the fit mesh by RMS {:.2} σ in pressure and {:.2} σ in diameter, more \
@@ -541,7 +540,7 @@ mod tests {
     }
 
     #[test]
-    fn each_jitter_moves_every_segment_by_one_element() {
+    fn each_jitter_changes_every_segments_count() {
         // The study's profile (cones 20.59 mm, body 48.1 mm). Test 3's coarse 3 mm: 7 and 17
         // elements; the finer jitter 8 and 18 (f 0.942), the coarser 6 and 15 (f 1.145: the
         // cone's count sets it; 1.1 left the cone at 7). The free file's 1.55 mm: 14 and 32,

@@ -148,9 +148,10 @@ pub struct Hypothesis {
     pub delta_aic: f64,
     pub lr_statistic: f64,
     /// Noncentrality: the LR the fit mesh's discretisation error alone would give (the
-    /// larger of the controls', `discretisation`).
+    /// largest of the controls' and jittered meshes', `discretisation`).
     pub discretisation_lambda: f64,
-    /// Each control's λ, in the order of `Diagnosis::discretisation_controls`.
+    /// Each mesh's λ (controls, then jitters), in the order of
+    /// `Diagnosis::discretisation_controls`.
     pub discretisation_lambdas: Vec<f64>,
     pub p_value: f64,
     /// α/m: the Bonferroni level the p-value must beat.
@@ -202,9 +203,9 @@ pub struct Diagnosis {
     pub noise_pressure_mmHg: f64,
     pub noise_diameter_mm: f64,
     /// RMS of the estimated discretisation error over σ (pressure, diameter), if known:
-    /// the larger of the controls'.
+    /// the largest of the meshes' (controls and jitters).
     pub discretisation_rms_sigma: Option<[f64; 2]>,
-    /// Each control mesh that solved: its ratio and RMS.
+    /// Each control or jittered mesh that solved: its kind, ratio and RMS.
     pub discretisation_controls: Vec<ControlReport>,
     /// cos ∠(e₁, e₂) and |e₂|/|e₁| of the two controls' estimates (`discretisation`).
     pub discretisation_agreement: Option<[f64; 2]>,

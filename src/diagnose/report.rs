@@ -92,14 +92,7 @@ pub fn markdown(d: &Diagnosis) -> String {
         let params: Vec<String> = h
             .params
             .iter()
-            .map(|(k, v)| {
-                let [lo, hi] = h.intervals95[k];
-                if lo.is_nan() || hi.is_nan() {
-                    format!("{k} = {v:.5} (held at its bound)")
-                } else {
-                    format!("{k} = {v:.5} ({lo:.5} … {hi:.5})")
-                }
-            })
+            .map(|(k, v)| param_with_interval(k, *v, h.intervals95.get(k)))
             .collect();
         let (ep, ed) = h
             .fit
@@ -155,7 +148,7 @@ fn in_short(d: &Diagnosis) -> Vec<String> {
         ];
     };
     let own = with_intervals(&h.params, &h.intervals95);
-    let mut lines = vec![format!("**In one sentence:** {} ({own}).", h.story)];
+    let mut lines = vec![format!("**In one sentence:** {}: {own}.", h.story)];
     if let Some(f) = &h.fit {
         lines.push(format!(
             "**Improvement:** Err_p {:.3} → {:.3} mmHg, Err_d {:.3} → {:.3} mm, χ² {:.1} → {:.1} over {} residuals, ΔAIC {:.1}.",
@@ -176,13 +169,19 @@ fn in_short(d: &Diagnosis) -> Vec<String> {
     lines
 }
 
-/// "path = v [lo, hi]" joined by "; " (without the interval where it is not known).
+/// `param_with_interval` of each value, joined by "; ".
 fn with_intervals(values: &BTreeMap<String, f64>, intervals: &BTreeMap<String, [f64; 2]>) -> String {
-    let one = |(k, v): (&String, &f64)| match intervals.get(k) {
-        Some([lo, hi]) if lo.is_finite() && hi.is_finite() => format!("{k} = {v:.5} [{lo:.5}, {hi:.5}]"),
-        _ => format!("{k} = {v:.5}"),
-    };
+    let one = |(k, v): (&String, &f64)| param_with_interval(k, *v, intervals.get(k));
     values.iter().map(one).collect::<Vec<_>>().join("; ")
+}
+
+/// "path = v (lo … hi)", or "(held at its bound)" where the interval is NaN (a parameter
+/// at its bound is not in the covariance).
+fn param_with_interval(path: &str, value: f64, interval: Option<&[f64; 2]>) -> String {
+    match interval {
+        Some([lo, hi]) if !(lo.is_nan() || hi.is_nan()) => format!("{path} = {value:.5} ({lo:.5} … {hi:.5})"),
+        _ => format!("{path} = {value:.5} (held at its bound)"),
+    }
 }
 
 /// The candidates that pass the gate too, more than `EQUIVALENT_AIC` but less than
