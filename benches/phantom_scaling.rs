@@ -15,8 +15,12 @@
 //! minutes, and the point is the growth with size, not a median.
 //!
 //! Run: `cargo bench --bench phantom_scaling` (env: SIZING_BENCH_LEVELS, how many levels
-//! from the first, default all 5; SIZING_BENCH_MAX_WALL_S, a budget per level, default
-//! 1200 s, after which the curve so far is reported with status `time_limit`).
+//! from the first, default all 5; SIZING_BENCH_FROM, the first level run, default 1;
+//! SIZING_BENCH_MAX_WALL_S, a budget per level, default 1200 s, after which the curve so
+//! far is reported with status `time_limit`; SIZING_BENCH_LINEAR, `cholesky` (default)
+//! or `amg`, the Newton solve's route, `solver.linear`). With `amg` the "factor s" column
+//! is the hierarchies' setup, "nnz(L)" the coarsest level's factor, and "CG its" the
+//! conjugate-gradient iterations of the whole curve.
 
 // Only `env_usize` is used here; the rest serves the implicit-vs-explicit benchmarks.
 #[allow(dead_code)]
@@ -42,15 +46,19 @@ fn peak_rss_gib() -> f64 {
 
 fn main() {
     let levels = env_usize("SIZING_BENCH_LEVELS", LEVELS.len()).min(LEVELS.len());
+    let first = env_usize("SIZING_BENCH_FROM", 1).clamp(1, levels.max(1));
     let budget = env_usize("SIZING_BENCH_MAX_WALL_S", 1200);
-    println!("| around × along × layers | hexes | unknowns | build s | status | wall s | assembly s | factor s | solve s | Newton its | factorisations | nnz(L) | peak RSS GiB | end ml | end mmHg | valve AP / LAT mm |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for &[around, along, layers] in &LEVELS[..levels] {
+    let linear = std::env::var("SIZING_BENCH_LINEAR").unwrap_or_else(|_| "cholesky".to_string());
+    println!("route: solver.linear = {linear}");
+    println!("| around × along × layers | hexes | unknowns | build s | status | wall s | assembly s | factor s | solve s | Newton its | factorisations | CG its | nnz(L) | peak RSS GiB | end ml | end mmHg | valve AP / LAT mm |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for &[around, along, layers] in &LEVELS[first - 1..levels] {
         let sets = [
             format!("site.rvot.n_around={around}"),
             format!("site.rvot.n_along={along}"),
             format!("site.wall_layers={layers}"),
             format!("solver.max_wall_s={budget}"),
+            format!("solver.linear={linear}"),
         ];
         let problem = Problem::from_toml(
             include_str!("../problems/rvot_phantom.toml"),
@@ -70,7 +78,7 @@ fn main() {
         let s = &curve.stats;
         let end = curve.points.last().expect("a start point");
         println!(
-            "| {around} × {along} × {layers} | {hexes} | {} | {build_s:.1} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {:.3e} | {:.2} | {:.3} | {:.2} | {:.3} / {:.3} |",
+            "| {around} × {along} × {layers} | {hexes} | {} | {build_s:.1} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} | {:.3e} | {:.2} | {:.3} | {:.2} | {:.3} / {:.3} |",
             model.dofs.n_free,
             curve.status(),
             s.wall_s,
@@ -79,6 +87,7 @@ fn main() {
             s.solve_s,
             s.newton_iterations,
             s.factorisations,
+            s.linear_iterations,
             s.factor_entries as f64,
             peak_rss_gib(),
             end.volume_ml,

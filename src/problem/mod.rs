@@ -463,6 +463,7 @@ impl Problem {
             s.regularisation.to_string(),
         )?;
         choice(&s.ordering, "solver.ordering", &["auto", "amd", "nested_dissection"])?;
+        choice(&s.linear, "solver.linear", &["cholesky", "amg"])?;
         let e = &self.explicit;
         check(
             positive(e.time_scale) && e.time_scale <= 1.0,
@@ -571,6 +572,7 @@ mod tests {
             ("[explicit]\nwall_damping = -2.0\n", "explicit.wall_damping"),
             ("[site.wall]\ndensity = -1e-9\n", "site.wall.density"),
             ("[solver]\nordering = \"metis\"\n", "solver.ordering"),
+            ("[solver]\nlinear = \"lu\"\n", "solver.linear"),
         ] {
             let err = Problem::from_toml(text, "p.toml", &[]).unwrap_err();
             assert!(err.to_string().contains(field), "{err}");

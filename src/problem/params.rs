@@ -52,9 +52,13 @@ pub fn unit_of(path: &str) -> &'static str {
         "explicit.damping" | "explicit.wall_damping" => "1/s",
         "explicit.target_dt" => "s",
         "explicit.taut_pressure_mmhg" => "mmHg",
-        "site.wall.law" | "site.contact.surface" | "solver.ordering" | "balloon.ends" | "title" | "balloon.relaxed" => {
-            "choice"
-        }
+        "site.wall.law"
+        | "site.contact.surface"
+        | "solver.ordering"
+        | "solver.linear"
+        | "balloon.ends"
+        | "title"
+        | "balloon.relaxed" => "choice",
         _ => "-",
     }
 }

@@ -467,6 +467,11 @@ pub struct SolverSpec {
     /// Off by default: it pays only where a factorisation costs many solve pairs (large
     /// walls); on the bundled meshes it is slower (notes/benchmarks.md).
     pub factor_reuse: bool,
+    /// Solver of the Newton matrix: "cholesky" (a sparse factor, exact) or "amg"
+    /// (conjugate gradients preconditioned by smoothed-aggregation multigrid,
+    /// `solve::amg`: memory near the matrix's own, for walls whose factor does not fit;
+    /// notes/benchmarks.md). Identification's sensitivities always use the factor.
+    pub linear: String,
     /// Identification and diagnosis: start each trial solve, stage by stage, from the
     /// last converged curve of the same mesh (`solve::WarmStart`; notes/decisions.md,
     /// "Warm-started trial solves"). Off: every trial from the start state.
@@ -577,6 +582,7 @@ impl Default for SolverSpec {
             max_wall_s: 0.0,
             ordering: "auto".to_string(),
             factor_reuse: false,
+            linear: "cholesky".to_string(),
             warm_start: true,
         }
     }

@@ -39,6 +39,10 @@ pub struct RunSummary {
     /// Newton directions by MINRES on an older factor, and attempts that refactored.
     pub reused_directions: usize,
     pub reuse_failures: usize,
+    /// `solver.linear = "amg"`: conjugate-gradient iterations over the run, and solves
+    /// that met non-positive curvature outside a Newton step (`SolveStats`).
+    pub linear_iterations: usize,
+    pub linear_failures: usize,
     /// Contact pattern rebuilds, and of those the widenings inside an increment (`SolveStats`).
     pub pattern_rebuilds: usize,
     pub pattern_widenings: usize,
@@ -151,6 +155,8 @@ impl RunSummary {
             factor_entries,
             reused_directions,
             reuse_failures,
+            linear_iterations,
+            linear_failures,
             pattern_rebuilds,
             pattern_widenings,
             patch_settles,
@@ -174,6 +180,8 @@ impl RunSummary {
             factor_entries,
             reused_directions,
             reuse_failures,
+            linear_iterations,
+            linear_failures,
             pattern_rebuilds,
             pattern_widenings,
             patch_settles,

@@ -33,7 +33,9 @@ pub use driver::{solve_implicit, solve_implicit_warm, WarmStart};
 pub use resume::{ResumeError, SavedPoint, SavedStates, STATES_FILE};
 pub use sticking::StickSpring;
 
+use super::amg::AmgSettings;
 use super::linear::{LowerPattern, NotPositiveDefinite, SparseCholesky};
+use super::linear_solver::{LinearChoice, LinearSolver};
 use super::minres::minres;
 use super::ordering::OrderingChoice;
 use super::SolveStats;
@@ -121,6 +123,8 @@ pub struct ImplicitSettings {
     pub ordering: OrderingChoice,
     /// Reuse the last factor as a preconditioner before refactoring.
     pub factor_reuse: bool,
+    /// The Newton matrix's solver (`solver.linear`).
+    pub linear: LinearChoice,
 }
 
 impl ImplicitSettings {
@@ -140,6 +144,7 @@ impl ImplicitSettings {
             max_wall_s: s.max_wall_s,
             ordering: OrderingChoice::from_name(&s.ordering).unwrap_or_default(),
             factor_reuse: s.factor_reuse,
+            linear: LinearChoice::from_name(&s.linear).unwrap_or_default(),
         }
     }
 }
@@ -163,7 +168,10 @@ pub struct IterationRecord {
 pub struct Newton<'m> {
     model: &'m Model,
     assembler: Assembler,
-    cholesky: SparseCholesky,
+    linear: LinearSolver,
+    linear_choice: LinearChoice,
+    /// Node positions of the last assembly (the multigrid's rigid motions).
+    positions: Vec<[f64; 3]>,
     assembled: Assembled,
     shifted: Vec<f64>,
     diag_positions: Vec<usize>,
@@ -196,6 +204,38 @@ fn factorisation(model: &Model, pattern: LowerPattern, choice: OrderingChoice) -
     SparseCholesky::with_ordering(pattern, Some(&ordering))
 }
 
+/// The solver `linear` names for `pattern`: the ordered Cholesky factor, or multigrid
+/// with each equation placed at its node's component.
+fn linear_solver(model: &Model, pattern: LowerPattern, ordering: OrderingChoice, linear: LinearChoice) -> LinearSolver {
+    match linear {
+        LinearChoice::Cholesky => LinearSolver::Direct(Box::new(factorisation(model, pattern, ordering))),
+        LinearChoice::Amg => {
+            let (mut node_of, mut component_of) = (vec![0; pattern.n], vec![0; pattern.n]);
+            for (dof, eq) in model.dofs.equation.iter().enumerate() {
+                if let Some(i) = eq {
+                    (node_of[*i], component_of[*i]) = (dof / 3, dof % 3);
+                }
+            }
+            LinearSolver::multigrid(node_of, component_of, AmgSettings::default())
+        }
+    }
+}
+
+/// Relative residual asked of an iterative Newton direction at relative force residual
+/// ρ. A direction error η leaves η ρ + O(ρ²) in the next residual (Dembo, Eisenstat &
+/// Steihaug 1982), so η = ρ keeps the quadratic rate; once ρ² is below a tenth of the
+/// Newton tolerance the next iterate converges whatever the rate, and η need only keep
+/// η ρ below that tenth. Bounded to [`REUSE_TOL_MIN`, `REUSE_TOL_MAX`].
+fn inexact_newton_tolerance(rho: f64, newton_tol: f64) -> f64 {
+    let target = 0.1 * newton_tol;
+    let eta = if rho * rho < target {
+        target / rho.max(f64::MIN_POSITIVE)
+    } else {
+        rho
+    };
+    eta.clamp(REUSE_TOL_MIN, REUSE_TOL_MAX)
+}
+
 fn norm(v: &[f64]) -> f64 {
     v.iter().map(|a| a * a).sum::<f64>().sqrt()
 }
@@ -217,6 +257,16 @@ impl<'m> Newton<'m> {
 
     /// As `new`, with the factor's fill-reducing ordering chosen (`solver.ordering`).
     pub fn with_ordering(model: &'m Model, regularisation: f64, ordering: OrderingChoice) -> Newton<'m> {
+        Newton::with_solver(model, regularisation, ordering, LinearChoice::Cholesky)
+    }
+
+    /// As `with_ordering`, with the linear solver chosen (`solver.linear`).
+    pub fn with_solver(
+        model: &'m Model,
+        regularisation: f64,
+        ordering: OrderingChoice,
+        linear_choice: LinearChoice,
+    ) -> Newton<'m> {
         let assembler = Assembler::new(model);
         let pattern = assembler.pattern().clone();
         let diag_positions = pattern.diagonal_positions();
@@ -229,14 +279,16 @@ impl<'m> Newton<'m> {
         }
         let assembled = assembler.new_output();
         let shifted = assembled.matrix.clone();
-        let cholesky = factorisation(model, pattern, ordering);
+        let linear = linear_solver(model, pattern, ordering, linear_choice);
         let stats = SolveStats {
-            factor_entries: cholesky.factor_nnz(),
+            factor_entries: linear.factor_nnz(),
             ..SolveStats::default()
         };
         Newton {
             model,
-            cholesky,
+            linear,
+            linear_choice,
+            positions: model.start.clone(),
             assembler,
             assembled,
             shifted,
@@ -277,6 +329,7 @@ impl<'m> Newton<'m> {
         if assembled.is_ok() && !self.sticking.is_empty() {
             self.add_sticking(&x);
         }
+        self.positions = x;
         self.stats.assembly_s += t.elapsed().as_secs_f64();
         let a = &self.assembled;
         let r: f64 = a
@@ -299,9 +352,13 @@ impl<'m> Newton<'m> {
     fn factor(&mut self, shift: f64) -> Result<(), NotPositiveDefinite> {
         let t = Instant::now();
         self.fill_shifted(shift);
-        let result = self.cholesky.factor(&self.shifted);
+        let result = self
+            .linear
+            .factor(self.assembler.pattern(), &self.shifted, &self.positions);
         if result.is_ok() {
             self.factored_shift = shift;
+            // The multigrid's coarse factor exists only from here.
+            self.stats.factor_entries = self.stats.factor_entries.max(self.linear.factor_nnz());
         }
         self.stats.factorisations += 1;
         self.stats.factor_s += t.elapsed().as_secs_f64();
@@ -317,7 +374,8 @@ impl<'m> Newton<'m> {
     }
 
     /// The Newton direction on the current K̃ + shift W by MINRES preconditioned with the
-    /// last factor (of an earlier iterate's matrix), when `factor_reuse` is on and both
+    /// last factor (of an earlier iterate's matrix), when `factor_reuse` is on (the direct
+    /// route; the multigrid route reuses its hierarchy instead, `LinearSolver::set_reuse`) and both
     /// solves reach the relative residual `tol` within `REUSE_ITERATIONS`; None otherwise,
     /// and the caller refactors. Also None when a solve shows K̃ + shift W not positive
     /// (xᵀ b ≤ 0), where the direct path would have raised the shift.
@@ -341,12 +399,13 @@ impl<'m> Newton<'m> {
     /// within `REUSE_ITERATIONS` or shows xᵀb ≤ 0, or when reuse is off or nothing is
     /// factored yet. With `trace`, each attempt is printed (its shift against the factor's).
     fn reused_solves(&mut self, shift: f64, rhs: &[&[f64]], tol: f64, trace: bool) -> Option<Vec<Vec<f64>>> {
-        if !self.factor_reuse || !self.cholesky.is_factored() {
+        if !self.factor_reuse || !self.linear.is_factored() {
             return None;
         }
         let t = Instant::now();
         self.fill_shifted(shift);
-        let (pattern, values, cholesky) = (self.assembler.pattern(), &self.shifted, &mut self.cholesky);
+        let (pattern, values) = (self.assembler.pattern(), &self.shifted);
+        let cholesky = self.linear.direct_mut()?;
         let mut products = 0;
         let mut apply = |v: &[f64], out: &mut [f64]| {
             products += 1;
@@ -386,16 +445,32 @@ impl<'m> Newton<'m> {
         Some(solved)
     }
 
-    /// Newton direction (δu, δp) from the current factor.
-    fn direction(&mut self, pressure: f64, volume_error: f64) -> (Vec<f64>, f64) {
+    /// Newton direction (δu, δp) from the current factor; Err when the multigrid
+    /// route's solve finds the matrix not positive definite.
+    fn direction(&mut self, pressure: f64, volume_error: f64) -> Result<(Vec<f64>, f64), NotPositiveDefinite> {
         let t = Instant::now();
         let mut step = self.negative_force_residual(pressure);
         let mut b = self.assembled.grad_volume.clone();
-        self.cholesky.solve_in_place(&mut step);
-        self.cholesky.solve_in_place(&mut b);
-        let direction = self.bordered(step, &b, volume_error);
+        let solved = self
+            .solve_with_factor(&mut step)
+            .and_then(|_| self.solve_with_factor(&mut b));
         self.stats.solve_s += t.elapsed().as_secs_f64();
-        direction
+        solved.map(|_| self.bordered(step, &b, volume_error))
+    }
+
+    /// rhs ← (K̃ + s W)⁻¹ rhs with the last factor or multigrid hierarchy.
+    fn solve_with_factor(&mut self, rhs: &mut [f64]) -> Result<(), NotPositiveDefinite> {
+        let before = self.linear_iterations();
+        let solved = self.linear.solve_in_place(rhs);
+        self.stats.linear_iterations += self.linear_iterations() - before;
+        solved
+    }
+
+    fn linear_iterations(&self) -> usize {
+        match &self.linear {
+            LinearSolver::Multigrid(m) => m.iterations,
+            LinearSolver::Direct(_) => 0,
+        }
     }
 
     /// −(∇Π − p∇V) at the last assembly: the right-hand side of the force equations.
@@ -488,18 +563,26 @@ impl<'m> Newton<'m> {
                 };
                 let (du, dp) = match reused {
                     Some(direction) => direction,
-                    None => {
-                        while let Err(e) = self.factor(shift) {
-                            if settings.trace {
-                                eprintln!("factorisation failed at shift {shift:.1e}: {e}");
-                            }
-                            shift = (shift * 100.0).max(1e-6);
-                            if shift > MAX_SHIFT {
-                                return Err(IncrementError::NoConvergence);
+                    None => loop {
+                        // The multigrid route solves only as exactly as Newton needs.
+                        let rho = r / scale.max(f64::MIN_POSITIVE);
+                        self.linear
+                            .set_tolerance(Some(inexact_newton_tolerance(rho, settings.newton_tol)));
+                        let solved = self.factor(shift).and_then(|_| self.direction(state.pressure, c));
+                        self.linear.set_tolerance(None);
+                        match solved {
+                            Ok(direction) => break direction,
+                            Err(e) => {
+                                if settings.trace {
+                                    eprintln!("factorisation failed at shift {shift:.1e}: {e}");
+                                }
+                                shift = (shift * 100.0).max(1e-6);
+                                if shift > MAX_SHIFT {
+                                    return Err(IncrementError::NoConvergence);
+                                }
                             }
                         }
-                        self.direction(state.pressure, c)
-                    }
+                    },
                 };
                 // Early iterations may raise the merit (the predictor is force-free);
                 // later ones must decrease it (Armijo with halving), which stops the
@@ -593,6 +676,7 @@ impl Newton<'_> {
     /// the last factor, refactoring only when that does not converge (`solver.factor_reuse`).
     pub fn set_factor_reuse(&mut self, on: bool) {
         self.factor_reuse = on;
+        self.linear.set_reuse(on);
     }
 
     /// Rebuild the matrix pattern (and the factor's symbolic analysis) when the lumen
@@ -683,8 +767,9 @@ impl Newton<'_> {
     fn install_assembler(&mut self, assembler: Assembler, t: Instant) {
         let pattern = assembler.pattern().clone();
         self.diag_positions = pattern.diagonal_positions();
-        self.cholesky = factorisation(self.model, pattern, self.ordering);
-        self.stats.factor_entries = self.stats.factor_entries.max(self.cholesky.factor_nnz());
+        self.linear = linear_solver(self.model, pattern, self.ordering, self.linear_choice);
+        self.linear.set_reuse(self.factor_reuse);
+        self.stats.factor_entries = self.stats.factor_entries.max(self.linear.factor_nnz());
         self.assembled = assembler.new_output();
         self.shifted = self.assembled.matrix.clone();
         self.assembler = assembler;
@@ -753,16 +838,21 @@ impl Newton<'_> {
         self.factor_at(state)
     }
 
-    /// Solve K̃ y = rhs in place with the last factor.
+    /// Solve K̃ y = rhs in place with the last factor. The sensitivities' Newton is built
+    /// with the direct factor (`Newton::with_ordering`), whose solve cannot fail; a
+    /// multigrid solve that meets non-positive curvature leaves rhs as it was and is
+    /// counted in `SolveStats::linear_failures`.
     pub fn solve_factored(&mut self, rhs: &mut [f64]) {
         let t = Instant::now();
-        self.cholesky.solve_in_place(rhs);
+        if self.solve_with_factor(rhs).is_err() {
+            self.stats.linear_failures += 1;
+        }
         self.stats.solve_s += t.elapsed().as_secs_f64();
     }
 
     /// Matrix pattern of the assembled K̃ (rebuilt when the contact neighbours change).
     pub fn pattern(&self) -> &crate::solve::linear::LowerPattern {
-        self.cholesky.pattern()
+        self.assembler.pattern()
     }
 
     /// Arrays of the last assembly (∇Π, ∇V, K̃ values).
@@ -802,6 +892,23 @@ mod tests {
     /// 5e-3 mm), so 1e-3 at the shortest step, and |1 − ρ| falling as the step shortens. A
     /// formula without σδᵀWδ would give ρ → 2 as σ grows (there −gᵀδ ≈ σδᵀWδ), one with
     /// it counted twice ρ → 2/3.
+    /// Far from the solution the tolerance is the residual itself (quadratic rate kept);
+    /// near it, what leaves the next residual a tenth of the tolerance; never outside the
+    /// bounds.
+    #[test]
+    fn the_inexact_newton_tolerance_keeps_the_rate_and_then_only_the_tolerance() {
+        let tol = 1e-9;
+        assert_eq!(inexact_newton_tolerance(1e-4, tol), 1e-4);
+        assert_eq!(inexact_newton_tolerance(0.5, tol), REUSE_TOL_MAX);
+        // ρ = 1e-6: ρ² = 1e-12 < 1e-10, so η = 1e-10 / 1e-6 = 1e-4 and η ρ = 1e-10.
+        let eta = inexact_newton_tolerance(1e-6, tol);
+        assert!((eta - 1e-4).abs() < 1e-16, "{eta}");
+        assert!(eta * 1e-6 <= 0.1 * tol * (1.0 + 1e-12));
+        assert_eq!(inexact_newton_tolerance(1e-14, tol), REUSE_TOL_MAX);
+        assert_eq!(inexact_newton_tolerance(1e-3, 1e-30), 1e-3);
+        assert_eq!(inexact_newton_tolerance(1e-12, 1e-30), REUSE_TOL_MIN);
+    }
+
     #[test]
     fn predicted_decrease_is_the_quadratic_models_for_short_shifted_steps() {
         let mesh = cube_sphere(10.0, 8);
@@ -832,7 +939,7 @@ mod tests {
             newton.factor(shift).unwrap();
             let minus_residual = newton.negative_force_residual(p);
             let mut step = minus_residual.clone();
-            newton.cholesky.solve_in_place(&mut step);
+            newton.linear.solve_in_place(&mut step).unwrap();
             let slope = -dot(&minus_residual, &step);
             let predicted = newton.predicted_decrease(&step, slope, shift);
             let trial = State {

@@ -2,9 +2,11 @@
 //! converged point, the reason it stopped, and where its time went. A failure keeps the
 //! converged part of the curve.
 
+pub mod amg;
 pub mod explicit;
 pub mod implicit;
 pub mod linear;
+pub mod linear_solver;
 pub mod minres;
 pub mod ordering;
 
@@ -130,6 +132,11 @@ pub struct SolveStats {
     pub reused_directions: usize,
     pub reuse_products: usize,
     pub reuse_failures: usize,
+    /// Multigrid route (`solver.linear = "amg"`): conjugate-gradient iterations over all
+    /// solves, and solves that met non-positive curvature outside a Newton step (where
+    /// the shift cannot be raised).
+    pub linear_iterations: usize,
+    pub linear_failures: usize,
     /// Increments solved by pressure steps after the bordered Newton failed.
     pub pressure_driven_increments: usize,
     /// Warm-started solves: warm stages that failed, the seating (then seated from the

@@ -124,7 +124,7 @@ pub fn solve_implicit_warm(
 
 fn solve(model: &Model, settings: &ImplicitSettings, warm: Option<&WarmStart>, progress: &mut dyn FnMut(f64)) -> Curve {
     let start = Instant::now();
-    let mut newton = Newton::with_ordering(model, settings.regularisation, settings.ordering);
+    let mut newton = Newton::with_solver(model, settings.regularisation, settings.ordering, settings.linear);
     newton.set_factor_reuse(settings.factor_reuse);
     if settings.max_wall_s > 0.0 {
         newton.set_deadline(start.checked_add(std::time::Duration::from_secs_f64(settings.max_wall_s)));

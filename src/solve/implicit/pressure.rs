@@ -131,20 +131,21 @@ impl Newton<'_> {
                 .and_then(|mut solved| solved.pop());
             let step = match reused {
                 Some(step) => step,
-                None => {
-                    while self.factor(shift).is_err() {
-                        if settings.trace {
-                            eprintln!("seat factorisation failed at shift {shift:.1e}");
-                        }
-                        shift = (shift * 10.0).max(1e-6);
-                        if shift > MAX_SHIFT {
-                            return Err(IncrementError::NoConvergence);
+                None => loop {
+                    let mut step = minus_residual.clone();
+                    match self.factor(shift).and_then(|_| self.solve_with_factor(&mut step)) {
+                        Ok(()) => break step,
+                        Err(_) => {
+                            if settings.trace {
+                                eprintln!("seat factorisation failed at shift {shift:.1e}");
+                            }
+                            shift = (shift * 10.0).max(1e-6);
+                            if shift > MAX_SHIFT {
+                                return Err(IncrementError::NoConvergence);
+                            }
                         }
                     }
-                    let mut step = minus_residual.clone();
-                    self.cholesky.solve_in_place(&mut step);
-                    step
-                }
+                },
             };
             // Directional derivative of Π − pV along the step: −rᵀK̃⁻¹r < 0.
             let slope = -dot(&minus_residual, &step);
@@ -417,9 +418,8 @@ impl Newton<'_> {
             if trust.full_steps >= settings.max_newton {
                 break;
             }
-            self.factor_floor()?;
             let mut b = self.assembled.grad_volume.clone();
-            self.cholesky.solve_in_place(&mut b);
+            self.solve_at_floor(&mut b)?;
             let dv_dp = dot(&self.assembled.grad_volume, &b);
             if dv_dp.is_nan() || dv_dp <= 0.0 {
                 return Err(IncrementError::NoConvergence);
@@ -450,12 +450,14 @@ impl Newton<'_> {
         Err(IncrementError::NoConvergence)
     }
 
-    /// Factor the last assembly with the smallest shift (from the floor, ×100) that gives
-    /// positive pivots.
-    fn factor_floor(&mut self) -> Result<f64, IncrementError> {
+    /// rhs ← K̃⁻¹ rhs, K̃ the last assembly shifted by the smallest shift (from the floor,
+    /// ×100) at which it is found positive definite.
+    fn solve_at_floor(&mut self, rhs: &mut [f64]) -> Result<f64, IncrementError> {
         let mut shift = self.shift_floor;
+        let original = rhs.to_vec();
         loop {
-            match self.factor(shift) {
+            rhs.copy_from_slice(&original);
+            match self.factor(shift).and_then(|_| self.solve_with_factor(rhs)) {
                 Ok(()) => return Ok(shift),
                 Err(_) if shift * 100.0 > MAX_SHIFT => return Err(IncrementError::NoConvergence),
                 Err(_) => shift = (shift * 100.0).max(1e-6),

@@ -1,0 +1,61 @@
+//! The multigrid route (`solver.linear = "amg"`) against the direct factor on a whole
+//! curve.
+//!
+//! Source: both routes solve the same Newton equations; only the linear solve differs
+//! (conjugate gradients preconditioned by smoothed aggregation, to an inexact-Newton
+//! tolerance, against a Cholesky factor). Goal: the route changes the cost, not the
+//! answer. Set-up: the RVOT phantom filled through its lumen (problems/rvot_phantom.toml)
+//! at 64 × 40 × 2 hexes, 22,464 unknowns: above the coarse size (20,000), so the
+//! hierarchy has two levels. Expected: the same volumes; pressures and diameters equal
+//! within what the Newton tolerance leaves (force residual 1e-9 of the internal force:
+//! a pressure error of that order relative, 1e-6 allows for the wall's conditioning, as
+//! the lumen's compliance turns a force error into a pressure error); every multigrid
+//! solve converged.
+
+use sizing::problem::Problem;
+use sizing::solve::implicit::solve_implicit;
+use sizing::solve::ImplicitSettings;
+use sizing::Model;
+
+fn phantom_curve(linear: &str) -> sizing::solve::Curve {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/rvot_phantom.toml");
+    let sets: Vec<String> = [
+        "site.rvot.n_around=64",
+        "site.rvot.n_along=40",
+        "output.vtk_every=0",
+        &format!("solver.linear={linear}"),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let problem = Problem::load(&path, &sets).unwrap();
+    let model = Model::from_problem(&problem).unwrap();
+    let settings = ImplicitSettings::from_problem(&problem);
+    solve_implicit(&model, &settings, &mut |_| {})
+}
+
+#[test]
+fn the_multigrid_route_gives_the_direct_factors_curve_on_the_phantom() {
+    let (direct, multigrid) = (phantom_curve("cholesky"), phantom_curve("amg"));
+    assert!(direct.failure.is_none() && multigrid.failure.is_none());
+    assert_eq!(direct.points.len(), multigrid.points.len());
+    assert!(
+        multigrid.stats.linear_iterations > 0,
+        "no multigrid solve: {:?}",
+        multigrid.stats
+    );
+    assert_eq!(direct.stats.linear_iterations, 0);
+    assert_eq!(multigrid.stats.linear_failures, 0);
+    let mut worst = 0.0f64;
+    for (a, b) in direct.points.iter().zip(&multigrid.points) {
+        assert!((a.volume_ml - b.volume_ml).abs() < 1e-9 * a.volume_ml);
+        let scale = a.pressure_mmhg.abs().max(1.0);
+        worst = worst.max((a.pressure_mmhg - b.pressure_mmhg).abs() / scale);
+        assert!((a.diameter_mm - b.diameter_mm).abs() < 1e-6 * a.diameter_mm);
+    }
+    eprintln!(
+        "largest relative pressure difference {worst:e}; CG iterations {} over {} Newton iterations",
+        multigrid.stats.linear_iterations, multigrid.stats.newton_iterations
+    );
+    assert!(worst < 1e-6, "pressures differ by {worst:e}");
+}
