@@ -881,17 +881,6 @@ mod tests {
     use crate::material::MembraneOgden;
     use crate::mesh::sphere::{cube_sphere, rigid_body_supports};
 
-    /// Source: Nielsen's shift rule in `descend_at_pressure_relaxed` divides the actual
-    /// decrease of Π − pV by `predicted_decrease`, ½(−gᵀδ + σ δᵀWδ) for the shifted step
-    /// δ = −(K̃ + σW)⁻¹g. Goal: that is the quadratic model's decrease −(gᵀδ + ½δᵀK̃δ).
-    /// Set-up: the cube-sphere (R = 10 mm, n = 8) stretched uniformly by 1.04, taut
-    /// everywhere (the energy is smooth there), at a pressure 20 % above its equilibrium
-    /// value, so g ≠ 0; shifts raised until the step is short. Expected: the gain ratio
-    /// ρ = actual / predicted tends to 1 with the step length (the cubic term of the
-    /// energy makes 1 − ρ = O(|δ|/R) at most; measured 9e-3 at |δ| 1.2 mm down to 5e-7 at
-    /// 5e-3 mm), so 1e-3 at the shortest step, and |1 − ρ| falling as the step shortens. A
-    /// formula without σδᵀWδ would give ρ → 2 as σ grows (there −gᵀδ ≈ σδᵀWδ), one with
-    /// it counted twice ρ → 2/3.
     /// Far from the solution the tolerance is the residual itself (quadratic rate kept);
     /// near it, what leaves the next residual a tenth of the tolerance; never outside the
     /// bounds.
@@ -909,6 +898,17 @@ mod tests {
         assert_eq!(inexact_newton_tolerance(1e-12, 1e-30), REUSE_TOL_MIN);
     }
 
+    /// Source: Nielsen's shift rule in `descend_at_pressure_relaxed` divides the actual
+    /// decrease of Π − pV by `predicted_decrease`, ½(−gᵀδ + σ δᵀWδ) for the shifted step
+    /// δ = −(K̃ + σW)⁻¹g. Goal: that is the quadratic model's decrease −(gᵀδ + ½δᵀK̃δ).
+    /// Set-up: the cube-sphere (R = 10 mm, n = 8) stretched uniformly by 1.04, taut
+    /// everywhere (the energy is smooth there), at a pressure 20 % above its equilibrium
+    /// value, so g ≠ 0; shifts raised until the step is short. Expected: the gain ratio
+    /// ρ = actual / predicted tends to 1 with the step length (the cubic term of the
+    /// energy makes 1 − ρ = O(|δ|/R) at most; measured 9e-3 at |δ| 1.2 mm down to 5e-7 at
+    /// 5e-3 mm), so 1e-3 at the shortest step, and |1 − ρ| falling as the step shortens. A
+    /// formula without σδᵀWδ would give ρ → 2 as σ grows (there −gᵀδ ≈ σδᵀWδ), one with
+    /// it counted twice ρ → 2/3.
     #[test]
     fn predicted_decrease_is_the_quadratic_models_for_short_shifted_steps() {
         let mesh = cube_sphere(10.0, 8);
