@@ -49,8 +49,8 @@ fn phantom_tangent(n_around: usize, n_along: usize, layers: usize) -> Tangent {
     }
 }
 
-/// Small enough that the file's 5,472 unknowns make three levels, as the study-size wall
-/// does with the default.
+/// Small enough that the 64 × 40 × 2 wall (22,464 unknowns) gets three levels or more
+/// (asserted below), as the study-size wall does with the default coarse size.
 fn settings(tol: f64) -> AmgSettings {
     AmgSettings {
         coarse_size: 500,
@@ -76,8 +76,8 @@ fn norm(v: &[f64]) -> f64 {
 }
 
 /// Goal: conjugate gradients preconditioned by the V-cycle solve the wall's tangent
-/// system to the direct factor's answer. Set-up: the phantom as in the file (32 × 20 × 2
-/// hexes, 5,472 unknowns), the load the lumen's pressure puts on the wall. Expected: a
+/// system to the direct factor's answer. Set-up: the phantom at 64 × 40 × 2 hexes
+/// (22,464 unknowns), the load the lumen's pressure puts on the wall. Expected: a
 /// true residual at the asked 1e-12 (the recurrence's residual drifts from the true one
 /// by rounding, ~1e-14 here), and the solution within κ · 1e-12 of the direct one; the
 /// wall's κ ≤ 1e6 (thin hexes, ν = 0.45), so 1e-6.
@@ -137,8 +137,8 @@ fn jacobi_iterations(t: &Tangent, tol: f64) -> usize {
 
 /// Source: the defining property of multigrid (Hackbusch 1985; for smoothed aggregation
 /// Vaněk, Mandel & Brezina 1996): the iteration count does not grow with the mesh.
-/// Set-up: the phantom at 32 × 20 and 64 × 40 hexes around × along (h halved, 4× the
-/// unknowns), two layers, to 1e-8. Expected: diagonal-preconditioned CG needs ~2× the
+/// Set-up: the phantom at 32 × 20 × 1 and 64 × 40 × 2 hexes around × along × through
+/// (h halved in each direction, ~6× the unknowns), to 1e-8. Expected: diagonal-preconditioned CG needs ~2× the
 /// iterations on the finer mesh (κ ∝ h⁻², iterations ∝ √κ); the V-cycle's count grows
 /// by at most 1.4× (an extra level and the smoother's fixed interval allow some growth,
 /// but not √κ's).
