@@ -106,7 +106,7 @@ pub fn rigid_body_modes(node_of: &[usize], component_of: &[usize], positions: &[
     }
     let mut b = vec![0.0; n * 6];
     for i in 0..n {
-        let d: Vec<f64> = (0..3).map(|k| positions[node_of[i]][k] - centre[k]).collect();
+        let d: [f64; 3] = std::array::from_fn(|k| positions[node_of[i]][k] - centre[k]);
         let c = component_of[i];
         b[i * 6 + c] = 1.0;
         // (e_k × d)_c for k = x, y, z.
