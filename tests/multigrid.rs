@@ -17,13 +17,14 @@ use sizing::solve::implicit::solve_implicit;
 use sizing::solve::ImplicitSettings;
 use sizing::Model;
 
-fn phantom_curve(linear: &str) -> sizing::solve::Curve {
+fn phantom_curve(linear: &str, reuse: bool) -> sizing::solve::Curve {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/rvot_phantom.toml");
     let sets: Vec<String> = [
         "site.rvot.n_around=64",
         "site.rvot.n_along=40",
         "output.vtk_every=0",
         &format!("solver.linear={linear}"),
+        &format!("solver.factor_reuse={reuse}"),
     ]
     .iter()
     .map(|s| s.to_string())
@@ -36,7 +37,22 @@ fn phantom_curve(linear: &str) -> sizing::solve::Curve {
 
 #[test]
 fn the_multigrid_route_gives_the_direct_factors_curve_on_the_phantom() {
-    let (direct, multigrid) = (phantom_curve("cholesky"), phantom_curve("amg"));
+    let (direct, multigrid) = (phantom_curve("cholesky", false), phantom_curve("amg", false));
+    assert_same_curve(&direct, &multigrid);
+}
+
+/// The same with `solver.factor_reuse = true`, under which the multigrid route keeps its
+/// coarse levels for later matrices (`Amg::update_finest`) and refreshes them on their
+/// kept patterns (`Amg::refresh`) when the solves slow down: a preconditioner that lags
+/// the matrix changes the CG iterations, not the directions CG converges to, so the same
+/// bound holds.
+#[test]
+fn the_multigrid_route_keeping_its_coarse_levels_gives_the_same_curve() {
+    let (direct, multigrid) = (phantom_curve("cholesky", false), phantom_curve("amg", true));
+    assert_same_curve(&direct, &multigrid);
+}
+
+fn assert_same_curve(direct: &sizing::solve::Curve, multigrid: &sizing::solve::Curve) {
     assert!(direct.failure.is_none() && multigrid.failure.is_none());
     assert_eq!(direct.points.len(), multigrid.points.len());
     assert!(

@@ -465,7 +465,10 @@ pub struct SolverSpec {
     /// Newton directions by MINRES preconditioned with the last factor, refactoring only
     /// when that does not converge within a dozen iterations (volume-controlled steps).
     /// Off by default: it pays only where a factorisation costs many solve pairs (large
-    /// walls); on the bundled meshes it is slower (notes/benchmarks.md).
+    /// walls); on the bundled meshes it is slower (notes/benchmarks.md). With
+    /// `linear = "amg"`: the coarse levels are kept for the next matrices while their
+    /// solves stay within 1.5× the iterations of a fresh hierarchy (the study-size wall
+    /// is faster with it: notes/benchmarks.md, "Session 31").
     pub factor_reuse: bool,
     /// Solver of the Newton matrix: "cholesky" (a sparse factor, exact) or "amg"
     /// (conjugate gradients preconditioned by smoothed-aggregation multigrid,

@@ -48,6 +48,9 @@ pub struct Multigrid {
     /// The tolerance of the next solves (`set_tolerance`).
     tolerance: f64,
     hierarchy: Option<Amg>,
+    /// The hierarchy belongs to the last matrix factored (a refresh that found the matrix
+    /// not positive definite leaves it part old, part new).
+    usable: bool,
     /// Conjugate-gradient iterations over all solves, and the solves that stopped at
     /// `AmgSettings::max_iterations` short of the tolerance.
     pub iterations: usize,
@@ -68,22 +71,34 @@ pub struct Multigrid {
 }
 
 impl Multigrid {
+    /// A hierarchy for this matrix: the last one's refreshed on its own aggregates and
+    /// patterns (`Amg::refresh`), or a new one where there is none or the refresh cannot
+    /// keep the patterns.
     fn build(
         &mut self,
         pattern: &LowerPattern,
         values: &[f64],
         positions: &[[f64; 3]],
     ) -> Result<(), NotPositiveDefinite> {
-        self.hierarchy = None;
-        let settings = AmgSettings {
-            tol: self.tolerance,
-            ..self.settings
+        self.usable = false;
+        let refreshed = match self.hierarchy.as_mut() {
+            Some(amg) => amg.refresh(pattern, values, &self.node_of, &self.component_of, positions)?,
+            None => false,
         };
-        let amg = Amg::new(pattern, values, &self.node_of, &self.component_of, positions, settings)?;
-        if amg.summary().unknowns.first() >= self.largest.unknowns.first() {
-            self.largest = amg.summary().clone();
+        if !refreshed {
+            // The old hierarchy goes first: two of the study's phantom do not fit.
+            self.hierarchy = None;
+            let settings = AmgSettings {
+                tol: self.tolerance,
+                ..self.settings
+            };
+            let amg = Amg::new(pattern, values, &self.node_of, &self.component_of, positions, settings)?;
+            if amg.summary().unknowns.first() >= self.largest.unknowns.first() {
+                self.largest = amg.summary().clone();
+            }
+            self.hierarchy = Some(amg);
         }
-        self.hierarchy = Some(amg);
+        self.usable = true;
         self.builds += 1;
         self.fresh_rate = None;
         self.stale = false;
@@ -92,7 +107,7 @@ impl Multigrid {
 
     /// Whether the current hierarchy may serve the next matrix (`REUSE_RATIO`).
     fn reusable(&self) -> bool {
-        match (self.reuse && !self.stale && self.hierarchy.is_some(), self.fresh_rate) {
+        match (self.reuse && !self.stale && self.usable, self.fresh_rate) {
             (true, Some(fresh)) => self.last_rate <= REUSE_RATIO * fresh,
             _ => false,
         }
@@ -110,6 +125,8 @@ impl Multigrid {
                 self.reuses += 1;
                 return Ok(());
             }
+            // A non-positive diagonal leaves the finest level part replaced.
+            self.usable = false;
         }
         self.build(pattern, values, positions)
     }
@@ -119,7 +136,11 @@ impl Multigrid {
     /// afresh, so a stale coarse level costs at most one raised shift.
     fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), NotPositiveDefinite> {
         let tol = self.tolerance;
-        let amg = self.hierarchy.as_mut().expect("solve before a successful factor");
+        let amg = self
+            .hierarchy
+            .as_mut()
+            .filter(|_| self.usable)
+            .expect("solve before a successful factor");
         amg.set_tolerance(tol);
         let (x, report) = amg.solve(rhs).inspect_err(|_| self.stale = true)?;
         self.iterations += report.iterations;
@@ -154,6 +175,7 @@ impl LinearSolver {
             settings,
             tolerance: settings.tol,
             hierarchy: None,
+            usable: false,
             iterations: 0,
             unconverged: 0,
             largest: HierarchySummary::default(),
@@ -177,7 +199,7 @@ impl LinearSolver {
     pub fn is_factored(&self) -> bool {
         match self {
             LinearSolver::Direct(c) => c.is_factored(),
-            LinearSolver::Multigrid(m) => m.hierarchy.is_some(),
+            LinearSolver::Multigrid(m) => m.usable,
         }
     }
 

@@ -17,6 +17,8 @@
 //! P_tent holds the Q_a as its block columns, so P_tent R = B: the coarse space
 //! reproduces the rigid motions exactly, and the coarse level's near-null space is R.
 
+use rayon::prelude::*;
+
 use super::csr::{Csr, Index};
 
 /// A column of B_a counts as spanned by the ones before it when Gram–Schmidt leaves less
@@ -114,44 +116,42 @@ pub fn aggregate(neighbours: &[Vec<(usize, f64)>]) -> Aggregates {
 }
 
 /// The tentative prolongator and the coarse level's blocks and near-null space:
-/// `(P_tent, coarse block_of, coarse B)`; `b` is row-major n × `modes`.
+/// `(P_tent, coarse block_of, coarse B)`; `b` is row-major n × `modes`. Every row lies in
+/// one aggregate, so its entries are that aggregate's kept columns, consecutive.
 pub fn tentative_prolongator(
     aggregates: &Aggregates,
     block_of: &[usize],
     b: &[f64],
     modes: usize,
 ) -> (Csr, Vec<usize>, Vec<f64>) {
-    let n = block_of.len();
+    let aggregate_of_row: Vec<usize> = block_of.iter().map(|&blk| aggregates.of_block[blk]).collect();
     let mut rows_of = vec![Vec::new(); aggregates.count];
-    for (i, &blk) in block_of.iter().enumerate() {
-        rows_of[aggregates.of_block[blk]].push(i);
+    let mut local_of_row = vec![0; block_of.len()];
+    for (i, &agg) in aggregate_of_row.iter().enumerate() {
+        local_of_row[i] = rows_of[agg].len();
+        rows_of[agg].push(i);
     }
-    let mut entries_of_row: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let factors: Vec<QrFactor> = rows_of.par_iter().map(|rows| orthonormalise(rows, b, modes)).collect();
+    let mut first_column = Vec::with_capacity(aggregates.count);
     let (mut coarse_block_of, mut coarse_b) = (Vec::new(), Vec::new());
-    for (agg, rows) in rows_of.iter().enumerate() {
-        let (q, r) = orthonormalise(rows, b, modes);
-        let base = coarse_block_of.len();
-        for (col, q_col) in q.iter().enumerate() {
-            for (local, &i) in rows.iter().enumerate() {
-                entries_of_row[i].push((base + col, q_col[local]));
-            }
-            coarse_block_of.push(agg);
-        }
-        for r_row in r {
-            coarse_b.extend(r_row);
-        }
+    for (agg, (q, r)) in factors.iter().enumerate() {
+        first_column.push(coarse_block_of.len());
+        coarse_block_of.extend(std::iter::repeat_n(agg, q.len()));
+        r.iter().for_each(|r_row| coarse_b.extend(r_row));
     }
-    let mut row_ptr = vec![0];
+    let mut row_ptr = Vec::with_capacity(block_of.len() + 1);
+    row_ptr.push(0);
     let (mut col_idx, mut values) = (Vec::new(), Vec::new());
-    for entries in entries_of_row {
-        for (j, v) in entries {
-            col_idx.push(j as Index);
-            values.push(v);
+    for (i, &agg) in aggregate_of_row.iter().enumerate() {
+        let q = &factors[agg].0;
+        for (col, q_col) in q.iter().enumerate() {
+            col_idx.push((first_column[agg] + col) as Index);
+            values.push(q_col[local_of_row[i]]);
         }
         row_ptr.push(col_idx.len());
     }
     let p = Csr {
-        n_rows: n,
+        n_rows: block_of.len(),
         n_cols: coarse_block_of.len(),
         row_ptr,
         col_idx,
@@ -160,9 +160,12 @@ pub fn tentative_prolongator(
     (p, coarse_block_of, coarse_b)
 }
 
+/// The kept columns of Q and the matching rows of R (`orthonormalise`).
+type QrFactor = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
 /// B restricted to `rows` = Q R: the kept orthonormal columns of Q (each over `rows`) and
 /// the matching rows of R (each of length `modes`).
-fn orthonormalise(rows: &[usize], b: &[f64], modes: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+fn orthonormalise(rows: &[usize], b: &[f64], modes: usize) -> QrFactor {
     let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, c)| a * c).sum::<f64>();
     let mut q: Vec<Vec<f64>> = Vec::new();
     let mut r: Vec<Vec<f64>> = Vec::new();

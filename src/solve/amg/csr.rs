@@ -14,8 +14,15 @@ pub type Index = u32;
 const ROWS_PER_TASK: usize = 4096;
 
 /// Coarse rows per task of the Galerkin product: ~680 aggregates of six, a patch whose
-/// halo (the fine rows recomputed by two tasks) is a small part of it on a sheet.
+/// halo (the fine rows recomputed by two tasks) is a small part of it on a sheet
+/// (measured at the study's phantom: 54,200 fine rows per task, 1.23× the rows once).
+/// Smaller where that would leave fewer than four tasks per thread.
 const COARSE_ROWS_PER_TASK: usize = 4096;
+
+fn coarse_rows_per_task(n_coarse: usize) -> usize {
+    let tasks = 4 * rayon::current_num_threads();
+    COARSE_ROWS_PER_TASK.min(n_coarse.div_ceil(tasks)).max(1)
+}
 
 /// Rows of a product in the making: their lengths, columns and values in order.
 #[derive(Default)]
@@ -55,6 +62,20 @@ impl RowProduct {
                 self.accumulator[j] += a * b;
             }
         }
+    }
+
+    /// Write the accumulated row at the columns `cols` (the row's pattern, which the
+    /// product's structure fixes) into `values`, and clear the accumulator.
+    fn emit_into(&mut self, cols: &[Index], values: &mut [f64]) {
+        debug_assert_eq!(cols.len(), self.touched.len(), "a product's row keeps its pattern");
+        for (&j, v) in cols.iter().zip(values.iter_mut()) {
+            *v = self.accumulator[j as usize];
+        }
+        for &j in &self.touched {
+            self.accumulator[j] = 0.0;
+            self.occupied[j] = false;
+        }
+        self.touched.clear();
     }
 
     /// Append the accumulated row to `out` and clear the accumulator.
@@ -136,42 +157,62 @@ impl Csr {
 
     /// y = A x.
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
+        self.mul_values(&self.values, x, y);
+    }
+
+    /// y = A x with `values` (f64, or the f32 copy the cycle reads) on this pattern.
+    pub fn mul_values<V: Copy + Sync>(&self, values: &[V], x: &[f64], y: &mut [f64])
+    where
+        f64: From<V>,
+    {
         y.par_chunks_mut(ROWS_PER_TASK).enumerate().for_each(|(chunk, ys)| {
             let first = chunk * ROWS_PER_TASK;
             for (k, yi) in ys.iter_mut().enumerate() {
-                let (cols, vals) = self.row(first + k);
-                *yi = cols.iter().zip(vals).map(|(&j, a)| a * x[j as usize]).sum();
+                let range = self.row_ptr[first + k]..self.row_ptr[first + k + 1];
+                let (cols, vals) = (&self.col_idx[range.clone()], &values[range]);
+                *yi = cols.iter().zip(vals).map(|(&j, &a)| f64::from(a) * x[j as usize]).sum();
             }
         });
     }
 
-    /// y = Aᵀ x without a stored transpose: one share of the rows per thread, each adding
-    /// into an accumulator of its own, summed at the end (y is short: the coarse level's).
-    pub fn mul_transpose(&self, x: &[f64], y: &mut [f64]) {
-        let n_cols = self.n_cols;
-        let share = self.n_rows.div_ceil(rayon::current_num_threads()).max(1);
-        let sum = x
-            .par_chunks(share)
+    /// y = Aᵀ x (`mul_transpose_values` with the f64 values).
+    pub fn mul_transpose(&self, x: &[f64], y: &mut [f64], partial: &mut [Vec<f64>]) {
+        self.mul_transpose_values(&self.values, x, y, partial);
+    }
+
+    /// y = Aᵀ x without a stored transpose, with `values` on this pattern: one share of
+    /// the rows per accumulator of `partial` (one per thread, each n_cols long), the
+    /// accumulators summed into y (y is short: the coarse level's).
+    pub fn mul_transpose_values<V: Copy + Sync>(&self, values: &[V], x: &[f64], y: &mut [f64], partial: &mut [Vec<f64>])
+    where
+        f64: From<V>,
+    {
+        let share = self.n_rows.div_ceil(partial.len().max(1)).max(1);
+        x.par_chunks(share)
+            .zip(partial.par_iter_mut())
             .enumerate()
-            .map(|(part, xs)| {
-                let mut acc = vec![0.0; n_cols];
+            .for_each(|(part, (xs, acc))| {
+                acc.fill(0.0);
                 let first = part * share;
                 for (k, &xi) in xs.iter().enumerate() {
-                    let (cols, vals) = self.row(first + k);
-                    for (&j, &a) in cols.iter().zip(vals) {
-                        acc[j as usize] += a * xi;
+                    let range = self.row_ptr[first + k]..self.row_ptr[first + k + 1];
+                    for (&j, &a) in self.col_idx[range.clone()].iter().zip(&values[range]) {
+                        acc[j as usize] += f64::from(a) * xi;
                     }
                 }
-                acc
-            })
-            .reduce(
-                || vec![0.0; n_cols],
-                |mut a, b| {
-                    a.iter_mut().zip(&b).for_each(|(u, v)| *u += v);
-                    a
-                },
-            );
-        y.copy_from_slice(&sum);
+            });
+        let used = self.n_rows.div_ceil(share);
+        y.par_chunks_mut(ROWS_PER_TASK).enumerate().for_each(|(chunk, ys)| {
+            let first = chunk * ROWS_PER_TASK;
+            for (k, yj) in ys.iter_mut().enumerate() {
+                *yj = partial[..used].iter().map(|acc| acc[first + k]).sum();
+            }
+        });
+    }
+
+    /// The values rounded to f32, for the products of the cycle (`Level::single`).
+    pub fn values_f32(&self) -> Vec<f32> {
+        self.values.iter().map(|&v| v as f32).collect()
     }
 
     /// The diagonal (zero where a row has no diagonal entry).
@@ -242,38 +283,114 @@ impl Csr {
     pub fn galerkin_product(&self, p: &Csr) -> Csr {
         assert_eq!(self.n_cols, p.n_rows, "inner dimensions of a Galerkin product");
         let pt = p.transpose();
-        let chunks: Vec<Rows> = (0..pt.n_rows.div_ceil(COARSE_ROWS_PER_TASK))
+        let per_task = coarse_rows_per_task(pt.n_rows);
+        let chunks: Vec<Rows> = (0..pt.n_rows.div_ceil(per_task))
             .into_par_iter()
             .map(|chunk| {
-                let coarse_rows = chunk * COARSE_ROWS_PER_TASK..((chunk + 1) * COARSE_ROWS_PER_TASK).min(pt.n_rows);
-                let mut fine: Vec<usize> = coarse_rows
-                    .clone()
-                    .flat_map(|c| pt.row(c).0.iter().map(|&i| i as usize))
-                    .collect();
-                fine.sort_unstable();
-                fine.dedup();
-                let mut product = RowProduct::new(p.n_cols);
-                let mut ap = Rows::default();
-                for &i in &fine {
-                    let (a_cols, a_vals) = self.row(i);
-                    product.accumulate(p, a_cols.iter().zip(a_vals).map(|(&k, &a)| (k as usize, a)));
-                    product.emit(&mut ap);
-                }
-                let ap = Csr::from_row_chunks(fine.len(), p.n_cols, vec![ap]);
+                let coarse_rows = chunk * per_task..((chunk + 1) * per_task).min(pt.n_rows);
+                let (local_of, ap, mut product) = self.fine_rows_of_ap(p, &pt, coarse_rows.clone());
                 let mut out = Rows::default();
                 for c in coarse_rows {
-                    let (fine_rows, weights) = pt.row(c);
-                    let terms = fine_rows.iter().zip(weights).map(|(&i, &w)| {
-                        let local = fine.binary_search(&(i as usize)).expect("gathered above");
-                        (local, w)
-                    });
-                    product.accumulate(&ap, terms);
+                    accumulate_coarse_row(&mut product, &pt, c, &local_of, &ap);
                     product.emit(&mut out);
                 }
                 out
             })
             .collect();
         Csr::from_row_chunks(p.n_cols, p.n_cols, chunks)
+    }
+
+    /// New values on the same pattern: those of the symmetric matrix whose lower triangle
+    /// is `values` on `pattern` (the pattern `from_lower` built this matrix from).
+    pub fn refill_from_lower(&mut self, pattern: &LowerPattern, values: &[f64]) {
+        debug_assert_eq!(pattern.n, self.n_rows);
+        // The order of `from_lower`, so that every value lands where its column index is.
+        let mut next = self.row_ptr.clone();
+        for c in 0..pattern.n {
+            for k in pattern.col_ptr[c]..pattern.col_ptr[c + 1] {
+                let r = pattern.row_idx[k];
+                self.values[next[r]] = values[k];
+                next[r] += 1;
+                if r != c {
+                    self.values[next[c]] = values[k];
+                    next[c] += 1;
+                }
+            }
+        }
+    }
+
+    /// `out` ← self · other on `out`'s pattern, which must be the product's (as
+    /// `mul_sparse` made it from matrices of these patterns).
+    pub fn mul_sparse_into(&self, other: &Csr, out: &mut Csr) {
+        assert_eq!(self.n_cols, other.n_rows, "inner dimensions of a sparse product");
+        let Csr {
+            row_ptr,
+            col_idx,
+            values,
+            ..
+        } = out;
+        row_chunks_mut(row_ptr, values, ROWS_PER_TASK)
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(chunk, chunk_values)| {
+                let rows = chunk * ROWS_PER_TASK..((chunk + 1) * ROWS_PER_TASK).min(self.n_rows);
+                let offset = row_ptr[rows.start];
+                let mut product = RowProduct::new(other.n_cols);
+                for i in rows {
+                    let (a_cols, a_vals) = self.row(i);
+                    product.accumulate(other, a_cols.iter().zip(a_vals).map(|(&k, &a)| (k as usize, a)));
+                    let range = row_ptr[i] - offset..row_ptr[i + 1] - offset;
+                    product.emit_into(&col_idx[row_ptr[i]..row_ptr[i + 1]], &mut chunk_values[range]);
+                }
+            });
+    }
+
+    /// `out` ← Pᵀ A P (self = A) on `out`'s pattern, the Galerkin product's of matrices of
+    /// these patterns, by the chunks of `galerkin_product`.
+    pub fn galerkin_product_into(&self, p: &Csr, out: &mut Csr) {
+        let pt = p.transpose();
+        let Csr {
+            row_ptr,
+            col_idx,
+            values,
+            ..
+        } = out;
+        let per_task = coarse_rows_per_task(pt.n_rows);
+        row_chunks_mut(row_ptr, values, per_task)
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(chunk, chunk_values)| {
+                let coarse_rows = chunk * per_task..((chunk + 1) * per_task).min(pt.n_rows);
+                let offset = row_ptr[coarse_rows.start];
+                let (local_of, ap, mut product) = self.fine_rows_of_ap(p, &pt, coarse_rows.clone());
+                for c in coarse_rows {
+                    accumulate_coarse_row(&mut product, &pt, c, &local_of, &ap);
+                    let range = row_ptr[c] - offset..row_ptr[c + 1] - offset;
+                    product.emit_into(&col_idx[row_ptr[c]..row_ptr[c + 1]], &mut chunk_values[range]);
+                }
+            });
+    }
+
+    /// The rows of A P (self = A) that the coarse rows `coarse_rows` of Pᵀ touch, sorted by
+    /// fine row: (each fine row's place among them, `u32::MAX` for the rows not touched;
+    /// their rows of A P; the accumulator for the next product).
+    fn fine_rows_of_ap(&self, p: &Csr, pt: &Csr, coarse_rows: std::ops::Range<usize>) -> (Vec<u32>, Csr, RowProduct) {
+        let mut fine: Vec<usize> = coarse_rows
+            .flat_map(|c| pt.row(c).0.iter().map(|&i| i as usize))
+            .collect();
+        fine.sort_unstable();
+        fine.dedup();
+        let mut local_of = vec![u32::MAX; self.n_rows];
+        fine.iter().enumerate().for_each(|(m, &i)| local_of[i] = m as u32);
+        let mut product = RowProduct::new(p.n_cols);
+        let mut ap = Rows::default();
+        for &i in &fine {
+            let (a_cols, a_vals) = self.row(i);
+            product.accumulate(p, a_cols.iter().zip(a_vals).map(|(&k, &a)| (k as usize, a)));
+            product.emit(&mut ap);
+        }
+        let ap = Csr::from_row_chunks(fine.len(), p.n_cols, vec![ap]);
+        (local_of, ap, product)
     }
 
     /// Rows built chunk by chunk, concatenated in order.
@@ -323,6 +440,32 @@ impl Csr {
     }
 }
 
+/// Row c of Pᵀ (A P) into `product`: Σᵢ P(i, c) (A P)(i, :) over the fine rows i of
+/// column c of P, whose rows of A P are `ap`'s rows `local_of[i]`.
+fn accumulate_coarse_row(product: &mut RowProduct, pt: &Csr, c: usize, local_of: &[u32], ap: &Csr) {
+    let (fine_rows, weights) = pt.row(c);
+    let terms = fine_rows
+        .iter()
+        .zip(weights)
+        .map(|(&i, &w)| (local_of[i as usize] as usize, w));
+    product.accumulate(ap, terms);
+}
+
+/// `values` cut into the consecutive pieces that hold rows [k·rows, (k + 1)·rows) of a
+/// matrix with `row_ptr`, for filling them in parallel.
+fn row_chunks_mut<'a>(row_ptr: &[usize], values: &'a mut [f64], rows: usize) -> Vec<&'a mut [f64]> {
+    let n_rows = row_ptr.len() - 1;
+    let mut pieces = Vec::with_capacity(n_rows.div_ceil(rows));
+    let mut rest = values;
+    for first in (0..n_rows).step_by(rows) {
+        let last = (first + rows).min(n_rows);
+        let (piece, tail) = rest.split_at_mut(row_ptr[last] - row_ptr[first]);
+        pieces.push(piece);
+        rest = tail;
+    }
+    pieces
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -370,7 +513,8 @@ mod tests {
         let mut y = [0.0; 4];
         a.mul(&x, &mut y);
         let mut yt = [0.0; 4];
-        a.mul_transpose(&x, &mut yt);
+        // Three accumulators for four rows: shares of two rows, the third left unused.
+        a.mul_transpose(&x, &mut yt, &mut vec![vec![0.0; 4]; 3]);
         assert_eq!(y, yt, "a symmetric matrix: Aᵀx = Ax");
         let mut y_lower = [0.0; 4];
         pattern.symmetric_mul(&values, &x, &mut y_lower);

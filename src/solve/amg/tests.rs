@@ -223,3 +223,87 @@ fn a_small_matrix_is_solved_by_its_factor_alone() {
     // A backward-stable factor: residual ~ κ-free rounding, 1e-15 relative here.
     assert!(norm(&residual) < 1e-10 * norm(&t.pressure_load));
 }
+
+/// Goal: a hierarchy refreshed for a new matrix (`Amg::refresh`: the old aggregates and
+/// patterns, new values) serves it as well as one built anew. Set-up: the 64 × 40 × 2
+/// phantom's tangent A (22,464 unknowns, three levels with the tests' coarse size), the
+/// nodes moved by up to 0.5 mm, and (a) A again, (b) a matrix with A's pattern that is
+/// positive definite but not a multiple of A: 0.9 A + diag(0.1 A_ii + 0.3 × the mean
+/// diagonal), as a raised Newton shift makes one. Expected: (a) the aggregation is the
+/// same (it reads the same values), so both routes do the same operations in the same
+/// order: the same solution bit for bit; (b) the aggregates' second pass joins a block
+/// to its strongest neighbour's aggregate, which the new values may change, so the
+/// hierarchies differ; the refreshed one must still solve to the asked 1e-10 (true
+/// residual within 2e-10: the recurrence drifts by rounding, ~1e-14) in at most 20 %
+/// more iterations (plus one) than the new one.
+#[test]
+fn a_refreshed_hierarchy_serves_as_one_built_anew() {
+    let t = phantom_tangent(64, 40, 2);
+    let mut refreshed = hierarchy(&t, 1e-10);
+    assert!(
+        refreshed.summary().unknowns.len() >= 3,
+        "levels {:?}",
+        refreshed.summary().unknowns
+    );
+    let positions: Vec<[f64; 3]> = t
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(v, x)| std::array::from_fn(|k| x[k] + 0.5 * ((3 * v + k) as f64).cos()))
+        .collect();
+    let moved = Tangent { positions, ..t };
+    let refresh = |amg: &mut Amg, t: &Tangent| {
+        let kept = amg
+            .refresh(&t.pattern, &t.values, &t.node_of, &t.component_of, &t.positions)
+            .unwrap();
+        assert!(kept, "the patterns were kept");
+    };
+    refresh(&mut refreshed, &moved);
+    let (x_refreshed, report_refreshed) = refreshed.solve(&moved.pressure_load).unwrap();
+    let (x_anew, report_anew) = hierarchy(&moved, 1e-10).solve(&moved.pressure_load).unwrap();
+    assert_eq!(report_refreshed, report_anew);
+    assert_eq!(x_refreshed, x_anew, "(a): the same hierarchy");
+
+    let n = moved.pattern.n;
+    let mean_diagonal = (0..n).map(|c| moved.values[moved.pattern.col_ptr[c]]).sum::<f64>() / n as f64;
+    let mut values: Vec<f64> = moved.values.iter().map(|v| 0.9 * v).collect();
+    for c in 0..n {
+        let diagonal = moved.pattern.col_ptr[c];
+        values[diagonal] += 0.1 * moved.values[diagonal] + 0.3 * mean_diagonal;
+    }
+    let shifted = Tangent { values, ..moved };
+    refresh(&mut refreshed, &shifted);
+    let (x, report) = refreshed.solve(&shifted.pressure_load).unwrap();
+    let (_, report_anew) = hierarchy(&shifted, 1e-10).solve(&shifted.pressure_load).unwrap();
+    let mut ax = vec![0.0; n];
+    shifted.pattern.symmetric_mul(&shifted.values, &x, &mut ax);
+    let residual: Vec<f64> = ax.iter().zip(&shifted.pressure_load).map(|(a, b)| a - b).collect();
+    let relative_residual = norm(&residual) / norm(&shifted.pressure_load);
+    eprintln!("(b) refreshed {report:?}, anew {report_anew:?}, true residual {relative_residual:e}");
+    assert!(
+        report.converged && relative_residual < 2e-10,
+        "{report:?}, {relative_residual:e}"
+    );
+    assert!(
+        report.iterations as f64 <= 1.2 * report_anew.iterations as f64 + 1.0,
+        "refreshed {report:?} against anew {report_anew:?}"
+    );
+}
+
+/// Nodes all at one point have no rotations: the tentative prolongator loses three
+/// columns per aggregate, its pattern changes, and `refresh` must say so (Ok(false)) so
+/// that the caller builds anew rather than use stale patterns. Set-up: the 32 × 20 × 1
+/// phantom (3,648 unknowns, two levels).
+#[test]
+fn a_refresh_that_would_change_the_patterns_declines() {
+    let t = phantom_tangent(32, 20, 1);
+    let mut amg = hierarchy(&t, 1e-10);
+    let collapsed = vec![[1.0, 2.0, 3.0]; t.positions.len()];
+    let kept = amg
+        .refresh(&t.pattern, &t.values, &t.node_of, &t.component_of, &collapsed)
+        .unwrap();
+    assert!(
+        !kept,
+        "a refresh onto a rank-deficient near-null space kept the patterns"
+    );
+}
