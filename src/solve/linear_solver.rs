@@ -121,12 +121,15 @@ impl Multigrid {
     ) -> Result<(), NotPositiveDefinite> {
         if self.reusable() {
             let amg = self.hierarchy.as_mut().expect("reusable means built");
-            if amg.update_finest(pattern, values).is_ok() {
-                self.reuses += 1;
-                return Ok(());
+            match amg.update_finest(pattern, values) {
+                Ok(true) => {
+                    self.reuses += 1;
+                    return Ok(());
+                }
+                Ok(false) => {}
+                // A non-positive diagonal leaves the finest level part replaced.
+                Err(_) => self.usable = false,
             }
-            // A non-positive diagonal leaves the finest level part replaced.
-            self.usable = false;
         }
         self.build(pattern, values, positions)
     }

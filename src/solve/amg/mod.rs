@@ -146,7 +146,7 @@ struct Work {
     /// The smoother's update d and A d; d also holds the prolonged correction.
     d: Vec<f64>,
     ad: Vec<f64>,
-    /// One accumulator of Pᵀ r per thread (`Csr::mul_transpose`).
+    /// One accumulator of Pᵀ r per thread (`Csr::mul_transpose_values`).
     partial: Vec<Vec<f64>>,
 }
 
@@ -329,6 +329,9 @@ impl Amg {
         component_of: &[usize],
         positions: &[[f64; 3]],
     ) -> Result<bool, NotPositiveDefinite> {
+        if !self.has_pattern(pattern) {
+            return Ok(false);
+        }
         let (mut times, mut clock) = (SetupTimes::default(), Instant::now());
         let mut b = rigid_body_modes(node_of, component_of, positions);
         for l in 0..self.levels.len() {
@@ -372,20 +375,35 @@ impl Amg {
         Ok(true)
     }
 
+    /// Whether `pattern` is the one this hierarchy was built on, as far as its sizes tell
+    /// (the Newton driver makes a new solver whenever its pattern changes; this keeps a
+    /// caller that does not from writing values out of place).
+    fn has_pattern(&self, pattern: &LowerPattern) -> bool {
+        let finest = self.levels.first().map_or(&self.coarse_matrix, |l| &l.a);
+        let diagonal = (0..pattern.n)
+            .filter(|&c| pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]].contains(&c))
+            .count();
+        finest.n_rows == pattern.n && finest.nnz() == 2 * pattern.row_idx.len() - diagonal
+    }
+
     /// Keep the coarse levels and prolongators, but make the matrix whose lower triangle
     /// is `values` on `pattern` (the same pattern) the finest level's, with its diagonal
     /// and spectral radius: the smoother and the outer iteration see the new matrix, the
-    /// coarse correction the old one's Galerkin products. Err on a non-positive diagonal.
-    pub fn update_finest(&mut self, pattern: &LowerPattern, values: &[f64]) -> Result<(), NotPositiveDefinite> {
+    /// coarse correction the old one's Galerkin products. Ok(false), nothing changed, when
+    /// `pattern` is not the hierarchy's (`has_pattern`); Err on a non-positive diagonal.
+    pub fn update_finest(&mut self, pattern: &LowerPattern, values: &[f64]) -> Result<bool, NotPositiveDefinite> {
+        if !self.has_pattern(pattern) {
+            return Ok(false);
+        }
         let Some(finest) = self.levels.first_mut() else {
             // The whole matrix is the coarse level, whose pattern is `pattern`'s.
-            return self.coarse.factor(values);
+            return self.coarse.factor(values).map(|()| true);
         };
         finest.a.refill_from_lower(pattern, values);
         finest.single.refill(&finest.a, &finest.p);
         finest.inverse_diagonal = inverse_diagonal(&finest.a)?;
         finest.rho = spectral_radius(&finest.a, &finest.inverse_diagonal);
-        Ok(())
+        Ok(true)
     }
 
     /// The relative residual at which `solve` stops from now on.

@@ -292,7 +292,8 @@ fn a_refreshed_hierarchy_serves_as_one_built_anew() {
 
 /// Nodes all at one point have no rotations: the tentative prolongator loses three
 /// columns per aggregate, its pattern changes, and `refresh` must say so (Ok(false)) so
-/// that the caller builds anew rather than use stale patterns. Set-up: the 32 × 20 × 1
+/// that the caller builds anew rather than use stale patterns; so must a refresh or an
+/// update of the finest level given another matrix pattern. Set-up: the 32 × 20 × 1
 /// phantom (3,648 unknowns, two levels).
 #[test]
 fn a_refresh_that_would_change_the_patterns_declines() {
@@ -305,5 +306,17 @@ fn a_refresh_that_would_change_the_patterns_declines() {
     assert!(
         !kept,
         "a refresh onto a rank-deficient near-null space kept the patterns"
+    );
+    // Another matrix pattern (the diagonal alone, same size) is declined by both the
+    // refresh and the finest level's update, before any value is written.
+    let diagonal = LowerPattern::from_entries(t.pattern.n, Vec::new());
+    let ones = vec![1.0; diagonal.row_idx.len()];
+    let refreshed = amg
+        .refresh(&diagonal, &ones, &t.node_of, &t.component_of, &t.positions)
+        .unwrap();
+    assert!(!refreshed, "a refresh onto another pattern");
+    assert!(
+        !amg.update_finest(&diagonal, &ones).unwrap(),
+        "an update onto another pattern"
     );
 }
