@@ -1,6 +1,8 @@
 //! One solve of the RVOT phantom's wall tangent (unloaded start, the lumen's pressure
 //! load) by multigrid-preconditioned conjugate gradients, against the direct factor when
-//! `DIRECT=1`: hierarchy, iterations, setup and solve times (medians over `REPS` runs).
+//! `DIRECT=1`: hierarchy, iterations, setup and solve times (medians over `REPS` runs),
+//! a refresh's time (`Amg::refresh` on the same matrix), the setup's split
+//! (`Amg::setup_times`), and the finest y = A x in f64 CSR, f32 CSR and f32 3 × 3 blocks.
 //!
 //! `cargo run --release --example amg_probe -- AROUND ALONG LAYERS` with env
 //! `DEGREE` (Chebyshev degree, 2), `COARSE` (coarse size, 20000), `STRENGTH` (0),
