@@ -55,12 +55,7 @@ fn main() {
     let (pattern, values) = (newton.pattern().clone(), newton.assembled().matrix.clone());
     let load = newton.assembled().grad_volume.clone();
     drop(newton);
-    let (mut node_of, mut component_of) = (vec![0; pattern.n], vec![0; pattern.n]);
-    for (dof, eq) in model.dofs.equation.iter().enumerate() {
-        if let Some(i) = eq {
-            (node_of[*i], component_of[*i]) = (dof / 3, dof % 3);
-        }
-    }
+    let (node_of, component_of) = model.dofs.equation_nodes();
     let settings = AmgSettings {
         smoother_degree: env_or("DEGREE", 2),
         coarse_size: env_or("COARSE", 20_000),

@@ -84,6 +84,18 @@ impl DofMap {
             .collect();
         DofMap { equation, n_free }
     }
+
+    /// Each equation's node and component (x, y, z = 0, 1, 2): the blocks and the rigid
+    /// motions of the multigrid route's aggregation.
+    pub fn equation_nodes(&self) -> (Vec<usize>, Vec<usize>) {
+        let (mut node_of, mut component_of) = (vec![0; self.n_free], vec![0; self.n_free]);
+        for (dof, eq) in self.equation.iter().enumerate() {
+            if let Some(i) = eq {
+                (node_of[*i], component_of[*i]) = (dof / 3, dof % 3);
+            }
+        }
+        (node_of, component_of)
+    }
 }
 
 /// The balloon model.

@@ -210,12 +210,7 @@ fn linear_solver(model: &Model, pattern: LowerPattern, ordering: OrderingChoice,
     match linear {
         LinearChoice::Cholesky => LinearSolver::Direct(Box::new(factorisation(model, pattern, ordering))),
         LinearChoice::Amg => {
-            let (mut node_of, mut component_of) = (vec![0; pattern.n], vec![0; pattern.n]);
-            for (dof, eq) in model.dofs.equation.iter().enumerate() {
-                if let Some(i) = eq {
-                    (node_of[*i], component_of[*i]) = (dof / 3, dof % 3);
-                }
-            }
+            let (node_of, component_of) = model.dofs.equation_nodes();
             LinearSolver::multigrid(node_of, component_of, AmgSettings::default())
         }
     }
@@ -445,6 +440,32 @@ impl<'m> Newton<'m> {
         Some(solved)
     }
 
+    /// `attempt` at `shift`, then at shifts raised by `growth` (at least to 1e-6) while it
+    /// finds the matrix not positive definite; `shift` ends at the one that served. Err
+    /// past `MAX_SHIFT`. `trace` names the attempt in the trace of each failure.
+    fn with_raised_shift<T>(
+        &mut self,
+        shift: &mut f64,
+        growth: f64,
+        trace: Option<&str>,
+        mut attempt: impl FnMut(&mut Self, f64) -> Result<T, NotPositiveDefinite>,
+    ) -> Result<T, IncrementError> {
+        loop {
+            match attempt(self, *shift) {
+                Ok(done) => return Ok(done),
+                Err(e) => {
+                    if let Some(what) = trace {
+                        eprintln!("{what} failed at shift {:.1e}: {e}", *shift);
+                    }
+                    *shift = (*shift * growth).max(1e-6);
+                    if *shift > MAX_SHIFT {
+                        return Err(IncrementError::NoConvergence);
+                    }
+                }
+            }
+        }
+    }
+
     /// Newton direction (δu, δp) from the current factor; Err when the multigrid
     /// route's solve finds the matrix not positive definite.
     fn direction(&mut self, pressure: f64, volume_error: f64) -> Result<(Vec<f64>, f64), NotPositiveDefinite> {
@@ -563,26 +584,17 @@ impl<'m> Newton<'m> {
                 };
                 let (du, dp) = match reused {
                     Some(direction) => direction,
-                    None => loop {
+                    None => {
                         // The multigrid route solves only as exactly as Newton needs.
-                        let rho = r / scale.max(f64::MIN_POSITIVE);
-                        self.linear
-                            .set_tolerance(Some(inexact_newton_tolerance(rho, settings.newton_tol)));
-                        let solved = self.factor(shift).and_then(|_| self.direction(state.pressure, c));
-                        self.linear.set_tolerance(None);
-                        match solved {
-                            Ok(direction) => break direction,
-                            Err(e) => {
-                                if settings.trace {
-                                    eprintln!("factorisation failed at shift {shift:.1e}: {e}");
-                                }
-                                shift = (shift * 100.0).max(1e-6);
-                                if shift > MAX_SHIFT {
-                                    return Err(IncrementError::NoConvergence);
-                                }
-                            }
-                        }
-                    },
+                        let eta = inexact_newton_tolerance(r / scale.max(f64::MIN_POSITIVE), settings.newton_tol);
+                        let trace = settings.trace.then_some("factorisation");
+                        self.with_raised_shift(&mut shift, 100.0, trace, |newton, shift| {
+                            newton.linear.set_tolerance(Some(eta));
+                            let solved = newton.factor(shift).and_then(|_| newton.direction(state.pressure, c));
+                            newton.linear.set_tolerance(None);
+                            solved
+                        })?
+                    }
                 };
                 // Early iterations may raise the merit (the predictor is force-free);
                 // later ones must decrease it (Armijo with halving), which stops the

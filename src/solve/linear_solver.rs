@@ -57,7 +57,7 @@ pub struct Multigrid {
     pub unconverged: usize,
     /// The largest hierarchy built (finest level's unknowns first).
     pub largest: HierarchySummary,
-    /// Hierarchies built, and matrices that reused one.
+    /// Hierarchies built (new or refreshed), and matrices that reused one.
     pub builds: usize,
     pub reuses: usize,
     /// Iterations per decade of residual of the first solve after the last build, and of

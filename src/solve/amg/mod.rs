@@ -114,11 +114,16 @@ impl Single {
 
     /// New values on the same patterns.
     fn refill(&mut self, a: &Csr, p: &Csr) {
+        self.refill_a(a);
+        refill_f32(&mut self.p, p);
+    }
+
+    /// New values of A alone (P kept: `Amg::update_finest`).
+    fn refill_a(&mut self, a: &Csr) {
         match &mut self.blocks {
             Some(blocks) => blocks.refill(a),
             None => refill_f32(&mut self.a, a),
         }
-        refill_f32(&mut self.p, p);
     }
 
     /// y = A x with A in f32 (`a`: the level's matrix, whose pattern the CSR values use).
@@ -377,13 +382,12 @@ impl Amg {
 
     /// Whether `pattern` is the one this hierarchy was built on, as far as its sizes tell
     /// (the Newton driver makes a new solver whenever its pattern changes; this keeps a
-    /// caller that does not from writing values out of place).
+    /// caller that does not from writing values out of place). The count assumes every
+    /// diagonal entry in the pattern, as the solver's patterns have (its shift sits there);
+    /// one without them is declined, which costs a new hierarchy, never a wrong one.
     fn has_pattern(&self, pattern: &LowerPattern) -> bool {
         let finest = self.levels.first().map_or(&self.coarse_matrix, |l| &l.a);
-        let diagonal = (0..pattern.n)
-            .filter(|&c| pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]].contains(&c))
-            .count();
-        finest.n_rows == pattern.n && finest.nnz() == 2 * pattern.row_idx.len() - diagonal
+        finest.n_rows == pattern.n && finest.nnz() + pattern.n == 2 * pattern.row_idx.len()
     }
 
     /// Keep the coarse levels and prolongators, but make the matrix whose lower triangle
@@ -400,7 +404,7 @@ impl Amg {
             return self.coarse.factor(values).map(|()| true);
         };
         finest.a.refill_from_lower(pattern, values);
-        finest.single.refill(&finest.a, &finest.p);
+        finest.single.refill_a(&finest.a);
         finest.inverse_diagonal = inverse_diagonal(&finest.a)?;
         finest.rho = spectral_radius(&finest.a, &finest.inverse_diagonal);
         Ok(true)

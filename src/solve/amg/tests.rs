@@ -33,12 +33,7 @@ fn phantom_tangent(n_around: usize, n_along: usize, layers: usize) -> Tangent {
         pressure: 0.0,
     };
     newton.factor_at(&state).unwrap();
-    let (mut node_of, mut component_of) = (vec![0; model.dofs.n_free], vec![0; model.dofs.n_free]);
-    for (dof, eq) in model.dofs.equation.iter().enumerate() {
-        if let Some(i) = eq {
-            (node_of[*i], component_of[*i]) = (dof / 3, dof % 3);
-        }
-    }
+    let (node_of, component_of) = model.dofs.equation_nodes();
     Tangent {
         pattern: newton.pattern().clone(),
         values: newton.assembled().matrix.clone(),

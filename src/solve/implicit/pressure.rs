@@ -131,21 +131,14 @@ impl Newton<'_> {
                 .and_then(|mut solved| solved.pop());
             let step = match reused {
                 Some(step) => step,
-                None => loop {
-                    let mut step = minus_residual.clone();
-                    match self.factor(shift).and_then(|_| self.solve_with_factor(&mut step)) {
-                        Ok(()) => break step,
-                        Err(_) => {
-                            if settings.trace {
-                                eprintln!("seat factorisation failed at shift {shift:.1e}");
-                            }
-                            shift = (shift * 10.0).max(1e-6);
-                            if shift > MAX_SHIFT {
-                                return Err(IncrementError::NoConvergence);
-                            }
-                        }
-                    }
-                },
+                None => {
+                    let trace = settings.trace.then_some("seat factorisation");
+                    self.with_raised_shift(&mut shift, 10.0, trace, |newton, shift| {
+                        let mut step = minus_residual.clone();
+                        newton.factor(shift).and_then(|_| newton.solve_with_factor(&mut step))?;
+                        Ok(step)
+                    })?
+                }
             };
             // Directional derivative of Π − pV along the step: −rᵀK̃⁻¹r < 0.
             let slope = -dot(&minus_residual, &step);
@@ -455,14 +448,11 @@ impl Newton<'_> {
     fn solve_at_floor(&mut self, rhs: &mut [f64]) -> Result<f64, IncrementError> {
         let mut shift = self.shift_floor;
         let original = rhs.to_vec();
-        loop {
+        self.with_raised_shift(&mut shift, 100.0, None, |newton, shift| {
             rhs.copy_from_slice(&original);
-            match self.factor(shift).and_then(|_| self.solve_with_factor(rhs)) {
-                Ok(()) => return Ok(shift),
-                Err(_) if shift * 100.0 > MAX_SHIFT => return Err(IncrementError::NoConvergence),
-                Err(_) => shift = (shift * 100.0).max(1e-6),
-            }
-        }
+            newton.factor(shift).and_then(|_| newton.solve_with_factor(rhs))
+        })?;
+        Ok(shift)
     }
 }
 
