@@ -29,11 +29,15 @@
 //! V0 + V(x) − V(fold), the explicit solver's own convention, and the explicit runs go on
 //! to the implicit curve's end on that count.
 //!
+//! The implicit curve is also solved on half its increments and read through its Hermite
+//! interpolant (benches/common), and each explicit run's time is set against that too;
+//! SIZING_BENCH_EXPLICIT=0 prints the implicit rows only.
+//!
 //! Run: `cargo bench --bench balloon_in_tube` (38 min here with the finer mesh).
 
 mod common;
 
-use common::{env_usize, explicit_runs, row, Measured};
+use common::{env_usize, explicit_runs, hermite_runs, print_against_hermite, print_hermite_rows, row, Measured};
 use sizing::report::stats::median;
 use sizing::solve::ImplicitSettings;
 use sizing::units::mm3_to_ml;
@@ -140,6 +144,26 @@ fn compare_on(mesh: &Mesh) -> (&'static str, usize, usize, f64, usize, Option<Me
         reference.stats.newton_iterations,
         implicit.len(),
     );
+    // Half the increments, read through the Hermite interpolant (counted from the fold
+    // like the reference).
+    let mut hermite: Vec<_> = hermite_runs(&base, mesh.increments / 2, mesh.implicit_runs)
+        .into_iter()
+        .collect();
+    for h in &mut hermite {
+        h.curve = from_the_fold(&model, &h.curve);
+        h.model_curve.volume_ml = h.curve.points.iter().map(|p| p.volume_ml).collect();
+    }
+    print_hermite_rows(&reference, implicit_wall, &hermite);
+    if env_usize("SIZING_BENCH_EXPLICIT", 1) == 0 {
+        return (
+            mesh.name,
+            model.elements.len(),
+            hexes,
+            implicit_wall,
+            reference.stats.newton_iterations,
+            None,
+        );
+    }
     // The explicit runs go on to the implicit curve's end counted from the fold.
     let v_end = format!(
         "inflation.v_end_ml={}",
@@ -168,6 +192,7 @@ fn compare_on(mesh: &Mesh) -> (&'static str, usize, usize, f64, usize, Option<Me
         }
     }
     print_table(&reference, implicit_wall, &measured);
+    print_against_hermite(&measured, &hermite);
     let matched = matched.map(|k| measured.swap_remove(k));
     (
         mesh.name,

@@ -23,7 +23,10 @@
 //! which keeps the damping pressure α Q S (tests/explicit_tube.rs) at ~0.9 mmHg; the
 //! schema's defaults (water, α = 2600 /s) on the coarse wall only (fill-limited step, and
 //! a ~5 mmHg damping pressure on this heavy wall). SIZING_BENCH_TUBE=0 skips the tube,
-//! SIZING_BENCH_FREE=0 the balloon.
+//! SIZING_BENCH_FREE=0 the balloon. On the tube, the implicit curve is also solved on 1/2,
+//! 1/4 and 1/8 of its increments and read through its Hermite interpolant (benches/common),
+//! and each explicit run's time is set against those too; SIZING_BENCH_EXPLICIT=0 prints
+//! the implicit rows only.
 //!
 //! Run: `cargo bench --bench implicit_vs_explicit`. SIZING_BENCH_RUNS sets the implicit
 //! runs (default 5), SIZING_BENCH_EXPLICIT_RUNS the explicit runs on the coarse mesh
@@ -32,7 +35,7 @@
 
 mod common;
 
-use common::{env_usize, explicit_runs, row};
+use common::{env_usize, explicit_runs, hermite_runs, print_against_hermite, print_hermite_rows, row, HermiteRun};
 use sizing::report::stats::median;
 use sizing::solve::ImplicitSettings;
 use sizing::{solve_implicit, Curve, Model, Problem};
@@ -183,6 +186,14 @@ fn tube() {
             reference.stats.newton_iterations,
             implicit_wall
         );
+        let hermite: Vec<HermiteRun> = [2, 4, 8]
+            .iter()
+            .filter_map(|k| hermite_runs(&problem, problem.inflation.increments / k, imp_runs))
+            .collect();
+        print_hermite_rows(reference, implicit_wall, &hermite);
+        if env_usize("SIZING_BENCH_EXPLICIT", 1) == 0 {
+            continue;
+        }
         let mut measured = Vec::new();
         if radial == 1 {
             measured.push(explicit_runs(
@@ -216,5 +227,6 @@ fn tube() {
             row(m, implicit_wall);
         }
         println!("textbook wall step L_min/c_p: {:.3e} s", measured[0].run.dt_wave_s);
+        print_against_hermite(&measured, &hermite);
     }
 }

@@ -1,9 +1,21 @@
 //! Helpers shared by the implicit-vs-explicit benchmarks: RMS differences at equal
-//! volume, median explicit runs, table rows.
+//! volume, median explicit runs, table rows, and the implicit curve on fewer increments
+//! read through its Hermite interpolant.
+//!
+//! The Hermite rows: the implicit curve solved with 1/k of the increments, the slopes
+//! dp/dV and dd/dV at each solved point from its factored KKT system
+//! (`curve_sensitivities` with no parameter: one factorisation and two solves per point),
+//! and the cubic Hermite interpolant between points (`compare::ModelCurve`, the model
+//! curve that identification and diagnosis compare with a recording) read at the full
+//! curve's volumes. Its time is the solve's plus the slopes'; its error against the full
+//! curve is O(h⁴) in the increment where the curve is smooth.
 
+use sizing::inverse::compare::ModelCurve;
+use sizing::inverse::sensitivity::curve_sensitivities;
 use sizing::report::stats::median;
 use sizing::solve::{run_explicit, ExplicitRun, ExplicitSettings};
 use sizing::{Curve, CurvePoint, Model, Problem};
+use std::time::Instant;
 
 pub fn env_usize(name: &str, default: usize) -> usize {
     std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
@@ -88,4 +100,95 @@ pub fn row(m: &Measured, implicit_wall: f64) {
         s.max_kinetic_internal_ratio,
         s.energy_balance_error
     );
+}
+
+/// The implicit curve of `problem` on `increments` increments with its Hermite slopes.
+pub struct HermiteRun {
+    pub increments: usize,
+    pub curve: Curve,
+    pub model_curve: ModelCurve,
+    /// Solve and slopes together (median over runs), and the slopes alone, s.
+    pub wall_s: f64,
+    pub slopes_s: f64,
+}
+
+/// `runs` solves of `problem` with `inflation.increments` set to `increments`, each with
+/// its slopes; None if the slopes could not be taken (an indefinite tangent).
+pub fn hermite_runs(problem: &Problem, increments: usize, runs: usize) -> Option<HermiteRun> {
+    let mut problem = problem.clone();
+    problem.inflation.increments = increments;
+    let model = Model::from_problem(&problem).ok()?;
+    let settings = sizing::ImplicitSettings::from_problem(&problem);
+    let mut walls = Vec::new();
+    let mut last = None;
+    for _ in 0..runs.max(1) {
+        let curve = sizing::solve_implicit(&model, &settings, &mut |_| {});
+        let t = Instant::now();
+        let sens = curve_sensitivities(&problem, &model, &curve, &[]).ok()?;
+        let slopes_s = t.elapsed().as_secs_f64();
+        walls.push(curve.stats.wall_s + slopes_s);
+        last = Some((curve, sens, slopes_s));
+    }
+    let (curve, sens, slopes_s) = last?;
+    Some(HermiteRun {
+        increments,
+        model_curve: ModelCurve::new(&curve, &sens),
+        curve,
+        wall_s: median(walls),
+        slopes_s,
+    })
+}
+
+/// RMS differences (pressure mmHg, diameter mm) of the Hermite interpolant against
+/// `reference` at its volumes after the first, where the interpolant reaches.
+pub fn rms_hermite(reference: &Curve, hermite: &ModelCurve) -> (f64, f64) {
+    let (mut sp, mut sd, mut n) = (0.0, 0.0, 0usize);
+    for p in &reference.points[1..] {
+        if let Some(m) = hermite.at(p.volume_ml) {
+            sp += (m.pressure_mmhg - p.pressure_mmhg).powi(2);
+            sd += (m.diameter_mm - p.diameter_mm).powi(2);
+            n += 1;
+        }
+    }
+    let n = n.max(1) as f64;
+    ((sp / n).sqrt(), (sd / n).sqrt())
+}
+
+/// The Hermite rows against the full implicit curve (`reference`, `implicit_wall` s).
+pub fn print_hermite_rows(reference: &Curve, implicit_wall: f64, runs: &[HermiteRun]) {
+    println!("| implicit run | increments | Newton its | wall s (slopes s) | × full implicit | RMS Δp vs full mmHg | RMS Δd vs full mm |");
+    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| full | {} | {} | {implicit_wall:.3} | 1 | 0 | 0 |",
+        reference.stats.increments, reference.stats.newton_iterations
+    );
+    for h in runs {
+        let (p, d) = rms_hermite(reference, &h.model_curve);
+        println!(
+            "| {} increments + Hermite ({}) | {} | {} | {:.3} ({:.3}) | {:.2} | {p:.4} | {d:.5} |",
+            h.increments,
+            h.curve.status(),
+            h.curve.stats.increments,
+            h.curve.stats.newton_iterations,
+            h.wall_s,
+            h.slopes_s,
+            h.wall_s / implicit_wall,
+        );
+    }
+}
+
+/// Each explicit run's time over each Hermite run's (the ratio the target is on,
+/// at the explicit run's RMS against the full curve plus the Hermite row's own).
+pub fn print_against_hermite(measured: &[Measured], runs: &[HermiteRun]) {
+    for h in runs {
+        let ratios: Vec<String> = measured
+            .iter()
+            .map(|m| format!("{} {:.1}x", m.label, m.wall_s / h.wall_s))
+            .collect();
+        println!(
+            "explicit over implicit on {} increments + Hermite: {}",
+            h.increments,
+            ratios.join("; ")
+        );
+    }
 }

@@ -43,6 +43,11 @@ pub struct RunSummary {
     /// that met non-positive curvature outside a Newton step (`SolveStats`).
     pub linear_iterations: usize,
     pub linear_failures: usize,
+    /// Multigrid hierarchies built or refreshed, matrices that reused one, and the largest
+    /// hierarchy's levels (`SolveStats`; 0 on the direct route).
+    pub hierarchy_builds: usize,
+    pub hierarchy_reuses: usize,
+    pub multigrid_levels: usize,
     /// Contact pattern rebuilds, and of those the widenings inside an increment (`SolveStats`).
     pub pattern_rebuilds: usize,
     pub pattern_widenings: usize,
@@ -157,6 +162,9 @@ impl RunSummary {
             reuse_failures,
             linear_iterations,
             linear_failures,
+            hierarchy_builds,
+            hierarchy_reuses,
+            multigrid_levels,
             pattern_rebuilds,
             pattern_widenings,
             patch_settles,
@@ -182,6 +190,9 @@ impl RunSummary {
             reuse_failures,
             linear_iterations,
             linear_failures,
+            hierarchy_builds,
+            hierarchy_reuses,
+            multigrid_levels,
             pattern_rebuilds,
             pattern_widenings,
             patch_settles,

@@ -193,7 +193,18 @@ pub struct Newton<'m> {
     sticking: Vec<StickSpring>,
     /// Shift of the last successful factorisation (what a reused factor preconditions with).
     factored_shift: f64,
+    /// Shift at which the last increment's first factorisation succeeded: the next
+    /// increment's ladder starts one rung (×100) below it (`OPENING_RUNGS_BELOW`).
+    opening_shift: f64,
 }
+
+/// How far below the last increment's opening shift the next one's ladder starts, as a
+/// factor. A pressurised tube's K̃ is indefinite at every increment's start (at 58 mmHg
+/// too: the trace of tests 2 and 3) and the ladder from the floor failed at 1e-8, 1e-6
+/// and 1e-4 before 1e-2 served, three factorisations in every increment (a third of all
+/// of them on the 3-increment tube); one rung below costs one when nothing changed, and
+/// lets the shift fall when K̃ has become definite.
+const OPENING_RUNGS_BELOW: f64 = 100.0;
 
 /// The Cholesky factorisation of `pattern`, ordered as `choice` says (`solve::ordering`).
 fn factorisation(model: &Model, pattern: LowerPattern, choice: OrderingChoice) -> SparseCholesky {
@@ -298,6 +309,7 @@ impl<'m> Newton<'m> {
             modes_stale: false,
             sticking: Vec::new(),
             factored_shift: f64::NAN,
+            opening_shift: regularisation,
         }
     }
 
@@ -347,9 +359,15 @@ impl<'m> Newton<'m> {
     fn factor(&mut self, shift: f64) -> Result<(), NotPositiveDefinite> {
         let t = Instant::now();
         self.fill_shifted(shift);
+        let before = self.linear.hierarchy_counts();
         let result = self
             .linear
             .factor(self.assembler.pattern(), &self.shifted, &self.positions);
+        if let (Some((b0, r0, _)), Some((b1, r1, levels))) = (before, self.linear.hierarchy_counts()) {
+            self.stats.hierarchy_builds += b1 - b0;
+            self.stats.hierarchy_reuses += r1 - r0;
+            self.stats.multigrid_levels = self.stats.multigrid_levels.max(levels);
+        }
         if result.is_ok() {
             self.factored_shift = shift;
             // The multigrid's coarse factor exists only from here.
@@ -469,21 +487,23 @@ impl<'m> Newton<'m> {
     /// Newton direction (δu, δp) from the current factor; Err when the multigrid
     /// route's solve finds the matrix not positive definite.
     fn direction(&mut self, pressure: f64, volume_error: f64) -> Result<(Vec<f64>, f64), NotPositiveDefinite> {
-        let t = Instant::now();
         let mut step = self.negative_force_residual(pressure);
         let mut b = self.assembled.grad_volume.clone();
         let solved = self
             .solve_with_factor(&mut step)
             .and_then(|_| self.solve_with_factor(&mut b));
-        self.stats.solve_s += t.elapsed().as_secs_f64();
         solved.map(|_| self.bordered(step, &b, volume_error))
     }
 
-    /// rhs ← (K̃ + s W)⁻¹ rhs with the last factor or multigrid hierarchy.
+    /// rhs ← (K̃ + s W)⁻¹ rhs with the last factor or multigrid hierarchy; every such
+    /// solve's time is counted here (on the multigrid route the seat's and the floor's
+    /// solves are most of a run).
     fn solve_with_factor(&mut self, rhs: &mut [f64]) -> Result<(), NotPositiveDefinite> {
+        let t = Instant::now();
         let before = self.linear_iterations();
         let solved = self.linear.solve_in_place(rhs);
         self.stats.linear_iterations += self.linear_iterations() - before;
+        self.stats.solve_s += t.elapsed().as_secs_f64();
         solved
     }
 
@@ -534,7 +554,7 @@ impl<'m> Newton<'m> {
         settings: &ImplicitSettings,
     ) -> Result<usize, IncrementError> {
         self.history.clear();
-        let mut shift = self.shift_floor;
+        let mut shift = (self.opening_shift / OPENING_RUNGS_BELOW).max(self.shift_floor);
         // After a failure the state is reset to the last converged one, far from where the
         // modes were last updated: relax them once rather than extrapolate from there.
         self.assembler.set_relax_modes(self.modes_stale);
@@ -588,12 +608,16 @@ impl<'m> Newton<'m> {
                         // The multigrid route solves only as exactly as Newton needs.
                         let eta = inexact_newton_tolerance(r / scale.max(f64::MIN_POSITIVE), settings.newton_tol);
                         let trace = settings.trace.then_some("factorisation");
-                        self.with_raised_shift(&mut shift, 100.0, trace, |newton, shift| {
+                        let direction = self.with_raised_shift(&mut shift, 100.0, trace, |newton, shift| {
                             newton.linear.set_tolerance(Some(eta));
                             let solved = newton.factor(shift).and_then(|_| newton.direction(state.pressure, c));
                             newton.linear.set_tolerance(None);
                             solved
-                        })?
+                        })?;
+                        if iteration == 0 && attempt == 0 {
+                            self.opening_shift = shift;
+                        }
+                        direction
                     }
                 };
                 // Early iterations may raise the merit (the predictor is force-free);
@@ -855,11 +879,9 @@ impl Newton<'_> {
     /// multigrid solve that meets non-positive curvature leaves rhs as it was and is
     /// counted in `SolveStats::linear_failures`.
     pub fn solve_factored(&mut self, rhs: &mut [f64]) {
-        let t = Instant::now();
         if self.solve_with_factor(rhs).is_err() {
             self.stats.linear_failures += 1;
         }
-        self.stats.solve_s += t.elapsed().as_secs_f64();
     }
 
     /// Matrix pattern of the assembled K̃ (rebuilt when the contact neighbours change).

@@ -250,6 +250,15 @@ impl LinearSolver {
         }
     }
 
+    /// The multigrid route's hierarchies so far: (built or refreshed, matrices that reused
+    /// one, levels of the largest built); None on the direct route.
+    pub fn hierarchy_counts(&self) -> Option<(usize, usize, usize)> {
+        match self {
+            LinearSolver::Direct(_) => None,
+            LinearSolver::Multigrid(m) => Some((m.builds, m.reuses, m.largest.unknowns.len())),
+        }
+    }
+
     /// The direct factor, for the solves that precondition with it (`factor_reuse`).
     pub fn direct_mut(&mut self) -> Option<&mut SparseCholesky> {
         match self {

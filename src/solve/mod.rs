@@ -137,6 +137,13 @@ pub struct SolveStats {
     /// the shift cannot be raised).
     pub linear_iterations: usize,
     pub linear_failures: usize,
+    /// Multigrid route: hierarchies built or refreshed (`Amg::new`, `Amg::refresh`),
+    /// matrices served by the last one with only its finest level replaced
+    /// (`solver.factor_reuse`), and the levels of the largest hierarchy (0 on the direct
+    /// route; 1 when the matrix is below the coarse size and factored whole).
+    pub hierarchy_builds: usize,
+    pub hierarchy_reuses: usize,
+    pub multigrid_levels: usize,
     /// Increments solved by pressure steps after the bordered Newton failed.
     pub pressure_driven_increments: usize,
     /// Warm-started solves: warm stages that failed, the seating (then seated from the

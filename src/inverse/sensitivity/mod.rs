@@ -15,7 +15,11 @@
 //! `inflation.v0_ml` only moves the target: V̄ = V_ref + (V_recorded − V0), so
 //! dV̄/dV0 = −1 ml and ∂r/∂θ = 0. The diameter derivative follows the current extreme
 //! points of each section, the main one and any further ones (`observe::extreme`). At
-//! the start point (p = 0, slack) all sensitivities are reported as zero.
+//! a start point at p = 0 the parameters' sensitivities are zero (the reference, at p = 0
+//! whatever θ); its dp/dV and dd/dV are taken where K̃ is positive definite there without a
+//! shift (a stress-free wall) and are zero at a slack start (`start_slopes`). A first
+//! point seated at fixed pressure has the slopes of the volume-controlled path that
+//! leaves it (the Hermite interpolant's first interval).
 //!
 //! With balloon–wall contact, the closed contacts of the converged point are held as
 //! equality constraints g = 0 (the converged augmented-Lagrangian state has g ≈ 0 on
@@ -162,6 +166,7 @@ pub fn curve_sensitivities(
         OrderingChoice::from_name(&problem.solver.ordering).unwrap_or_default(),
     );
     let tol = SECTION_REL_TOL * mesh_size(&model.mesh.nodes, &model.edges);
+    start_slopes(&mut newton, problem, model, curve, tol, &mut result);
     let mut chains = vec![ParamChain::new(model.dofs.n_free); params.len()];
     for (j, s) in states.iter().enumerate() {
         let normal_changes = normal_changes(&mut newton, model, j.checked_sub(1).map(|i| &states[i]), s, &chains);
@@ -185,15 +190,11 @@ pub fn curve_sensitivities(
             if let Some(forces) = s.forces {
                 result.weakly_active[k] = ContactTerm::weakly_active(forces, WEAK_CONTACT);
             }
-            // Per ml of delivered volume.
-            result.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / factor.gb);
-            let per_ml: Vec<f64> = factor.b.iter().map(|v| v * MM3_PER_ML / factor.gb).collect();
-            let changes = diameter_change(&per_ml);
-            let (ap, lat) = changes[0];
-            (result.dd_dv[k], result.dd_ap_dv[k], result.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
-            for (out, &(ap, lat)) in result.dd_extra_dv.iter_mut().zip(&changes[1..]) {
-                (out[0][k], out[1][k]) = (ap, lat);
-            }
+        }
+        // The seated first point was solved at fixed pressure, but the curve leaves it
+        // under volume control: its slopes are those of the volume-controlled path.
+        if let Some(k) = s.point.filter(|&k| s.volume_controlled || k == 0) {
+            result.write_slopes(k, &factor, diameter_change);
         }
         for ((param, chain), (out, dn)) in params
             .iter_mut()
@@ -213,6 +214,54 @@ pub fn curve_sensitivities(
         }
     }
     Ok(result)
+}
+
+/// dp/dV and dd/dV at a start point at zero pressure (every parameter's derivative there
+/// stays zero: the start is the reference, at p = 0 whatever θ), the slopes of the Hermite
+/// interpolant's first interval. Taken only where the start's K̃ is positive definite at
+/// the floor shift (a stress-free wall, the lumen's cavity); a slack start (a folded or
+/// relaxed balloon, K̃ singular but for its stabiliser) keeps slope zero, the limit of
+/// dp/dV = 1/(∇Vᵀ K̃⁻¹ ∇V) as K̃ loses its stiffness along ∇V.
+fn start_slopes(
+    newton: &mut Newton,
+    problem: &Problem,
+    model: &Model,
+    curve: &Curve,
+    tol: f64,
+    result: &mut CurveSensitivities,
+) {
+    if model.sticks() || curve.points.first().is_none_or(|p| p.pressure_mmhg != 0.0) {
+        return;
+    }
+    let start = ChainState {
+        point: Some(0),
+        volume_controlled: true,
+        x: &curve.states[0],
+        pressure: 0.0,
+        forces: None,
+        springs: &[],
+    };
+    let Ok(factor) = StateFactor::new(newton, problem, model, &start, 0) else {
+        return;
+    };
+    if factor.unshifted.is_some() || factor.gb <= 0.0 {
+        return;
+    }
+    let extremes_at = |z: f64| extreme_points(start.x, &model.edges, z, tol);
+    let sections: Vec<_> = std::iter::once(model.section_z)
+        .chain(model.extra_section_z.iter().copied())
+        .map(extremes_at)
+        .collect();
+    result.write_slopes(0, &factor, |dx_free: &[f64]| {
+        let dx = nodal(model, dx_free);
+        (sections.iter())
+            .map(|e| {
+                e.as_ref().map_or((f64::NAN, f64::NAN), |points| {
+                    diameter_derivatives(points, start.x, &dx)
+                })
+            })
+            .collect()
+    });
 }
 
 /// One state's factor of K̃ (springs and held contacts included) and b = K̃⁻¹∇V.
@@ -326,6 +375,20 @@ fn normal_changes(
 }
 
 impl CurveSensitivities {
+    /// dp/dV and dd/dV (per ml of delivered volume) at point `k` from its factor;
+    /// `diameter_change` gives (AP, LAT) of the main section and the further ones for a
+    /// change of the free positions.
+    fn write_slopes(&mut self, k: usize, factor: &StateFactor, diameter_change: impl Fn(&[f64]) -> Vec<(f64, f64)>) {
+        self.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / factor.gb);
+        let per_ml: Vec<f64> = factor.b.iter().map(|v| v * MM3_PER_ML / factor.gb).collect();
+        let changes = diameter_change(&per_ml);
+        let (ap, lat) = changes[0];
+        (self.dd_dv[k], self.dd_ap_dv[k], self.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
+        for (out, &(ap, lat)) in self.dd_extra_dv.iter_mut().zip(&changes[1..]) {
+            (out[0][k], out[1][k]) = (ap, lat);
+        }
+    }
+
     fn zero(paths: &[String], n_points: usize, n_extra: usize) -> CurveSensitivities {
         let extra = || vec![[vec![0.0; n_points], vec![0.0; n_points]]; n_extra];
         CurveSensitivities {
