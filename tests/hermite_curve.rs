@@ -15,13 +15,14 @@
 use sizing::inverse::compare::ModelCurve;
 use sizing::inverse::curve_sensitivities;
 use sizing::problem::Problem;
-use sizing::solve::ImplicitSettings;
-use sizing::{solve_implicit, Curve, Model};
+use sizing::Curve;
+mod common;
+use common::solve;
 
 const V0_ML: f64 = 18.8;
 
 fn tube(v_end_ml: f64, increments: usize) -> Problem {
-    let sets: Vec<String> = [
+    let sets = [
         "site.tube.n_around=16".to_string(),
         "site.tube.n_along=12".into(),
         "site.tube.n_radial=1".into(),
@@ -31,21 +32,8 @@ fn tube(v_end_ml: f64, increments: usize) -> Problem {
         "solver.newton_tol=1e-11".into(),
         "solver.volume_tol=1e-13".into(),
         "output.vtk_every=0".into(),
-    ]
-    .to_vec();
-    Problem::from_toml(
-        include_str!("../problems/tube_compliance.toml"),
-        "tube_compliance.toml",
-        &sets,
-    )
-    .unwrap()
-}
-
-fn solve(problem: &Problem) -> (Model, Curve) {
-    let model = Model::from_problem(problem).unwrap();
-    let curve = solve_implicit(&model, &ImplicitSettings::from_problem(problem), &mut |_| {});
-    assert!(curve.failure.is_none(), "{:?}", curve.failure);
-    (model, curve)
+    ];
+    common::problem("tube_compliance.toml", &sets)
 }
 
 fn model_curve(problem: &Problem) -> (Curve, ModelCurve) {

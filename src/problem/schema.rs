@@ -473,7 +473,11 @@ pub struct SolverSpec {
     /// Solver of the Newton matrix: "cholesky" (a sparse factor, exact) or "amg"
     /// (conjugate gradients preconditioned by smoothed-aggregation multigrid,
     /// `solve::amg`: memory near the matrix's own, for walls whose factor does not fit;
-    /// notes/benchmarks.md). Identification's sensitivities always use the factor.
+    /// notes/benchmarks.md). Not for a folded balloon in contact: its slack membrane is
+    /// not in the rigid motions the coarse levels carry (test 3's default mesh: 833 CG
+    /// iterations per Newton iteration; 1,503 s to its second point, where the factor
+    /// does the whole curve in ~540 s; benchmarks.md, "Session 32"). Identification's
+    /// sensitivities always use the factor.
     pub linear: String,
     /// Identification and diagnosis: start each trial solve, stage by stage, from the
     /// last converged curve of the same mesh (`solve::WarmStart`; notes/decisions.md,

@@ -193,17 +193,19 @@ pub struct Newton<'m> {
     sticking: Vec<StickSpring>,
     /// Shift of the last successful factorisation (what a reused factor preconditions with).
     factored_shift: f64,
-    /// Shift at which the last increment's first factorisation succeeded: the next
-    /// increment's ladder starts one rung (×100) below it (`OPENING_RUNGS_BELOW`).
+    /// Shift at which the last increment's first factorisation succeeded (or the last
+    /// `factor_at`'s, for the sensitivities' own Newton): the next one's ladder starts one
+    /// rung (×100) below it (`OPENING_RUNGS_BELOW`).
     opening_shift: f64,
 }
 
 /// How far below the last increment's opening shift the next one's ladder starts, as a
-/// factor. A pressurised tube's K̃ is indefinite at every increment's start (at 58 mmHg
-/// too: the trace of tests 2 and 3) and the ladder from the floor failed at 1e-8, 1e-6
-/// and 1e-4 before 1e-2 served, three factorisations in every increment (a third of all
-/// of them on the 3-increment tube); one rung below costs one when nothing changed, and
-/// lets the shift fall when K̃ has become definite.
+/// factor. Where the increments are large, K̃ at an increment's first state (the secant
+/// predictor's) was indefinite from the second increment on (the tube on 5 increments,
+/// coarse test 3 on its 8), and the ladder from the floor failed at 1e-8, 1e-6 and 1e-4
+/// before 1e-2 served, three failed factorisations per increment; one rung below costs
+/// one when nothing changed and lets the shift fall when K̃ has become definite
+/// (decisions.md, "Slopes at the start … the increment's shift ladder remembered").
 const OPENING_RUNGS_BELOW: f64 = 100.0;
 
 /// The Cholesky factorisation of `pattern`, ordered as `choice` says (`solve::ordering`).
@@ -840,22 +842,34 @@ impl Newton<'_> {
     }
 
     /// Assemble (wall modes relaxed) and factor K̃ at a (converged) state for sensitivity
-    /// solves; the shift is the fixed floor only, raised ×100 while the factorisation
-    /// meets non-positive pivots. Returns the shift used.
+    /// solves; the shift starts at the floor, or one rung (×100) below the last call's
+    /// where that was above it (successive curve points past a tube's pressure maximum
+    /// stay indefinite: the ladder from the floor failed three times at each), and is
+    /// raised ×100 while the factorisation meets non-positive pivots. Returns the shift
+    /// used: the same rung as from the floor unless K̃ became definite at a lower one.
     pub fn factor_at(&mut self, state: &State) -> Result<f64, NotPositiveDefinite> {
         // The states may be far from the last assembly (successive curve points): relax
         // the wall's modes so that the tangent is the exact reduced Hessian there.
         self.assembler.set_relax_modes(true);
         self.assemble(state);
         self.assembler.set_relax_modes(false);
-        let mut shift = self.shift_floor;
+        let mut shift = (self.opening_shift / OPENING_RUNGS_BELOW).max(self.shift_floor);
         loop {
             match self.factor(shift) {
-                Ok(()) => return Ok(shift),
+                Ok(()) => {
+                    self.opening_shift = shift;
+                    return Ok(shift);
+                }
                 Err(e) if shift * 100.0 > MAX_SHIFT => return Err(e),
                 Err(_) => shift *= 100.0,
             }
         }
+    }
+
+    /// The next increment's or `factor_at`'s ladder starts from the floor again (a trial
+    /// factorisation that is not a curve point's must not raise the next point's start).
+    pub fn forget_opening_shift(&mut self) {
+        self.opening_shift = self.shift_floor;
     }
 
     /// `factor_at` for a model with wall contact, at a converged state whose nodal

@@ -241,7 +241,10 @@ fn start_slopes(
         forces: None,
         springs: &[],
     };
-    let Ok(factor) = StateFactor::new(newton, problem, model, &start, 0) else {
+    let factor = StateFactor::new(newton, problem, model, &start, 0);
+    // A slack start's shift says nothing of the first point's K̃.
+    newton.forget_opening_shift();
+    let Ok(factor) = factor else {
         return;
     };
     if factor.unshifted.is_some() || factor.gb <= 0.0 {
