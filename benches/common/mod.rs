@@ -107,13 +107,14 @@ pub struct HermiteRun {
     pub increments: usize,
     pub curve: Curve,
     pub model_curve: ModelCurve,
-    /// Solve and slopes together (median over runs), and the slopes alone, s.
+    /// Solve and slopes together (median over runs), and the last run's slopes alone, s.
     pub wall_s: f64,
     pub slopes_s: f64,
 }
 
 /// `runs` solves of `problem` with `inflation.increments` set to `increments`, each with
-/// its slopes; None if the slopes could not be taken (an indefinite tangent).
+/// its slopes; None if the model does not build or the slopes could not be taken (a
+/// tangent indefinite beyond the shift ladder).
 pub fn hermite_runs(problem: &Problem, increments: usize, runs: usize) -> Option<HermiteRun> {
     let mut problem = problem.clone();
     problem.inflation.increments = increments;
@@ -156,7 +157,7 @@ pub fn rms_hermite(reference: &Curve, hermite: &ModelCurve) -> (f64, f64) {
 
 /// The Hermite rows against the full implicit curve (`reference`, `implicit_wall` s).
 pub fn print_hermite_rows(reference: &Curve, implicit_wall: f64, runs: &[HermiteRun]) {
-    println!("| implicit run | increments | Newton its | wall s (slopes s) | × full implicit | RMS Δp vs full mmHg | RMS Δd vs full mm |");
+    println!("| implicit run | increments used | Newton its | wall s (slopes s) | × full implicit | RMS Δp vs full mmHg | RMS Δd vs full mm |");
     println!("|---|---|---|---|---|---|---|");
     println!(
         "| full | {} | {} | {implicit_wall:.3} | 1 | 0 | 0 |",
