@@ -56,10 +56,11 @@ pub struct Multigrid {
     pub iterations: usize,
     pub unconverged: usize,
     /// The largest hierarchy built (finest level's unknowns first).
-    pub largest: HierarchySummary,
-    /// Hierarchies built (new or refreshed), and matrices that reused one.
-    pub builds: usize,
-    pub reuses: usize,
+    largest: HierarchySummary,
+    /// Hierarchies built (new or refreshed), and matrices that reused one
+    /// (`LinearSolver::hierarchy_counts`).
+    builds: usize,
+    reuses: usize,
     /// Iterations per decade of residual of the first solve after the last build, and of
     /// the last solve.
     fresh_rate: Option<f64>,

@@ -45,7 +45,7 @@ mod perturbed;
 use super::minres::minres;
 use crate::assembly::ContactTerm;
 use crate::model::Model;
-use crate::observe::extreme::{diameter_derivatives, extreme_points};
+use crate::observe::extreme::{diameter_derivatives, extreme_points, SectionPoint};
 use crate::observe::section::{mesh_size, SECTION_REL_TOL};
 use crate::problem::{Problem, ProblemError};
 use crate::solve::implicit::{state_from_positions, Newton};
@@ -171,21 +171,8 @@ pub fn curve_sensitivities(
     for (j, s) in states.iter().enumerate() {
         let normal_changes = normal_changes(&mut newton, model, j.checked_sub(1).map(|i| &states[i]), s, &chains);
         let factor = StateFactor::new(&mut newton, problem, model, s, j)?;
-        let extremes_at = |z: f64| s.point.and_then(|_| extreme_points(s.x, &model.edges, z, tol));
-        let extremes = extremes_at(model.section_z);
-        let extra_extremes: Vec<_> = model.extra_section_z.iter().map(|&z| extremes_at(z)).collect();
-        // (AP, LAT) change for a change of the free positions, main section then the
-        // further ones.
-        let diameter_change = |dx_free: &[f64]| -> Vec<(f64, f64)> {
-            let dx = nodal(model, dx_free);
-            std::iter::once(&extremes)
-                .chain(&extra_extremes)
-                .map(|e| {
-                    e.as_ref()
-                        .map_or((f64::NAN, f64::NAN), |points| diameter_derivatives(points, s.x, &dx))
-                })
-                .collect()
-        };
+        // Only a curve point reads its sections.
+        let sections = Sections::at(model, s.x, s.point.map(|_| tol));
         if let (Some(k), true) = (s.point, s.volume_controlled) {
             if let Some(forces) = s.forces {
                 result.weakly_active[k] = ContactTerm::weakly_active(forces, WEAK_CONTACT);
@@ -194,7 +181,7 @@ pub fn curve_sensitivities(
         // The seated first point was solved at fixed pressure, but the curve leaves it
         // under volume control: its slopes are those of the volume-controlled path.
         if let Some(k) = s.point.filter(|&k| s.volume_controlled || k == 0) {
-            result.write_slopes(k, &factor, diameter_change);
+            result.write_slopes(k, &factor, &sections);
         }
         for ((param, chain), (out, dn)) in params
             .iter_mut()
@@ -204,7 +191,7 @@ pub fn curve_sensitivities(
             let dp = chain.step(&mut newton, &factor, param, s, dn)?;
             if let Some(k) = s.point {
                 out.pressure_mmhg[k] = mpa_to_mmhg(dp);
-                let changes = diameter_change(&chain.previous);
+                let changes = sections.change(&chain.previous);
                 let (ap, lat) = changes[0];
                 (out.diameter_mm[k], out.diameter_ap_mm[k], out.diameter_lat_mm[k]) = (0.5 * (ap + lat), ap, lat);
                 for (section, &(ap, lat)) in out.extra_sections.iter_mut().zip(&changes[1..]) {
@@ -250,21 +237,37 @@ fn start_slopes(
     if factor.unshifted.is_some() || factor.gb <= 0.0 {
         return;
     }
-    let extremes_at = |z: f64| extreme_points(start.x, &model.edges, z, tol);
-    let sections: Vec<_> = std::iter::once(model.section_z)
-        .chain(model.extra_section_z.iter().copied())
-        .map(extremes_at)
-        .collect();
-    result.write_slopes(0, &factor, |dx_free: &[f64]| {
-        let dx = nodal(model, dx_free);
-        (sections.iter())
+    result.write_slopes(0, &factor, &Sections::at(model, start.x, Some(tol)));
+}
+
+/// The extreme points of every diameter section at positions `x`, the main one then the
+/// further ones (`Model::extra_section_z`); none where no tolerance is given (a state
+/// that is not a curve point).
+struct Sections<'a> {
+    model: &'a Model,
+    x: &'a [[f64; 3]],
+    extremes: Vec<Option<[SectionPoint; 4]>>,
+}
+
+impl<'a> Sections<'a> {
+    fn at(model: &'a Model, x: &'a [[f64; 3]], tol: Option<f64>) -> Sections<'a> {
+        let extremes = std::iter::once(model.section_z)
+            .chain(model.extra_section_z.iter().copied())
+            .map(|z| tol.and_then(|tol| extreme_points(x, &model.edges, z, tol)))
+            .collect();
+        Sections { model, x, extremes }
+    }
+
+    /// (AP, LAT) change of each section for a change `dx_free` of the free positions.
+    fn change(&self, dx_free: &[f64]) -> Vec<(f64, f64)> {
+        let dx = nodal(self.model, dx_free);
+        (self.extremes.iter())
             .map(|e| {
-                e.as_ref().map_or((f64::NAN, f64::NAN), |points| {
-                    diameter_derivatives(points, start.x, &dx)
-                })
+                e.as_ref()
+                    .map_or((f64::NAN, f64::NAN), |points| diameter_derivatives(points, self.x, &dx))
             })
             .collect()
-    });
+    }
 }
 
 /// One state's factor of K̃ (springs and held contacts included) and b = K̃⁻¹∇V.
@@ -378,13 +381,12 @@ fn normal_changes(
 }
 
 impl CurveSensitivities {
-    /// dp/dV and dd/dV (per ml of delivered volume) at point `k` from its factor;
-    /// `diameter_change` gives (AP, LAT) of the main section and the further ones for a
-    /// change of the free positions.
-    fn write_slopes(&mut self, k: usize, factor: &StateFactor, diameter_change: impl Fn(&[f64]) -> Vec<(f64, f64)>) {
+    /// dp/dV and dd/dV (per ml of delivered volume) at point `k` from its factor, the
+    /// diameters read on the point's `sections`.
+    fn write_slopes(&mut self, k: usize, factor: &StateFactor, sections: &Sections) {
         self.dp_dv[k] = mpa_to_mmhg(MM3_PER_ML / factor.gb);
         let per_ml: Vec<f64> = factor.b.iter().map(|v| v * MM3_PER_ML / factor.gb).collect();
-        let changes = diameter_change(&per_ml);
+        let changes = sections.change(&per_ml);
         let (ap, lat) = changes[0];
         (self.dd_dv[k], self.dd_ap_dv[k], self.dd_lat_dv[k]) = (0.5 * (ap + lat), ap, lat);
         for (out, &(ap, lat)) in self.dd_extra_dv.iter_mut().zip(&changes[1..]) {
